@@ -1,16 +1,18 @@
 //! The hybrid simulator (MODEL.md §4–5): flight, slide and stick stretches integrated by
 //! [`crate::ode::Dopri5`], stopped exactly at every event, with the failure rules.
 
+mod episode;
 mod segment;
+
+pub use episode::Episode;
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{regime_of, Contact, Drive, Model, SlideDir, DIM};
+use crate::dynamics::{Contact, Model, SlideDir, DIM};
 use crate::error::{check, CoreError};
-use crate::ode::{DenseStep, Dopri5, Observer, Options, Stats, Stop};
+use crate::ode::{DenseStep, Observer, Options};
 use crate::params::RobotParams;
 use crate::terrain::Terrain;
-use segment::*;
 
 /// Why an episode ended early (MODEL.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -329,7 +331,8 @@ fn slip_contact(e: &crate::dynamics::Eval) -> Contact {
 /// Most restarts allowed at one instant before the run is declared chattering.
 const MAX_RESTARTS_AT_ONE_TIME: u32 = 64;
 
-/// Simulates `omegas` (Hz, one per motor cycle) from `start` over `terrain`.
+/// Simulates `omegas` (Hz, one per motor cycle) from `start` over `terrain`: an [`Episode`]
+/// advanced through the frequencies in turn.
 pub fn simulate(
     robot: &Robot,
     terrain: &Terrain,
@@ -338,272 +341,17 @@ pub fn simulate(
     opts: &SimOptions,
 ) -> Result<SimResult, CoreError> {
     check_policy(omegas)?;
-    check("y0", start.y0, start.y0 > 0.0 && start.y0 <= 1.0, "must be in (0, 1] m (the foot starts above the ground)")?;
-    check("xdot0", start.xdot0, start.xdot0.abs() <= 10.0, "must be within ±10 m/s")?;
-    if let Some(r) = opts.sample_rate_hz {
-        check("sample_rate", r, r > 0.0 && r <= 1e5, "must be in (0, 1e5] Hz")?;
+    let mut episode = Episode::new(robot, terrain, *start, *opts)?;
+    let n = omegas.len();
+    for k in 0.. {
+        episode.advance(omegas[k.min(n - 1)])?;
+        let done = k + 1;
+        // The return map allows one extra cycle at the last frequency while no apex has come.
+        if episode.is_over() || (done >= n && opts.until == Until::AllCycles) || done > n {
+            break;
+        }
     }
-    let m = &robot.model;
-    let mut y = robot.start_state(terrain, start, omegas[0]);
-    let x0 = y[0];
-    let mut t = 0.0;
-    let mut seg = Segment {
-        model: m,
-        terrain,
-        contact: Contact::Flight,
-        regime: Default::default(),
-        drive: Drive { omega_hz: omegas[0], t_start: 0.0 },
-        level: 0,
-        ground: 0.0,
-        apex_terminal: opts.until == Until::FirstApex,
-    };
-    let (_, foot) = m.knee_and_foot(&y);
-    seg.set_level(terrain.segment(foot[0]));
-    seg.regime = regime_of(&seg.eval(t, &y), m);
-
-    let mut rec = Recorder {
-        model: m,
-        contact: Contact::Flight,
-        rate: opts.sample_rate_hz,
-        next_sample: 0,
-        traj: Trajectory::default(),
-        apexes: vec![],
-        watch_apex: false,
-    };
-    if opts.sample_rate_hz.is_some() {
-        rec.sample(0.0, &y);
-        rec.next_sample = 1;
-    }
-
-    let mut events: Vec<EventRecord> = vec![];
-    let push_event = |events: &mut Vec<EventRecord>, t: f64, kind: EventKind, y: &[f64; DIM]| {
-        if opts.record_events {
-            events.push(EventRecord { t, kind, state: *y });
-        }
-    };
-    let new_cycle = |k: usize, t: f64| CycleRecord {
-        index: k + 1,
-        omega_hz: omegas[k.min(omegas.len() - 1)],
-        t_start: t,
-        t_end: t,
-        touchdown_s: None,
-        liftoff_s: None,
-        apex_height_m: None,
-        gait: None,
-        x_end: 0.0,
-        completed: false,
-        failure: None,
-    };
-    let mut cycles = vec![new_cycle(0, 0.0)];
-    let mut k = 0usize;
-    let mut t_cycle_end = 1.0 / omegas[0];
-    let mut solver = Dopri5::new(robot.options.clone())?;
-    let mut segments = 0u64;
-    let mut restarts_here = 0u32;
-    let mut failure: Option<Failure> = None;
-    let mut stopped_at_apex = false;
-    solver.start(&seg, t, y)?;
-
-    loop {
-        segments += 1;
-        rec.contact = seg.contact;
-        let stop = solver.solve(&seg, &seg, t_cycle_end, &mut rec)?;
-        // Apexes the observer saw in passing.
-        for (ta, ya) in rec.apexes.drain(..) {
-            let (_, foot) = m.knee_and_foot(&ya);
-            let c = cycles.last_mut().expect("a cycle is always open");
-            if c.apex_height_m.is_none() {
-                c.apex_height_m = Some(foot[1] - terrain.height(foot[0]));
-            }
-            push_event(&mut events, ta, EventKind::Apex, &ya);
-        }
-        let t_prev = t;
-        match stop {
-            Stop::Reached => {
-                t = solver.t();
-                y = *solver.y();
-                let c = cycles.last_mut().expect("a cycle is always open");
-                c.t_end = t;
-                c.x_end = y[0];
-                c.completed = true;
-                push_event(&mut events, t, EventKind::CycleEnd, &y);
-                k += 1;
-                if k >= omegas.len() && opts.until == Until::AllCycles {
-                    break;
-                }
-                if k > omegas.len() {
-                    // The return map allows one extra cycle at the last frequency; no apex came.
-                    break;
-                }
-                let w = omegas[k.min(omegas.len() - 1)];
-                cycles.push(new_cycle(k, t));
-                seg.drive = Drive { omega_hz: w, t_start: t };
-                t_cycle_end = t + 1.0 / w;
-                seg.regime = regime_of(&seg.eval(t, &y), m);
-            }
-            Stop::Event { index, t: te, y: ye } => {
-                t = te;
-                y = ye;
-                let before = seg.regime;
-                let mut fired_regime: Option<usize> = None;
-                match index {
-                    KNEE_TOUCH => failure = Some(Failure::KneeTouch),
-                    BODY_TOUCH => failure = Some(Failure::BodyTouch),
-                    FLEX_LIMIT => failure = Some(Failure::KneeFlexLimit),
-                    EXT_LIMIT => failure = Some(Failure::KneeExtLimit),
-                    EDGE_AHEAD | EDGE_BEHIND => {
-                        let new_level = if index == EDGE_AHEAD { seg.level + 1 } else { seg.level - 1 };
-                        let (old, new) = (seg.ground, terrain.level(new_level));
-                        let (_, foot) = m.knee_and_foot(&y);
-                        push_event(&mut events, t, EventKind::TerrainEdge, &y);
-                        seg.set_level(new_level);
-                        if foot[1] < new {
-                            if new > old {
-                                failure = Some(Failure::Tripped);
-                            }
-                        } else if seg.contact != Contact::Flight {
-                            // The ground fell away under the foot.
-                            seg.contact = Contact::Flight;
-                            push_event(&mut events, t, EventKind::Liftoff, &y);
-                            rec.watch_apex = true;
-                        }
-                    }
-                    SW_FLEX | SW_EXT | SW_SPRING | SW_HIP => fired_regime = Some(index),
-                    GROUND if seg.contact == Contact::Flight => {
-                        let e = seg.eval(t, &y);
-                        seg.contact = Contact::Slide(SlideDir::of(e.foot_vel[0]));
-                        push_event(&mut events, t, EventKind::Touchdown, &y);
-                        let c = cycles.last_mut().expect("a cycle is always open");
-                        if c.touchdown_s.is_none() {
-                            c.touchdown_s = Some(t);
-                            let (_, thd_dot) = seg.drive.target(m, t);
-                            c.gait = Some(if m.s1 * thd_dot < 0.0 { 1 } else { 2 });
-                        }
-                        rec.watch_apex = false;
-                    }
-                    GROUND => {
-                        seg.contact = Contact::Flight;
-                        push_event(&mut events, t, EventKind::Liftoff, &y);
-                        let c = cycles.last_mut().expect("a cycle is always open");
-                        if c.touchdown_s.is_some() && c.liftoff_s.is_none() {
-                            c.liftoff_s = Some(t);
-                        }
-                        rec.watch_apex = true;
-                    }
-                    APEX_OR_DAMPING if seg.contact == Contact::Flight => {
-                        // Terminal only when the run stops at the first apex.
-                        if rec.watch_apex {
-                            let (_, foot) = m.knee_and_foot(&y);
-                            let c = cycles.last_mut().expect("a cycle is always open");
-                            c.apex_height_m.get_or_insert(foot[1] - terrain.height(foot[0]));
-                            push_event(&mut events, t, EventKind::Apex, &y);
-                            stopped_at_apex = true;
-                        }
-                    }
-                    APEX_OR_DAMPING => fired_regime = Some(APEX_OR_DAMPING),
-                    _ => match seg.contact {
-                        Contact::Slide(dir) => {
-                            // The foot stopped: static friction holds it if it can.
-                            let e = Segment { contact: Contact::Stick, ..seg }.eval(t, &y);
-                            if e.gx.abs() <= m.mu_stick * e.gy && e.gy > 0.0 {
-                                seg.contact = Contact::Stick;
-                                push_event(&mut events, t, EventKind::Stick, &y);
-                            } else {
-                                seg.contact = Contact::Slide(match dir {
-                                    SlideDir::Forward => SlideDir::Backward,
-                                    SlideDir::Backward => SlideDir::Forward,
-                                });
-                                push_event(&mut events, t, EventKind::SlideReverse, &y);
-                            }
-                        }
-                        _ => {
-                            let e = seg.eval(t, &y);
-                            // Friction λ > 0 held the foot against sliding back: it slides back.
-                            seg.contact =
-                                Contact::Slide(if e.gx > 0.0 { SlideDir::Backward } else { SlideDir::Forward });
-                            push_event(&mut events, t, EventKind::Slip, &y);
-                        }
-                    },
-                }
-                if let Some(f) = failure {
-                    push_event(&mut events, t, EventKind::Failure(f), &y);
-                    let c = cycles.last_mut().expect("a cycle is always open");
-                    c.t_end = t;
-                    c.x_end = y[0];
-                    c.failure = Some(f);
-                    break;
-                }
-                if stopped_at_apex {
-                    let c = cycles.last_mut().expect("a cycle is always open");
-                    c.t_end = t;
-                    c.x_end = y[0];
-                    break;
-                }
-                // Every flag from the state, except the one whose guard just hit zero: the state
-                // cannot tell its side, the crossing can.
-                let e = seg.eval(t, &y);
-                let mut regime = regime_of(&e, m);
-                match fired_regime {
-                    Some(SW_FLEX) => regime.flex_stop = !before.flex_stop,
-                    Some(SW_EXT) => regime.ext_stop = !before.ext_stop,
-                    Some(SW_SPRING) => regime.taut = !before.taut,
-                    Some(SW_HIP) => {
-                        regime.hip_saturated = match before.hip_saturated {
-                            0 if e.hip_torque_raw > 0.0 => 1,
-                            0 => -1,
-                            _ => 0,
-                        }
-                    }
-                    Some(APEX_OR_DAMPING) => regime.ground_damped = !before.ground_damped,
-                    _ => {}
-                }
-                seg.regime = regime;
-            }
-        }
-        // A force that jumps at a restart (a stop engaging, the servo's rate changing with ω)
-        // can leave the stick force beyond static friction already: the foot slips at once.
-        if seg.contact == Contact::Stick {
-            let e = seg.eval(t, &y);
-            if e.gx.abs() > m.mu_stick * e.gy {
-                seg.contact = slip_contact(&e);
-                push_event(&mut events, t, EventKind::Slip, &y);
-            }
-        }
-        if t == t_prev {
-            restarts_here += 1;
-            if restarts_here > MAX_RESTARTS_AT_ONE_TIME {
-                return Err(CoreError::Numerical(crate::ode::OdeError::InvalidStart(format!(
-                    "events chatter at t = {t} s (more than {MAX_RESTARTS_AT_ONE_TIME} restarts), state {y:?}"
-                ))));
-            }
-        } else {
-            restarts_here = 0;
-        }
-        solver.start(&seg, t, y)?;
-    }
-
-    let cycles_completed = cycles.iter().filter(|c| c.completed).count();
-    let status = match failure {
-        Some(f) => f.name().to_string(),
-        None => "completed".to_string(),
-    };
-    let distance = y[0] - x0;
-    let stats: Stats = solver.stats();
-    let trajectory = opts.sample_rate_hz.map(|_| std::mem::take(&mut rec.traj));
-    Ok(SimResult {
-        events,
-        cycles,
-        outcome: Outcome {
-            status,
-            distance,
-            cycles_completed,
-            duration: t,
-            speed: if t > 0.0 { distance / t } else { 0.0 },
-        },
-        counters: Counters { rhs_evals: stats.rhs_evals, accepted: stats.accepted, rejected: stats.rejected, segments },
-        trajectory,
-        final_state: y,
-    })
+    Ok(episode.finish())
 }
 
 #[cfg(test)]

@@ -1,9 +1,10 @@
 //! Simulator tests: conservation laws, friction, the stick constraint, events located on their
 //! surfaces, terrain rules.
 
+use super::segment::Segment;
 use super::*;
-use crate::dynamics::{Eval, Regime};
-use crate::ode::NoEvents;
+use crate::dynamics::{regime_of, Drive, Eval, Regime};
+use crate::ode::{Dopri5, NoEvents};
 use crate::terrain::Step;
 
 fn robot() -> Robot {
