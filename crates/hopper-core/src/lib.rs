@@ -3,6 +3,7 @@
 //! Pure and deterministic: no files, threads, clocks or printing. The modules follow the paper:
 //! robot parameters ([`params`]), ground ([`terrain`]), the planar dynamics of eq. 1–5
 //! ([`dynamics`]), our own Dormand–Prince integrator ([`ode`]), the hybrid simulator ([`sim`]),
+//! the cycle-by-cycle [`sim::Episode`] and what a feedback policy observes ([`observe`]),
 //! return-map analysis ([`analysis`]), the Q-matrix learner of §IV.A ([`learn`]), campaign types
 //! ([`campaign`]) and sans-I/O servo protocol codecs ([`servo`]).
 
@@ -14,6 +15,7 @@ pub mod campaign;
 pub mod dynamics;
 pub mod error;
 pub mod learn;
+pub mod observe;
 pub mod ode;
 pub mod params;
 pub mod report;

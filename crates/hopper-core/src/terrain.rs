@@ -5,6 +5,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{check, CoreError};
 
+mod random;
+pub use random::{RandomKind, RandomTerrain};
+
 /// One edge of the ground: from `x` on, the ground is at `height`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
