@@ -4,6 +4,7 @@
 mod analysis;
 mod optimize;
 mod simulate;
+mod terrain;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -11,6 +11,7 @@ mod runner;
 mod scorecard;
 mod simulate;
 mod study;
+mod terrain;
 
 use std::process::ExitCode;
 
@@ -44,6 +45,9 @@ enum Command {
     /// The paper's studies.
     #[command(subcommand)]
     Study(study::Study),
+    /// Terrains to train and test on: `hopper terrain random`.
+    #[command(subcommand)]
+    Terrain(terrain::TerrainCmd),
 }
 
 fn run(cli: Cli) -> CliResult<()> {
@@ -55,6 +59,7 @@ fn run(cli: Cli) -> CliResult<()> {
         Command::FixedPoints(a) => analysis::fixed(a),
         Command::Study(s) => study::run(s),
         Command::Scorecard(a) => scorecard::run(a),
+        Command::Terrain(t) => terrain::run(t),
     }
 }
 

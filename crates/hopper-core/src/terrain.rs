@@ -56,6 +56,15 @@ impl Terrain {
         Ok(t)
     }
 
+    /// The terrain as `terrain.toml` text, which [`Terrain::from_toml_str`] reads back exactly.
+    pub fn to_toml_string(&self) -> String {
+        let mut text = toml::to_string(self).expect("a terrain's name and finite numbers always serialize");
+        if !text.ends_with('\n') {
+            text.push('\n');
+        }
+        text
+    }
+
     /// The paper's Fig. 7 course at one step height (m; negative for down-steps): three steps of
     /// `height` each, their edges at 0.6, 1.2 and 1.8 m, so the levels are h, 2h, 3h.
     pub fn three_steps(height: f64) -> Result<Self, CoreError> {

@@ -111,8 +111,10 @@ fn uniform(rng: &mut impl RngCore) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
-fn round_to(v: f64, unit: f64) -> f64 {
-    (v / unit).round() * unit
+/// `v` rounded to `1/per_unit`; dividing by the exact integer gives the double nearest the
+/// decimal, so it prints short.
+fn round_to(v: f64, per_unit: f64) -> f64 {
+    (v * per_unit).round() / per_unit
 }
 
 impl RandomTerrain {
@@ -165,7 +167,7 @@ impl RandomTerrain {
             }
             let sign = if kind == RandomKind::Steps && uniform(&mut rng) < 0.5 { -1.0 } else { 1.0 };
             let size = uniform(&mut rng) * self.max_height;
-            let edge = |x: f64, height: f64| Step { x: round_to(x, 1e-3), height: round_to(height, 1e-4) };
+            let edge = |x: f64, height: f64| Step { x: round_to(x, 1e3), height: round_to(height, 1e4) };
             match kind {
                 RandomKind::Pits => {
                     steps.push(edge(x, level - size));
@@ -178,7 +180,15 @@ impl RandomTerrain {
                 }
             }
         }
-        let name = format!("random {} seed {seed}", self.kind.name());
+        let name = format!(
+            "random {} seed {seed}: count {}, max_height {} m, gaps {}..{} m, start {} m",
+            self.kind.name(),
+            self.count,
+            self.max_height,
+            self.min_gap,
+            self.max_gap,
+            self.start
+        );
         Terrain::new(&name, steps)
     }
 }
