@@ -12,7 +12,7 @@ venv="${HOPPER_VENV:-target/test-venv}"
 rm -rf "$venv"
 python3 -m venv "$venv"
 "$venv/bin/pip" install --quiet --upgrade pip
-"$venv/bin/pip" install --quiet "./crates/hopper-py[test]"
+"$venv/bin/pip" install --quiet "./crates/hopper-py[test,gym]"
 # The suite calls the CLI too: build it once in release.
 cargo build --release --quiet -p hopper-cli
 HOPPER_BIN="$PWD/target/release/hopper" "$venv/bin/python" -m pytest -q tests/python benches/peers

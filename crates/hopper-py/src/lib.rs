@@ -5,6 +5,7 @@
 mod analysis;
 mod campaign;
 mod convert;
+mod gym;
 mod learner;
 mod parallel;
 mod robot;
@@ -32,5 +33,6 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     learner::register(m)?;
     analysis::register(m)?;
     servo::register(m)?;
+    gym::register(m)?;
     Ok(())
 }

@@ -107,6 +107,42 @@ impl Terrain {
         Ok(Terrain { terrain: hopper_core::Terrain::three_steps(height).map_err(core_err)? })
     }
 
+    /// A terrain from the seeded generator, the same as `hopper terrain random` with the same
+    /// settings: `kind` steps, stairs, pits, mixed or paper-steps; unset settings take the
+    /// generator's defaults (docs/terrains in `hopper_core::terrain::RandomTerrain`).
+    // Python keyword arguments, not a Rust API: the count is the user's interface.
+    #[allow(clippy::too_many_arguments)]
+    #[staticmethod]
+    #[pyo3(signature = (seed = 0, kind = "mixed", count = None, max_height = None, min_gap = None, max_gap = None, start = None, height = None))]
+    fn random(
+        seed: u64,
+        kind: &str,
+        count: Option<usize>,
+        max_height: Option<f64>,
+        min_gap: Option<f64>,
+        max_gap: Option<f64>,
+        start: Option<f64>,
+        height: Option<f64>,
+    ) -> PyResult<Self> {
+        use hopper_core::terrain::{RandomKind, RandomTerrain};
+        let d = RandomTerrain::default();
+        let spec = RandomTerrain {
+            kind: RandomKind::parse(kind).map_err(core_err)?,
+            count: count.unwrap_or(d.count),
+            max_height: max_height.unwrap_or(d.max_height),
+            min_gap: min_gap.unwrap_or(d.min_gap),
+            max_gap: max_gap.unwrap_or(d.max_gap),
+            start: start.unwrap_or(d.start),
+            height: height.unwrap_or(d.height),
+        };
+        Ok(Terrain { terrain: spec.generate(seed).map_err(core_err)? })
+    }
+
+    /// The terrain as `terrain.toml` text (what `hopper terrain random --out` writes).
+    fn to_toml(&self) -> String {
+        self.terrain.to_toml_string()
+    }
+
     /// Reads `terrain.toml`.
     #[staticmethod]
     fn from_toml(path: PathBuf) -> PyResult<Self> {

@@ -49,6 +49,22 @@ class Terrain:
     def three_steps(height: float) -> Terrain:
         """Fig. 7's course: three steps of ``height`` m at x = 0.6, 1.2, 1.8 m."""
     @staticmethod
+    def random(
+        seed: int = 0,
+        kind: str = "mixed",
+        count: Optional[int] = None,
+        max_height: Optional[float] = None,
+        min_gap: Optional[float] = None,
+        max_gap: Optional[float] = None,
+        start: Optional[float] = None,
+        height: Optional[float] = None,
+    ) -> Terrain:
+        """The seeded generator's terrain, as ``hopper terrain random`` with the same settings:
+        ``kind`` steps, stairs, pits, mixed or paper-steps; lengths in m; unset settings take the
+        generator's defaults (count 5, max_height 0.03, gaps 0.3..0.8, start 0.5, height 0.02)."""
+    def to_toml(self) -> str:
+        """The terrain as ``terrain.toml`` text (what ``hopper terrain random --out`` writes)."""
+    @staticmethod
     def from_toml(path: _Path) -> Terrain: ...
     @staticmethod
     def from_toml_str(text: str) -> Terrain: ...
@@ -59,6 +75,18 @@ class Terrain:
         """The terrain: name and steps (added by the :mod:`hopper` package)."""
 
 # --- simulation --------------------------------------------------------------------------------
+
+class Episodes:
+    """``num_envs`` episode slots advanced one motor cycle per :meth:`step`, all slots in one
+    call with the GIL released; :mod:`hopper.gym` wraps it."""
+
+    def __init__(self, num_envs: int, ahead: Sequence[float], threads: Optional[int] = None) -> None: ...
+    def observation_names(self) -> list[str]: ...
+    def observation_bounds(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def reset(self, i: int, robot: Robot, terrain: Terrain, y0: float, xdot0: float) -> npt.NDArray[np.float64]:
+        """Starts slot ``i`` afresh; returns the observation before its first cycle."""
+    def step(self, omegas: npt.NDArray[np.float64], active: npt.NDArray[np.bool_]) -> dict[str, Any]:
+        """One cycle in every active slot at its frequency (Hz); arrays over the active slots."""
 
 class SimResult:
     """One simulation; :func:`hopper.simulate` wraps it."""

@@ -1,0 +1,205 @@
+//! `Episodes`: a batch of cycle-by-cycle episodes for `hopper.gym`, stepped together in one call
+//! with the GIL released, on a rayon pool the batch keeps.
+
+use std::sync::Arc;
+
+use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use hopper_core::observe::Observation;
+use hopper_core::sim::{Episode, SimOptions};
+use hopper_core::{CoreError, Start};
+
+use crate::convert::{core_err, guarded, internal_err, panic_message};
+use crate::robot::{Robot, Terrain};
+use crate::SimulationError;
+
+type Slot = Episode<Arc<hopper_core::Robot>, Arc<hopper_core::Terrain>>;
+
+/// `num_envs` episode slots; each is (re)started by `reset` and advanced by `step`.
+#[pyclass(module = "hopper._hopper")]
+pub struct Episodes {
+    slots: Vec<Option<Slot>>,
+    observation: Observation,
+    pool: rayon::ThreadPool,
+}
+
+/// What one cycle left: the observation after it and the cycle's record.
+struct CycleOut {
+    obs: Vec<f64>,
+    delta_x: f64,
+    failed: bool,
+    index: i64,
+    t_start: f64,
+    t_end: f64,
+    touchdown: f64,
+    liftoff: f64,
+    apex: f64,
+    gait: i64,
+    failure: &'static str,
+    distance: f64,
+    counters: [i64; 4],
+}
+
+fn cycle_out(ep: &Slot, observation: &Observation) -> CycleOut {
+    let c = ep.cycles().last().expect("a cycle was run");
+    let x_start = ep.cycles().len().checked_sub(2).map_or(0.0, |i| ep.cycles()[i].x_end);
+    let mut obs = Vec::with_capacity(observation.len());
+    observation.observe(ep.robot(), ep.terrain(), ep.state(), &mut obs);
+    let k = ep.counters();
+    CycleOut {
+        obs,
+        delta_x: c.x_end - x_start,
+        failed: c.failure.is_some(),
+        index: c.index as i64,
+        t_start: c.t_start,
+        t_end: c.t_end,
+        touchdown: c.touchdown_s.unwrap_or(f64::NAN),
+        liftoff: c.liftoff_s.unwrap_or(f64::NAN),
+        apex: c.apex_height_m.unwrap_or(f64::NAN),
+        gait: c.gait.map_or(0, i64::from),
+        failure: c.failure.map_or("", |f| f.name()),
+        distance: ep.distance(),
+        counters: [k.rhs_evals, k.accepted, k.rejected, k.segments].map(|v| v as i64),
+    }
+}
+
+#[pymethods]
+impl Episodes {
+    /// `num_envs` empty slots observing the ground `ahead` m ahead of the foot, stepped on
+    /// `threads` threads (None: one per core).
+    #[new]
+    #[pyo3(signature = (num_envs, ahead, threads = None))]
+    fn new(num_envs: usize, ahead: Vec<f64>, threads: Option<usize>) -> PyResult<Self> {
+        if num_envs == 0 || num_envs > 65_536 {
+            return Err(PyValueError::new_err(format!("num_envs = {num_envs}: must be in 1..=65536")));
+        }
+        if threads == Some(0) {
+            return Err(PyValueError::new_err("threads = 0: must be at least 1 (or None for every core)"));
+        }
+        let observation = Observation::new(ahead).map_err(core_err)?;
+        let mut b = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("hopper-gym-{i}"));
+        if let Some(n) = threads {
+            b = b.num_threads(n);
+        }
+        let pool = b.build().map_err(|e| PyRuntimeError::new_err(format!("starting {threads:?} threads: {e}")))?;
+        Ok(Episodes { slots: (0..num_envs).map(|_| None).collect(), observation, pool })
+    }
+
+    /// Names of the observation's entries, in order.
+    fn observation_names(&self) -> Vec<String> {
+        self.observation.names()
+    }
+
+    /// Lower and upper bounds of the observation's entries.
+    fn observation_bounds<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (lo, hi) = self.observation.bounds();
+        (lo.into_pyarray(py), hi.into_pyarray(py))
+    }
+
+    /// Starts slot `i` afresh: `robot` over `terrain` from an apex `y0` m above the ground at
+    /// `xdot0` m/s. Returns the observation before the first cycle.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        i: usize,
+        robot: &Robot,
+        terrain: &Terrain,
+        y0: f64,
+        xdot0: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.slots.len();
+        let slot = self.slots.get_mut(i).ok_or_else(|| PyIndexError::new_err(format!("slot {i} of {n}")))?;
+        let (params, terrain) = (robot.params.clone(), terrain.terrain.clone());
+        let ep = guarded(|| {
+            let robot = Arc::new(hopper_core::Robot::new(params)?);
+            let opts = SimOptions { sample_rate_hz: None, record_events: false, ..Default::default() };
+            Episode::new(robot, Arc::new(terrain), Start { y0, xdot0 }, opts)
+        })?;
+        let mut obs = vec![];
+        self.observation.observe(ep.robot(), ep.terrain(), ep.state(), &mut obs);
+        *slot = Some(ep);
+        Ok(obs.into_pyarray(py))
+    }
+
+    /// Runs one motor cycle in every slot where `active` is true, slot `i` at `omegas[i]` Hz,
+    /// in parallel with the GIL released. Returns a dict of arrays over the active slots, in
+    /// slot order: `obs` (n × entries), `delta_x` (m), `failed`, `cycle`, `t_start`, `t_end`,
+    /// `touchdown_s`, `liftoff_s`, `apex_height_m` (s, s, s, s, m; NaN where none), `gait` (0
+    /// where none), `failure` (list of str, "" where none), `distance` (m), `rhs_evals`,
+    /// `accepted`, `rejected`, `segments`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        omegas: PyReadonlyArray1<'py, f64>,
+        active: PyReadonlyArray1<'py, bool>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (omegas, active) = (omegas.as_slice()?.to_vec(), active.as_slice()?.to_vec());
+        let n = self.slots.len();
+        if omegas.len() != n || active.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "omegas and active: expected {n} values each, got {} and {}",
+                omegas.len(),
+                active.len()
+            )));
+        }
+        if let Some(i) = (0..n).find(|&i| active[i] && self.slots[i].is_none()) {
+            return Err(PyRuntimeError::new_err(format!("slot {i} was never reset")));
+        }
+        let (slots, observation, pool) = (&mut self.slots, &self.observation, &self.pool);
+        let results = py.detach(|| {
+            use rayon::prelude::*;
+            let run = || -> Vec<Result<CycleOut, (usize, CoreError)>> {
+                pool.install(|| {
+                    slots
+                        .par_iter_mut()
+                        .with_max_len(1)
+                        .enumerate()
+                        .filter(|(i, _)| active[*i])
+                        .map(|(i, slot)| {
+                            let ep = slot.as_mut().expect("checked above");
+                            ep.advance(omegas[i]).map_err(|e| (i, e))?;
+                            Ok(cycle_out(ep, observation))
+                        })
+                        .collect()
+                })
+            };
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(run))
+        });
+        let results = results.map_err(|p| internal_err(&panic_message(p.as_ref())))?;
+        let outs: Vec<CycleOut> = results.into_iter().collect::<Result<_, _>>().map_err(|(i, e)| match e {
+            CoreError::Numerical(_) => SimulationError::new_err(format!("env {i}: {e}")),
+            _ => PyValueError::new_err(format!("env {i}: {e}")),
+        })?;
+        let d = PyDict::new(py);
+        let rows = outs.len();
+        let cols = self.observation.len();
+        let flat: Vec<f64> = outs.iter().flat_map(|o| o.obs.iter().copied()).collect();
+        let arr = flat.into_pyarray(py).reshape([rows, cols])?;
+        d.set_item("obs", arr)?;
+        let f = |g: fn(&CycleOut) -> f64| outs.iter().map(g).collect::<Vec<_>>().into_pyarray(py);
+        let i = |g: fn(&CycleOut) -> i64| outs.iter().map(g).collect::<Vec<_>>().into_pyarray(py);
+        d.set_item("delta_x", f(|o| o.delta_x))?;
+        d.set_item("failed", outs.iter().map(|o| o.failed).collect::<Vec<_>>().into_pyarray(py))?;
+        d.set_item("cycle", i(|o| o.index))?;
+        d.set_item("t_start", f(|o| o.t_start))?;
+        d.set_item("t_end", f(|o| o.t_end))?;
+        d.set_item("touchdown_s", f(|o| o.touchdown))?;
+        d.set_item("liftoff_s", f(|o| o.liftoff))?;
+        d.set_item("apex_height_m", f(|o| o.apex))?;
+        d.set_item("gait", i(|o| o.gait))?;
+        d.set_item("failure", outs.iter().map(|o| o.failure).collect::<Vec<_>>())?;
+        d.set_item("distance", f(|o| o.distance))?;
+        for (k, name) in ["rhs_evals", "accepted", "rejected", "segments"].iter().enumerate() {
+            d.set_item(*name, outs.iter().map(|o| o.counters[k]).collect::<Vec<_>>().into_pyarray(py))?;
+        }
+        Ok(d)
+    }
+}
+
+/// Registers the class.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Episodes>()
+}
