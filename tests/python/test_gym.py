@@ -288,3 +288,13 @@ def test_terrain_random_is_deterministic_and_in_bounds() -> None:
         hopper.Terrain.random(max_height=0.5)
     with pytest.raises(ValueError, match="kind"):
         hopper.Terrain.random(kind="dunes")
+
+
+def test_the_readme_loop_runs_as_written() -> None:
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("### Gymnasium") :]
+    code = section[section.index("```python") + len("```python") : section.index("```", section.index("```python") + 3)]
+    assert 'gymnasium.make("hopper/Hop-v0"' in code
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)  # noqa: S102 (the README's own code, on purpose)
+    assert scope["terminated"] or scope["truncated"] or scope["info"]["cycle"] == 50
