@@ -69,9 +69,9 @@ def evaluate(act: Any, terrains: list[hopper.Terrain], continuous: bool) -> dict
 class Curve(BaseCallback):
     """Evaluates on the held-out terrains every ``every`` timesteps."""
 
-    def __init__(self, every: int, terrains: list[hopper.Terrain], continuous: bool) -> None:
+    def __init__(self, every: int, terrains: list[hopper.Terrain], continuous: bool, save: Any) -> None:
         super().__init__()
-        self.every, self.terrains, self.continuous = every, terrains, continuous
+        self.every, self.terrains, self.continuous, self.save = every, terrains, continuous, save
         self.points: list[dict[str, float]] = []
         self.next = 0
 
@@ -83,6 +83,7 @@ class Curve(BaseCallback):
             self.points.append(r)
             print(f"  {r['timesteps']:7d} steps: held-out mean {r['distance_mean']:6.3f} m, "
                   f"{r['steps_mean']:5.1f} leg steps (median {r['steps_median']:.0f})", flush=True)
+            self.save(None)  # the curve so far survives an interrupted run
         return True
 
 
@@ -119,17 +120,21 @@ def main() -> None:
                     target_update_interval=500, seed=a.seed, verbose=0)
     else:
         model = PPO("MlpPolicy", env, n_steps=512, batch_size=128, seed=a.seed, verbose=0)
-    curve = Curve(a.eval_every, test, continuous)
     t0 = time.perf_counter()
+
+    def save(final: dict[str, float] | None) -> None:
+        if a.out:
+            doc = {"algo": a.algo, "timesteps": a.timesteps, "wall_s": time.perf_counter() - t0, "args": vars(a),
+                   "curve": curve.points, "final": final, "fixed": {str(w): v for w, v in fixed.items()},
+                   "best_fixed_hz": best_w}
+            with open(a.out, "w") as f:
+                json.dump(doc, f, indent=1)
+
+    curve = Curve(a.eval_every, test, continuous, save)
     model.learn(total_timesteps=a.timesteps, callback=curve)
-    wall = time.perf_counter() - t0
     final = evaluate(lambda o: model.predict(o, deterministic=True)[0], test, continuous)
-    print(f"{a.algo} after {a.timesteps} leg steps ({wall:.0f} s): held-out {final}")
-    if a.out:
-        doc = {"algo": a.algo, "timesteps": a.timesteps, "wall_s": wall, "args": vars(a), "curve": curve.points,
-               "final": final, "fixed": {str(w): v for w, v in fixed.items()}, "best_fixed_hz": best_w}
-        with open(a.out, "w") as f:
-            json.dump(doc, f, indent=1)
+    print(f"{a.algo} after {a.timesteps} leg steps ({time.perf_counter() - t0:.0f} s): held-out {final}")
+    save(final)
 
 
 if __name__ == "__main__":
