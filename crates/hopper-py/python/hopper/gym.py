@@ -1,7 +1,9 @@
 """Gymnasium environments of the hopper: one step is one leg step (one motor cycle).
 
 ``import hopper.gym`` registers ``hopper/Hop-v0``; ``gymnasium.make("hopper.gym:hopper/Hop-v0")``
-imports it for you. Needs the ``gym`` extra (``pip install "./crates/hopper-py[gym]"``).
+imports it for you. (Gymnasium 1.x no longer loads ``gymnasium.envs`` entry-point plugins, so
+there is no way to register on install alone.) Needs the ``gym`` extra
+(``pip install "./crates/hopper-py[gym]"``).
 
 - **Action**: the next cycle's hip frequency. ``Discrete(n)`` over ``actions_hz`` (default the
   paper's 1.5, 1.7, …, 3.3 Hz); ``continuous=True`` gives ``Box(-1, 1, (1,))`` mapped linearly
