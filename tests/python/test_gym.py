@@ -298,3 +298,20 @@ def test_the_readme_loop_runs_as_written() -> None:
     scope: dict = {}
     exec(compile(code, "README.md", "exec"), scope)  # noqa: S102 (the README's own code, on purpose)
     assert scope["terminated"] or scope["truncated"] or scope["info"]["cycle"] == 50
+
+
+def test_vector_env_bad_actions_and_partial_reset() -> None:
+    env = hopper.gym.HopVectorEnv(3, threads=1)
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions\[1\] = 12"):
+        env.step(np.array([6, 12, 6]))
+    with pytest.raises(ValueError, match="expected 3 actions"):
+        env.step(np.array([6, 6]))
+    moved, *_ = env.step(np.array([6, 6, 6]))
+    assert not np.array_equal(moved, obs)
+    # Resetting only env 1 puts it back at its start; the others keep their state.
+    again, _ = env.reset(options={"reset_mask": np.array([False, True, False])})
+    np.testing.assert_array_equal(again[1], obs[1])
+    np.testing.assert_array_equal(again[[0, 2]], moved[[0, 2]])
+    with pytest.raises(ValueError, match="reset_mask"):
+        env.reset(options={"reset_mask": [True, True, True]})

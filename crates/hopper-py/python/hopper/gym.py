@@ -153,20 +153,21 @@ class _Config:
 
     def omega(self, action: Any, name: str = "action") -> float:
         """The frequency (Hz) of an action, or ValueError naming it."""
+        shown = repr(action.item()) if isinstance(action, np.generic) else repr(action)
         if self.continuous:
             try:
                 a = np.asarray(action, dtype=np.float64)
             except (TypeError, ValueError):
-                raise ValueError(f"{name} = {action!r}: expected one number in [-1, 1]") from None
+                raise ValueError(f"{name} = {shown}: expected one number in [-1, 1]") from None
             if a.size != 1 or a.ndim > 1 or not np.isfinite(a).all() or abs(float(a.ravel()[0])) > 1.0:
-                raise ValueError(f"{name} = {action!r}: expected one finite number in [-1, 1] (shape (1,))")
+                raise ValueError(f"{name} = {shown}: expected one finite number in [-1, 1] (shape (1,))")
             return 2.5 + float(a.ravel()[0])
         if isinstance(action, (bool, np.bool_)):
             # ValueError, as for every action outside the space, whatever its type.
-            raise ValueError(f"{name} = {action!r}: expected an int in 0..{len(self.actions_hz) - 1}, got a bool")  # noqa: TRY004
+            raise ValueError(f"{name} = {shown}: expected an int in 0..{len(self.actions_hz) - 1}, got a bool")  # noqa: TRY004
         a = np.asarray(action)
         if a.shape != () or not np.issubdtype(a.dtype, np.integer) or not 0 <= int(a) < len(self.actions_hz):
-            raise ValueError(f"{name} = {action!r}: expected an int in 0..{len(self.actions_hz) - 1}")
+            raise ValueError(f"{name} = {shown}: expected an int in 0..{len(self.actions_hz) - 1}")
         return self.actions_hz[int(a)]
 
     def reward(self, out: dict[str, Any], j: int) -> float:
