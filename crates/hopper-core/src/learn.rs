@@ -73,6 +73,10 @@ pub struct LearnerConfig {
     pub fail_reward: f64,
     /// Roulette rule of eq. 6 (default: softmax).
     pub rule: RouletteRule,
+    /// Feedback policies only: the observation quantities Q's rows are binned by, and their
+    /// edges (see [`crate::feedback`]); empty for the open-loop learner, and then not written.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub bins: Vec<crate::feedback::BinSpec>,
 }
 
 impl Default for LearnerConfig {
@@ -86,6 +90,7 @@ impl Default for LearnerConfig {
             epsilon: 1.0,
             fail_reward: -5.0,
             rule: RouletteRule::Softmax,
+            bins: vec![],
         }
     }
 }
@@ -159,6 +164,20 @@ impl EpisodeResult {
     }
 }
 
+/// One executed step for eq. 8: in row `row` action `action` earned `reward`, and the next step
+/// began in `next_row` (`None`: the episode ended there, the mean term is 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// Row of Q the step was chosen from (a leg step, or an observed state).
+    pub row: usize,
+    /// Action index taken.
+    pub action: usize,
+    /// Eq. 7's reward: the final distance in m, or the fail reward for the failed step.
+    pub reward: f64,
+    /// Row of the next executed step, if any.
+    pub next_row: Option<usize>,
+}
+
 /// Why a configuration, a Q matrix or an episode was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LearnError {
@@ -222,6 +241,16 @@ pub enum LearnError {
         index: usize,
         /// Columns of Q.
         n_actions: usize,
+    },
+    /// A transition names a row Q does not have.
+    #[error("episode: transition {step} names row {row}, but Q has {rows} rows")]
+    RowOutOfRange {
+        /// Transition index.
+        step: usize,
+        /// The row given.
+        row: usize,
+        /// Rows of Q.
+        rows: usize,
     },
     /// The episode's distance is NaN or infinite.
     #[error("episode: distance_m = {0} is not finite")]
@@ -345,23 +374,51 @@ impl Learner {
             return Err(LearnError::DistanceNotFinite(episode.distance_m));
         }
 
-        let LearnerConfig { alpha, gamma, fail_reward, .. } = self.config;
-        // Every new value is computed from Q^t before any is written back (eq. 8).
-        let mut new_values = Vec::with_capacity(executed);
-        for (step, &action) in episode.actions[..executed].iter().enumerate() {
-            // Eq. 7.
-            let reward =
-                if episode.failed && step == episode.steps_completed { fail_reward } else { episode.distance_m };
-            let next_mean = if step + 1 < max_steps {
-                let next = self.q_row(step + 1);
-                next.iter().sum::<f64>() / n_actions as f64
-            } else {
-                0.0
+        let fail_reward = self.config.fail_reward;
+        let transitions: Vec<Transition> = episode.actions[..executed]
+            .iter()
+            .enumerate()
+            .map(|(step, &action)| Transition {
+                row: step,
+                action,
+                // Eq. 7.
+                reward: if episode.failed && step == episode.steps_completed {
+                    fail_reward
+                } else {
+                    episode.distance_m
+                },
+                next_row: (step + 1 < max_steps).then_some(step + 1),
+            })
+            .collect();
+        self.update_transitions(&transitions)
+    }
+
+    /// Eq. 8 over any rows: `Q(r, a) ← (1 − α) Q(r, a) + α (R + γ · mean_a Q^t(r', a))` for every
+    /// transition, the mean term 0 where there is no next row, every new value computed from
+    /// `Q^t` before any is written back. [`Learner::update`] is this with row = leg step; a
+    /// feedback learner passes observed states. On error Q is unchanged.
+    pub fn update_transitions(&mut self, transitions: &[Transition]) -> Result<(), LearnError> {
+        let n_actions = self.n_actions();
+        let rows = self.config.max_steps;
+        for (step, t) in transitions.iter().enumerate() {
+            if t.action >= n_actions {
+                return Err(LearnError::ActionOutOfRange { step, index: t.action, n_actions });
+            }
+            if t.row >= rows || t.next_row.is_some_and(|r| r >= rows) {
+                return Err(LearnError::RowOutOfRange { step, row: t.row.max(t.next_row.unwrap_or(0)), rows });
+            }
+        }
+        let LearnerConfig { alpha, gamma, .. } = self.config;
+        let mut new_values = Vec::with_capacity(transitions.len());
+        for t in transitions {
+            let next_mean = match t.next_row {
+                Some(r) => self.q_row(r).iter().sum::<f64>() / n_actions as f64,
+                None => 0.0,
             };
-            let k = step * n_actions + action;
-            let value = (1.0 - alpha) * self.q[k] + alpha * (reward + gamma * next_mean);
+            let k = t.row * n_actions + t.action;
+            let value = (1.0 - alpha) * self.q[k] + alpha * (t.reward + gamma * next_mean);
             if !value.is_finite() {
-                return Err(LearnError::NonFiniteUpdate { step, action, value });
+                return Err(LearnError::NonFiniteUpdate { step: t.row, action: t.action, value });
             }
             new_values.push((k, value));
         }
@@ -369,6 +426,15 @@ impl Learner {
             self.q[k] = value;
         }
         Ok(())
+    }
+
+    /// Spins the wheel of row `row` (eq. 6), consuming the RNG as the reproducibility contract
+    /// states for one leg step.
+    ///
+    /// # Panics
+    /// If `row >= max_steps`.
+    pub fn choose(&self, row: usize, rng: &mut impl RngCore) -> usize {
+        self.draw(row, rng)
     }
 
     fn n_actions(&self) -> usize {

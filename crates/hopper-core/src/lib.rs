@@ -4,7 +4,8 @@
 //! robot parameters ([`params`]), ground ([`terrain`]), the planar dynamics of eq. 1–5
 //! ([`dynamics`]), our own Dormand–Prince integrator ([`ode`]), the hybrid simulator ([`sim`]),
 //! the cycle-by-cycle [`sim::Episode`] and what a feedback policy observes ([`observe`]),
-//! return-map analysis ([`analysis`]), the Q-matrix learner of §IV.A ([`learn`]), campaign types
+//! return-map analysis ([`analysis`]), the Q-matrix learner of §IV.A ([`learn`]) and its feedback
+//! form over observed states ([`feedback`]), campaign types
 //! ([`campaign`]) and sans-I/O servo protocol codecs ([`servo`]).
 
 // Index loops mirror the formulas (Butcher tableaux, Cholesky) more plainly than iterators.
@@ -14,6 +15,7 @@ pub mod analysis;
 pub mod campaign;
 pub mod dynamics;
 pub mod error;
+pub mod feedback;
 pub mod learn;
 pub mod observe;
 pub mod ode;
