@@ -93,6 +93,8 @@ pub struct Model {
     pub phase: f64,
     /// Servo torque limit, N·m (∞ for none).
     pub torque_limit: f64,
+    /// Servo delay, s: the servo tracks the target of `delay` s ago.
+    pub delay: f64,
     /// Spring rest length d(θ2rest), m.
     pub d_rest: f64,
     /// Hip-to-foot drop at θ1 = B, θ2 = θ2rest, m (MODEL.md §5).
@@ -167,6 +169,7 @@ impl Model {
             offset: h.offset_deg * deg,
             phase: h.phase_deg * deg,
             torque_limit: h.torque_limit.unwrap_or(f64::INFINITY),
+            delay: h.delay_s,
             d_rest: spring_len(rest),
             l_nom,
             mt: m.mb + m.m1 + m.m2,
@@ -197,7 +200,8 @@ impl Model {
     }
 }
 
-/// The hip servo's target for one motor cycle (eq. 5, MODEL.md §3).
+/// The hip servo's target for one motor cycle (eq. 5, MODEL.md §3), as the servo sees it: a
+/// servo with a delay ([`Model::delay`]) follows cycle k from `t_start + delay` on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Drive {
     /// Oscillation frequency ω of this cycle, Hz.
@@ -207,11 +211,13 @@ pub struct Drive {
 }
 
 impl Drive {
-    /// Target angle θd (rad) and rate θ̇d (rad/s) at time `t` (s).
+    /// Target angle θd (rad) and rate θ̇d (rad/s) the servo tracks at time `t` (s): eq. 5 at
+    /// `t − delay`.
     #[inline]
     pub fn target(&self, m: &Model, t: f64) -> (f64, f64) {
         let w = 2.0 * PI * self.omega_hz;
-        let (s, c) = (w * (t - self.t_start) + m.phase).sin_cos();
+        // With no delay, t − 0 is t exactly: undelayed results keep every bit.
+        let (s, c) = (w * (t - m.delay - self.t_start) + m.phase).sin_cos();
         (m.offset + m.amplitude * s, m.amplitude * w * c)
     }
 }

@@ -152,6 +152,15 @@ pub struct Hip {
     pub torque_limit: Option<f64>,
     /// Whether increasing θ1 swings the knee toward +x (s1 = +1; reconstruction: true).
     pub forward_positive: bool,
+    /// Pure delay of the servo: it tracks the target of eq. 5 as it was `delay_s` earlier,
+    /// s (default 0, the paper's ideal servo; `python -m hopper.servo identify` measures it).
+    /// Left out of documents while 0, so results without a delay keep their bytes.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub delay_s: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for Hip {
@@ -164,6 +173,7 @@ impl Default for Hip {
             phase_deg: 180.0,
             torque_limit: None,
             forward_positive: true,
+            delay_s: 0.0,
         }
     }
 }
@@ -363,6 +373,7 @@ impl RobotParams {
         )?;
         check("hip.offset_deg", h.offset_deg, h.offset_deg.abs() <= 180.0, "must be in [−180, 180] degrees")?;
         check("hip.phase_deg", h.phase_deg, h.phase_deg.abs() <= 360.0, "must be in [−360, 360] degrees")?;
+        check("hip.delay_s", h.delay_s, (0.0..=0.5).contains(&h.delay_s), "must be in [0, 0.5] s")?;
         if let Some(t) = h.torque_limit {
             check("hip.torque_limit", t, t > 0.0 && t <= 1e5, "must be in (0, 1e5] N·m (omit it for no limit)")?;
         }

@@ -181,6 +181,22 @@ impl Rng {
         self.run
     }
 
+    /// How many 32-bit words of the stream have been used: with `seed` and `run` the whole
+    /// state. `Rng.at(seed, run, word_pos)` continues exactly where this one is.
+    #[getter]
+    fn word_pos(&self) -> u128 {
+        self.rng.get_word_pos()
+    }
+
+    /// The stream of run `run` of campaign seed `seed`, `word_pos` words in (see `word_pos`):
+    /// a journal's saved state, restored.
+    #[staticmethod]
+    fn at(seed: &Bound<'_, PyAny>, run: i64, word_pos: u128) -> PyResult<Self> {
+        let mut rng = Rng::new(seed, run)?;
+        rng.rng.set_word_pos(word_pos);
+        Ok(rng)
+    }
+
     /// An independent copy in the same state: it draws what this one would draw next.
     fn copy(&self) -> Self {
         Rng { rng: self.rng.clone(), seed: self.seed, run: self.run }

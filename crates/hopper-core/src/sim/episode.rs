@@ -7,6 +7,7 @@
 //! keeps the solver between calls, so nothing differs.
 
 use std::borrow::Borrow;
+use std::collections::VecDeque;
 
 use crate::dynamics::{regime_of, Contact, Drive, Regime, SlideDir, DIM};
 use crate::error::{check, CoreError};
@@ -63,6 +64,9 @@ struct State {
     /// Cycles finished (the 0-based index of the next one).
     k: usize,
     t_cycle_end: f64,
+    /// Cycles the servo has not begun to follow yet (it lags by `Model::delay`): when it
+    /// switches, s, and the drive it switches to.
+    servo_behind: VecDeque<(f64, Drive)>,
     segments: u64,
     restarts_here: u32,
     failure: Option<Failure>,
@@ -110,6 +114,7 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
             cycles: vec![],
             k: 0,
             t_cycle_end: 0.0,
+            servo_behind: VecDeque::new(),
             segments: 0,
             restarts_here: 0,
             failure: None,
@@ -312,7 +317,12 @@ impl State {
             self.solver.start(&*seg, self.t, self.y)?;
         } else {
             self.new_cycle(w);
-            seg.drive = Drive { omega_hz: w, t_start: self.t };
+            let drive = Drive { omega_hz: w, t_start: self.t };
+            if m.delay > 0.0 {
+                self.servo_behind.push_back((self.t + m.delay, drive));
+            } else {
+                seg.drive = drive;
+            }
             self.t_cycle_end = self.t + 1.0 / w;
             seg.regime = regime_of(&seg.eval(self.t, &self.y), m);
             self.restart(seg)?;
@@ -321,7 +331,8 @@ impl State {
         loop {
             self.segments += 1;
             rec.contact = seg.contact;
-            let stop = self.solver.solve(&*seg, &*seg, self.t_cycle_end, rec)?;
+            let t_stop = self.servo_behind.front().map_or(self.t_cycle_end, |&(at, _)| at.min(self.t_cycle_end));
+            let stop = self.solver.solve(&*seg, &*seg, t_stop, rec)?;
             // Apexes the observer saw in passing.
             for (ta, ya) in rec.apexes.drain(..) {
                 let (_, foot) = m.knee_and_foot(&ya);
@@ -333,6 +344,13 @@ impl State {
             }
             self.t_prev = self.t;
             match stop {
+                Stop::Reached if t_stop < self.t_cycle_end => {
+                    // The delayed servo starts following the next cycle: its target's rate jumps.
+                    self.t = self.solver.t();
+                    self.y = *self.solver.y();
+                    seg.drive = self.servo_behind.pop_front().expect("a switch was due").1;
+                    seg.regime = regime_of(&seg.eval(self.t, &self.y), m);
+                }
                 Stop::Reached => {
                     self.t = self.solver.t();
                     self.y = *self.solver.y();

@@ -355,4 +355,6 @@ pub fn simulate(
 }
 
 #[cfg(test)]
+mod delay_tests;
+#[cfg(test)]
 mod tests;

@@ -199,6 +199,12 @@ class Rng:
     def seed(self) -> int: ...
     @property
     def run(self) -> int: ...
+    @property
+    def word_pos(self) -> int:
+        """32-bit words of the stream used so far: with seed and run, the whole state."""
+    @staticmethod
+    def at(seed: int, run: int, word_pos: int) -> Rng:
+        """The stream ``word_pos`` words in: a saved state restored."""
     def copy(self) -> Rng:
         """A copy in the same state."""
 

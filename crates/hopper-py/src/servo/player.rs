@@ -251,11 +251,13 @@ mod tests {
     use hopper_core::servo::maestro::MaestroCalibration;
     use std::f64::consts::PI;
 
-    /// Records what is sent; answers nothing.
+    /// Records what is sent, and when it was handed over; answers nothing.
     #[derive(Default)]
     struct Recorder {
         sent: Vec<(Instant, Vec<u8>)>,
         fail_after: Option<usize>,
+        /// The first goal's send takes this long (a host stall at the worst moment).
+        stall_first_goal: Duration,
     }
 
     impl Link for Recorder {
@@ -265,6 +267,9 @@ mod tests {
         fn send(&mut self, bytes: &[u8]) -> Result<(), Fault> {
             if self.fail_after.is_some_and(|n| self.sent.len() >= n) {
                 return Err(Fault::Port("recorder: unplugged".to_string()));
+            }
+            if self.sent.len() == 1 {
+                std::thread::sleep(self.stall_first_goal);
             }
             self.sent.push((Instant::now(), bytes.to_vec()));
             Ok(())
@@ -314,11 +319,19 @@ mod tests {
 
     #[test]
     fn streams_the_schedule_then_turns_torque_off() {
-        let mut link = Recorder::default();
+        // The first set-point goes out 2 ms late, as on a loaded machine: the later ones still
+        // keep their own deadlines.
+        let mut link = Recorder { stall_first_goal: Duration::from_millis(2), ..Recorder::default() };
         let cal = DynamixelCalibration::default();
         let mut driver = Dynamixel::new(1, cal, patience(), true, true).unwrap();
         let plan = plan(&[20.0, 40.0], 400.0, 1000.0);
-        let out = play(&mut link, &mut driver, &plan, &mut || Ok(()));
+        // The first check comes just before the clock of the deadlines starts.
+        let mut first_check: Option<Instant> = None;
+        let out = play(&mut link, &mut driver, &plan, &mut || {
+            first_check.get_or_insert_with(Instant::now);
+            Ok(())
+        });
+        let before_t0 = first_check.unwrap();
         assert!(out.result.is_ok());
         let (goals, torque) = decode(&link.sent);
         assert_eq!(torque, vec![1, 0]);
@@ -334,11 +347,12 @@ mod tests {
         }
         assert!(out.trace.measured.iter().all(|m| m.is_nan()));
         assert_eq!(out.clipped, 0);
-        // Absolute deadlines: no send precedes its deadline.
-        let first = out.trace.sample[0];
-        let last = *out.trace.sample.last().unwrap();
-        let span = link.sent[goals.len()].0 - link.sent[1].0;
-        assert!(span >= Duration::from_secs_f64((last - first) as f64 / 400.0));
+        // Absolute deadlines: no send precedes its own deadline (n / 400 s after the clock's
+        // start, which is after the first check), however late an earlier send was.
+        for (i, &n) in out.trace.sample.iter().enumerate() {
+            let sent = link.sent[1 + i].0;
+            assert!(sent >= before_t0 + Duration::from_secs_f64(n as f64 / 400.0), "sample {n} sent early");
+        }
     }
 
     #[test]

@@ -53,7 +53,10 @@ __all__ = [
     "ServoFaultError",
     "PROTOCOLS",
     "DEFAULT_BAUDRATE",
+    "MAX_BAUDRATE",
     "LOG_SCHEMA",
+    "learn",
+    "identify",
 ]
 
 #: The protocols :func:`open` speaks.
@@ -61,6 +64,8 @@ PROTOCOLS = ("dynamixel", "maestro")
 #: Baud rate used when none is given, bit/s. Dynamixel X servos ship at 57600; set them to
 #: 1 Mbps (Baud Rate = 3) for 200 Hz with read-back. The Maestro's USB command port ignores it.
 DEFAULT_BAUDRATE = {"dynamixel": 1_000_000, "maestro": 115_200}
+#: Highest baud rate :func:`open` accepts, bit/s (Dynamixel X tops out at 4.5 Mbps).
+MAX_BAUDRATE = 10_000_000
 #: ``schema`` of a saved :class:`ServoLog`.
 LOG_SCHEMA = "hopper.servo-log/1"
 
@@ -389,6 +394,11 @@ def open(  # noqa: A001 - the module's verb, as in hopper.servo.open
         raise ValueError(f"{'servo_id' if protocol == 'dynamixel' else 'channel'} = {address}: out of range")
     if retries < 0:
         raise ValueError(f"retries = {retries}: must be at least 0")
+    if baudrate is not None:
+        if isinstance(baudrate, bool) or not isinstance(baudrate, (int, np.integer)):
+            raise TypeError(f"baudrate: expected an int, got {type(baudrate).__name__}")
+        if not 1 <= baudrate <= MAX_BAUDRATE:
+            raise ValueError(f"baudrate = {baudrate}: must be in 1..={MAX_BAUDRATE} bit/s")
     limits = {
         "min_angle_deg": float(min_angle_deg),
         "max_angle_deg": float(max_angle_deg),
@@ -533,6 +543,9 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
             info[key] = float(hip[key])
     return [float(w) for w in policy], info
 
+
+from .identification import identify  # noqa: E402  (they use the names above)
+from .learning import learn  # noqa: E402
 
 for _exc in (ServoError, ServoTimeoutError, ServoProtocolError, ServoFaultError):
     _exc.__module__ = __name__

@@ -4,24 +4,90 @@
     python -m hopper.servo play results.json#3 --protocol maestro --dry-run stream.txt
     python -m hopper.servo read --protocol dynamixel --port /dev/ttyUSB0     # for calibration
     python -m hopper.servo release --protocol dynamixel --port /dev/ttyUSB0  # torque off
+    python -m hopper.servo learn --init results.json --journal run.jsonl --config servo.json
+    python -m hopper.servo learn --resume run.jsonl --config servo.json
+    python -m hopper.servo identify hip-log.json --out servo-fit.toml
 
 ``--config FILE`` reads a JSON object of :func:`hopper.servo.open` keyword arguments (protocol,
 port, baudrate, servo_id, channel, calibration, limits, timeouts); flags given on the command
 line override it. Exit status: 0 done, 1 servo or port fault, 2 bad arguments or input, 130
-interrupted (the servo was made safe in every case).
+interrupted by Ctrl-C, 128 + N ended by signal N (SIGTERM 143, SIGHUP 129). The servo is made
+safe (torque off, or the neutral pulse) in every case.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
+import signal
+import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
-from . import PROTOCOLS, ServoError, ServoLog, load_policy
+from .. import Learner, Robot, _hopper
+from . import MAX_BAUDRATE, PROTOCOLS, ServoError, ServoLog, load_policy
 from . import open as open_servo
+from .identification import identify
+from .learning import (
+    EpisodeOutcome,
+    Quit,
+    learn,
+    outcome_of,
+    parse_outcome,
+    read_journal,
+    simulated_outcome,
+    warm_start,
+)
+
+
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived: raised from the signal handler so that whatever runs (the
+    streaming loop included, which checks for signals between samples) unwinds and the servo is
+    made safe on the way out."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _terminate(signum: int, _frame: Any) -> None:
+    raise Terminated(signum)
+
+
+def _int_in(flag: str, lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse type: an int in lo..=hi, the error naming the flag."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: expected a whole number") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{flag} = {value}: must be in {lo}..={hi}")
+        return value
+
+    return parse
+
+
+def _finite(flag: str, positive: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite float (positive if asked), the error naming the flag."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: expected a number") from None
+        if not math.isfinite(value) or (positive and value <= 0):
+            raise argparse.ArgumentTypeError(f"{flag} = {text}: must be a finite{' positive' if positive else ''} number")
+        return value
+
+    return parse
 
 _OPEN_KEYS = (
     "protocol", "port", "dry_run", "baudrate", "servo_id", "channel", "calibration", "min_angle_deg",
@@ -36,15 +102,17 @@ def _add_connection(p: argparse.ArgumentParser) -> None:
     where = g.add_mutually_exclusive_group()
     where.add_argument("--port", help="serial device, e.g. /dev/ttyUSB0")
     where.add_argument("--dry-run", type=Path, help="write the byte stream and timing to this file instead")
-    g.add_argument("--baudrate", type=int, help="bit/s (default: dynamixel 1000000, maestro 115200)")
-    g.add_argument("--id", dest="servo_id", type=int, help="Dynamixel id (default 1)")
-    g.add_argument("--channel", type=int, help="Maestro channel (default 0)")
+    g.add_argument("--baudrate", type=_int_in("--baudrate", 1, MAX_BAUDRATE),
+                   help="bit/s (default: dynamixel 1000000, maestro 115200)")
+    g.add_argument("--id", dest="servo_id", type=_int_in("--id", 0, 252), help="Dynamixel id (default 1)")
+    g.add_argument("--channel", type=_int_in("--channel", 0, 23), help="Maestro channel (default 0)")
     g.add_argument("--calibration", type=Path, help="JSON file of the protocol's calibration fields")
-    g.add_argument("--min-angle-deg", type=float, help="lowest θ1 ever commanded (default 0)")
-    g.add_argument("--max-angle-deg", type=float, help="highest θ1 ever commanded (default 80)")
-    g.add_argument("--max-rate-deg-s", type=float, help="largest commanded rate, deg/s (default 900)")
-    g.add_argument("--timeout-s", type=float, help="longest wait for one reply, s (default 0.05)")
-    g.add_argument("--retries", type=int, help="repeats after a late or damaged reply (default 2)")
+    g.add_argument("--min-angle-deg", type=_finite("--min-angle-deg"), help="lowest θ1 ever commanded (default 0)")
+    g.add_argument("--max-angle-deg", type=_finite("--max-angle-deg"), help="highest θ1 ever commanded (default 80)")
+    g.add_argument("--max-rate-deg-s", type=_finite("--max-rate-deg-s", True),
+                   help="largest commanded rate, deg/s (default 900)")
+    g.add_argument("--timeout-s", type=_finite("--timeout-s", True), help="longest wait for one reply, s (default 0.05)")
+    g.add_argument("--retries", type=_int_in("--retries", 0, 100), help="repeats after a late or damaged reply (default 2)")
     rb = g.add_mutually_exclusive_group()
     rb.add_argument("--read-back", dest="read_back", action="store_true", default=None)
     rb.add_argument("--no-read-back", dest="read_back", action="store_false")
@@ -56,11 +124,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     play = sub.add_parser("play", help="stream a policy's hip target to the servo")
     play.add_argument("results", help="hopper.campaign/1 file (best run), FILE#RUN, or a hopper.sim/1 file")
-    play.add_argument("--amplitude-deg", type=float, help="A (default: the file's, else 35)")
-    play.add_argument("--offset-deg", type=float, help="B (default: the file's, else 40)")
-    play.add_argument("--phase-deg", type=float, help="φ0 (default: the file's, else 180)")
-    play.add_argument("--rate-hz", type=float, default=200.0, help="set-points per second (default 200)")
-    play.add_argument("--cycles", type=int, help="play only the first N motor cycles")
+    _add_hip(play, "the file's")
+    play.add_argument("--cycles", type=_int_in("--cycles", 1, 1_000_000), help="play only the first N motor cycles")
     play.add_argument("--out", type=Path, help="save the log (hopper.servo-log/1 JSON) here")
     _add_connection(play)
     read = sub.add_parser("read", help="print the present position (torque stays as it is)")
@@ -68,7 +133,50 @@ def _parser() -> argparse.ArgumentParser:
     _add_connection(read)
     release = sub.add_parser("release", help="make the servo safe: torque off / neutral pulse")
     _add_connection(release)
+
+    lrn = sub.add_parser("learn", help="learn on the robot: the learner of hopper optimize with the servo in the loop")
+    where = lrn.add_mutually_exclusive_group(required=True)
+    where.add_argument("--journal", type=Path, help="new journal (JSON lines, fsync'd after every episode)")
+    where.add_argument("--resume", type=Path, help="continue this journal (its settings are used)")
+    lrn.add_argument("--episodes", type=_int_in("--episodes", 1, 1_000_000), default=100,
+                     help="episodes in the whole session, resumed ones included (default 100)")
+    start = lrn.add_mutually_exclusive_group()
+    start.add_argument("--init", help="warm start: results.json (best run) or results.json#RUN of hopper optimize")
+    start.add_argument("--learner", type=Path, help="cold start with these learner settings (learn.toml)")
+    lrn.add_argument("--seed", type=_int_in("--seed", 0, 2**63 - 1), default=0, help="seed of the draws (default 0)")
+    lrn.add_argument("--outcome-cmd", help="command printing {\"steps\": N, \"distance\": M} after each episode "
+                     "(HOPPER_EPISODE, HOPPER_POLICY in its environment); default: the operator types it")
+    lrn.add_argument("--outcome-timeout-s", type=_finite("--outcome-timeout-s", True), default=600.0,
+                     help="longest wait for the outcome command, s (default 600)")
+    lrn.add_argument("--simulate-robot", metavar="PRESET|TOML",
+                     help="a simulated robot gives the outcomes (the player runs against --dry-run)")
+    lrn.add_argument("--no-playback", action="store_true", help="with --simulate-robot: do not stream at all")
+    lrn.add_argument("--y0", type=_finite("--y0", True), help="with --simulate-robot: start apex clearance, m "
+                     "(default: the campaign's, else 0.03)")
+    _add_hip(lrn, "the campaign's")
+    _add_connection(lrn)
+
+    ident = sub.add_parser("identify", help="fit the hip's Kp, Kd and delay to a log of the leg lifted off the ground")
+    ident.add_argument("log", type=Path, help="hopper.servo-log/1 file (python -m hopper.servo play --out)")
+    ident.add_argument("--out", type=Path, required=True, help="robot TOML overlay to write ([hip] kp, kd, delay_s)")
+    ident.add_argument("--robot", type=Path, help="robot.toml with the leg's masses and lengths (default: the default preset)")
+    ident.add_argument("--preset", help="a named robot preset instead (paper, calibrated)")
     return parser
+
+
+def _add_hip(p: argparse.ArgumentParser, source: str) -> None:
+    p.add_argument("--amplitude-deg", type=_finite("--amplitude-deg"), help=f"A (default: {source}, else 35)")
+    p.add_argument("--offset-deg", type=_finite("--offset-deg"), help=f"B (default: {source}, else 40)")
+    p.add_argument("--phase-deg", type=_finite("--phase-deg"), help=f"φ0 (default: {source}, else 180)")
+    p.add_argument("--rate-hz", type=_finite("--rate-hz", True), default=200.0, help="set-points per second (default 200)")
+
+
+def _hip(args: argparse.Namespace, found: dict[str, Any]) -> dict[str, float]:
+    defaults = {"amplitude_deg": 35.0, "offset_deg": 40.0, "phase_deg": 180.0}
+    return {
+        key: float(getattr(args, key) if getattr(args, key) is not None else found.get(key, default))
+        for key, default in defaults.items()
+    }
 
 
 def _open_kwargs(args: argparse.Namespace) -> dict[str, Any]:
@@ -99,14 +207,8 @@ def _open_kwargs(args: argparse.Namespace) -> dict[str, Any]:
 def _play(args: argparse.Namespace) -> int:
     policy, info = load_policy(args.results)
     if args.cycles is not None:
-        if args.cycles < 1:
-            raise ValueError(f"--cycles = {args.cycles}: must be at least 1")
         policy = policy[: args.cycles]
-    hip = {
-        "amplitude_deg": args.amplitude_deg if args.amplitude_deg is not None else info.get("amplitude_deg", 35.0),
-        "offset_deg": args.offset_deg if args.offset_deg is not None else info.get("offset_deg", 40.0),
-        "phase_deg": args.phase_deg if args.phase_deg is not None else info.get("phase_deg", 180.0),
-    }
+    hip = _hip(args, info)
     duration = sum(1.0 / w for w in policy if w > 0)
     print(
         f"policy: {info['source']}: {len(policy)} cycles, {duration:.2f} s; "
@@ -118,7 +220,7 @@ def _play(args: argparse.Namespace) -> int:
         with open_servo(**_open_kwargs(args)) as servo:
             print(f"servo: {servo.description}", file=sys.stderr)
             log = servo.play(policy, rate_hz=args.rate_hz, **hip)
-    except (ServoError, KeyboardInterrupt) as e:
+    except (ServoError, KeyboardInterrupt, Terminated) as e:
         log = getattr(e, "log", None)
         raise
     finally:
@@ -157,21 +259,185 @@ def _release(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robot_arg(spec: str) -> Robot:
+    """A preset name or a robot TOML file."""
+    if Path(spec).exists():
+        return Robot.from_toml(spec)
+    try:
+        return Robot.preset(spec)
+    except ValueError as e:
+        raise ValueError(f"--simulate-robot = {spec!r}: neither a file nor a preset ({e})") from None
+
+
+def _operator_ready(episode: int, policy: list[float]) -> None:
+    print(f"episode {episode}: place the robot at the start, then press Enter (q + Enter ends the session)",
+          file=sys.stderr, flush=True)
+    line = sys.stdin.readline()
+    if not line or line.strip().lower() in ("q", "quit"):
+        raise Quit()
+
+
+def _operator_outcome(max_steps: int) -> Callable[[int, list[float]], EpisodeOutcome]:
+    def ask(episode: int, policy: list[float]) -> EpisodeOutcome:
+        while True:
+            print(f"episode {episode}: leg steps completed [distance m] (e.g. '7 1.23'; {max_steps} = all done):",
+                  file=sys.stderr, flush=True)
+            line = sys.stdin.readline()
+            if not line or line.strip().lower() in ("q", "quit"):
+                raise Quit()
+            try:
+                return parse_outcome(line, max_steps)
+            except ValueError as e:
+                print(f"  not taken: {e}; type it again", file=sys.stderr, flush=True)
+
+    return ask
+
+
+#: Attempts at the outcome command before the session stops.
+OUTCOME_ATTEMPTS = 3
+
+
+def _command_outcome(cmd: str, timeout_s: float, max_steps: int) -> Callable[[int, list[float]], EpisodeOutcome]:
+    def run(episode: int, policy: list[float]) -> EpisodeOutcome:
+        env = dict(os.environ, HOPPER_EPISODE=str(episode), HOPPER_POLICY=json.dumps(policy))
+        why = ""
+        for attempt in range(1, OUTCOME_ATTEMPTS + 1):
+            try:
+                proc = subprocess.run(cmd, shell=True, env=env, capture_output=True, text=True, timeout=timeout_s,
+                                      stdin=subprocess.DEVNULL)
+                lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
+                if proc.returncode != 0:
+                    why = f"exit status {proc.returncode}: {proc.stderr.strip()[-200:]}"
+                elif not lines:
+                    why = "it printed nothing"
+                else:
+                    doc = json.loads(lines[-1])
+                    if not isinstance(doc, dict) or "steps" not in doc:
+                        raise ValueError('expected an object like {"steps": 7, "distance": 1.23}')
+                    return outcome_of(doc["steps"], doc.get("distance", 0.0), max_steps)
+            except subprocess.TimeoutExpired:
+                why = f"no answer within {timeout_s} s"
+            except ValueError as e:
+                why = f"its output {lines[-1][:80]!r} is not an outcome: {e}"
+            print(f"episode {episode}: outcome command failed ({why}); attempt {attempt} of {OUTCOME_ATTEMPTS}",
+                  file=sys.stderr, flush=True)
+        raise OutcomeFailed(f"--outcome-cmd failed {OUTCOME_ATTEMPTS} times for episode {episode} ({why}); "
+                            "every episode before it is in the journal: fix the command and --resume")
+
+    return run
+
+
+class OutcomeFailed(RuntimeError):
+    """The outcome command failed every attempt."""
+
+
+def _learn(args: argparse.Namespace) -> int:
+    if args.resume is not None:
+        for flag in ("init", "learner", "simulate_robot", "y0"):
+            if getattr(args, flag) is not None:
+                raise ValueError(f"--{flag.replace('_', '-')}: not with --resume (the journal's is used)")
+        header = read_journal(args.resume).header
+        sim_spec, y0 = header.get("simulate_robot"), header.get("y0", 0.03)
+        learner, hip, init, seed = None, header.get("hip"), header.get("init"), header["seed"]
+    else:
+        if args.journal.exists():
+            raise ValueError(f"--journal {args.journal}: exists; continue it with --resume {args.journal}")
+        init, found, y0 = None, {}, 0.03
+        if args.init is not None:
+            learner, info = warm_start(args.init)
+            init, found, y0 = info["spec"], info["hip"], info["start"]["y0"]
+            print(f"warm start: {info['source']}", file=sys.stderr)
+        elif args.learner is not None:
+            cfg = json.loads(_hopper.campaign_config(None, None, 1, 1, str(args.learner), 0, 0.03, 0.0))
+            learner = Learner(**cfg["learner"])
+        else:
+            learner = Learner()
+        hip, seed, sim_spec = _hip(args, found), args.seed, args.simulate_robot
+        y0 = args.y0 if args.y0 is not None else y0
+    max_steps = (learner or Learner(**read_journal(args.resume).header["learner"])).max_steps
+    play_cycles = None
+    if sim_spec is not None:
+        outcome = simulated_outcome(_robot_arg(sim_spec), y0=y0)
+        play_cycles = lambda o: o.steps + int(o.failed)
+        ready = None
+    elif args.outcome_cmd is not None:
+        outcome, ready = _command_outcome(args.outcome_cmd, args.outcome_timeout_s, max_steps), None
+    else:
+        outcome, ready = _operator_outcome(max_steps), _operator_ready
+    servo_kwargs: dict[str, Any] | None = None
+    if sim_spec is None or not args.no_playback:
+        if sim_spec is not None and args.config is None and args.port is None and args.dry_run is None:
+            # A simulated robot: the stream goes nowhere, but through the whole player.
+            servo_kwargs = {"protocol": args.protocol or "dynamixel", "dry_run": os.devnull}
+        else:
+            servo_kwargs = _open_kwargs(args)
+
+    def report(doc: dict[str, Any]) -> None:
+        print(f"episode {doc['episode']}: {doc['steps']} steps, {doc['distance']:.3f} m", file=sys.stderr, flush=True)
+
+    extra = {"simulate_robot": sim_spec, "y0": y0, "rate_hz": args.rate_hz}
+    common = dict(learner=learner, seed=seed, hip=hip, rate_hz=args.rate_hz, header_extra=extra, ready=ready,
+                  play_cycles=play_cycles, on_episode=report, journal=args.resume or args.journal,
+                  resume=args.resume is not None)
+    if init is not None:
+        extra["init"] = init
+    if servo_kwargs is None:
+        result = learn(args.episodes, outcome, **common)
+    else:
+        with open_servo(**servo_kwargs) as hip_servo:
+            print(f"servo: {hip_servo.description}", file=sys.stderr)
+            result = learn(args.episodes, outcome, servo=hip_servo, **common)
+    best = max((d["steps"] for d in result.episodes), default=0)
+    state = "ended by the operator" if result.quit else "done"
+    print(f"{state}: {len(result.episodes)} episodes in {args.resume or args.journal}, most steps {best}",
+          file=sys.stderr)
+    return 0
+
+
+def _identify(args: argparse.Namespace) -> int:
+    if args.robot is not None and args.preset is not None:
+        raise ValueError("--robot and --preset: give one")
+    robot = Robot.from_toml(args.robot) if args.robot else Robot.preset(args.preset) if args.preset else Robot()
+    out_dir = args.out.parent if str(args.out.parent) else Path(".")
+    if args.out.is_dir() or not os.access(out_dir, os.W_OK):
+        raise OSError(f"--out {args.out}: cannot be written")
+    fit = identify(ServoLog.load(args.log), robot)
+    print(f"fit over {fit.samples} samples: Kp = {fit.kp:.4g} N·m/rad, Kd = {fit.kd:.4g} N·m·s/rad, "
+          f"delay = {fit.delay_s * 1e3:.2f} ms; RMS error {math.degrees(fit.rms_before_rad):.3f}° with the "
+          f"robot's values, {math.degrees(fit.rms_after_rad):.3f}° fitted", file=sys.stderr)
+    fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=args.out.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(fit.overlay_toml(str(args.log)))
+    os.replace(tmp, args.out)
+    print(f"wrote {args.out} (use it with --robot, or merge its [hip] into your robot.toml)", file=sys.stderr)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line; returns the exit status."""
     args = _parser().parse_args(argv)
-    run = {"play": _play, "read": _read, "release": _release}[args.command]
+    run = {"play": _play, "read": _read, "release": _release, "learn": _learn, "identify": _identify}[args.command]
+    previous = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
         return run(args)
+    except Terminated as e:
+        print(f"ended by {e}; the servo was made safe", file=sys.stderr)
+        return 128 + e.signum
     except KeyboardInterrupt:
         print("interrupted; the servo was made safe", file=sys.stderr)
         return 130
+    except OutcomeFailed as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     except ServoError as e:
         print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
     except (ValueError, TypeError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 if __name__ == "__main__":

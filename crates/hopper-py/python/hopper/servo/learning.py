@@ -1,0 +1,434 @@
+"""Learning on the real robot: the §IV.A learner of ``hopper optimize`` with the servo in the loop.
+
+One episode at a time, :func:`learn` draws a policy from Q (eq. 6, the core's
+:class:`hopper.Learner` and :class:`hopper.Rng`, exactly as a campaign run draws it), waits until
+the robot is ready, plays it on the hip servo (:meth:`hopper.servo.Servo.play`, with its safety
+limits; torque goes off at its end), asks for the outcome (leg steps completed, distance in m),
+and updates Q (eq. 7–8). The outcome comes from a callable: the operator typing a line, a
+command (a camera tracker, a foot switch), or :func:`simulated_outcome` standing in a simulated
+robot for the real one.
+
+The journal (``hopper.robot-learn/1``, JSON lines) makes the session crash-safe: a header with
+everything that determines the session, then one line per episode (the actions, the outcome,
+the random stream's position and Q after the update), each flushed and fsync'd before the next
+episode starts. :func:`read_journal` checks it line by line: a torn last line (a crash or power
+cut during the write) is reported and dropped; anything else wrong is an error naming the line;
+Q is replayed from the header's through every recorded outcome and must match each line's Q, so
+an edited journal is refused. Resuming from it gives, for the same outcomes, the same final Q
+byte for byte as an uninterrupted session.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Union
+
+from .. import Learner, Rng, Robot, __version__, run_episode
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: ``schema`` of a journal's header line.
+JOURNAL_SCHEMA = "hopper.robot-learn/1"
+
+
+class Quit(Exception):
+    """The operator asked to end the session (``q``, or the end of the input)."""
+
+
+@dataclass(frozen=True)
+class EpisodeOutcome:
+    """What the robot did in one episode: leg ``steps`` completed, the ``distance`` travelled
+    (m), and whether it fell (``failed``: at step ``steps + 1``)."""
+
+    steps: int
+    distance: float
+    failed: bool
+
+
+def parse_outcome(text: str, max_steps: int) -> EpisodeOutcome:
+    """An operator's outcome line: ``STEPS [DISTANCE_M]`` (``7``: 7 leg steps, then a fall;
+    ``7 1.23``: and 1.23 m travelled; ``50 4.1`` with ``max_steps`` = 50: every step done).
+    A missing distance counts as 0 m. Raises ``ValueError`` naming what is wrong."""
+    parts = text.split()
+    if not 1 <= len(parts) <= 2:
+        raise ValueError(f"{text.strip()!r}: expected STEPS [DISTANCE_M], e.g. '7 1.23'")
+    if not re.fullmatch(r"\d+", parts[0]):
+        raise ValueError(f"steps = {parts[0]!r}: expected a whole number of leg steps")
+    distance = 0.0
+    if len(parts) == 2:
+        try:
+            distance = float(parts[1])
+        except ValueError:
+            raise ValueError(f"distance = {parts[1]!r}: expected a number of metres") from None
+    return outcome_of(int(parts[0]), distance, max_steps)
+
+
+def outcome_of(steps: Any, distance: Any, max_steps: int) -> EpisodeOutcome:
+    """Checks an outcome: ``steps`` an int in ``0..=max_steps``, ``distance`` a finite number
+    within ±100 m. ``steps == max_steps`` means the whole policy was done."""
+    if isinstance(steps, bool) or not isinstance(steps, int):
+        raise ValueError(f"steps = {steps!r}: expected a whole number of leg steps")
+    if not 0 <= steps <= max_steps:
+        raise ValueError(f"steps = {steps}: must be in 0..={max_steps} (the policy's length)")
+    if isinstance(distance, bool) or not isinstance(distance, (int, float)):
+        raise ValueError(f"distance = {distance!r}: expected a number of metres")
+    distance = float(distance)
+    if not (math.isfinite(distance) and abs(distance) <= 100.0):
+        raise ValueError(f"distance = {distance}: must be a finite number within ±100 m")
+    return EpisodeOutcome(steps, distance, steps < max_steps)
+
+
+def simulated_outcome(robot: Robot, y0: float = 0.03, xdot0: float = 0.0) -> Callable[..., EpisodeOutcome]:
+    """An outcome source that stands a simulated ``robot`` in for the real one: each policy is
+    run by :func:`hopper.run_episode` from an apex ``y0`` m up, moving at ``xdot0`` m/s."""
+
+    def outcome(episode: int, policy_hz: Sequence[float]) -> EpisodeOutcome:
+        steps, failed, distance = run_episode(list(policy_hz), robot=robot, y0=y0, xdot0=xdot0)
+        return EpisodeOutcome(int(steps), float(distance), bool(failed))
+
+    return outcome
+
+
+# ---------------------------------------------------------------------------------------------
+# The journal
+
+
+@dataclass
+class Journal:
+    """A journal's contents: the ``header`` (dict) and the recorded ``episodes`` (dicts), in
+    order; ``dropped`` says why a torn last line was dropped (None if none was)."""
+
+    path: Path
+    header: dict[str, Any]
+    episodes: list[dict[str, Any]] = field(default_factory=list)
+    dropped: str | None = None
+    good_bytes: int = 0
+
+
+def _q_rows(learner: Learner) -> list[list[float]]:
+    return [[float(v) for v in row] for row in learner.q]
+
+
+def _line(doc: Mapping[str, Any]) -> bytes:
+    return (json.dumps(doc, separators=(",", ":"), allow_nan=False) + "\n").encode()
+
+
+def read_journal(path: PathLike) -> Journal:
+    """Reads and checks a journal (see the module docs). ``ValueError`` names the line at fault;
+    a torn last line is dropped and reported in :attr:`Journal.dropped`."""
+    path = Path(path)
+    data = path.read_bytes()
+    lines = data.split(b"\n")
+    tail = lines.pop()  # the bytes after the last newline: empty unless the last line is torn
+    dropped = None
+    if tail:
+        dropped = f"{path}: the last line ({len(tail)} bytes, no newline) was cut off mid-write; it is dropped"
+    good = len(data) - len(tail)
+    docs = []
+    for i, raw in enumerate(lines, start=1):
+        try:
+            doc = json.loads(raw)
+            if not isinstance(doc, dict):
+                raise ValueError("not a JSON object")
+        except ValueError as e:
+            raise ValueError(f"{path}: line {i} is corrupted ({e}); the journal cannot be trusted") from None
+        docs.append(doc)
+    if not docs:
+        raise ValueError(f"{path}: no header line (an empty or torn journal: start a new session)")
+    header = docs[0]
+    if header.get("schema") != JOURNAL_SCHEMA:
+        raise ValueError(f"{path}: line 1: schema = {header.get('schema')!r}: expected {JOURNAL_SCHEMA!r}")
+    for key in ("learner", "q0", "seed", "stream"):
+        if key not in header:
+            raise ValueError(f"{path}: line 1: the header has no {key!r}")
+    journal = Journal(path, header, [], dropped, good)
+    learner, _ = _session_learner(header, path)
+    for n, doc in enumerate(docs[1:]):
+        where = f"{path}: line {n + 2}"
+        _check_episode(doc, n, learner, where)
+        journal.episodes.append(doc)
+    return journal
+
+
+def _session_learner(header: Mapping[str, Any], where: Any) -> tuple[Learner, dict[str, Any]]:
+    try:
+        config = dict(header["learner"])
+        return Learner(**config, q=header["q0"]), config
+    except (TypeError, ValueError, IndexError) as e:
+        raise ValueError(f"{where}: line 1: learner or q0: {e}") from None
+
+
+def _check_episode(doc: Mapping[str, Any], n: int, learner: Learner, where: str) -> None:
+    """Replays episode ``n`` on ``learner`` and checks it against the line's Q."""
+    missing = [k for k in ("episode", "actions", "steps", "distance", "failed", "word_pos", "q") if k not in doc]
+    if missing:
+        raise ValueError(f"{where}: missing {', '.join(missing)}")
+    if doc["episode"] != n:
+        raise ValueError(f"{where}: episode = {doc['episode']!r}, expected {n} (lines out of order)")
+    try:
+        out = outcome_of(doc["steps"], doc["distance"], learner.max_steps)
+        if out.failed != doc["failed"]:
+            raise ValueError(f"failed = {doc['failed']!r} contradicts steps = {doc['steps']}")
+        learner.update(doc["actions"], out.steps, out.failed, out.distance)
+    except (TypeError, ValueError, IndexError) as e:
+        raise ValueError(f"{where}: {e}") from None
+    if _q_rows(learner) != doc["q"]:
+        raise ValueError(f"{where}: its Q is not what its outcome gives: the journal was edited or damaged")
+
+
+def _append(fd: int, doc: Mapping[str, Any]) -> None:
+    """Appends one line and waits until it is on the disk."""
+    data = _line(doc)
+    written = 0
+    while written < len(data):
+        written += os.write(fd, data[written:])
+    os.fsync(fd)
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path.parent if str(path.parent) else ".", os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+# ---------------------------------------------------------------------------------------------
+# The loop
+
+
+@dataclass
+class LearnResult:
+    """A finished (or ended) session: the ``learner`` (its Q after the last episode), the
+    ``episodes`` run in this call and in the journal before it (dicts as in the journal),
+    and whether the operator ended it early (``quit``)."""
+
+    learner: Learner
+    episodes: list[dict[str, Any]]
+    quit: bool = False
+
+    @property
+    def q(self) -> list[list[float]]:
+        """Q after the last episode, one row per leg step."""
+        return _q_rows(self.learner)
+
+
+def new_header(
+    learner: Learner,
+    *,
+    seed: int = 0,
+    stream: int = 0,
+    init: str | None = None,
+    hip: Mapping[str, float] | None = None,
+    extra: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The journal header of a session starting from ``learner`` (its configuration and Q) with
+    the random stream ``Rng(seed, stream)``; ``init`` names the campaign it was warm-started
+    from, ``hip`` holds A, B, φ0 in degrees, ``extra`` anything else worth keeping."""
+    return {
+        "schema": JOURNAL_SCHEMA,
+        "hopper_version": __version__,
+        "learner": learner.config,
+        "q0": _q_rows(learner),
+        "seed": int(seed),
+        "stream": int(stream),
+        "init": init,
+        "hip": dict(hip or {}),
+        **dict(extra or {}),
+    }
+
+
+def learn(
+    episodes: int,
+    outcome: Callable[[int, list[float]], EpisodeOutcome],
+    *,
+    servo: Any = None,
+    learner: Learner | None = None,
+    seed: int = 0,
+    stream: int = 0,
+    hip: Mapping[str, float] | None = None,
+    rate_hz: float = 200.0,
+    journal: PathLike | None = None,
+    resume: bool = False,
+    header_extra: Mapping[str, Any] | None = None,
+    ready: Callable[[int, list[float]], None] | None = None,
+    play_cycles: Callable[[EpisodeOutcome], int] | None = None,
+    on_episode: Callable[[dict[str, Any]], None] | None = None,
+) -> LearnResult:
+    """Runs learning episodes on the robot until ``episodes`` have been recorded in all.
+
+    - ``outcome(episode, policy_hz)`` returns the :class:`EpisodeOutcome` of the policy just
+      played (raise :class:`Quit` to end the session; the episode is then not recorded).
+    - ``servo``: an open :class:`hopper.servo.Servo` that plays each policy with ``hip``
+      (``amplitude_deg``, ``offset_deg``, ``phase_deg``) at ``rate_hz``; None plays nothing.
+      Torque goes off at the end of every play and again when the session ends, however.
+    - ``ready(episode, policy_hz)`` is called before each play (the operator places the robot
+      and presses Enter; raise :class:`Quit` to end). ``play_cycles(outcome)``: when given, the
+      outcome is asked first and only that many cycles are played (a simulated robot, which
+      tells beforehand where it falls).
+    - ``learner``: the starting learner (None: the defaults, cold start at q_init); draws come
+      from ``Rng(seed, stream)``.
+    - ``journal``: a path; a new journal is created (an existing file is refused unless
+      ``resume``), or with ``resume=True`` an existing one is continued: its header replaces
+      ``learner``, ``seed``, ``stream`` and ``hip``, and its episodes are not run again.
+    """
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or not 1 <= episodes <= 1_000_000:
+        raise ValueError(f"episodes = {episodes!r}: must be an int in 1..=1000000")
+    done: list[dict[str, Any]] = []
+    fd: int | None = None
+    if resume:
+        if journal is None:
+            raise ValueError("resume: give the journal to resume")
+        j = read_journal(journal)
+        if j.dropped:
+            print(j.dropped, file=sys.stderr, flush=True)
+        learner, _ = _session_learner(j.header, journal)
+        for doc in j.episodes:
+            learner.update(doc["actions"], doc["steps"], doc["failed"], doc["distance"])
+        done = list(j.episodes)
+        seed, stream = int(j.header["seed"]), int(j.header["stream"])
+        hip = j.header.get("hip") or hip
+        rng = Rng.at(seed, stream, int(done[-1]["word_pos"])) if done else Rng(seed, stream)
+        fd = os.open(j.path, os.O_WRONLY)
+        os.ftruncate(fd, j.good_bytes)  # drops a torn last line for good
+        os.lseek(fd, 0, os.SEEK_END)
+        os.fsync(fd)
+    else:
+        learner = learner.copy() if learner is not None else Learner()
+        rng = Rng(seed, stream)
+        if journal is not None:
+            path = Path(journal)
+            try:
+                fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            except FileExistsError:
+                raise OSError(f"{path}: exists; continue it with --resume, or choose another journal") from None
+            _append(fd, new_header(learner, seed=seed, stream=stream, hip=hip, extra=header_extra))
+            _fsync_dir(path)
+    hip = dict(hip or {})
+    quit_early = False
+    try:
+        for episode in range(len(done), episodes):
+            actions = [int(a) for a in learner.propose(rng)]
+            policy = [float(w) for w in learner.omegas(actions)]
+            try:
+                if ready is not None:
+                    ready(episode, policy)
+                result: EpisodeOutcome | None = None
+                cycles = len(policy)
+                if play_cycles is not None:
+                    result = outcome(episode, policy)
+                    cycles = max(1, min(len(policy), play_cycles(result)))
+                if servo is not None:
+                    servo.play(policy[:cycles], rate_hz=rate_hz, **hip)
+                if result is None:
+                    result = outcome(episode, policy)
+            except Quit:
+                quit_early = True
+                break
+            learner.update(actions, result.steps, result.failed, result.distance)
+            doc = {
+                "episode": episode,
+                "actions": actions,
+                "policy_hz": policy[: min(len(policy), result.steps + int(result.failed))],
+                "steps": result.steps,
+                "distance": result.distance,
+                "failed": result.failed,
+                "word_pos": rng.word_pos,
+                "q": _q_rows(learner),
+            }
+            if fd is not None:
+                _append(fd, doc)
+            done.append(doc)
+            if on_episode is not None:
+                on_episode(doc)
+    finally:
+        if fd is not None:
+            os.close(fd)
+        if servo is not None and not servo.closed:
+            servo.release()
+    return LearnResult(learner, done, quit_early)
+
+
+# ---------------------------------------------------------------------------------------------
+# Warm start
+
+
+def warm_start(spec: PathLike) -> tuple[Learner, dict[str, Any]]:
+    """The learner of a simulated campaign, to continue on the robot: ``results.json`` (the run
+    with the best episode) or ``results.json#RUN`` (the run whose index is RUN). Returns the
+    learner (the campaign's learner settings and that run's final Q) and a dict with the
+    campaign's ``robot`` (dict), ``start`` (``y0``, ``xdot0``), ``hip`` (A, B, φ0 in degrees)
+    and ``source`` (what was picked)."""
+    text = os.fspath(spec)
+    run: int | None = None
+    base, hash_, run_text = text.rpartition("#")
+    if hash_ and not Path(text).exists():
+        if not run_text.isdigit():
+            raise ValueError(f"{text}: RUN after '#' must be a run index, got {run_text!r}")
+        text, run = base, int(run_text)
+    path = Path(text)
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not JSON: {e}") from None
+    if not isinstance(doc, dict) or doc.get("schema") != "hopper.campaign/1":
+        raise ValueError(f"{path}: expected a hopper.campaign/1 file (the output of hopper optimize)")
+    config = doc.get("config") or {}
+    runs = [r for r in doc.get("runs") or [] if isinstance(r, dict)]
+    if not runs:
+        raise ValueError(f"{path}: the campaign has no finished runs")
+    if run is None:
+        best = (doc.get("summary") or {}).get("best_run")
+        run = best if isinstance(best, int) else runs[0].get("seed")
+        how = "best run"
+    else:
+        how = "run"
+    chosen = next((r for r in runs if r.get("seed") == run), None)
+    if chosen is None:
+        have = ", ".join(str(r.get("seed")) for r in runs)
+        raise ValueError(f"{path}#{run}: no such run; the campaign holds runs {have}")
+    try:
+        learner = Learner(**config["learner"], q=chosen["q"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"{path}: run {run}: its learner or Q cannot be used: {e}") from None
+    robot = config.get("robot") or {}
+    hip = {k: float(v) for k, v in (robot.get("hip") or {}).items() if k in ("amplitude_deg", "offset_deg", "phase_deg")}
+    start = config.get("start") or {}
+    info = {
+        "robot": robot,
+        "start": {"y0": float(start.get("y0", 0.03)), "xdot0": float(start.get("xdot0", 0.0))},
+        "hip": hip,
+        "source": f"{path} {how} {run}",
+        "spec": f"{path}#{run}",
+    }
+    return learner, info
+
+
+def robot_toml(robot: Mapping[str, Any]) -> str:
+    """A robot dict (sections of keys, as :meth:`hopper.Robot.to_dict` gives) as ``robot.toml``
+    text; None values are left out."""
+    lines = []
+    top = [(k, v) for k, v in robot.items() if not isinstance(v, Mapping)]
+    for key, value in top:
+        if value is not None:
+            lines.append(f"{key} = {_toml_value(value)}")
+    for section, table in robot.items():
+        if isinstance(table, Mapping):
+            lines.append(f"\n[{section}]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in table.items() if v is not None]
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    return json.dumps(str(v))
