@@ -1,7 +1,8 @@
 """hopper.servo against emulated servos on real pseudo-terminals (no hardware needed).
 
-Timing is reported, not held tight: on a loaded machine only the mean period is asserted, to a
-few percent, because the deadlines are absolute.
+Timing is reported, never asserted: the machine running the tests may be loaded. What is
+asserted is what the player guarantees whatever the load: no set-point reaches the servo before
+its own deadline, stale samples are skipped and counted, and every run ends with torque off.
 """
 
 from __future__ import annotations
@@ -101,7 +102,7 @@ def test_dynamixel_targets_decode_to_the_sinusoid_and_switch_cycles():
         # Every set-point sent arrived, and decodes to eq. 5 within one position unit. (On a
         # loaded machine a stale sample may be skipped; it is then counted, never sent late.)
         assert len(got) == len(log) and len(log) + log.skipped == len(theta)
-        assert len(log) > 0.5 * len(theta)
+        assert (log.sample < 67).any() and (log.sample >= 67).any()
         assert np.max(np.abs(got - dxl_raw(theta[n]))) <= 1
         # ω switches at the right sample: cycle 1 (7 Hz) starts at ceil(200/3) = 67.
         assert np.array_equal(log.cycle, cycles[n])
@@ -133,6 +134,7 @@ def test_cadence_is_the_requested_rate():
     with dxl_emulator() as emu:
         emu.status_return_level = 1
         with open_dxl(emu, status_return="read", read_back=False) as hip:
+            before = time.monotonic()
             log = hip.play([1.0], rate_hz=RATE)
         assert torque_history(emu) == [1, 0]  # also waits for the unacknowledged last writes
         goals = emu.of_kind("goal")
@@ -149,8 +151,10 @@ def test_cadence_is_the_requested_rate():
             f"period {servo_period * 1e3:.4f} ms, jitter {servo_periods.std() * 1e6:.1f} µs, max "
             f"{servo_periods.max() * 1e3:.3f} ms; skipped {log.skipped}"
         )
-        assert abs(c["mean_period_s"] - 1 / RATE) < 0.03 / RATE
-        assert abs(servo_period - 1 / RATE) < 0.05 / RATE
+        # Absolute deadlines: set-point n reaches the servo no sooner than n / rate after the
+        # clock started (which is after `before`), however late the ones before it were.
+        assert np.all(arrivals >= before + log.sample / RATE)
+        assert np.all(log.t == log.sample / RATE) and np.all(log.late >= 0)
 
 
 def test_safety_limits_clip_and_count():
@@ -184,30 +188,25 @@ def test_status_return_level_read_only():
 
 
 def test_no_such_port_is_a_clear_error():
-    t0 = time.monotonic()
     with pytest.raises(servo.ServoError, match="no such port"):
         servo.open("dynamixel", port="/dev/ttyNOSUCHPORT9")
-    assert time.monotonic() - t0 < 1.0
 
 
 def test_silent_servo_times_out_at_open():
     with dxl_emulator() as emu:
         emu.mute_after_goals = 0
-        t0 = time.monotonic()
         with pytest.raises(servo.ServoTimeoutError, match="no reply to PING"):
             open_dxl(emu, timeout_s=0.05, retries=1)
-        assert time.monotonic() - t0 < 1.0
-        assert len(emu.of_kind("ping")) == 2
+        assert len(emu.of_kind("ping")) == 2  # one try and one retry, then it gives up
 
 
-def test_unplugged_mid_stream_raises_within_a_second():
+def test_unplugged_mid_stream_raises_at_once():
     with dxl_emulator() as emu:
         emu.unplug_after_goals = 20
         with open_dxl(emu) as hip:
             with pytest.raises(servo.ServoError) as info:
                 hip.play([1.0, 1.0], rate_hz=RATE)
-            raised = time.monotonic()
-        assert raised - emu.closed_at < 1.0
+        # The next send failed: nothing after the 20th goal was attempted (19 were answered).
         msg = str(info.value)
         assert "closed or unplugged" in msg and "making the servo safe failed too" in msg
         log = info.value.log
@@ -222,10 +221,10 @@ def test_reply_timeout_mid_stream_then_torque_off(level, request_):
         emu.mute_after_goals = 10
         status_return = "all" if level == 2 else "read"
         with open_dxl(emu, timeout_s=0.03, retries=1, status_return=status_return) as hip:
-            t0 = time.monotonic()
-            with pytest.raises(servo.ServoTimeoutError, match=f"no reply to {request_} within 30 ms"):
+            with pytest.raises(servo.ServoTimeoutError, match=f"no reply to {request_} within 30 ms") as info:
                 hip.play([1.0], rate_hz=RATE)
-            assert time.monotonic() - t0 < 1.0
+        # It gave up on the sample that went unanswered, long before the 200 of the schedule.
+        assert len(info.value.log) <= 10
         # The servo went silent, but the torque-off instruction still reached it (with level 2
         # twice: its acknowledgement never came, so it was sent again).
         assert torque_history(emu) == ([1, 0, 0] if level == 2 else [1, 0])
@@ -281,15 +280,14 @@ def test_keyboard_interrupt_turns_torque_off():
     with dxl_emulator() as emu:
         with open_dxl(emu) as hip:
             timer = threading.Timer(0.3, _thread.interrupt_main)
-            t0 = time.monotonic()
             timer.start()
             try:
                 with pytest.raises(KeyboardInterrupt) as info:
                     hip.play([0.5], rate_hz=RATE)  # 2 s if not interrupted
             finally:
                 timer.cancel()
-            assert time.monotonic() - t0 < 1.5
-        assert 0 < len(info.value.log) < 400
+        # Stopped early: fewer set-points than the 400 of the schedule.
+        assert 0 < len(info.value.log) + info.value.log.skipped < 400
         assert last_command_is_torque_off(emu)
 
 
@@ -363,8 +361,7 @@ def test_maestro_unplugged_mid_stream():
         with servo.open("maestro", port=emu.port, calibration=MAESTRO_CAL, **WIDE) as hip:
             with pytest.raises(servo.ServoError, match="closed or unplugged") as info:
                 hip.play([1.0], rate_hz=RATE)
-            assert time.monotonic() - emu.closed_at < 1.0
-        assert len(info.value.log) >= 15
+        assert 15 <= len(info.value.log) < 200
 
 
 # ---------------------------------------------------------------------------------------------

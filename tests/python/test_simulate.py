@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import threading
 import time
 from pathlib import Path
@@ -98,27 +99,34 @@ def test_simulation_error_is_a_runtime_error() -> None:
 
 
 def test_long_simulation_releases_the_gil() -> None:
-    """Another Python thread keeps running while a long simulation is in Rust."""
-    ticks = 0
-    done = threading.Event()
+    """The main thread runs while a long simulation is inside Rust: a profile hook on the worker
+    thread marks entering and leaving the compiled call, and the main thread counts in between.
+    Held for the whole call, the GIL would let the main thread run only after the call had left
+    (no clock involved, so a loaded machine cannot make it fail)."""
+    entered, left = threading.Event(), threading.Event()
 
-    def count() -> None:
-        nonlocal ticks
-        while not done.is_set():
-            ticks += 1
-            time.sleep(0.001)
+    def hook(frame: object, event: str, arg: object) -> None:
+        if getattr(arg, "__module__", None) == "hopper._hopper" and getattr(arg, "__name__", None) == "simulate":
+            if event == "c_call":
+                entered.set()
+            elif event in ("c_return", "c_exception"):
+                left.set()
 
-    worker = threading.Thread(target=count)
+    def work() -> None:
+        sys.setprofile(hook)
+        try:
+            hopper.simulate([2.5] * 400, robot=hopper.Robot.preset("paper"), sample_rate=None, record_events=False)
+        finally:
+            sys.setprofile(None)
+            left.set()
+            entered.set()
+
+    worker = threading.Thread(target=work)
     worker.start()
-    try:
-        start = ticks
-        t0 = time.perf_counter()
-        hopper.simulate([2.5] * 400, robot=hopper.Robot.preset("paper"), sample_rate=None, record_events=False)
-        elapsed = time.perf_counter() - t0
-        during = ticks - start
-    finally:
-        done.set()
-        worker.join()
-    # Holding the GIL for the whole call would leave the counter at (almost) zero.
-    assert elapsed > 0.05, "the simulation was too short to tell"
-    assert during >= 10, f"the other thread ran {during} times in {elapsed:.3f} s"
+    entered.wait()
+    ticks = 0
+    while not left.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    worker.join()
+    assert ticks > 0, "the main thread never ran while the simulation was in Rust"

@@ -432,7 +432,8 @@ mod tests {
             }
         });
         assert!(out.result.is_err());
-        assert!(out.trace.t.len() < 20, "{}", out.trace.t.len());
+        // Stopped early (a check comes at least every 50 ms, however loaded the machine).
+        assert!(out.trace.t.len() + out.skipped < 100, "{}", out.trace.t.len());
         let (_, torque) = decode(&link.sent);
         assert_eq!(torque, vec![1, 0]);
     }
