@@ -8,9 +8,8 @@ the body held, the leg is one rigid pendulum about the hip (the knee at its rest
     J·θ̈1 = Kp·(θd(t − τ) − θ1) + Kd·(θ̇d(t − τ) − θ̇1) + G(θ1)
 
 with J the leg's inertia about the hip and G the gravity torque, both from the robot's masses
-and lengths. θd is the set-point the log says was sent (linear between samples, its slope the
-rate), held at the first set-point before the run began, and the leg starts at rest where it was
-first measured. :func:`identify` integrates this for trial values of (Kp, Kd, τ) and lets
+and lengths. θd is eq. 5 as the logged run defined it (:func:`hip_target`), held at its first value
+before the run began, and the leg starts at rest where it was first measured. :func:`identify` integrates this for trial values of (Kp, Kd, τ) and lets
 ``scipy.optimize.least_squares`` minimise the error to the measured angle.
 """
 
@@ -61,35 +60,55 @@ class Leg:
         return -self.g * self.s1 * (self.p * math.sin(a1) + self.q * math.sin(a1 - self.bend))
 
 
+def hip_target(log: Any) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """θd and θ̇d (rad, rad/s) of eq. 5 as the log's run defined it (its frequencies, A, B, φ0,
+    within its angle limits), as functions of time since the first sample, s; before it, held
+    at the first target with rate 0 (the servo was just enabled, the leg at rest).
+
+    The simulator drives the servo with this continuous target, so a servo that only gets its
+    samples (held between them) shows a delay half a sample longer: the fit includes it."""
+    st = log.settings
+    freqs = np.asarray(st["frequencies_hz"], float)
+    a, b, phi = st["amplitude_rad"], st["offset_rad"], st["phase_rad"]
+    lo, hi = st["min_angle_rad"], st["max_angle_rad"]
+    ends = np.cumsum(1.0 / freqs)
+    starts = ends - 1.0 / freqs
+
+    def target(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        k = np.clip(np.searchsorted(ends, t, side="right"), 0, len(freqs) - 1)
+        w = 2 * np.pi * freqs[k]
+        phase = np.where(t < 0, phi, w * (t - starts[k]) + phi)
+        theta = b + a * np.sin(phase)
+        rate = np.where(t < 0, 0.0, a * w * np.cos(phase))
+        inside = (theta >= lo) & (theta <= hi)
+        return np.clip(theta, lo, hi), np.where(inside, rate, 0.0)
+
+    return target
+
+
 def hip_response(
     leg: Leg,
     t: np.ndarray,
-    target: np.ndarray,
+    target: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
     kp: float,
     kd: float,
     delay_s: float,
     theta0: float,
 ) -> np.ndarray:
-    """θ1 (rad) at the times ``t`` (s, increasing) of the leg driven by the set-points
-    ``target`` (rad) sent at ``t``, with gains ``kp`` (N·m/rad), ``kd`` (N·m·s/rad) and delay
-    ``delay_s`` (s), starting at rest at ``theta0`` (rad).
+    """θ1 (rad) at the times ``t`` (s, increasing) of the leg driven by ``target`` (θd and θ̇d
+    as functions of time, see :func:`hip_target`) through gains ``kp`` (N·m/rad), ``kd``
+    (N·m·s/rad) and the delay ``delay_s`` (s), starting at rest at ``theta0`` (rad) at ``t[0]``.
 
-    Fixed-step RK4: the input is sampled, so an adaptive step gains nothing; the step is at most
-    half the sample spacing and small against the servo's own time constants."""
+    Fixed-step RK4 with every stage's input evaluated up front (one numpy call, not one per
+    step); the step is at most half the sample spacing and small against the servo's own time
+    constants, so the integration error stays far below a position unit."""
     t = np.asarray(t, float)
-    target = np.asarray(target, float)
-    rate = np.gradient(target, t) if len(t) > 1 else np.zeros_like(target)
     fastest = max(math.sqrt(max(kp, 0.0) / leg.j), max(kd, 0.0) / leg.j, 1e-9)
-    h_max = min(0.5 * float(np.min(np.diff(t))) if len(t) > 1 else 1e-3, 0.3 / fastest)
-    # Every RK4 stage time (grid points and midpoints), and the delayed input there.
+    h_max = min(0.5 * float(np.min(np.diff(t))), 0.3 / fastest)
     subs = np.maximum(1, np.ceil(np.diff(t) / h_max).astype(int))
-    stage_t = [t[:1]]
-    for i, n in enumerate(subs):
-        stage_t.append(np.linspace(t[i], t[i + 1], 2 * n + 1)[1:])
-    ts = np.concatenate(stage_t)
-    shifted = ts - delay_s
-    u = np.interp(shifted, t, target)
-    ud = np.where(shifted < t[0], 0.0, np.interp(shifted, t, rate))
+    # Every RK4 stage time (the sub-steps' midpoints and ends) and the delayed input there.
+    ts = np.concatenate([t[:1]] + [np.linspace(t[i], t[i + 1], 2 * n + 1)[1:] for i, n in enumerate(subs)])
+    u, ud = target(ts - delay_s)
     j, g = leg.j, leg.gravity
 
     def acc(k: int, th: float, om: float) -> float:
@@ -103,12 +122,12 @@ def hip_response(
         h = (t[i + 1] - t[i]) / n
         for _ in range(n):
             a1 = acc(k, th, om)
-            a2 = acc(k + 1, th + 0.5 * h * om, om + 0.5 * h * a1)
             om2 = om + 0.5 * h * a1
-            a3 = acc(k + 1, th + 0.5 * h * om2, om + 0.5 * h * a2)
+            a2 = acc(k + 1, th + 0.5 * h * om, om2)
             om3 = om + 0.5 * h * a2
-            a4 = acc(k + 2, th + h * om3, om + h * a3)
+            a3 = acc(k + 1, th + 0.5 * h * om2, om3)
             om4 = om + h * a3
+            a4 = acc(k + 2, th + h * om3, om4)
             th += h * (om + 2 * om2 + 2 * om3 + om4) / 6
             om += h * (a1 + 2 * a2 + 2 * a3 + a4) / 6
             k += 2
@@ -136,14 +155,13 @@ class Fit:
         return head + f"[hip]\nkp = {self.kp!r}\nkd = {self.kd!r}\ndelay_s = {self.delay_s!r}\n"
 
 
-def _log_arrays(log: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    if isinstance(log, Mapping):
-        from . import ServoLog
-
-        log = ServoLog.from_dict(log)
+def _log_arrays(log: Any) -> tuple[np.ndarray, np.ndarray]:
+    # Each angle was read right after its set-point was sent: at t + late.
     t = np.asarray(log.t, float) + np.asarray(log.late, float)
-    target = np.asarray(log.target, float)
     measured = np.asarray(log.measured, float)
+    missing = [k for k in _SETTINGS if k not in log.settings]
+    if missing:
+        raise ValueError(f"the log's settings lack {', '.join(missing)}: not a log of python -m hopper.servo play")
     if len(t) < 20:
         raise ValueError(f"the log has {len(t)} samples: at least 20 are needed to fit three values")
     if not np.all(np.diff(t) > 0):
@@ -152,7 +170,10 @@ def _log_arrays(log: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise ValueError("the log has fewer than 20 measured angles: record it with read-back on")
     if not math.isfinite(measured[0]):
         raise ValueError("the log's first sample has no measured angle: the fit starts there")
-    return t, target, measured
+    return t, measured
+
+
+_SETTINGS = ("frequencies_hz", "amplitude_rad", "offset_rad", "phase_rad", "min_angle_rad", "max_angle_rad")
 
 
 def identify(log: Any, robot: Robot | None = None) -> Fit:
@@ -160,9 +181,14 @@ def identify(log: Any, robot: Robot | None = None) -> Fit:
     the leg swinging in the air, with the leg's inertia and gravity from ``robot`` (default: the
     default preset), whose hip values are also where the search starts and the "before" error.
     """
+    if isinstance(log, Mapping):
+        from . import ServoLog
+
+        log = ServoLog.from_dict(log)
     robot = robot if robot is not None else Robot()
     leg = Leg.of(robot)
-    t, target, measured = _log_arrays(log)
+    t, measured = _log_arrays(log)
+    target = hip_target(log)
     known = np.isfinite(measured)
     hip = robot.to_dict()["hip"]
     kp0, kd0 = float(hip["kp"]), max(float(hip["kd"]), 1e-4)

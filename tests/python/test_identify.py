@@ -1,0 +1,121 @@
+"""``python -m hopper.servo identify`` on synthetic logs: the leg's response to a real log's
+set-points made here from known Kp, Kd and delay plus measurement noise, by an independent
+model (the pendulum's inertia and gravity derived from the segments' positions, integrated by
+scipy's DOP853 on the exact eq. 5 input); the fit must recover the delay within ±2 ms over
+5–50 ms and the gains within 10%.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import hopper
+from hopper import servo
+from hopper.servo import identification
+
+POLICY = [2.5, 3.0, 2.0, 3.3, 2.7]
+A, B, PHI = math.radians(35), math.radians(40), math.pi
+NOISE_RAD = math.radians(0.1)  # about a Dynamixel position unit (0.088°)
+
+
+def eq5(t):
+    """θd and θ̇d of eq. 5 through POLICY at times t (s); before 0: held at θd(0), rate 0."""
+    ends = np.cumsum([1 / w for w in POLICY])
+    starts = np.concatenate([[0.0], ends[:-1]])
+    k = np.clip(np.searchsorted(ends, t, side="right"), 0, len(POLICY) - 1)
+    w = 2 * np.pi * np.asarray(POLICY)[k]
+    phase = w * (t - starts[k]) + PHI
+    theta = np.where(t < 0, B + A * np.sin(PHI), B + A * np.sin(phase))
+    rate = np.where(t < 0, 0.0, A * w * np.cos(phase))
+    return theta, rate
+
+
+def pendulum(robot):
+    """Inertia about the hip (kg·m²) and gravity torque (N·m, a function of θ1) of the rigid leg,
+    from the segments' centres of mass moving with θ1 (numerical derivatives)."""
+    d = robot.to_dict()
+    g, m, k = d["geometry"], d["mass"], d["knee"]
+    bend = math.pi - math.radians(k["rest_deg"])
+
+    def coms(th):
+        knee = np.array([g["l3"] * math.sin(th), -g["l3"] * math.cos(th)])
+        upper = m["c1"] * np.array([math.sin(th), -math.cos(th)])
+        lower = knee + m["c2"] * np.array([math.sin(th - bend), -math.cos(th - bend)])
+        return upper, lower
+
+    h = 1e-6
+    (u1, l1), (u0, l0) = coms(0.3 + h), coms(0.3 - h)
+    inertia = m["m1"] * np.sum(((u1 - u0) / (2 * h)) ** 2) + m["m2"] * np.sum(((l1 - l0) / (2 * h)) ** 2)
+    inertia += m["i1"] + m["i2"]
+
+    def potential(th):
+        upper, lower = coms(th)
+        return d["ground"]["gravity"] * (m["m1"] * upper[1] + m["m2"] * lower[1])
+
+    return inertia, lambda th: -(potential(th + h) - potential(th - h)) / (2 * h)
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory):
+    """A real log of the rehearsal policy (dry run: nothing measured) on an unloaded host."""
+    path = tmp_path_factory.mktemp("identify") / "stream.txt"
+    with servo.open("dynamixel", dry_run=path, max_rate_deg_s=5000, min_angle_deg=-10, max_angle_deg=90) as hip:
+        log = hip.play(POLICY, amplitude_deg=35, offset_deg=40, phase_deg=180)
+    log.late[:] = 0.0
+    return log
+
+
+def synthetic(log, robot, kp, kd, delay, seed):
+    """The log with the response of the independent model as its measured angle, plus noise."""
+    inertia, gravity = pendulum(robot)
+
+    def rhs(t, y):
+        theta_d, rate_d = eq5(np.array([t - delay]))
+        return [y[1], (kp * (theta_d[0] - y[0]) + kd * (rate_d[0] - y[1]) + gravity(y[0])) / inertia]
+
+    t = np.asarray(log.t, float)
+    sol = solve_ivp(rhs, (t[0], t[-1]), [B, 0.0], method="DOP853", t_eval=t, rtol=1e-10, atol=1e-12, max_step=2e-3)
+    noisy = sol.y[0] + np.random.default_rng(seed).normal(0.0, NOISE_RAD, len(t))
+    out = servo.ServoLog.from_dict(log.to_dict())
+    out.measured = noisy
+    return out
+
+
+@pytest.mark.parametrize("delay_ms", [5, 15, 30, 50])
+def test_the_delay_and_gains_are_recovered(log, delay_ms):
+    robot = hopper.Robot()
+    fit = identification.identify(synthetic(log, robot, 15.0, 0.01, delay_ms / 1000, seed=delay_ms), robot)
+    assert abs(fit.delay_s * 1000 - delay_ms) <= 2.0, fit
+    assert abs(fit.kp / 15.0 - 1) <= 0.10, fit
+    assert abs(fit.kd / 0.01 - 1) <= 0.10, fit
+    # The fit explains the log to near its noise (the set-points are samples of eq. 5, so a
+    # little is left); the robot's ideal servo is far off.
+    assert fit.rms_after_rad < 2.5 * NOISE_RAD and fit.rms_before_rad > 5 * fit.rms_after_rad
+
+
+def test_the_command_writes_an_overlay_the_simulator_reads(log, tmp_path):
+    robot = hopper.Robot()
+    src = tmp_path / "hip-log.json"
+    synthetic(log, robot, 25.0, 0.03, 0.02, seed=1).save(src)
+    out = tmp_path / "fit.toml"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.run([sys.executable, "-m", "hopper.servo", "identify", str(src), "--out", str(out)],
+                          capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert "RMS error" in proc.stderr and "fitted" in proc.stderr
+    fitted = hopper.Robot.from_toml(out).to_dict()["hip"]
+    assert abs(fitted["delay_s"] - 0.02) <= 0.002 and abs(fitted["kp"] / 25 - 1) <= 0.1
+    assert abs(fitted["kd"] / 0.03 - 1) <= 0.1
+    # A log without measured angles cannot be fitted: a clear error, nothing written.
+    log.save(src)
+    out.unlink()
+    proc = subprocess.run([sys.executable, "-m", "hopper.servo", "identify", str(src), "--out", str(out)],
+                          capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 2 and "read-back on" in proc.stderr and not out.exists()
