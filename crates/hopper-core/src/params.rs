@@ -261,6 +261,10 @@ impl RobotParams {
     /// unique across the sections, or by `section.field`. The result is validated and resolved.
     pub fn with_overrides(&self, overrides: &[(String, serde_json::Value)]) -> Result<Self, CoreError> {
         let mut doc = serde_json::to_value(self).expect("parameters are plain values");
+        // A value left out of documents while zero is a parameter all the same.
+        if let Some(hip) = doc.get_mut("hip").and_then(|h| h.as_object_mut()) {
+            hip.entry("delay_s").or_insert(serde_json::json!(self.hip.delay_s));
+        }
         for (key, value) in overrides {
             let (section, field) = match key.split_once('.') {
                 Some((s, f)) => (s.to_string(), f.to_string()),

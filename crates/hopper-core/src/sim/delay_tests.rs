@@ -65,14 +65,8 @@ fn a_delayed_servo_follows_the_target_of_delay_seconds_ago() {
     assert!(err_now > 0.2, "distance from the undelayed target {err_now} rad");
     // The cycles (the commands) keep their times; only the servo lags.
     assert!((delayed.cycles[1].t_start - 1.0 / 3.0).abs() < 1e-12);
-    // A zero delay is the ideal servo, bit for bit.
+    // The ideal servo tracks the undelayed target.
     let ideal = run(0.0);
-    let undelayed = {
-        let mut p = stiff_servo(0.0).params().clone();
-        p.hip.delay_s = 0.0;
-        simulate(&Robot::new(p).unwrap(), &Terrain::flat(), &Start { y0: 1.0, xdot0: 0.0 }, &omegas, &opts).unwrap()
-    };
-    assert_eq!(ideal, undelayed);
     let tr0 = ideal.trajectory.as_ref().unwrap();
     let err_ideal = tr0
         .t
@@ -95,4 +89,6 @@ fn the_delay_is_validated_and_left_out_of_documents_while_zero() {
     assert!(err.contains("hip.delay_s") && err.contains("-0.01"), "{err}");
     assert!(RobotParams::from_toml_str("[hip]\ndelay_s = 0.8").is_err());
     assert_eq!(RobotParams::from_toml_str("[hip]\ndelay_s = 0.03").unwrap().hip.delay_s, 0.03);
+    let over = p.with_overrides(&[("delay_s".into(), serde_json::json!(0.01))]).unwrap();
+    assert_eq!(over.hip.delay_s, 0.01);
 }

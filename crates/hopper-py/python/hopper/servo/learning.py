@@ -102,11 +102,13 @@ def simulated_outcome(robot: Robot, y0: float = 0.03, xdot0: float = 0.0) -> Cal
 
 @dataclass
 class Journal:
-    """A journal's contents: the ``header`` (dict) and the recorded ``episodes`` (dicts), in
-    order; ``dropped`` says why a torn last line was dropped (None if none was)."""
+    """A journal's contents: the ``header`` (dict), the recorded ``episodes`` (dicts) in order,
+    and the ``learner`` with every one of them learnt; ``dropped`` says why a torn last line was
+    dropped (None if none was); ``good_bytes``: the length of the file without it."""
 
     path: Path
     header: dict[str, Any]
+    learner: Learner
     episodes: list[dict[str, Any]] = field(default_factory=list)
     dropped: str | None = None
     good_bytes: int = 0
@@ -148,8 +150,8 @@ def read_journal(path: PathLike) -> Journal:
     for key in ("learner", "q0", "seed", "stream"):
         if key not in header:
             raise ValueError(f"{path}: line 1: the header has no {key!r}")
-    journal = Journal(path, header, [], dropped, good)
     learner, _ = _session_learner(header, path)
+    journal = Journal(path, header, learner, [], dropped, good)
     for n, doc in enumerate(docs[1:]):
         where = f"{path}: line {n + 2}"
         _check_episode(doc, n, learner, where)
@@ -289,9 +291,7 @@ def learn(
         j = read_journal(journal)
         if j.dropped:
             print(j.dropped, file=sys.stderr, flush=True)
-        learner, _ = _session_learner(j.header, journal)
-        for doc in j.episodes:
-            learner.update(doc["actions"], doc["steps"], doc["failed"], doc["distance"])
+        learner = j.learner
         done = list(j.episodes)
         seed, stream = int(j.header["seed"]), int(j.header["stream"])
         hip = j.header.get("hip") or hip
