@@ -15,6 +15,7 @@ episodes), through the same :func:`hopper.servo.learn` the command line uses.
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 
@@ -40,7 +41,9 @@ def robots() -> list[tuple[str, hopper.Robot, float]]:
     ]
 
 
-def episodes_to(target: int, cap: int, robot: hopper.Robot, y0: float, learner: hopper.Learner, seed: int) -> int | None:
+def episodes_to(
+    target: int, cap: int, robot: hopper.Robot, y0: float, learner: hopper.Learner, seed: int
+) -> int | None:
     """Episodes run until one completes ``target`` leg steps (1 = the first did), or None."""
     outcome = learning.simulated_outcome(robot, y0=y0)
     found: list[int] = []
@@ -71,16 +74,16 @@ def main() -> int:
     print(f"warm start: run {best.index} of a {args.campaign_seeds}-run × 100-episode campaign on calibrated "
           f"(its best episode: {best.best.steps} steps, {best.best.distance:.2f} m)", file=sys.stderr)
     cold = hopper.Learner(**campaign.config["learner"])
-    print(f"| robot | warm start: episodes to {args.target} steps | cold start | ")
+    print(f"| robot | warm start: episodes to {args.target} steps | cold start |", flush=True)
     print("|---|---|---|")
     for name, robot, y0 in robots():
         cells = []
         for learner in (warm, cold):
             counts = [episodes_to(args.target, args.cap, robot, y0, learner, seed) for seed in range(args.seeds)]
-            reached = sorted(c for c in counts if c is not None)
             shown = ", ".join(str(c) if c is not None else f">{args.cap}" for c in counts)
-            median = f"median {statistics.median(reached):g}" if len(reached) * 2 > len(counts) else "median —"
-            cells.append(f"{shown} ({median})")
+            # Not reached within the cap counts as more than any that were.
+            median = statistics.median(math.inf if c is None else c for c in counts)
+            cells.append(f"{shown} (median {median:g})" if median < math.inf else f"{shown} (median >{args.cap})")
         print(f"| {name} | {cells[0]} | {cells[1]} |", flush=True)
     return 0
 

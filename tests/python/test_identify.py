@@ -12,13 +12,12 @@ import os
 import subprocess
 import sys
 
+import hopper
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-
-import hopper
 from hopper import servo
 from hopper.servo import identification
+from scipy.integrate import solve_ivp
 
 POLICY = [2.5, 3.0, 2.0, 3.3, 2.7]
 A, B, PHI = math.radians(35), math.radians(40), math.pi

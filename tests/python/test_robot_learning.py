@@ -21,11 +21,10 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from servo_emulator import DynamixelEmulator  # noqa: E402
-
 import hopper  # noqa: E402
 from hopper import servo  # noqa: E402
 from hopper.servo import learning  # noqa: E402
+from servo_emulator import DynamixelEmulator  # noqa: E402
 
 # Short episodes on the emulator: 3 leg steps at 4-5 Hz, under a second of streaming each.
 LEARN_TOML = 'actions_hz = [4.0, 5.0]\nmax_steps = 3\n'

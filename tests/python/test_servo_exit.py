@@ -18,9 +18,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from servo_emulator import DynamixelEmulator  # noqa: E402
-
 from hopper import servo  # noqa: E402
+from servo_emulator import DynamixelEmulator  # noqa: E402
 
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
 

@@ -84,7 +84,8 @@ def _finite(flag: str, positive: bool = False) -> Callable[[str], float]:
         except ValueError:
             raise argparse.ArgumentTypeError(f"{flag} = {text!r}: expected a number") from None
         if not math.isfinite(value) or (positive and value <= 0):
-            raise argparse.ArgumentTypeError(f"{flag} = {text}: must be a finite{' positive' if positive else ''} number")
+            kind = "finite positive" if positive else "finite"
+            raise argparse.ArgumentTypeError(f"{flag} = {text}: must be a {kind} number")
         return value
 
     return parse
@@ -111,8 +112,10 @@ def _add_connection(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-angle-deg", type=_finite("--max-angle-deg"), help="highest θ1 ever commanded (default 80)")
     g.add_argument("--max-rate-deg-s", type=_finite("--max-rate-deg-s", True),
                    help="largest commanded rate, deg/s (default 900)")
-    g.add_argument("--timeout-s", type=_finite("--timeout-s", True), help="longest wait for one reply, s (default 0.05)")
-    g.add_argument("--retries", type=_int_in("--retries", 0, 100), help="repeats after a late or damaged reply (default 2)")
+    g.add_argument("--timeout-s", type=_finite("--timeout-s", True),
+                   help="longest wait for one reply, s (default 0.05)")
+    g.add_argument("--retries", type=_int_in("--retries", 0, 100),
+                   help="repeats after a late or damaged reply (default 2)")
     rb = g.add_mutually_exclusive_group()
     rb.add_argument("--read-back", dest="read_back", action="store_true", default=None)
     rb.add_argument("--no-read-back", dest="read_back", action="store_false")
@@ -159,7 +162,8 @@ def _parser() -> argparse.ArgumentParser:
     ident = sub.add_parser("identify", help="fit the hip's Kp, Kd and delay to a log of the leg lifted off the ground")
     ident.add_argument("log", type=Path, help="hopper.servo-log/1 file (python -m hopper.servo play --out)")
     ident.add_argument("--out", type=Path, required=True, help="robot TOML overlay to write ([hip] kp, kd, delay_s)")
-    ident.add_argument("--robot", type=Path, help="robot.toml with the leg's masses and lengths (default: the default preset)")
+    ident.add_argument("--robot", type=Path,
+                       help="robot.toml with the leg's masses and lengths (default: the default preset)")
     ident.add_argument("--preset", help="a named robot preset instead (paper, calibrated)")
     return parser
 
@@ -168,7 +172,8 @@ def _add_hip(p: argparse.ArgumentParser, source: str) -> None:
     p.add_argument("--amplitude-deg", type=_finite("--amplitude-deg"), help=f"A (default: {source}, else 35)")
     p.add_argument("--offset-deg", type=_finite("--offset-deg"), help=f"B (default: {source}, else 40)")
     p.add_argument("--phase-deg", type=_finite("--phase-deg"), help=f"φ0 (default: {source}, else 180)")
-    p.add_argument("--rate-hz", type=_finite("--rate-hz", True), default=200.0, help="set-points per second (default 200)")
+    p.add_argument("--rate-hz", type=_finite("--rate-hz", True), default=200.0,
+                   help="set-points per second (default 200)")
 
 
 def _hip(args: argparse.Namespace, found: dict[str, Any]) -> dict[str, float]:
@@ -331,6 +336,11 @@ class OutcomeFailed(RuntimeError):
     """The outcome command failed every attempt."""
 
 
+def _executed(o: EpisodeOutcome) -> int:
+    """Cycles a simulated robot executed: a real one would be caught where it fell."""
+    return o.steps + int(o.failed)
+
+
 def _learn(args: argparse.Namespace) -> int:
     if args.resume is not None:
         for flag in ("init", "learner", "simulate_robot", "y0"):
@@ -358,7 +368,8 @@ def _learn(args: argparse.Namespace) -> int:
     play_cycles = None
     if sim_spec is not None:
         outcome = simulated_outcome(_robot_arg(sim_spec), y0=y0)
-        play_cycles = lambda o: o.steps + int(o.failed)
+        play_cycles = _executed
+
         ready = None
     elif args.outcome_cmd is not None:
         outcome, ready = _command_outcome(args.outcome_cmd, args.outcome_timeout_s, max_steps), None

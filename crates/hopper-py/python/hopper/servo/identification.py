@@ -9,14 +9,15 @@ the body held, the leg is one rigid pendulum about the hip (the knee at its rest
 
 with J the leg's inertia about the hip and G the gravity torque, both from the robot's masses
 and lengths. θd is eq. 5 as the logged run defined it (:func:`hip_target`), held at its first value
-before the run began, and the leg starts at rest where it was first measured. :func:`identify` integrates this for trial values of (Kp, Kd, τ) and lets
+before the run began, and the leg starts at rest where it was first measured.
+:func:`identify` integrates this for trial values of (Kp, Kd, τ) and lets
 ``scipy.optimize.least_squares`` minimise the error to the measured angle.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -151,7 +152,8 @@ class Fit:
     def overlay_toml(self, source: str = "") -> str:
         """A robot TOML overlay with the fitted ``[hip]`` values."""
         head = f"# Fitted by python -m hopper.servo identify{' from ' + source if source else ''}: RMS error "
-        head += f"{math.degrees(self.rms_before_rad):.3f} deg before, {math.degrees(self.rms_after_rad):.3f} deg after.\n"
+        head += f"{math.degrees(self.rms_before_rad):.3f} deg before, "
+        head += f"{math.degrees(self.rms_after_rad):.3f} deg after.\n"
         return head + f"[hip]\nkp = {self.kp!r}\nkd = {self.kd!r}\ndelay_s = {self.delay_s!r}\n"
 
 

@@ -399,7 +399,8 @@ def warm_start(spec: PathLike) -> tuple[Learner, dict[str, Any]]:
     except (KeyError, TypeError, ValueError) as e:
         raise ValueError(f"{path}: run {run}: its learner or Q cannot be used: {e}") from None
     robot = config.get("robot") or {}
-    hip = {k: float(v) for k, v in (robot.get("hip") or {}).items() if k in ("amplitude_deg", "offset_deg", "phase_deg")}
+    hip_keys = ("amplitude_deg", "offset_deg", "phase_deg")
+    hip = {k: float(v) for k, v in (robot.get("hip") or {}).items() if k in hip_keys}
     start = config.get("start") or {}
     info = {
         "robot": robot,
