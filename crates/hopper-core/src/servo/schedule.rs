@@ -168,6 +168,7 @@ impl SafetyLimits {
             max_step_rad: self.max_rate_rad_s / sample_rate_hz,
             last_rad: start_rad,
             clipped: 0,
+            skipped: 0,
         })
     }
 
@@ -187,19 +188,24 @@ pub struct SafetyClipper {
     max_step_rad: f64,
     last_rad: f64,
     clipped: usize,
+    /// Sample periods passed without a set-point since the last one.
+    skipped: u64,
 }
 
 impl SafetyClipper {
     /// The set-point to send for `target_rad` (rad). A non-finite target repeats the previous
-    /// output. Every changed sample counts as clipped.
+    /// output. Every changed sample counts as clipped. The largest change is one sample's
+    /// worth for every period since the previous output (see [`SafetyClipper::skip`]).
     pub fn clip(&mut self, target_rad: f64) -> Clipped<f64> {
+        let max_step = self.max_step_rad * (1 + self.skipped) as f64;
+        self.skipped = 0;
         let value = if target_rad.is_finite() {
             let bounded = target_rad.max(self.limits.min_angle_rad).min(self.limits.max_angle_rad);
             let change = bounded - self.last_rad;
-            if change.abs() <= self.max_step_rad {
+            if change.abs() <= max_step {
                 bounded
             } else {
-                self.last_rad + self.max_step_rad.copysign(change)
+                self.last_rad + max_step.copysign(change)
             }
         } else {
             self.last_rad
@@ -210,6 +216,12 @@ impl SafetyClipper {
         }
         self.last_rad = value;
         Clipped { value, clipped }
+    }
+
+    /// A sample period passes without a set-point (a stale sample skipped): the rate limit
+    /// allows the next one to move that much farther, so it does not lag the schedule.
+    pub fn skip(&mut self) {
+        self.skipped += 1;
     }
 
     /// Samples clipped so far.
@@ -231,6 +243,21 @@ mod tests {
 
     fn schedule(frequencies: &[f64], rate: f64) -> HipSchedule {
         HipSchedule::new(0.1, 0.3, PI, frequencies, rate).unwrap()
+    }
+
+    #[test]
+    fn a_skipped_period_widens_the_next_step() {
+        // 10 rad/s at 100 Hz: 0.1 rad per sample period.
+        let limits = SafetyLimits { min_angle_rad: -1.0, max_angle_rad: 1.0, max_rate_rad_s: 10.0 };
+        let mut c = limits.clipper(100.0, 0.0).unwrap();
+        assert_eq!(c.clip(0.25).value, 0.1);
+        c.skip();
+        c.skip();
+        // Three periods since 0.1: up to 0.4 is within the rate.
+        let next = c.clip(0.35);
+        assert_eq!((next.value, next.clipped), (0.35, false));
+        // The allowance is used up: one period again.
+        assert!((c.clip(0.9).value - 0.45).abs() < 1e-12);
     }
 
     #[test]

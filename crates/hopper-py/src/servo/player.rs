@@ -218,6 +218,7 @@ fn stream(
         if let Some(next) = plan.schedule.sample(setpoint.sample + 1) {
             if Instant::now() >= due(next.time_s) {
                 outcome.skipped += 1;
+                clipper.skip();
                 continue;
             }
         }
@@ -416,6 +417,30 @@ mod tests {
         let sent: Vec<Instant> = link.sent[1..link.sent.len() - 1].iter().map(|s| s.0).collect();
         assert_eq!(sent.len(), out.trace.sample.len());
         assert_eq!(*out.trace.sample.last().unwrap(), 19);
+    }
+
+    #[test]
+    fn a_stall_does_not_make_the_rate_limit_lag_the_schedule() {
+        let mut link = Recorder::default();
+        let mut driver = Dynamixel::new(1, DynamixelCalibration::default(), patience(), true, true).unwrap();
+        // 25 Hz at 500 Hz moves at most A·2π·25/500 = 0.19 rad a sample; the limit allows 0.2.
+        // After an 11 ms stall the next sample is five periods on: it must not be clipped.
+        let mut calls = 0;
+        let plan = plan(&[25.0], 500.0, 100.0);
+        let out = play(&mut link, &mut driver, &plan, &mut || {
+            calls += 1;
+            if calls == 5 {
+                std::thread::sleep(Duration::from_millis(11));
+            }
+            Ok(())
+        });
+        assert!(out.result.is_ok());
+        assert!(out.skipped >= 4, "{}", out.skipped);
+        assert_eq!(out.clipped, 0, "set-points clipped after the stall");
+        for (&n, &target) in out.trace.sample.iter().zip(&out.trace.target) {
+            let want = plan.schedule.sample(n as u64).unwrap().angle_rad;
+            assert!((target - want).abs() < 0.002, "sample {n}: sent {target}, scheduled {want}");
+        }
     }
 
     #[test]
