@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .. import Robot
 
@@ -187,6 +186,10 @@ def identify(log: Any, robot: Robot | None = None) -> Fit:
         from . import ServoLog
 
         log = ServoLog.from_dict(log)
+    try:
+        from scipy.optimize import least_squares
+    except ImportError:
+        raise ImportError("identify needs scipy: pip install 'hopper[identify]' (or scipy)") from None
     robot = robot if robot is not None else Robot()
     leg = Leg.of(robot)
     t, measured = _log_arrays(log)
