@@ -1,15 +1,22 @@
 //! Optimisation campaigns: many independent learning runs of the §IV.A learner over one robot
-//! and terrain, each from its own random stream, and the summaries Figs. 5 and 8 plot.
+//! and terrain (or several), each from its own random stream, and the summaries Figs. 5 and 8
+//! plot. A run learns either the paper's open-loop sequence or a feedback policy
+//! ([`crate::feedback`]).
 //!
 //! Run `i` of a campaign with seed `s` draws from `ChaCha8Rng::seed_from_u64(s)` on stream `i`,
 //! so a run's result depends only on (configuration, `s`, `i`): never on which thread ran it or
-//! in what order. The caller decides how to schedule runs (the CLI uses rayon).
+//! in what order. The caller decides how to schedule runs (the CLI uses rayon). With several
+//! training terrains, episode `e` of run `i` runs on terrain `next_u64() % n` of a second
+//! stream, `TERRAIN_STREAM + i` of the same seed, so the learner's own draws are unchanged.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use rand::RngCore;
+
 use crate::error::CoreError;
+use crate::feedback::{default_bins, run_feedback_episode, FeedbackLearner};
 use crate::learn::{EpisodeResult, Learner, LearnerConfig};
 use crate::params::RobotParams;
 use crate::sim::{simulate, Robot, SimOptions, Start};
@@ -17,6 +24,37 @@ use crate::terrain::Terrain;
 
 /// Schema tag of a campaign document.
 pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/1";
+
+/// The stream offset of the terrain draws: run `i` draws its episodes' terrains from stream
+/// `TERRAIN_STREAM + i` (run streams are below 10⁶, so the two never meet).
+pub const TERRAIN_STREAM: u64 = 1 << 63;
+
+/// What a campaign's runs learn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyKind {
+    /// The paper's policy: one frequency per leg step, Q(N, a) (serde: `"open_loop"`).
+    #[default]
+    OpenLoop,
+    /// A frequency chosen from the observed state each cycle, Q(s, a) (serde: `"feedback"`).
+    Feedback,
+}
+
+impl PolicyKind {
+    /// Whether this is the open-loop default (which campaign files do not write).
+    pub fn is_open_loop(&self) -> bool {
+        *self == PolicyKind::OpenLoop
+    }
+
+    /// Parses `open-loop` / `open_loop` or `feedback`.
+    pub fn parse(name: &str) -> Result<Self, CoreError> {
+        match name {
+            "open-loop" | "open_loop" => Ok(PolicyKind::OpenLoop),
+            "feedback" => Ok(PolicyKind::Feedback),
+            _ => Err(CoreError::invalid("policy", format!("{name:?}"), "must be open-loop or feedback")),
+        }
+    }
+}
 
 /// Everything that determines a campaign's result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -38,6 +76,13 @@ pub struct CampaignConfig {
     pub seed: u64,
     /// The hopper version that made the campaign.
     pub hopper_version: String,
+    /// What the runs learn (default, and not written: open loop).
+    #[serde(default, skip_serializing_if = "PolicyKind::is_open_loop")]
+    pub policy: PolicyKind,
+    /// More training terrains beside `terrain` (not written when none): each episode runs on
+    /// one of the `1 + extra_terrains.len()` drawn as the module says.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra_terrains: Vec<Terrain>,
 }
 
 impl CampaignConfig {
@@ -52,7 +97,24 @@ impl CampaignConfig {
             episodes,
             seed: 0,
             hopper_version: env!("CARGO_PKG_VERSION").to_string(),
+            policy: PolicyKind::OpenLoop,
+            extra_terrains: vec![],
         }
+    }
+
+    /// This campaign learning `policy`; a feedback campaign without bins gets
+    /// [`default_bins`], so its file names the bins it used.
+    pub fn with_policy(mut self, policy: PolicyKind) -> Self {
+        self.policy = policy;
+        if policy == PolicyKind::Feedback && self.learner.bins.is_empty() {
+            self.learner.bins = default_bins();
+        }
+        self
+    }
+
+    /// Every training terrain: `terrain`, then `extra_terrains`.
+    pub fn terrains(&self) -> impl Iterator<Item = &Terrain> {
+        std::iter::once(&self.terrain).chain(&self.extra_terrains)
     }
 
     /// Checks the counts, the learner, the terrain, the robot and the start state (by one
@@ -65,7 +127,25 @@ impl CampaignConfig {
             return Err(CoreError::invalid("episodes", self.episodes, "must be in 1..=1000000"));
         }
         self.learner.validate()?;
-        self.terrain.validate()?;
+        match self.policy {
+            PolicyKind::OpenLoop if !self.learner.bins.is_empty() => {
+                return Err(CoreError::invalid(
+                    "bins",
+                    format!("{} bins", self.learner.bins.len()),
+                    "only a feedback policy reads bins (give --policy feedback or drop them)",
+                ));
+            }
+            PolicyKind::Feedback => {
+                FeedbackLearner::new(self.learner.clone())?;
+            }
+            PolicyKind::OpenLoop => {}
+        }
+        if self.extra_terrains.len() > 100_000 {
+            return Err(CoreError::invalid("terrains", self.extra_terrains.len() + 1, "must be at most 100001"));
+        }
+        for t in self.terrains() {
+            t.validate()?;
+        }
         let robot = Robot::new(self.robot.clone())?;
         simulate(&robot, &self.terrain, &self.start, &self.learner.actions_hz[..1], &SimOptions::default())?;
         Ok(())
@@ -102,8 +182,27 @@ pub struct RunResult {
     pub actions: Vec<Vec<u8>>,
     /// The episode that went farthest (the first of equals).
     pub best: BestEpisode,
-    /// Q after the last episode, one row per leg step.
+    /// Q after the last episode, one row per leg step (feedback: per state).
     pub q: Vec<Vec<f64>>,
+    /// Feedback runs: the training terrain of every episode, an index into `terrain`,
+    /// `extra_terrains…` (not written for one terrain).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub terrain_index: Vec<usize>,
+    /// Feedback runs: the learnt table played greedily on `terrain` from `start`, the
+    /// distance `hopper simulate --policy` reproduces.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub greedy: Option<GreedyResult>,
+}
+
+/// A feedback policy played greedily on the campaign's first terrain from its start.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GreedyResult {
+    /// Distance travelled, m.
+    pub distance: f64,
+    /// Cycles completed.
+    pub steps: usize,
+    /// `completed` or the failure reason.
+    pub outcome: String,
 }
 
 /// Per-episode statistics over the runs: what Figs. 5 and 8 plot.
@@ -155,6 +254,27 @@ impl CampaignDoc {
             return Err(CoreError::invalid("schema", &doc.schema, &format!("expected {CAMPAIGN_SCHEMA}")));
         }
         Ok(doc)
+    }
+
+    /// The learnt feedback table of run `index`, or of the run whose greedy replay went
+    /// farthest (the first of equals), rebuilt as a learner ready to play.
+    pub fn feedback_policy(&self, index: Option<usize>) -> Result<(usize, FeedbackLearner), CoreError> {
+        if self.config.policy != PolicyKind::Feedback {
+            return Err(CoreError::invalid("policy", "open_loop", "this campaign learnt no feedback policy"));
+        }
+        let greedy = |r: &RunResult| r.greedy.as_ref().map_or(f64::NEG_INFINITY, |g| g.distance);
+        let run = match index {
+            Some(i) => self.runs.iter().find(|r| r.seed == i).ok_or_else(|| {
+                CoreError::invalid("run", i, &format!("is not among the {} finished runs", self.runs.len()))
+            })?,
+            None => self
+                .runs
+                .iter()
+                .reduce(|best, r| if greedy(r) > greedy(best) { r } else { best })
+                .ok_or_else(|| CoreError::invalid("runs", 0, "no finished run"))?,
+        };
+        let q = run.q.concat();
+        Ok((run.seed, FeedbackLearner::from_q(self.config.learner.clone(), q)?))
     }
 
     /// The best policy of run `index`, or of the campaign's best run.
@@ -221,9 +341,116 @@ pub fn run_episode(
     Ok((episode, o.duration, o.status))
 }
 
-/// Runs learning run `index` of `config`. `on_episode` is told after every episode; when
-/// `cancelled` turns true the run stops and returns `Ok(None)`.
+/// The terrain stream of run `index` of a campaign seeded `seed` (see the module).
+pub fn terrain_rng(seed: u64, index: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(TERRAIN_STREAM + index as u64);
+    rng
+}
+
+/// Per-episode terrain choice of one run: always terrain 0 when there is one.
+struct TerrainDraw {
+    rng: Option<ChaCha8Rng>,
+    n: usize,
+    drawn: Vec<usize>,
+}
+
+impl TerrainDraw {
+    fn new(config: &CampaignConfig, index: usize) -> Self {
+        let n = 1 + config.extra_terrains.len();
+        TerrainDraw { rng: (n > 1).then(|| terrain_rng(config.seed, index)), n, drawn: vec![] }
+    }
+
+    fn next(&mut self) -> usize {
+        match &mut self.rng {
+            None => 0,
+            Some(rng) => {
+                let i = (rng.next_u64() % self.n as u64) as usize;
+                self.drawn.push(i);
+                i
+            }
+        }
+    }
+}
+
+fn terrain_at(config: &CampaignConfig, i: usize) -> &Terrain {
+    if i == 0 {
+        &config.terrain
+    } else {
+        &config.extra_terrains[i - 1]
+    }
+}
+
+/// Runs learning run `index` of `config` (open-loop or feedback, as `config.policy` says).
+/// `on_episode` is told after every episode; when `cancelled` turns true the run stops and
+/// returns `Ok(None)`.
 pub fn run_one(
+    config: &CampaignConfig,
+    index: usize,
+    on_episode: &(dyn Fn() + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Option<RunResult>, CoreError> {
+    match config.policy {
+        PolicyKind::OpenLoop => run_open_loop(config, index, on_episode, cancelled),
+        PolicyKind::Feedback => run_feedback(config, index, on_episode, cancelled),
+    }
+}
+
+/// Per-episode records of one run, and its best episode so far.
+struct Records {
+    distance: Vec<f64>,
+    steps: Vec<usize>,
+    outcome: Vec<String>,
+    actions: Vec<Vec<u8>>,
+    best: Option<BestEpisode>,
+}
+
+impl Records {
+    fn new(n: usize) -> Self {
+        Records {
+            distance: Vec::with_capacity(n),
+            steps: Vec::with_capacity(n),
+            outcome: Vec::with_capacity(n),
+            actions: Vec::with_capacity(n),
+            best: None,
+        }
+    }
+
+    /// Records episode `e`: its executed action indices, distance, steps, duration and status.
+    fn push(&mut self, e: usize, hz: &[f64], executed: &[usize], ep: (f64, usize, f64), status: String) {
+        let (distance, steps, duration) = ep;
+        if self.best.as_ref().is_none_or(|b| distance > b.distance) {
+            self.best = Some(BestEpisode {
+                episode: e,
+                distance,
+                steps,
+                speed: if duration > 0.0 { distance / duration } else { 0.0 },
+                policy: executed.iter().map(|&a| hz[a]).collect(),
+            });
+        }
+        self.distance.push(distance);
+        self.steps.push(steps);
+        self.outcome.push(status);
+        // Action indices fit a byte: validation caps the action list well below 256.
+        self.actions.push(executed.iter().map(|&a| a as u8).collect());
+    }
+
+    fn finish(self, index: usize, q: &[f64], n_actions: usize, draw: TerrainDraw) -> RunResult {
+        RunResult {
+            seed: index,
+            distance: self.distance,
+            steps: self.steps,
+            outcome: self.outcome,
+            actions: self.actions,
+            best: self.best.expect("at least one episode ran"),
+            q: q.chunks(n_actions).map(|r| r.to_vec()).collect(),
+            terrain_index: draw.drawn,
+            greedy: None,
+        }
+    }
+}
+
+fn run_open_loop(
     config: &CampaignConfig,
     index: usize,
     on_episode: &(dyn Fn() + Sync),
@@ -232,38 +459,74 @@ pub fn run_one(
     let robot = Robot::new(config.robot.clone())?;
     let mut learner = Learner::new(config.learner.clone())?;
     let mut rng = run_rng(config.seed, index);
+    let mut draw = TerrainDraw::new(config, index);
     let hz = &config.learner.actions_hz;
-    let n = config.episodes;
-    let (mut distance, mut steps, mut outcome, mut actions) =
-        (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-    let mut best: Option<BestEpisode> = None;
-    for e in 0..n {
+    let mut rec = Records::new(config.episodes);
+    for e in 0..config.episodes {
         if cancelled() {
             return Ok(None);
         }
         let policy = learner.propose(&mut rng);
-        let (ep, duration, status) = run_episode(&robot, &config.terrain, &config.start, hz, &policy)?;
+        let terrain = terrain_at(config, draw.next());
+        let (ep, duration, status) = run_episode(&robot, terrain, &config.start, hz, &policy)?;
         let executed = (ep.steps_completed + usize::from(ep.failed)).min(policy.len());
-        if best.as_ref().is_none_or(|b| ep.distance_m > b.distance) {
-            best = Some(BestEpisode {
-                episode: e,
-                distance: ep.distance_m,
-                steps: ep.steps_completed,
-                speed: if duration > 0.0 { ep.distance_m / duration } else { 0.0 },
-                policy: policy[..executed].iter().map(|&a| hz[a]).collect(),
-            });
-        }
-        distance.push(ep.distance_m);
-        steps.push(ep.steps_completed);
-        outcome.push(status);
-        // Action indices fit a byte: validation caps the action list well below 256.
-        actions.push(policy[..executed].iter().map(|&a| a as u8).collect());
+        rec.push(e, hz, &policy[..executed], (ep.distance_m, ep.steps_completed, duration), status);
         learner.update(&ep)?;
         on_episode();
     }
-    let q = learner.q().chunks(hz.len()).map(|r| r.to_vec()).collect();
-    let best = best.expect("at least one episode ran");
-    Ok(Some(RunResult { seed: index, distance, steps, outcome, actions, best, q }))
+    Ok(Some(rec.finish(index, learner.q(), hz.len(), draw)))
+}
+
+fn run_feedback(
+    config: &CampaignConfig,
+    index: usize,
+    on_episode: &(dyn Fn() + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Option<RunResult>, CoreError> {
+    let robot = Robot::new(config.robot.clone())?;
+    let mut learner = FeedbackLearner::new(config.learner.clone())?;
+    let mut rng = run_rng(config.seed, index);
+    let mut draw = TerrainDraw::new(config, index);
+    let hz = &config.learner.actions_hz;
+    let opts = SimOptions::default();
+    let mut rec = Records::new(config.episodes);
+    for e in 0..config.episodes {
+        if cancelled() {
+            return Ok(None);
+        }
+        let terrain = terrain_at(config, draw.next());
+        let (ep, res) = run_feedback_episode(
+            &robot,
+            terrain,
+            &config.start,
+            &opts,
+            learner.discretiser(),
+            &config.learner,
+            |s| learner.choose(s, &mut rng),
+        )?;
+        let o = &res.outcome;
+        rec.push(e, hz, &ep.actions, (o.distance, o.cycles_completed, o.duration), o.status.clone());
+        learner.update(&ep)?;
+        on_episode();
+    }
+    let greedy = play_feedback(&robot, &config.terrain, &config.start, &opts, &learner)?.outcome;
+    let mut run = rec.finish(index, learner.q(), hz.len(), draw);
+    run.greedy = Some(GreedyResult { distance: greedy.distance, steps: greedy.cycles_completed, outcome: greedy.status });
+    Ok(Some(run))
+}
+
+/// Plays a feedback learner's table greedily for `max_steps` cycles (the replay of
+/// `hopper simulate --policy`).
+pub fn play_feedback(
+    robot: &Robot,
+    terrain: &Terrain,
+    start: &Start,
+    opts: &SimOptions,
+    learner: &FeedbackLearner,
+) -> Result<crate::sim::SimResult, CoreError> {
+    let (_, res) =
+        run_feedback_episode(robot, terrain, start, opts, learner.discretiser(), learner.config(), |s| learner.greedy(s))?;
+    Ok(res)
 }
 
 #[cfg(test)]
@@ -314,5 +577,51 @@ mod tests {
         let text = crate::report::to_json(&doc);
         assert_eq!(CampaignDoc::from_json(&text).unwrap(), doc);
         assert!(CampaignDoc::new(c, runs[..1].to_vec()).partial);
+    }
+
+    fn small_feedback() -> CampaignConfig {
+        let mut c = small().with_policy(PolicyKind::Feedback);
+        c.extra_terrains = vec![Terrain::three_steps(0.01).unwrap(), Terrain::three_steps(0.02).unwrap()];
+        c
+    }
+
+    #[test]
+    fn feedback_runs_replay_their_greedy_distance_from_the_file() {
+        let c = small_feedback();
+        c.validate().unwrap();
+        assert_eq!(c.learner.bins, default_bins());
+        let runs: Vec<_> = (0..2).map(|i| run_one(&c, i, &|| {}, &|| false).unwrap().unwrap()).collect();
+        assert_eq!(runs[1], run_one(&c, 1, &|| {}, &|| false).unwrap().unwrap());
+        // The table has one row per state; terrains were drawn per episode, from all three.
+        assert_eq!(runs[0].q.len(), 80);
+        assert_eq!(runs[0].terrain_index.len(), 4);
+        let all: Vec<usize> = runs.iter().flat_map(|r| r.terrain_index.clone()).collect();
+        assert!(all.iter().all(|&t| t < 3) && all.iter().any(|&t| t != all[0]), "{all:?}");
+        // Through the file: the chosen run's table, played greedily, goes its recorded distance.
+        let doc = CampaignDoc::from_json(&crate::report::to_json(&CampaignDoc::new(c.clone(), runs.clone()))).unwrap();
+        let (run, learner) = doc.feedback_policy(None).unwrap();
+        let g = runs[run].greedy.clone().unwrap();
+        assert!(runs.iter().all(|r| r.greedy.as_ref().unwrap().distance <= g.distance));
+        let robot = Robot::new(c.robot.clone()).unwrap();
+        let res = play_feedback(&robot, &c.terrain, &c.start, &SimOptions::default(), &learner).unwrap();
+        assert_eq!((res.outcome.distance, res.outcome.cycles_completed), (g.distance, g.steps));
+        assert!(doc.feedback_policy(Some(7)).unwrap_err().to_string().contains("run = 7"));
+    }
+
+    #[test]
+    fn open_loop_files_do_not_change_and_refuse_bins() {
+        let c = small();
+        let json = serde_json::to_string(&c).unwrap();
+        assert!(!json.contains("policy") && !json.contains("bins") && !json.contains("extra_terrains"), "{json}");
+        let run = run_one(&c, 0, &|| {}, &|| false).unwrap().unwrap();
+        let json = serde_json::to_string(&run).unwrap();
+        assert!(!json.contains("greedy") && !json.contains("terrain_index"), "{json}");
+        let mut bad = c.clone();
+        bad.learner.bins = default_bins();
+        assert!(bad.validate().unwrap_err().to_string().contains("bins = 3 bins"));
+        let mut bad = small_feedback();
+        bad.learner.bins[0].edges = vec![0.3, 0.1];
+        assert!(bad.validate().unwrap_err().to_string().contains("bins[0].edges[1] = 0.1"));
+        assert!(CampaignDoc::new(c, vec![run]).feedback_policy(None).is_err());
     }
 }
