@@ -2,6 +2,7 @@
 //! command.
 
 mod analysis;
+mod feedback;
 mod optimize;
 mod simulate;
 mod terrain;

@@ -12,6 +12,7 @@ mod scorecard;
 mod simulate;
 mod study;
 mod terrain;
+mod terrains;
 
 use std::process::ExitCode;
 

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use hopper_core::campaign::{CampaignConfig, CampaignDoc, RunResult};
+use hopper_core::campaign::{CampaignConfig, CampaignDoc, PolicyKind, RunResult};
 use hopper_core::learn::LearnerConfig;
 use hopper_core::report;
 use hopper_core::sim::Start;
@@ -12,6 +12,7 @@ use hopper_core::sim::Start;
 use crate::error::{CliError, CliResult};
 use crate::io;
 use crate::runner::{interrupt_flag, run_jobs, Job, Progress};
+use crate::terrains::TerrainFlags;
 
 /// Flags shared by the campaign commands.
 #[derive(clap::Args)]
@@ -19,7 +20,7 @@ pub struct CampaignArgs {
     #[command(flatten)]
     pub robot: io::RobotFlags,
     /// Learner parameters (TOML: actions_hz, max_steps, q_init, alpha, gamma, epsilon,
-    /// fail_reward, rule).
+    /// fail_reward, rule; for --policy feedback also [[bins]] tables of quantity and edges).
     #[arg(long, value_name = "learn.toml")]
     pub config: Option<PathBuf>,
     /// Independent learning runs.
@@ -43,8 +44,18 @@ pub struct CampaignArgs {
 }
 
 impl CampaignArgs {
-    /// The campaign configuration these flags describe, over `terrain`.
+    /// The open-loop campaign configuration these flags describe, over `terrain`.
     pub fn config(&self, terrain: hopper_core::Terrain) -> CliResult<CampaignConfig> {
+        self.config_over(vec![terrain], PolicyKind::OpenLoop)
+    }
+
+    /// The campaign configuration these flags describe, learning `policy` over `terrains`
+    /// (at least one: the first is the replay terrain).
+    pub fn config_over(
+        &self,
+        mut terrains: Vec<hopper_core::Terrain>,
+        policy: PolicyKind,
+    ) -> CliResult<CampaignConfig> {
         let robot = self.robot.load()?;
         let learner = match &self.config {
             None => LearnerConfig::default(),
@@ -54,13 +65,16 @@ impl CampaignArgs {
         if self.jobs == Some(0) {
             return Err(CliError::input("--jobs 0: must be at least 1"));
         }
-        let mut c = CampaignConfig::new(robot, terrain, learner, self.seeds, self.episodes);
+        let terrain = terrains.remove(0);
+        let mut c = CampaignConfig::new(robot, terrain, learner, self.seeds, self.episodes).with_policy(policy);
+        c.extra_terrains = terrains;
         c.seed = self.seed;
         c.start = Start { y0: self.y0, xdot0: self.xdot };
         c.validate().map_err(|e| match &self.config {
             Some(p) if matches!(e, hopper_core::CoreError::Learn(_)) => {
                 CliError::input(format!("--config {}: {e}", p.display()))
             }
+            None if matches!(e, hopper_core::CoreError::Learn(_)) => CliError::input(format!("--policy: {e}")),
             _ => CliError::input(format!("--{e}")),
         })?;
         Ok(c)
@@ -72,9 +86,12 @@ impl CampaignArgs {
 pub struct Args {
     #[command(flatten)]
     campaign: CampaignArgs,
-    /// Terrain (TOML); flat ground if omitted.
-    #[arg(long, value_name = "T.toml")]
-    terrain: Option<PathBuf>,
+    #[command(flatten)]
+    terrains: TerrainFlags,
+    /// What to learn: open-loop (the paper's frequency per leg step) or feedback (a frequency
+    /// per observed state, Q(s, a) over the --config bins; see docs/generalization.md).
+    #[arg(long, default_value = "open-loop", value_name = "KIND")]
+    policy: String,
     /// Output file (default: results.json, or the --resume file).
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -106,8 +123,8 @@ fn resumed_runs(path: &Path, config: &CampaignConfig) -> CliResult<Vec<RunResult
 
 /// Runs `hopper optimize`.
 pub fn run(a: Args) -> CliResult<()> {
-    let terrain = io::load_terrain(a.terrain.as_deref())?;
-    let config = a.campaign.config(terrain)?;
+    let policy = PolicyKind::parse(&a.policy).map_err(|e| CliError::input(format!("--{e}")))?;
+    let config = a.campaign.config_over(a.terrains.load()?, policy)?;
     let out = a.out.clone().or_else(|| a.resume.clone()).unwrap_or_else(|| PathBuf::from("results.json"));
     io::check_out_dir(&out)?;
     let done = match &a.resume {
@@ -166,5 +183,15 @@ pub fn run(a: Args) -> CliResult<()> {
         s.best_run,
         s.best.episode
     );
+    if let Ok((run, learner)) = doc.feedback_policy(None) {
+        let g = doc.runs.iter().find(|r| r.seed == run).and_then(|r| r.greedy.as_ref()).expect("feedback runs replay");
+        println!(
+            "feedback policy of run {run} ({} states), played greedily on the first terrain: {} after {} steps, {:.2} m",
+            learner.discretiser().n_states(),
+            g.outcome,
+            g.steps,
+            g.distance
+        );
+    }
     Ok(())
 }

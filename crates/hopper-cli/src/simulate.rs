@@ -2,7 +2,8 @@
 
 use std::path::PathBuf;
 
-use hopper_core::campaign::CampaignConfig;
+use hopper_core::campaign::{play_feedback, CampaignConfig, PolicyKind};
+use hopper_core::feedback::FeedbackLearner;
 use hopper_core::report::{self, sim_document};
 use hopper_core::sim::Until;
 use hopper_core::{simulate, Robot, SimOptions, Start};
@@ -29,7 +30,9 @@ pub struct Args {
     #[arg(long, value_name = "LIST", conflicts_with = "policy")]
     omegas: Option<String>,
     /// Replay the best policy of a campaign file: FILE (the campaign's best run) or FILE#RUN,
-    /// on the campaign's robot, terrain and start unless flags say otherwise.
+    /// on the campaign's robot, terrain and start unless flags say otherwise. A feedback
+    /// campaign's table is played greedily (the run whose greedy replay went farthest), reading
+    /// the state each cycle, so it runs on any --terrain and start.
     #[arg(long, value_name = "FILE[#RUN]", conflicts_with_all = ["omega", "omegas"])]
     policy: Option<String>,
     /// Foot clearance above the ground at the start apex, m (default 0.03).
@@ -60,8 +63,16 @@ fn policy(a: &Args) -> CliResult<Vec<f64>> {
     }
 }
 
+/// A policy read from a campaign file.
+enum Replay {
+    /// A fixed frequency list, Hz.
+    OpenLoop(Vec<f64>),
+    /// A feedback table, played greedily.
+    Feedback(Box<FeedbackLearner>),
+}
+
 /// The best policy of `FILE` or `FILE#RUN` (a `hopper.campaign/1` document), and the campaign.
-fn campaign_policy(spec: &str) -> CliResult<(Vec<f64>, CampaignConfig)> {
+fn campaign_policy(spec: &str) -> CliResult<(Replay, CampaignConfig)> {
     let (file, run) = match spec.rsplit_once('#') {
         Some((f, r)) => {
             let run: usize =
@@ -73,18 +84,22 @@ fn campaign_policy(spec: &str) -> CliResult<(Vec<f64>, CampaignConfig)> {
     let text = io::read_text("--policy", std::path::Path::new(file))?;
     let doc = hopper_core::campaign::CampaignDoc::from_json(&text)
         .map_err(|e| CliError::input(format!("--policy {file}: {e}")))?;
+    if doc.config.policy == PolicyKind::Feedback {
+        let (_, learner) = doc.feedback_policy(run).map_err(|e| CliError::input(format!("--policy {spec}: {e}")))?;
+        return Ok((Replay::Feedback(Box::new(learner)), doc.config));
+    }
     let best = doc.best_policy(run).map_err(|e| CliError::input(format!("--policy {spec}: {e}")))?;
-    Ok((best.policy.clone(), doc.config))
+    Ok((Replay::OpenLoop(best.policy.clone()), doc.config))
 }
 
 /// Runs `hopper simulate`.
 pub fn run(a: Args) -> CliResult<()> {
-    let (omegas, campaign) = match &a.policy {
+    let (replay, campaign) = match &a.policy {
         Some(spec) => {
-            let (omegas, config) = campaign_policy(spec)?;
-            (omegas, Some(config))
+            let (replay, config) = campaign_policy(spec)?;
+            (replay, Some(config))
         }
-        None => (policy(&a)?, None),
+        None => (Replay::OpenLoop(policy(&a)?), None),
     };
     // A replay runs where the campaign ran, unless a flag says otherwise.
     let params = match &campaign {
@@ -114,7 +129,14 @@ pub fn run(a: Args) -> CliResult<()> {
     };
     let robot = Robot::new(params)?;
     let opts = SimOptions { sample_rate_hz: Some(a.sample_rate), record_events: true, until: Until::AllCycles };
-    let result = simulate(&robot, &terrain, &start, &omegas, &opts)?;
+    let (result, omegas) = match &replay {
+        Replay::OpenLoop(omegas) => (simulate(&robot, &terrain, &start, omegas, &opts)?, omegas.clone()),
+        Replay::Feedback(learner) => {
+            let result = play_feedback(&robot, &terrain, &start, &opts, learner)?;
+            let omegas = result.cycles.iter().map(|c| c.omega_hz).collect();
+            (result, omegas)
+        }
+    };
     let o = &result.outcome;
     match (format, &a.out) {
         (Some(Format::Json), Some(path)) => {

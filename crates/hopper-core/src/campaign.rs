@@ -129,11 +129,11 @@ impl CampaignConfig {
         self.learner.validate()?;
         match self.policy {
             PolicyKind::OpenLoop if !self.learner.bins.is_empty() => {
-                return Err(CoreError::invalid(
-                    "bins",
-                    format!("{} bins", self.learner.bins.len()),
-                    "only a feedback policy reads bins (give --policy feedback or drop them)",
-                ));
+                return Err(CoreError::Learn(crate::learn::LearnError::Config {
+                    field: "bins".into(),
+                    value: format!("{} bins", self.learner.bins.len()),
+                    requirement: "none for an open-loop policy (bins are read by the feedback policy only)",
+                }));
             }
             PolicyKind::Feedback => {
                 FeedbackLearner::new(self.learner.clone())?;
@@ -495,15 +495,10 @@ fn run_feedback(
             return Ok(None);
         }
         let terrain = terrain_at(config, draw.next());
-        let (ep, res) = run_feedback_episode(
-            &robot,
-            terrain,
-            &config.start,
-            &opts,
-            learner.discretiser(),
-            &config.learner,
-            |s| learner.choose(s, &mut rng),
-        )?;
+        let (ep, res) =
+            run_feedback_episode(&robot, terrain, &config.start, &opts, learner.discretiser(), &config.learner, |s| {
+                learner.choose(s, &mut rng)
+            })?;
         let o = &res.outcome;
         rec.push(e, hz, &ep.actions, (o.distance, o.cycles_completed, o.duration), o.status.clone());
         learner.update(&ep)?;
@@ -511,7 +506,8 @@ fn run_feedback(
     }
     let greedy = play_feedback(&robot, &config.terrain, &config.start, &opts, &learner)?.outcome;
     let mut run = rec.finish(index, learner.q(), hz.len(), draw);
-    run.greedy = Some(GreedyResult { distance: greedy.distance, steps: greedy.cycles_completed, outcome: greedy.status });
+    run.greedy =
+        Some(GreedyResult { distance: greedy.distance, steps: greedy.cycles_completed, outcome: greedy.status });
     Ok(Some(run))
 }
 
@@ -524,8 +520,9 @@ pub fn play_feedback(
     opts: &SimOptions,
     learner: &FeedbackLearner,
 ) -> Result<crate::sim::SimResult, CoreError> {
-    let (_, res) =
-        run_feedback_episode(robot, terrain, start, opts, learner.discretiser(), learner.config(), |s| learner.greedy(s))?;
+    let (_, res) = run_feedback_episode(robot, terrain, start, opts, learner.discretiser(), learner.config(), |s| {
+        learner.greedy(s)
+    })?;
     Ok(res)
 }
 
@@ -618,7 +615,7 @@ mod tests {
         assert!(!json.contains("greedy") && !json.contains("terrain_index"), "{json}");
         let mut bad = c.clone();
         bad.learner.bins = default_bins();
-        assert!(bad.validate().unwrap_err().to_string().contains("bins = 3 bins"));
+        assert!(bad.validate().unwrap_err().to_string().contains("bins = 3 bins is invalid"));
         let mut bad = small_feedback();
         bad.learner.bins[0].edges = vec![0.3, 0.1];
         assert!(bad.validate().unwrap_err().to_string().contains("bins[0].edges[1] = 0.1"));

@@ -1,0 +1,109 @@
+//! `hopper optimize --policy feedback`: determinism, replay anywhere, terrain sets, bad bins.
+
+use super::*;
+
+const LEARN: &str = "max_steps = 12\n";
+
+fn setup() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("learn.toml"), LEARN).unwrap();
+    dir
+}
+
+#[test]
+fn feedback_campaigns_are_byte_identical_and_replay_their_greedy_distance() {
+    let dir = setup();
+    let common = [
+        "optimize",
+        "--policy",
+        "feedback",
+        "--config",
+        "learn.toml",
+        "--seeds",
+        "3",
+        "--episodes",
+        "4",
+        "--terrain-random",
+        "mixed",
+        "--terrain-seeds",
+        "5:7",
+    ];
+    let o1 = hopper(dir.path(), &[&common[..], &["--jobs", "1", "--out", "one.json"]].concat());
+    assert!(o1.status.success(), "{}", stderr(&o1));
+    let o2 = hopper(dir.path(), &[&common[..], &["--jobs", "2", "--out", "two.json"]].concat());
+    assert!(o2.status.success(), "{}", stderr(&o2));
+    let one = std::fs::read(dir.path().join("one.json")).unwrap();
+    assert!(one == std::fs::read(dir.path().join("two.json")).unwrap(), "one and two threads differ");
+    let doc = read_json(&dir.path().join("one.json"));
+    let config = &doc["config"];
+    assert_eq!(config["policy"], "feedback");
+    // The file holds the policy in full: the default bins were written out, and the terrains.
+    assert_eq!(config["learner"]["bins"].as_array().unwrap().len(), 3);
+    assert_eq!(config["extra_terrains"].as_array().unwrap().len(), 2);
+    let runs = doc["runs"].as_array().unwrap();
+    assert_eq!(runs[0]["q"].as_array().unwrap().len(), 80);
+    // Replay: the run whose greedy play went farthest, on the first training terrain.
+    let best = runs.iter().map(|r| r["greedy"]["distance"].as_f64().unwrap()).fold(f64::MIN, f64::max);
+    let o = hopper(dir.path(), &["simulate", "--policy", "one.json", "--out", "r.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read_json(&dir.path().join("r.json"))["outcome"]["distance"].as_f64().unwrap(), best);
+    let o = hopper(dir.path(), &["simulate", "--policy", "one.json#2", "--out", "r2.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read_json(&dir.path().join("r2.json"))["outcome"]["distance"], runs[2]["greedy"]["distance"]);
+    // Anywhere else: another terrain and start.
+    let steps = root().join("examples/terrains/steps.toml");
+    let o = hopper(
+        dir.path(),
+        &["simulate", "--policy", "one.json", "--terrain", steps.to_str().unwrap(), "--y0", "0.025", "--xdot", "0.1"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The same campaign over the same terrains written as files, given as a folder and as a
+    // glob, is the same campaign.
+    std::fs::create_dir(dir.path().join("train")).unwrap();
+    for seed in 5..=7 {
+        let out = format!("train/t{seed}.toml");
+        let o = hopper(dir.path(), &["terrain", "random", "--seed", &seed.to_string(), "--out", &out]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let files = &common[..common.len() - 4];
+    for set in ["train", "train/*.toml"] {
+        let o = hopper(dir.path(), &[files, &["--terrain", set, "--out", "files.json"]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let d = read_json(&dir.path().join("files.json"));
+        assert_eq!(d["runs"], doc["runs"], "--terrain {set}");
+    }
+}
+
+#[test]
+fn bad_feedback_configs_exit_2_naming_the_field() {
+    let dir = setup();
+    let cases = [
+        ("[[bins]]\nquantity = \"xdoot\"\nedges = [0.1]\n", "feedback", "bins[0].quantity = \"xdoot\""),
+        (
+            "[[bins]]\nquantity = \"xdot\"\nedges = [0.1]\n[[bins]]\nquantity = \"ydot\"\nedges = [0.2, 0.1]\n",
+            "feedback",
+            "bins[1].edges[1] = 0.1",
+        ),
+        ("[[bins]]\nquantity = \"xdot\"\nedges = [0.1]\n", "open-loop", "bins = 1 bins"),
+    ];
+    for (toml, policy, needle) in cases {
+        std::fs::write(dir.path().join("bad.toml"), toml).unwrap();
+        let o = hopper(
+            dir.path(),
+            &["optimize", "--policy", policy, "--config", "bad.toml", "--seeds", "1", "--episodes", "1"],
+        );
+        assert_eq!(o.status.code(), Some(2), "{needle}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle) && stderr(&o).contains("bad.toml"), "{needle}: {}", stderr(&o));
+    }
+    for (args, needle) in [
+        (&["--policy", "fedback"][..], "policy = \"fedback\""),
+        (&["--terrain", "nowhere/*.toml"][..], "no terrain files"),
+        (&["--terrain-random", "mixed", "--terrain-seeds", "9:3"][..], "B is below A"),
+        (&["--terrain-random", "hills", "--terrain-seeds", "0:3"][..], "\"hills\""),
+    ] {
+        let o = hopper(dir.path(), &[&["optimize", "--seeds", "1", "--episodes", "1"][..], args].concat());
+        assert_eq!(o.status.code(), Some(2), "{needle}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{needle}: {}", stderr(&o));
+    }
+    assert!(!dir.path().join("results.json").exists());
+}
