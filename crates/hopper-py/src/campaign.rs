@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use hopper_core::campaign::{run_one, CampaignConfig, CampaignDoc, RunResult};
+use hopper_core::campaign::{run_one, CampaignConfig, CampaignDoc, PolicyKind, RunResult};
 use hopper_core::{report, Start};
 
 use crate::convert::{core_err, count, guarded, jobs as jobs_arg, read_text, robot_params, seed_value, write_atomic};
@@ -117,11 +117,13 @@ impl Campaign {
 /// The checked configuration of a campaign, as JSON: `seeds` runs of `episodes` episodes each
 /// on `robot` (default preset) and `terrain` (flat), learner `config` (None, a dict of learner
 /// fields or a `learn.toml` path), campaign `seed`, every episode from an apex `y0` m above the
-/// ground moving at `xdot0` m/s. Checks the start with one short simulation, as the CLI does.
+/// ground moving at `xdot0` m/s, learning `policy` (`"open-loop"` or `"feedback"`, whose bins
+/// come from `config` or the defaults). Checks the start with one short simulation, as the CLI
+/// does.
 // Python keyword arguments, not a Rust API: the count is the user's interface.
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (terrain = None, robot = None, seeds = 100, episodes = 100, config = None, seed = None, y0 = 0.03, xdot0 = 0.0))]
+#[pyo3(signature = (terrain = None, robot = None, seeds = 100, episodes = 100, config = None, seed = None, y0 = 0.03, xdot0 = 0.0, policy = "open-loop"))]
 pub fn campaign_config(
     py: Python<'_>,
     terrain: Option<&Terrain>,
@@ -132,15 +134,18 @@ pub fn campaign_config(
     seed: Option<&Bound<'_, PyAny>>,
     y0: f64,
     xdot0: f64,
+    policy: &str,
 ) -> PyResult<String> {
     let learner = learner_config(config)?;
+    let policy = PolicyKind::parse(policy).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let mut c = CampaignConfig::new(
         robot_params(robot)?,
         terrain.map(|t| t.terrain.clone()).unwrap_or_default(),
         learner,
         count("seeds", seeds)?,
         count("episodes", episodes)?,
-    );
+    )
+    .with_policy(policy);
     c.seed = match seed {
         Some(s) if !s.is_none() => seed_value(s)?,
         _ => 0,

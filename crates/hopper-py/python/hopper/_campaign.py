@@ -165,6 +165,7 @@ def optimize(
     seed: int = 0,
     y0: float = 0.03,
     xdot0: float = 0.0,
+    policy: str = "open-loop",
 ) -> Campaign:
     """Runs a campaign: ``seeds`` independent learning runs of ``episodes`` episodes each.
 
@@ -176,8 +177,13 @@ def optimize(
     (None: one per core) with the GIL released; the result does not depend on ``jobs``.
     Ctrl-C stops the campaign (KeyboardInterrupt). Same inputs, same bytes as
     ``hopper optimize --seeds … --episodes … --config learn.toml --seed …``.
+
+    ``policy="feedback"`` learns a table Q(s, a) over the binned observation instead of one
+    frequency per leg step (``hopper optimize --policy feedback``): the bins are the config's
+    ``bins`` (a list of ``{"quantity": …, "edges": […]}``; only in a ``learn.toml`` path) or the
+    defaults, and the document holds the table of every run.
     """
-    cfg = _hopper.campaign_config(terrain, robot, seeds, episodes, config, seed, y0, xdot0)
+    cfg = _hopper.campaign_config(terrain, robot, seeds, episodes, config, seed, y0, xdot0, policy)
     return Campaign._from_raw(_hopper.run_campaign(cfg, jobs))
 
 

@@ -180,8 +180,9 @@ def campaign_config(
     seed: Optional[int] = None,
     y0: float = 0.03,
     xdot0: float = 0.0,
+    policy: str = "open-loop",
 ) -> str:
-    """The checked campaign configuration as JSON (seed None: 0)."""
+    """The checked campaign configuration as JSON (seed None: 0; policy open-loop or feedback)."""
 
 def run_campaign(config_json: str, jobs: Optional[int] = None) -> Campaign:
     """Every run of ``config_json`` on ``jobs`` threads (None: one per core), GIL released."""

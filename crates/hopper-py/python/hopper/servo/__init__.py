@@ -514,6 +514,13 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
             raise ValueError(f"{path}: a hopper.sim/1 file has one policy; drop '#{run}'")
         policy, source = doc.get("policy"), f"{path} (simulation)"
     elif schema == "hopper.campaign/1":
+        config = doc.get("config")
+        if isinstance(config, dict) and config.get("policy") == "feedback":
+            raise ValueError(
+                f"{path}: a feedback policy chooses each cycle's frequency from the robot's sensed state, "
+                "and the servo has no state sensing: it can only play an open-loop frequency list "
+                "(replay the feedback policy in simulation with `hopper simulate --policy`)"
+            )
         runs = doc.get("runs")
         if not isinstance(runs, list) or not runs:
             raise ValueError(f"{path}: the campaign has no runs")
