@@ -2,7 +2,9 @@
 //! command.
 
 mod analysis;
+mod campaign_files;
 mod feedback;
+mod input;
 mod optimize;
 mod simulate;
 mod terrain;

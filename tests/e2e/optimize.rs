@@ -135,10 +135,8 @@ fn an_interrupted_campaign_resumes_to_the_uninterrupted_result() {
     assert_eq!(part["partial"], true);
     assert!(part["runs"].as_array().unwrap().len() < 6);
 
-    let resumed = hopper(
-        dir.path(),
-        &["optimize", "--config", "learn.toml", "--seeds", "6", "--episodes", "8", "--resume", "part.json"],
-    );
+    // As the README shows it: the file holds the whole configuration.
+    let resumed = hopper(dir.path(), &["optimize", "--resume", "part.json"]);
     assert!(resumed.status.success(), "{}", stderr(&resumed));
     let same =
         std::fs::read(dir.path().join("part.json")).unwrap() == std::fs::read(dir.path().join("full.json")).unwrap();

@@ -130,3 +130,57 @@ def test_long_simulation_releases_the_gil() -> None:
         time.sleep(0.001)
     worker.join()
     assert ticks > 0, "the main thread never ran while the simulation was in Rust"
+
+
+def test_a_robot_file_overrides_the_preset_in_use(tmp_path: Path, hopper_bin: Path) -> None:
+    """A file that repeats a value of both presets changes nothing, in Python as in the CLI."""
+    f = tmp_path / "f.toml"
+    f.write_text("[mass]\nmb = 0.58\n")
+    assert hopper.Robot.from_toml(f).to_dict() == hopper.Robot().to_dict()
+    paper = hopper.Robot.from_toml(f, preset="paper").to_dict()
+    assert paper == hopper.Robot.preset("paper").to_dict() and paper["preset"] == "paper"
+    assert hopper.Robot.from_toml_str("preset = 'paper'").to_dict() == paper
+    with pytest.raises(ValueError, match="preset"):
+        hopper.Robot.from_toml_str("preset = 'paper'", preset="calibrated")
+    for flags, robot in (([], hopper.Robot.from_toml(f)), (["--preset", "paper"], hopper.Robot.from_toml(f, "paper"))):
+        p = run_cli(hopper_bin, "simulate", "--robot", str(f), *flags, "--omega", "2.7", "--cycles", "27",
+                    "--out", "s.json", cwd=tmp_path)
+        assert p.returncode == 0, p.stderr
+        ours = hopper.simulate([2.7] * 27, robot=robot).to_json()
+        assert (tmp_path / "s.json").read_text() == ours
+    default = hopper.simulate([2.7] * 27).outcome["distance"]
+    assert json.loads(ours)["outcome"]["distance"] != default, "the two presets differ on this policy"
+
+
+def test_requests_too_large_raise_memory_error_and_too_many_threads_value_error() -> None:
+    with pytest.raises(MemoryError, match="samples"):
+        hopper.simulate([2.7] * 100_000, sample_rate=1e5)
+    grid = list(np.linspace(0.01, 0.1, 1000))
+    with pytest.raises(MemoryError, match="points"):
+        hopper.return_map(grid, list(np.linspace(0, 1, 1000)), list(np.linspace(1.5, 3.5, 1000)))
+    with pytest.raises(MemoryError, match="motor cycles"):
+        hopper.sweep([2.0 + i * 1e-4 for i in range(2000)], cycles=100_000)
+    with pytest.raises(MemoryError, match="episodes"):
+        hopper.optimize(seeds=1_000_000, episodes=1_000_000)
+    with pytest.raises(ValueError, match="jobs"):
+        hopper.sweep([2.5], cycles=2, jobs=10_000)
+
+
+def test_a_long_simulation_answers_ctrl_c() -> None:
+    """Minutes of simulation: only Ctrl-C, seen within the call, ends it within the timeout."""
+    import signal
+    import subprocess
+    import sys
+
+    code = "import hopper\nprint('go', flush=True)\nhopper.simulate([2.0] * 200_000, sample_rate=None)\n"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "go"
+        time.sleep(0.5)  # into the call
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("Ctrl-C was ignored by a long simulate()")
+    assert proc.returncode != 0 and "KeyboardInterrupt" in err, err

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use hopper_core::analysis::{best_fixed, fixed_points, return_map_point, sweep_point};
 use hopper_core::report;
-use hopper_core::sim::Start;
+use hopper_core::sim::check_policy;
 use hopper_core::Robot;
 use rayon::prelude::*;
 
@@ -34,14 +34,7 @@ impl RobotArgs {
     }
 
     fn pool(&self) -> CliResult<rayon::ThreadPool> {
-        if self.jobs == Some(0) {
-            return Err(CliError::input("--jobs 0: must be at least 1"));
-        }
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(n) = self.jobs {
-            b = b.num_threads(n);
-        }
-        b.build().map_err(|e| CliError::runtime(format!("starting threads: {e}")))
+        io::thread_pool(self.jobs)
     }
 }
 
@@ -51,23 +44,41 @@ pub struct ReturnMapArgs {
     #[command(flatten)]
     common: RobotArgs,
     /// Start apex heights (foot clearance), m: start:stop:step or a list.
-    #[arg(long, default_value = "0.01:0.10:0.0025")]
+    #[arg(long, default_value = "0.01:0.10:0.0025", allow_hyphen_values = true)]
     y0: String,
     /// Start horizontal speeds, m/s.
-    #[arg(long, default_value = "0,0.2,0.4")]
+    #[arg(long, default_value = "0,0.2,0.4", allow_hyphen_values = true)]
     xdot: String,
     /// Hip frequencies, Hz.
-    #[arg(long, default_value = "1.5:3.5:0.05")]
+    #[arg(long, default_value = "1.5:3.5:0.05", allow_hyphen_values = true)]
     omega: String,
+}
+
+/// The frequencies of `--omega`, each checked; the error names the flag.
+fn frequencies(text: &str) -> CliResult<Vec<f64>> {
+    let omegas = ranges::parse_values("--omega", text)?;
+    io::flag_check("--omega", check_policy(&omegas))?;
+    Ok(omegas)
+}
+
+/// The start heights of `--y0` and speeds of `--xdot`, each checked; the error names the flag.
+fn starts(y0: &str, xdot: &str) -> CliResult<(Vec<f64>, Vec<f64>)> {
+    let (ys, xs) = (ranges::parse_values("--y0", y0)?, ranges::parse_values("--xdot", xdot)?);
+    for &y in &ys {
+        io::start(y, 0.0)?;
+    }
+    for &x in &xs {
+        io::start(ys[0], x)?;
+    }
+    Ok((ys, xs))
 }
 
 /// Runs `hopper return-map`.
 pub fn return_map(a: ReturnMapArgs) -> CliResult<()> {
-    let y0s = ranges::parse_values("--y0", &a.y0)?;
-    let xds = ranges::parse_values("--xdot", &a.xdot)?;
-    let omegas = ranges::parse_values("--omega", &a.omega)?;
+    let (y0s, xds) = starts(&a.y0, &a.xdot)?;
+    let omegas = frequencies(&a.omega)?;
+    let grid = report::return_map_grid(&y0s, &xds, &omegas)?;
     let robot = a.common.robot()?;
-    let grid = report::return_map_grid(&y0s, &xds, &omegas);
     // Check the first point's values before spending time on the rest.
     return_map_point(&robot, grid[0].0, grid[0].1, grid[0].2)?;
     let progress = Progress::with_unit("return-map", grid.len() as u64, "cycles");
@@ -104,28 +115,29 @@ pub struct SweepArgs {
     #[arg(long, value_name = "T.toml")]
     terrain: Option<PathBuf>,
     /// Hip frequencies, Hz.
-    #[arg(long, default_value = "1.5:3.5:0.05")]
+    #[arg(long, default_value = "1.5:3.5:0.05", allow_hyphen_values = true)]
     omega: String,
     /// Cycles per frequency.
     #[arg(long, default_value_t = 50)]
     cycles: usize,
     /// Foot clearance at the start apex, m.
-    #[arg(long, default_value_t = 0.03)]
+    #[arg(long, default_value_t = 0.03, allow_negative_numbers = true)]
     y0: f64,
     /// Horizontal speed at the start, m/s.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     xdot: f64,
 }
 
 /// Runs `hopper sweep`.
 pub fn sweep(a: SweepArgs) -> CliResult<()> {
-    let omegas = ranges::parse_values("--omega", &a.omega)?;
-    let robot = a.common.robot()?;
-    let terrain = io::load_terrain(a.terrain.as_deref())?;
-    let start = Start { y0: a.y0, xdot0: a.xdot };
+    let omegas = frequencies(&a.omega)?;
+    let start = io::start(a.y0, a.xdot)?;
     if a.cycles == 0 || a.cycles > 100_000 {
         return Err(CliError::input(format!("--cycles {}: must be in 1..=100000", a.cycles)));
     }
+    hopper_core::limits::check_sweep(omegas.len(), a.cycles)?;
+    let robot = a.common.robot()?;
+    let terrain = io::load_terrain(a.terrain.as_deref())?;
     sweep_point(&robot, &terrain, &start, omegas[0], 1)?;
     let progress = Progress::with_unit("sweep", omegas.len() as u64, "frequencies");
     let rows = a.common.pool()?.install(|| {
@@ -163,22 +175,21 @@ pub struct FixedPointArgs {
     #[command(flatten)]
     common: RobotArgs,
     /// Hip frequencies, Hz.
-    #[arg(long, default_value = "1.5:3.5:0.1")]
+    #[arg(long, default_value = "1.5:3.5:0.1", allow_hyphen_values = true)]
     omega: String,
     /// Newton starts: apex heights, m.
-    #[arg(long, default_value = "0.02:0.08:0.02")]
+    #[arg(long, default_value = "0.02:0.08:0.02", allow_hyphen_values = true)]
     y0: String,
     /// Newton starts: horizontal speeds, m/s.
-    #[arg(long, default_value = "0,0.3,0.6")]
+    #[arg(long, default_value = "0,0.3,0.6", allow_hyphen_values = true)]
     xdot: String,
 }
 
 /// Runs `hopper fixed-points`.
 pub fn fixed(a: FixedPointArgs) -> CliResult<()> {
-    let omegas = ranges::parse_values("--omega", &a.omega)?;
-    let ys = ranges::parse_values("--y0", &a.y0)?;
-    let xs = ranges::parse_values("--xdot", &a.xdot)?;
-    let starts = report::fixed_point_starts(&ys, &xs);
+    let omegas = frequencies(&a.omega)?;
+    let (ys, xs) = starts(&a.y0, &a.xdot)?;
+    let starts = report::fixed_point_starts(&ys, &xs, omegas.len())?;
     let robot = a.common.robot()?;
     return_map_point(&robot, ys[0], xs[0], omegas[0])?;
     let progress = Progress::with_unit("fixed-points", omegas.len() as u64, "frequencies");

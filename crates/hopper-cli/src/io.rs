@@ -4,7 +4,7 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use hopper_core::{RobotParams, Terrain};
+use hopper_core::{CoreError, RobotParams, Start, Terrain};
 
 use crate::error::{CliError, CliResult};
 
@@ -16,10 +16,11 @@ pub fn read_text(flag: &str, path: &Path) -> CliResult<String> {
 /// The robot flags every command takes.
 #[derive(clap::Args)]
 pub struct RobotFlags {
-    /// Robot parameters (TOML; any subset of keys overrides the defaults).
-    #[arg(long, value_name = "R.toml", conflicts_with = "preset")]
+    /// Robot parameters (TOML; any subset of keys overrides the preset in use: --preset, the
+    /// file's own `preset = NAME`, or the default).
+    #[arg(long, value_name = "R.toml")]
     robot: Option<PathBuf>,
-    /// A named robot preset: paper or calibrated (default: calibrated).
+    /// A named robot preset: paper or calibrated (default: calibrated); --robot overrides it.
     #[arg(long, value_name = "NAME")]
     preset: Option<String>,
 }
@@ -30,20 +31,53 @@ impl RobotFlags {
         self.robot.is_some() || self.preset.is_some()
     }
 
-    /// The robot of `--robot FILE` or `--preset NAME`, or the default preset.
+    /// The robot of `--robot FILE` over `--preset NAME`, or the preset alone, or the default.
     pub fn load(&self) -> CliResult<RobotParams> {
         load_robot(self.robot.as_deref(), self.preset.as_deref())
     }
 }
 
-/// The robot of `--robot FILE` or `--preset NAME`, or the default preset.
+/// The robot of `--robot FILE` over `--preset NAME`, or the preset alone, or the default preset.
 fn load_robot(file: Option<&Path>, preset: Option<&str>) -> CliResult<RobotParams> {
     match (file, preset) {
-        (Some(path), _) => RobotParams::from_toml_str(&read_text("--robot", path)?)
+        (Some(path), _) => RobotParams::from_toml_over(preset, &read_text("--robot", path)?)
             .map_err(|e| CliError::input(format!("--robot {}: {e}", path.display()))),
         (None, Some(name)) => RobotParams::preset(name).map_err(|e| CliError::input(format!("--preset: {e}"))),
         (None, None) => Ok(RobotParams::preset(hopper_core::params::DEFAULT_PRESET)?),
     }
+}
+
+/// A pool of `--jobs N` threads (`None`: one per core), N checked against the limit.
+pub fn thread_pool(jobs: Option<usize>) -> CliResult<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = jobs {
+        check_jobs(n)?;
+        b = b.num_threads(n);
+    }
+    b.build().map_err(|e| CliError::runtime(format!("starting threads: {e}")))
+}
+
+/// Checks `--jobs N` against the limit of [`hopper_core::limits::MAX_JOBS`].
+pub fn check_jobs(n: usize) -> CliResult<()> {
+    hopper_core::limits::check_jobs("--jobs", n).map_err(CliError::input)
+}
+
+/// A core check of the values of `flag`, its error prefixed with the flag.
+pub fn flag_check<T>(flag: &str, result: Result<T, CoreError>) -> CliResult<T> {
+    result.map_err(|e| CliError::input(format!("{flag}: {e}")))
+}
+
+/// The start apex of `--y0 M` and `--xdot M/S`, checked; the error names the flag.
+pub fn start(y0: f64, xdot: f64) -> CliResult<Start> {
+    let s = Start { y0, xdot0: xdot };
+    s.validate().map_err(|e| {
+        let flag = match &e {
+            CoreError::Invalid { field, .. } if field == "xdot0" => "--xdot",
+            _ => "--y0",
+        };
+        CliError::input(format!("{flag}: {e}"))
+    })?;
+    Ok(s)
 }
 
 /// The terrain of `--terrain FILE`, or flat ground.
@@ -58,10 +92,7 @@ pub fn load_terrain(file: Option<&Path>) -> CliResult<Terrain> {
 /// Writes `contents` to `path` atomically: a temporary file in the same folder, flushed to disk,
 /// then renamed over the target, so a reader never sees half a file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> CliResult<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let dir = folder_of(path);
     let name = path.file_name().ok_or_else(|| CliError::input(format!("--out {}: not a file name", path.display())))?;
     let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
     let result = (|| {
@@ -76,12 +107,56 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> CliResult<()> {
     })
 }
 
-/// Checks before a long run that the output folder exists, so the work is not lost at the end.
-pub fn check_out_dir(path: &Path) -> CliResult<()> {
+/// The folder `path` is written in (`.` for a bare file name).
+fn folder_of(path: &Path) -> PathBuf {
     match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() && !p.is_dir() => {
-            Err(CliError::input(format!("--out {}: folder {} does not exist", path.display(), p.display())))
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Checks before a long run that `--out` can be written, so the work is not lost at the end:
+/// its folder exists, it is not a folder itself, and a file can be created beside it.
+pub fn check_out_dir(path: &Path) -> CliResult<()> {
+    let bad = |why: String| CliError::input(format!("--out {}: {why}", path.display()));
+    let dir = folder_of(path);
+    if !dir.is_dir() {
+        return Err(bad(format!("folder {} does not exist", dir.display())));
+    }
+    if path.is_dir() {
+        return Err(bad("is a folder; give a file name".into()));
+    }
+    let name = path.file_name().ok_or_else(|| bad("not a file name".into()))?;
+    let probe = dir.join(format!(".{}.probe-{}", name.to_string_lossy(), std::process::id()));
+    fs::File::create(&probe).map_err(|e| bad(format!("cannot write in folder {}: {e}", dir.display())))?;
+    let _ = fs::remove_file(&probe);
+    Ok(())
+}
+
+/// An exclusive lock on an output file, held until dropped: a second hopper writing the same
+/// file is refused rather than both writing and one result lost.
+pub struct OutputLock {
+    _file: fs::File,
+}
+
+/// Checks `--out` as [`check_out_dir`] does and locks it: the lock is on `.NAME.lock` beside
+/// it, because the output itself is replaced by every atomic write. The lock file stays.
+pub fn lock_output(path: &Path) -> CliResult<OutputLock> {
+    check_out_dir(path)?;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let lock_path = folder_of(path).join(format!(".{name}.lock"));
+    let file = fs::OpenOptions::new().create(true).truncate(false).write(true).open(&lock_path).map_err(|e| {
+        CliError::input(format!("--out {}: cannot create its lock {}: {e}", path.display(), lock_path.display()))
+    })?;
+    match fs4::FileExt::try_lock(&file) {
+        Ok(()) => Ok(OutputLock { _file: file }),
+        Err(fs4::TryLockError::WouldBlock) => Err(CliError::input(format!(
+            "--out {}: another hopper is writing it (it holds {}); wait for it or give another --out",
+            path.display(),
+            lock_path.display()
+        ))),
+        Err(fs4::TryLockError::Error(e)) => {
+            Err(CliError::input(format!("--out {}: cannot lock {}: {e}", path.display(), lock_path.display())))
         }
-        _ => Ok(()),
     }
 }

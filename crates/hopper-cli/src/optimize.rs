@@ -7,7 +7,6 @@ use std::time::{Duration, Instant};
 use hopper_core::campaign::{CampaignConfig, CampaignDoc, PolicyKind, RunResult};
 use hopper_core::learn::LearnerConfig;
 use hopper_core::report;
-use hopper_core::sim::Start;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
@@ -23,58 +22,69 @@ pub struct CampaignArgs {
     /// fail_reward, rule; for --policy feedback also [[bins]] tables of quantity and edges).
     #[arg(long, value_name = "learn.toml")]
     pub config: Option<PathBuf>,
-    /// Independent learning runs.
-    #[arg(long, default_value_t = 100)]
-    pub seeds: usize,
-    /// Episodes per run.
-    #[arg(long, default_value_t = 100)]
-    pub episodes: usize,
-    /// Campaign seed: run i draws from stream i of it.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Independent learning runs (default 100).
+    #[arg(long, value_name = "N")]
+    pub seeds: Option<usize>,
+    /// Episodes per run (default 100).
+    #[arg(long, value_name = "N")]
+    pub episodes: Option<usize>,
+    /// Campaign seed: run i draws from stream i of it (default 0).
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
     /// Worker threads (default: all cores). The result does not depend on it.
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
-    /// Foot clearance at the start apex, m.
-    #[arg(long, default_value_t = 0.03, value_name = "M")]
-    pub y0: f64,
-    /// Horizontal speed at the start, m/s.
-    #[arg(long, default_value_t = 0.0, value_name = "M/S")]
-    pub xdot: f64,
+    /// Foot clearance at the start apex, m (default 0.03).
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub y0: Option<f64>,
+    /// Horizontal speed at the start, m/s (default 0).
+    #[arg(long, value_name = "M/S", allow_negative_numbers = true)]
+    pub xdot: Option<f64>,
 }
 
 impl CampaignArgs {
-    /// The open-loop campaign configuration these flags describe, over `terrain`.
+    /// The campaign configuration these flags describe, over `terrain`; flags not given keep
+    /// their value in `base`.
+    fn over(&self, base: CampaignConfig) -> CliResult<CampaignConfig> {
+        let mut c = base;
+        if self.robot.given() {
+            c.robot = self.robot.load()?;
+        }
+        if let Some(path) = &self.config {
+            c.learner = hopper_core::error::parse_toml::<LearnerConfig>("learner", &io::read_text("--config", path)?)
+                .map_err(|e| CliError::input(format!("--config {}: {e}", path.display())))?;
+        }
+        c.seeds = self.seeds.unwrap_or(c.seeds);
+        c.episodes = self.episodes.unwrap_or(c.episodes);
+        c.seed = self.seed.unwrap_or(c.seed);
+        c.start = io::start(self.y0.unwrap_or(c.start.y0), self.xdot.unwrap_or(c.start.xdot0))?;
+        if let Some(n) = self.jobs {
+            io::check_jobs(n)?;
+        }
+        Ok(c)
+    }
+
+    /// The open-loop campaign configuration these flags describe, over `terrain`, checked.
     pub fn config(&self, terrain: hopper_core::Terrain) -> CliResult<CampaignConfig> {
         self.config_over(vec![terrain], PolicyKind::OpenLoop)
     }
 
     /// The campaign configuration these flags describe, learning `policy` over `terrains`
-    /// (at least one: the first is the replay terrain).
+    /// (at least one: the first is the replay terrain), checked.
     pub fn config_over(
         &self,
         mut terrains: Vec<hopper_core::Terrain>,
         policy: PolicyKind,
     ) -> CliResult<CampaignConfig> {
-        let robot = self.robot.load()?;
-        let learner = match &self.config {
-            None => LearnerConfig::default(),
-            Some(path) => toml::from_str::<LearnerConfig>(&io::read_text("--config", path)?)
-                .map_err(|e| CliError::input(format!("--config {}: {}", path.display(), e.to_string().trim_end())))?,
-        };
-        if self.jobs == Some(0) {
-            return Err(CliError::input("--jobs 0: must be at least 1"));
-        }
+        let robot = hopper_core::RobotParams::preset(hopper_core::params::DEFAULT_PRESET)?;
         let terrain = terrains.remove(0);
-        let mut c = CampaignConfig::new(robot, terrain, learner, self.seeds, self.episodes).with_policy(policy);
-        c.extra_terrains = terrains;
-        c.seed = self.seed;
-        c.start = Start { y0: self.y0, xdot0: self.xdot };
+        let mut base = CampaignConfig::new(robot, terrain, LearnerConfig::default(), 100, 100);
+        base.extra_terrains = terrains;
+        let c = self.over(base)?.with_policy(policy);
         c.validate().map_err(|e| match &self.config {
             Some(p) if matches!(e, hopper_core::CoreError::Learn(_)) => {
                 CliError::input(format!("--config {}: {e}", p.display()))
             }
-            None if matches!(e, hopper_core::CoreError::Learn(_)) => CliError::input(format!("--policy: {e}")),
             _ => CliError::input(format!("--{e}")),
         })?;
         Ok(c)
@@ -89,54 +99,116 @@ pub struct Args {
     #[command(flatten)]
     terrains: TerrainFlags,
     /// What to learn: open-loop (the paper's frequency per leg step) or feedback (a frequency
-    /// per observed state, Q(s, a) over the --config bins; see docs/generalization.md).
-    #[arg(long, default_value = "open-loop", value_name = "KIND")]
-    policy: String,
+    /// per observed state, Q(s, a) over the --config bins; see docs/generalization.md)
+    /// [default: open-loop].
+    #[arg(long, value_name = "KIND")]
+    policy: Option<String>,
     /// Output file (default: results.json, or the --resume file).
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
-    /// Continue an interrupted campaign from its partial results file.
+    /// Continue an interrupted campaign from its partial results file, with the configuration
+    /// it holds (flags given with it must agree).
     #[arg(long, value_name = "FILE")]
     resume: Option<PathBuf>,
+    /// Replace an --out file that holds another campaign's results.
+    #[arg(long)]
+    force: bool,
+}
+
+/// Refuses to replace a campaign file (complete or partial) that is not being resumed.
+fn refuse_to_replace(out: &Path) -> CliResult<()> {
+    let Ok(text) = std::fs::read_to_string(out) else { return Ok(()) };
+    let Ok(doc) = CampaignDoc::from_json(&text) else { return Ok(()) };
+    let (n, seeds, o) = (doc.runs.len(), doc.config.seeds, out.display());
+    Err(CliError::input(if doc.partial {
+        format!("--out {o} holds a partial campaign ({n} of {seeds} runs): continue it with --resume {o}, or give --force to replace it")
+    } else {
+        format!("--out {o} holds a complete campaign ({n} runs): give another --out, or --force to replace it")
+    }))
 }
 
 /// Checkpoints a partial campaign at most this often.
 const CHECKPOINT_EVERY: Duration = Duration::from_secs(10);
 
-/// The runs of an earlier, interrupted campaign with the same configuration.
-fn resumed_runs(path: &Path, config: &CampaignConfig) -> CliResult<Vec<RunResult>> {
-    let doc = CampaignDoc::from_json(&io::read_text("--resume", path)?)
-        .map_err(|e| CliError::input(format!("--resume {}: {e}", path.display())))?;
-    let (a, b) = (serde_json::to_value(&doc.config).expect("plain"), serde_json::to_value(config).expect("plain"));
-    if a != b {
-        let field = a
-            .as_object()
-            .and_then(|o| o.iter().find(|(k, v)| b.get(k.as_str()) != Some(v)).map(|(k, _)| k.clone()))
-            .unwrap_or_default();
-        return Err(CliError::input(format!(
-            "--resume {}: its campaign differs from this one in `{field}`; give the same flags and files",
-            path.display()
+/// The flag that sets each top-level field of a campaign's configuration.
+fn flag_of(field: &str) -> &'static str {
+    match field {
+        "robot" => "--robot/--preset",
+        "terrain" | "extra_terrains" => "--terrain",
+        "policy" => "--policy",
+        "learner" => "--config",
+        "start" => "--y0/--xdot",
+        "seeds" => "--seeds",
+        "episodes" => "--episodes",
+        "seed" => "--seed",
+        _ => "the hopper version",
+    }
+}
+
+/// The dotted path of the first place where `a` and `b` differ (`robot.mass.mb`).
+fn first_difference(a: &serde_json::Value, b: &serde_json::Value, path: &str) -> Option<String> {
+    let join = |k: &str| if path.is_empty() { k.to_string() } else { format!("{path}.{k}") };
+    match (a, b) {
+        (serde_json::Value::Object(x), serde_json::Value::Object(y)) => x
+            .iter()
+            .find_map(|(k, v)| first_difference(v, y.get(k).unwrap_or(&serde_json::Value::Null), &join(k)))
+            .or_else(|| y.keys().find(|k| !x.contains_key(*k)).map(|k| join(k))),
+        _ if a == b => None,
+        _ => Some(path.to_string()),
+    }
+}
+
+/// The campaign in `path` to resume, checked in full, and its configuration: the file's, with
+/// any flag given that differs from it refused, naming the field.
+fn resumed(path: &Path, a: &Args, policy: Option<PolicyKind>) -> CliResult<CampaignDoc> {
+    let bad = |e: &dyn std::fmt::Display| CliError::input(format!("--resume {}: {e}", path.display()));
+    let doc = CampaignDoc::from_json(&io::read_text("--resume", path)?).map_err(|e| bad(&e))?;
+    doc.validate().map_err(|e| bad(&e))?;
+    let mut asked = a.campaign.over(doc.config.clone())?;
+    if a.terrains.given() {
+        let mut terrains = a.terrains.load()?;
+        asked.terrain = terrains.remove(0);
+        asked.extra_terrains = terrains;
+    }
+    let asked = asked.with_policy(policy.unwrap_or(doc.config.policy));
+    let (file, asked) =
+        (serde_json::to_value(&doc.config).expect("plain"), serde_json::to_value(&asked).expect("plain"));
+    if let Some(field) = first_difference(&file, &asked, "") {
+        let top = field.split('.').next().unwrap_or_default();
+        let show = |v: &serde_json::Value| field.split('.').fold(v, |v, k| &v[k]).to_string();
+        return Err(bad(&format!(
+            "{} asks for {field} = {}, but the campaign has {field} = {}; drop the flag or give the campaign's value",
+            flag_of(top),
+            show(&asked),
+            show(&file)
         )));
     }
-    Ok(doc.runs)
+    Ok(doc)
 }
 
 /// Runs `hopper optimize`.
 pub fn run(a: Args) -> CliResult<()> {
-    let policy = PolicyKind::parse(&a.policy).map_err(|e| CliError::input(format!("--{e}")))?;
-    let config = a.campaign.config_over(a.terrains.load()?, policy)?;
-    let out = a.out.clone().or_else(|| a.resume.clone()).unwrap_or_else(|| PathBuf::from("results.json"));
-    io::check_out_dir(&out)?;
-    let done = match &a.resume {
-        Some(p) => resumed_runs(p, &config)?,
-        None => vec![],
+    let policy =
+        a.policy.as_deref().map(PolicyKind::parse).transpose().map_err(|e| CliError::input(format!("--{e}")))?;
+    let (config, done) = match &a.resume {
+        Some(p) => {
+            let doc = resumed(p, &a, policy)?;
+            (doc.config, doc.runs)
+        }
+        None => (a.campaign.config_over(a.terrains.load()?, policy.unwrap_or(PolicyKind::OpenLoop))?, vec![]),
     };
+    let out = a.out.clone().or_else(|| a.resume.clone()).unwrap_or_else(|| PathBuf::from("results.json"));
+    let _lock = io::lock_output(&out)?;
+    if a.resume.as_deref() != Some(out.as_path()) && !a.force {
+        refuse_to_replace(&out)?;
+    }
     let jobs: Vec<Job> =
         (0..config.seeds).filter(|i| !done.iter().any(|r| r.seed == *i)).map(|run| Job { config: 0, run }).collect();
     let interrupted = interrupt_flag();
     let progress = Progress::new("optimize", (jobs.len() * config.episodes) as u64);
     let finished = Mutex::new(done);
     let last_checkpoint = Mutex::new(Instant::now());
+    let checkpoint_error: Mutex<Option<CliError>> = Mutex::new(None);
     let configs = [config.clone()];
     let on_done = |_: Job, run: RunResult| {
         let mut runs = finished.lock().expect("no thread panics while holding it");
@@ -145,12 +217,18 @@ pub fn run(a: Args) -> CliResult<()> {
         if last.elapsed() >= CHECKPOINT_EVERY && runs.len() < config.seeds {
             *last = Instant::now();
             let doc = CampaignDoc::new(config.clone(), runs.clone());
-            // A failed checkpoint is not fatal: the final write reports any real problem.
-            let _ = io::write_atomic(&out, report::to_json(&doc).as_bytes());
+            // A checkpoint that cannot be written would lose the work on a crash: stop.
+            if let Err(e) = io::write_atomic(&out, report::to_json(&doc).as_bytes()) {
+                checkpoint_error.lock().expect("no thread panics while holding it").get_or_insert(e);
+                interrupted.store(true, std::sync::atomic::Ordering::SeqCst);
+            }
         }
     };
     let t0 = Instant::now();
     let was_interrupted = run_jobs(&configs, &jobs, a.campaign.jobs, &progress, &interrupted, &on_done)?;
+    if let Some(e) = checkpoint_error.into_inner().expect("no thread panicked") {
+        return Err(CliError::runtime(format!("stopped: a checkpoint failed: {}", e.message)));
+    }
     let runs = finished.into_inner().expect("no thread panicked");
     let doc = CampaignDoc::new(config, runs);
     io::write_atomic(&out, report::to_json(&doc).as_bytes())?;

@@ -2,6 +2,9 @@
 
 use crate::error::{CliError, CliResult};
 
+/// Most values one range or list may hold.
+const MAX_VALUES: usize = 1_000_000;
+
 /// Parses a range or list given to `flag`; every value must be finite.
 pub fn parse_values(flag: &str, text: &str) -> CliResult<Vec<f64>> {
     let bad = |why: &str| CliError::input(format!("{flag} {text:?}: {why}"));
@@ -25,16 +28,21 @@ pub fn parse_values(flag: &str, text: &str) -> CliResult<Vec<f64>> {
         if stop < start {
             return Err(bad("stop is below start"));
         }
-        let n = ((stop - start) / step + 1e-9).floor() as usize + 1;
-        if n > 1_000_000 {
-            return Err(bad("more than 1,000,000 values"));
+        // Counted in floating point first: a tiny step gives a count no integer holds.
+        let count = ((stop - start) / step + 1e-9).floor() + 1.0;
+        if count > MAX_VALUES as f64 {
+            return Err(bad(&format!("{count:.2e} values, more than {MAX_VALUES}")));
         }
         // Computed from the index, not accumulated, so 1.5:3.5:0.05 ends exactly at 3.5.
-        Ok((0..n).map(|i| round12(start + step * i as f64)).collect())
+        let values: Vec<f64> = (0..count as usize).map(|i| round12(start + step * i as f64)).collect();
+        if values.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(bad("the step is too small to tell the values apart (12 decimals)"));
+        }
+        Ok(values)
     } else {
         let v: Vec<f64> = text.split(',').map(num).collect::<CliResult<_>>()?;
-        if v.is_empty() {
-            return Err(bad("no values"));
+        if v.len() > MAX_VALUES {
+            return Err(bad(&format!("{} values, more than {MAX_VALUES}", v.len())));
         }
         Ok(v)
     }
@@ -59,7 +67,7 @@ mod tests {
 
     #[test]
     fn malformed_ranges_name_the_flag() {
-        for bad in ["1:2", "1:2:0", "2:1:0.1", "a,b", "1:2:x", "nan", ""] {
+        for bad in ["1:2", "1:2:0", "2:1:0.1", "a,b", "1:2:x", "nan", "", "1.5:3.5:1e-300", "1:1.00000001:1e-13"] {
             let e = parse_values("--omega", bad).unwrap_err();
             assert!(e.message.contains("--omega"), "{bad}: {}", e.message);
             assert_eq!(e.code, 2);

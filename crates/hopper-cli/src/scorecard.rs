@@ -37,17 +37,10 @@ pub fn run(a: Args) -> CliResult<()> {
     if a.random == 0 || a.random > 100_000 {
         return Err(CliError::input(format!("--random {}: must be in 1..=100000", a.random)));
     }
-    if a.jobs == Some(0) {
-        return Err(CliError::input("--jobs 0: must be at least 1"));
-    }
     let robot = Robot::new(a.robot.load()?)?;
     let tasks = plan(a.random);
     let progress = Progress::with_unit("scorecard", tasks.len() as u64, "simulations");
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = a.jobs {
-        b = b.num_threads(n);
-    }
-    let pool = b.build().map_err(|e| CliError::runtime(format!("starting threads: {e}")))?;
+    let pool = io::thread_pool(a.jobs)?;
     let t0 = Instant::now();
     let results = pool.install(|| {
         tasks

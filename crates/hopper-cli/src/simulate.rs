@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use hopper_core::campaign::{play_feedback, CampaignConfig, PolicyKind};
 use hopper_core::feedback::FeedbackLearner;
 use hopper_core::report::{self, sim_document};
-use hopper_core::sim::Until;
-use hopper_core::{simulate, Robot, SimOptions, Start};
+use hopper_core::sim::{check_policy, Until};
+use hopper_core::{simulate, Robot, SimOptions};
 
 use crate::error::{CliError, CliResult};
 use crate::{io, ranges};
@@ -21,13 +21,13 @@ pub struct Args {
     #[arg(long, value_name = "T.toml")]
     terrain: Option<PathBuf>,
     /// One hip frequency for every cycle, Hz (with --cycles).
-    #[arg(long, value_name = "HZ", conflicts_with = "omegas", requires = "cycles")]
+    #[arg(long, value_name = "HZ", conflicts_with = "omegas", requires = "cycles", allow_negative_numbers = true)]
     omega: Option<f64>,
     /// Number of motor cycles at --omega.
     #[arg(long, value_name = "N", requires = "omega")]
     cycles: Option<usize>,
     /// One frequency per cycle, Hz: a comma list or start:stop:step.
-    #[arg(long, value_name = "LIST", conflicts_with = "policy")]
+    #[arg(long, value_name = "LIST", conflicts_with = "policy", allow_hyphen_values = true)]
     omegas: Option<String>,
     /// Replay the best policy of a campaign file: FILE (the campaign's best run) or FILE#RUN,
     /// on the campaign's robot, terrain and start unless flags say otherwise. A feedback
@@ -36,13 +36,13 @@ pub struct Args {
     #[arg(long, value_name = "FILE[#RUN]", conflicts_with_all = ["omega", "omegas"])]
     policy: Option<String>,
     /// Foot clearance above the ground at the start apex, m (default 0.03).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     y0: Option<f64>,
     /// Horizontal speed at the start, m/s (default 0).
-    #[arg(long, value_name = "M/S")]
+    #[arg(long, value_name = "M/S", allow_negative_numbers = true)]
     xdot: Option<f64>,
     /// Trajectory sample rate, Hz.
-    #[arg(long, default_value_t = 500.0, value_name = "HZ")]
+    #[arg(long, default_value_t = 500.0, value_name = "HZ", allow_negative_numbers = true)]
     sample_rate: f64,
     /// Output file: .json (the hopper.sim/1 document) or .csv (the trajectory).
     #[arg(long, value_name = "FILE")]
@@ -52,11 +52,16 @@ pub struct Args {
 /// The policy given by --omega/--cycles or --omegas.
 fn policy(a: &Args) -> CliResult<Vec<f64>> {
     match (&a.omegas, a.omega, a.cycles) {
-        (Some(list), _, _) => ranges::parse_values("--omegas", list),
+        (Some(list), _, _) => {
+            let omegas = ranges::parse_values("--omegas", list)?;
+            io::flag_check("--omegas", check_policy(&omegas))?;
+            Ok(omegas)
+        }
         (None, Some(w), Some(n)) => {
             if n == 0 || n > 100_000 {
                 return Err(CliError::input(format!("--cycles {n}: must be in 1..=100000")));
             }
+            io::flag_check("--omega", check_policy(&[w]))?;
             Ok(vec![w; n])
         }
         _ => Err(CliError::input("give --omega HZ --cycles N, --omegas LIST or --policy FILE")),
@@ -73,14 +78,8 @@ enum Replay {
 
 /// The best policy of `FILE` or `FILE#RUN` (a `hopper.campaign/1` document), and the campaign.
 fn campaign_policy(spec: &str) -> CliResult<(Replay, CampaignConfig)> {
-    let (file, run) = match spec.rsplit_once('#') {
-        Some((f, r)) => {
-            let run: usize =
-                r.parse().map_err(|_| CliError::input(format!("--policy {spec}: run {r:?} is not a run index")))?;
-            (f, Some(run))
-        }
-        None => (spec, None),
-    };
+    let (file, run) =
+        hopper_core::campaign::split_run_spec(spec).map_err(|e| CliError::input(format!("--policy {spec}: {e}")))?;
     let text = io::read_text("--policy", std::path::Path::new(file))?;
     let doc = hopper_core::campaign::CampaignDoc::from_json(&text)
         .map_err(|e| CliError::input(format!("--policy {file}: {e}")))?;
@@ -111,7 +110,7 @@ pub fn run(a: Args) -> CliResult<()> {
         _ => io::load_terrain(a.terrain.as_deref())?,
     };
     let base = campaign.as_ref().map(|c| c.start).unwrap_or_default();
-    let start = Start { y0: a.y0.unwrap_or(base.y0), xdot0: a.xdot.unwrap_or(base.xdot0) };
+    let start = io::start(a.y0.unwrap_or(base.y0), a.xdot.unwrap_or(base.xdot0))?;
     enum Format {
         Json,
         Csv,
@@ -130,8 +129,12 @@ pub fn run(a: Args) -> CliResult<()> {
     let robot = Robot::new(params)?;
     let opts = SimOptions { sample_rate_hz: Some(a.sample_rate), record_events: true, until: Until::AllCycles };
     let (result, omegas) = match &replay {
-        Replay::OpenLoop(omegas) => (simulate(&robot, &terrain, &start, omegas, &opts)?, omegas.clone()),
+        Replay::OpenLoop(omegas) => {
+            io::flag_check("--sample-rate", opts.validate(omegas))?;
+            (simulate(&robot, &terrain, &start, omegas, &opts)?, omegas.clone())
+        }
         Replay::Feedback(learner) => {
+            io::flag_check("--sample-rate", opts.validate(&[]))?;
             let result = play_feedback(&robot, &terrain, &start, &opts, learner)?;
             let omegas = result.cycles.iter().map(|c| c.omega_hz).collect();
             (result, omegas)

@@ -58,6 +58,9 @@ pub fn run(s: Study) -> CliResult<()> {
         })
         .collect::<CliResult<_>>()?;
     let seeds = configs[0].seeds;
+    let episodes = configs.len() as f64 * seeds as f64 * configs[0].episodes as f64;
+    let bytes_each = hopper_core::limits::episode_bytes(configs[0].learner.max_steps);
+    hopper_core::limits::check_memory("study", episodes, "episodes", bytes_each)?;
     let jobs: Vec<Job> = (0..configs.len()).flat_map(|c| (0..seeds).map(move |run| Job { config: c, run })).collect();
     let progress = Progress::new("step-heights", (jobs.len() * configs[0].episodes) as u64);
     let interrupted = interrupt_flag();

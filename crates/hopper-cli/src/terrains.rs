@@ -33,6 +33,11 @@ pub struct TerrainFlags {
 }
 
 impl TerrainFlags {
+    /// Whether a terrain flag was given.
+    pub fn given(&self) -> bool {
+        !self.terrain.is_empty() || self.terrain_random.is_some()
+    }
+
     /// The terrains these flags name, in order; flat ground if none.
     pub fn load(&self) -> CliResult<Vec<Terrain>> {
         if let Some(kind) = &self.terrain_random {

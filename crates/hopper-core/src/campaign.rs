@@ -140,6 +140,13 @@ impl CampaignConfig {
             }
             PolicyKind::OpenLoop => {}
         }
+        let episodes = self.seeds as f64 * self.episodes as f64;
+        crate::limits::check_memory(
+            "campaign",
+            episodes,
+            "episodes",
+            crate::limits::episode_bytes(self.learner.max_steps),
+        )?;
         if self.extra_terrains.len() > 100_000 {
             return Err(CoreError::invalid("terrains", self.extra_terrains.len() + 1, "must be at most 100001"));
         }
@@ -192,6 +199,65 @@ pub struct RunResult {
     /// distance `hopper simulate --policy` reproduces.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub greedy: Option<GreedyResult>,
+    /// SHA-256 of the run's canonical bytes ([`RunResult::compute_digest`]), in hex: a resumed
+    /// campaign keeps only runs whose bytes are as written.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub digest: String,
+}
+
+impl RunResult {
+    /// SHA-256 of the run's compact JSON without its digest, in lowercase hex.
+    pub fn compute_digest(&self) -> String {
+        use sha2::{Digest, Sha256};
+        use std::fmt::Write;
+        let plain = RunResult { digest: String::new(), ..self.clone() };
+        let hash = Sha256::digest(crate::report::to_json(&plain).as_bytes());
+        hash.iter().fold(String::with_capacity(64), |mut s, b| {
+            write!(s, "{b:02x}").expect("writing to a String cannot fail");
+            s
+        })
+    }
+
+    /// Checks that the run belongs to `config` and is as written: index below `seeds`, one
+    /// entry per episode, Q of `max_steps` × actions, the best episode among the episodes, and
+    /// the digest of its bytes. Errors name `runs[position]`.
+    pub fn validate(&self, config: &CampaignConfig, position: usize) -> Result<(), CoreError> {
+        let field = format!("runs[{position}]");
+        let bad = |value: String, why: &str| Err(CoreError::invalid(&field, value, why));
+        let n = config.episodes;
+        if self.seed >= config.seeds {
+            return bad(format!("run {}", self.seed), &format!("is not below seeds = {}", config.seeds));
+        }
+        let lengths = [self.distance.len(), self.steps.len(), self.outcome.len(), self.actions.len()];
+        if lengths.iter().any(|&l| l != n) {
+            return bad(
+                format!("run {} with {lengths:?} distance/steps/outcome/actions entries", self.seed),
+                &format!("needs episodes = {n} of each"),
+            );
+        }
+        let actions = config.learner.actions_hz.len();
+        let rows_ok = !config.policy.is_open_loop() || self.q.len() == config.learner.max_steps;
+        if !rows_ok || self.q.iter().any(|row| row.len() != actions) {
+            return bad(
+                format!("run {}", self.seed),
+                &format!(
+                    "needs Q rows of {actions} actions (open-loop: max_steps = {} rows)",
+                    config.learner.max_steps
+                ),
+            );
+        }
+        let b = &self.best;
+        if b.episode >= n || self.distance[b.episode] != b.distance || self.steps[b.episode] != b.steps {
+            return bad(format!("run {}", self.seed), "its best episode is not one of its episodes");
+        }
+        if self.digest.is_empty() {
+            return bad(format!("run {}", self.seed), "has no digest (written by an older hopper?)");
+        }
+        if self.digest != self.compute_digest() {
+            return bad(format!("run {}", self.seed), "its bytes do not match its digest (edited or corrupted)");
+        }
+        Ok(())
+    }
 }
 
 /// A feedback policy played greedily on the campaign's first terrain from its start.
@@ -264,9 +330,7 @@ impl CampaignDoc {
         }
         let greedy = |r: &RunResult| r.greedy.as_ref().map_or(f64::NEG_INFINITY, |g| g.distance);
         let run = match index {
-            Some(i) => self.runs.iter().find(|r| r.seed == i).ok_or_else(|| {
-                CoreError::invalid("run", i, &format!("is not among the {} finished runs", self.runs.len()))
-            })?,
+            Some(i) => &self.runs[select_run(&self.runs.iter().map(|r| r.seed).collect::<Vec<_>>(), None, Some(i))?],
             None => self
                 .runs
                 .iter()
@@ -277,17 +341,66 @@ impl CampaignDoc {
         Ok((run.seed, FeedbackLearner::from_q(self.config.learner.clone(), q)?))
     }
 
-    /// The best policy of run `index`, or of the campaign's best run.
-    pub fn best_policy(&self, index: Option<usize>) -> Result<&BestEpisode, CoreError> {
-        match index {
-            Some(i) => self.runs.iter().find(|r| r.seed == i).map(|r| &r.best).ok_or_else(|| {
-                CoreError::invalid("run", i, &format!("is not among the {} finished runs", self.runs.len()))
-            }),
-            None => {
-                self.summary.as_ref().map(|s| &s.best).ok_or_else(|| CoreError::invalid("runs", 0, "no finished run"))
+    /// Checks the whole document: its configuration, every run ([`RunResult::validate`]),
+    /// no run twice, and `partial` and `summary` as the runs give them. A file that passes is
+    /// one this hopper wrote, unedited, so a resumed campaign can trust it.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        self.config.validate()?;
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, run) in self.runs.iter().enumerate() {
+            run.validate(&self.config, i)?;
+            if !seen.insert(run.seed) {
+                return Err(CoreError::invalid(&format!("runs[{i}]"), format!("run {}", run.seed), "appears twice"));
             }
         }
+        let partial = self.runs.len() < self.config.seeds;
+        if self.partial != partial {
+            return Err(CoreError::invalid(
+                "partial",
+                self.partial,
+                &format!("does not match {} of {} runs", self.runs.len(), self.config.seeds),
+            ));
+        }
+        if self.summary != summarize(&self.runs, self.config.episodes) {
+            return Err(CoreError::invalid("summary", "as written", "does not match the runs (edited or corrupted)"));
+        }
+        Ok(())
     }
+
+    /// The best policy of run `index`, or of the campaign's best run ([`select_run`]).
+    pub fn best_policy(&self, index: Option<usize>) -> Result<&BestEpisode, CoreError> {
+        let indices: Vec<usize> = self.runs.iter().map(|r| r.seed).collect();
+        let position = select_run(&indices, self.summary.as_ref().map(|s| s.best_run), index)?;
+        Ok(&self.runs[position].best)
+    }
+}
+
+/// Splits a `FILE#RUN` selection into the file and the run index; `FILE` alone selects none.
+pub fn split_run_spec(spec: &str) -> Result<(&str, Option<usize>), CoreError> {
+    match spec.rsplit_once('#') {
+        Some((file, run)) => match run.parse::<usize>() {
+            Ok(i) if run.bytes().all(|b| b.is_ascii_digit()) => Ok((file, Some(i))),
+            _ => Err(CoreError::invalid("run", format!("{run:?}"), "after # comes a run index (0, 1, …)")),
+        },
+        None => Ok((spec, None)),
+    }
+}
+
+/// The one rule every reader of a campaign uses to pick a run: the list position of run index
+/// `requested` among `runs` (the run indices in the file's order), or, when none is requested,
+/// of the campaign's best run `best_run` (the summary's). A partial campaign holding runs
+/// [0, 4] has no run 1, and `#4` is its second entry.
+pub fn select_run(runs: &[usize], best_run: Option<usize>, requested: Option<usize>) -> Result<usize, CoreError> {
+    let wanted = match (requested, best_run) {
+        (Some(i), _) => i,
+        (None, Some(b)) => b,
+        (None, None) => return Err(CoreError::invalid("runs", runs.len(), "the campaign has no finished run")),
+    };
+    runs.iter().position(|&r| r == wanted).ok_or_else(|| {
+        let held: Vec<String> = runs.iter().take(10).map(|r| r.to_string()).collect();
+        let more = if runs.len() > 10 { ", …" } else { "" };
+        CoreError::invalid("run", wanted, &format!("is not among the finished runs ({}{more})", held.join(", ")))
+    })
 }
 
 /// Per-episode mean and max over runs; `None` without runs.
@@ -390,10 +503,14 @@ pub fn run_one(
     on_episode: &(dyn Fn() + Sync),
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Option<RunResult>, CoreError> {
-    match config.policy {
-        PolicyKind::OpenLoop => run_open_loop(config, index, on_episode, cancelled),
-        PolicyKind::Feedback => run_feedback(config, index, on_episode, cancelled),
-    }
+    let run = match config.policy {
+        PolicyKind::OpenLoop => run_open_loop(config, index, on_episode, cancelled)?,
+        PolicyKind::Feedback => run_feedback(config, index, on_episode, cancelled)?,
+    };
+    Ok(run.map(|mut r| {
+        r.digest = r.compute_digest();
+        r
+    }))
 }
 
 /// Per-episode records of one run, and its best episode so far.
@@ -446,6 +563,7 @@ impl Records {
             q: q.chunks(n_actions).map(|r| r.to_vec()).collect(),
             terrain_index: draw.drawn,
             greedy: None,
+            digest: String::new(),
         }
     }
 }
@@ -533,6 +651,20 @@ mod tests {
     fn small() -> CampaignConfig {
         let learner = LearnerConfig { max_steps: 8, ..Default::default() };
         CampaignConfig::new(RobotParams::default().resolved().unwrap(), Terrain::flat(), learner, 3, 4)
+    }
+
+    #[test]
+    fn a_run_is_selected_by_its_index_not_its_position() {
+        assert_eq!(select_run(&[0, 4], None, Some(4)).unwrap(), 1);
+        assert_eq!(select_run(&[0, 4], Some(4), None).unwrap(), 1);
+        let e = select_run(&[0, 4], None, Some(1)).unwrap_err().to_string();
+        assert!(e.contains("run = 1") && e.contains("0, 4"), "{e}");
+        assert!(select_run(&[], None, None).is_err());
+        assert_eq!(split_run_spec("a/c.json#12").unwrap(), ("a/c.json", Some(12)));
+        assert_eq!(split_run_spec("c.json").unwrap(), ("c.json", None));
+        for bad in ["c.json#", "c.json#x", "c.json#+1", "c.json#-1"] {
+            assert!(split_run_spec(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

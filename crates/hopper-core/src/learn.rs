@@ -111,32 +111,36 @@ impl LearnerConfig {
         }
         for (a, &hz) in self.actions_hz.iter().enumerate() {
             if !(hz.is_finite() && hz > 0.0 && hz <= 100.0) {
-                return Err(bad(&format!("actions_hz[{a}]"), hz.to_string(), "a frequency in (0, 100] Hz"));
+                return Err(bad(&format!("actions_hz[{a}]"), crate::error::num(hz), "a frequency in (0, 100] Hz"));
             }
         }
         if self.max_steps == 0 || self.max_steps > 100_000 {
             return Err(bad("max_steps", self.max_steps.to_string(), "in 1..=100000"));
         }
         if !self.q_init.is_finite() {
-            return Err(bad("q_init", self.q_init.to_string(), "finite"));
+            return Err(bad("q_init", crate::error::num(self.q_init), "finite"));
         }
         if !(self.alpha > 0.0 && self.alpha <= 1.0) {
-            return Err(bad("alpha", self.alpha.to_string(), "in (0, 1]"));
+            return Err(bad("alpha", crate::error::num(self.alpha), "in (0, 1]"));
         }
         if !(0.0..=1.0).contains(&self.gamma) {
-            return Err(bad("gamma", self.gamma.to_string(), "in [0, 1]"));
+            return Err(bad("gamma", crate::error::num(self.gamma), "in [0, 1]"));
         }
         match self.rule {
             RouletteRule::Softmax if !(self.epsilon.is_finite() && self.epsilon > 0.0) => {
-                return Err(bad("epsilon", self.epsilon.to_string(), "a finite softmax temperature > 0"));
+                return Err(bad("epsilon", crate::error::num(self.epsilon), "a finite softmax temperature > 0"));
             }
             RouletteRule::EpsilonGreedy if !(0.0..=1.0).contains(&self.epsilon) => {
-                return Err(bad("epsilon", self.epsilon.to_string(), "an ε-greedy exploration probability in [0, 1]"));
+                return Err(bad(
+                    "epsilon",
+                    crate::error::num(self.epsilon),
+                    "an ε-greedy exploration probability in [0, 1]",
+                ));
             }
             _ => {}
         }
         if !self.fail_reward.is_finite() {
-            return Err(bad("fail_reward", self.fail_reward.to_string(), "finite"));
+            return Err(bad("fail_reward", crate::error::num(self.fail_reward), "finite"));
         }
         Ok(())
     }

@@ -8,10 +8,19 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check, CoreError};
+use crate::error::{check, parse_toml, CoreError};
 
-/// The preset a run uses when no robot is given.
+/// The preset a run uses when no robot is given, and the base of a robot file that names none.
 pub const DEFAULT_PRESET: &str = "calibrated";
+
+/// A preset's `robot.toml` text: the keys where it differs from [`RobotParams::default`].
+fn preset_toml(name: &str) -> Result<&'static str, CoreError> {
+    match name {
+        "paper" => Ok("name = \"paper\"\n"),
+        "calibrated" => Ok(include_str!("../presets/calibrated.toml")),
+        _ => Err(CoreError::invalid("preset", name, "known presets: paper, calibrated")),
+    }
+}
 
 /// Which side of the knee angle the spring spans (MODEL.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -224,6 +233,9 @@ impl Default for Solver {
 pub struct RobotParams {
     /// A name for the robot (free text; presets set it).
     pub name: String,
+    /// The preset these values started from (`paper`, `calibrated`; empty for none). A robot
+    /// file may name its base here; otherwise it is the preset in use.
+    pub preset: String,
     /// Segment lengths and the body bar.
     pub geometry: Geometry,
     /// Masses, centres of mass, inertias.
@@ -239,10 +251,44 @@ pub struct RobotParams {
 }
 
 impl RobotParams {
-    /// Parses `robot.toml` text: any subset of keys overrides the defaults. The result is
-    /// validated and has every optional value filled in, so it serialises to a complete record.
+    /// Parses `robot.toml` text over the preset it names (`preset = "paper"`), or else over
+    /// [`DEFAULT_PRESET`]: any subset of keys overrides the preset's values.
     pub fn from_toml_str(text: &str) -> Result<Self, CoreError> {
-        let p: RobotParams = toml::from_str(text).map_err(|e| CoreError::parse("robot", e))?;
+        RobotParams::from_toml_over(None, text)
+    }
+
+    /// Parses `robot.toml` text over preset `base` (`None`: the one the text names, else
+    /// [`DEFAULT_PRESET`]); the keys the text gives replace the preset's. A text that names a
+    /// different preset than `base` is an error naming both. The result is validated and has
+    /// every optional value filled in, so it serialises to a complete record.
+    pub fn from_toml_over(base: Option<&str>, text: &str) -> Result<Self, CoreError> {
+        // Parsing into the struct first reports unknown keys and wrong types with their line.
+        let own: RobotParams = parse_toml("robot", text)?;
+        let table: toml::Table = parse_toml("robot", text)?;
+        let named = table.contains_key("preset").then_some(own.preset.as_str());
+        let preset = match (base, named) {
+            (Some(b), Some(n)) if b != n => {
+                return Err(CoreError::invalid(
+                    "preset",
+                    n,
+                    &format!("the robot file's preset differs from the preset asked for ({b})"),
+                ))
+            }
+            (Some(b), _) => b,
+            (None, Some(n)) => n,
+            (None, None) => DEFAULT_PRESET,
+        };
+        let mut merged: toml::Table = parse_toml("preset", preset_toml(preset)?)?;
+        for (key, value) in table {
+            match (merged.get_mut(&key), value) {
+                (Some(toml::Value::Table(section)), toml::Value::Table(given)) => section.extend(given),
+                (_, value) => {
+                    merged.insert(key, value);
+                }
+            }
+        }
+        merged.insert("preset".into(), toml::Value::String(preset.into()));
+        let p: RobotParams = toml::Value::Table(merged).try_into().map_err(|e| CoreError::parse("robot", e))?;
         p.resolved()
     }
 
@@ -250,11 +296,7 @@ impl RobotParams {
     /// rest) or `calibrated` (the same stated values, the reconstruction's knee stops chosen by
     /// the calibration search of `docs/fidelity.md`).
     pub fn preset(name: &str) -> Result<Self, CoreError> {
-        match name {
-            "paper" => RobotParams { name: "paper".into(), ..Default::default() }.resolved(),
-            "calibrated" => RobotParams::from_toml_str(include_str!("../presets/calibrated.toml")),
-            _ => Err(CoreError::invalid("preset", name, "known presets: paper, calibrated")),
-        }
+        RobotParams::from_toml_over(Some(name), "")
     }
 
     /// Overrides single parameters by their field name (`mb`, `flex_stop_deg`, `mu_stick`, …),
@@ -420,7 +462,26 @@ mod tests {
         assert_eq!(p.mass.mb, 0.6);
         assert_eq!(p.mass.c1, Some(0.05));
         assert!((p.mass.i1.unwrap() - 0.11 * 0.01 / 12.0).abs() < 1e-15);
-        assert_eq!(p.knee, Knee::default());
+        // The keys not given keep the default preset's values, not the struct's defaults.
+        assert_eq!(p.knee, RobotParams::preset(DEFAULT_PRESET).unwrap().knee);
+        assert_eq!(p.preset, DEFAULT_PRESET);
+    }
+
+    #[test]
+    fn a_robot_file_overrides_the_preset_in_use() {
+        let text = "[mass]\nmb = 0.58\n";
+        for name in ["paper", "calibrated"] {
+            let p = RobotParams::from_toml_over(Some(name), text).unwrap();
+            let base = RobotParams::preset(name).unwrap();
+            assert_eq!(p, base, "a file repeating a value changes nothing over {name}");
+            assert_eq!(p.preset, name);
+        }
+        let p = RobotParams::from_toml_str("preset = \"paper\"\n[knee]\nk_stop = 100.0\n").unwrap();
+        assert_eq!((p.preset.as_str(), p.knee.flex_stop_deg, p.knee.k_stop), ("paper", 118.0, 100.0));
+        let e = RobotParams::from_toml_over(Some("calibrated"), "preset = \"paper\"\n").unwrap_err().to_string();
+        assert!(e.contains("preset") && e.contains("paper") && e.contains("calibrated"), "{e}");
+        let e = RobotParams::from_toml_str("preset = \"nope\"\n").unwrap_err().to_string();
+        assert!(e.contains("nope"), "{e}");
     }
 
     proptest::proptest! {

@@ -5,6 +5,7 @@ use serde::Serialize;
 use serde_json::{json, Value};
 
 use crate::analysis::{best_fixed, FixedPoint, ReturnRow, SweepRow};
+use crate::error::CoreError;
 use crate::params::RobotParams;
 use crate::sim::{SimResult, Start};
 use crate::terrain::Terrain;
@@ -72,15 +73,18 @@ pub fn return_map_document(
 }
 
 /// The points `(y0, xdot0, omega)` of a return-map grid, `y0` outermost and `omega` innermost:
-/// the order of a `hopper.return_map/1` document's rows.
-pub fn return_map_grid(y0s: &[f64], xdot0s: &[f64], omegas: &[f64]) -> Vec<(f64, f64, f64)> {
+/// the order of a `hopper.return_map/1` document's rows. A grid whose document would not fit in
+/// memory ([`crate::limits`]) is refused.
+pub fn return_map_grid(y0s: &[f64], xdot0s: &[f64], omegas: &[f64]) -> Result<Vec<(f64, f64, f64)>, CoreError> {
+    let points = y0s.len() as f64 * xdot0s.len() as f64 * omegas.len() as f64;
+    crate::limits::check_memory("return map", points, "points", crate::limits::ROW_BYTES)?;
     let mut grid = Vec::with_capacity(y0s.len() * xdot0s.len() * omegas.len());
     for &y in y0s {
         for &x in xdot0s {
             grid.extend(omegas.iter().map(|&w| (y, x, w)));
         }
     }
-    grid
+    Ok(grid)
 }
 
 /// The `hopper.sweep/1` document: one row per frequency, each `cycles` motor cycles long from
@@ -105,10 +109,13 @@ pub fn sweep_document(
     })
 }
 
-/// The Newton starts `[y0, xdot0]` (m, m/s) of a fixed-point search, `y0` outermost: the order
-/// of a `hopper.fixed_points/1` document's `starts`.
-pub fn fixed_point_starts(y0s: &[f64], xdot0s: &[f64]) -> Vec<[f64; 2]> {
-    y0s.iter().flat_map(|&y| xdot0s.iter().map(move |&x| [y, x])).collect()
+/// The Newton starts `[y0, xdot0]` (m, m/s) of a fixed-point search at `omegas` frequencies,
+/// `y0` outermost: the order of a `hopper.fixed_points/1` document's `starts`. A search that
+/// could find more fixed points than fit in memory ([`crate::limits`]) is refused.
+pub fn fixed_point_starts(y0s: &[f64], xdot0s: &[f64], omegas: usize) -> Result<Vec<[f64; 2]>, CoreError> {
+    let searches = y0s.len() as f64 * xdot0s.len() as f64 * omegas as f64;
+    crate::limits::check_memory("fixed points", searches, "Newton searches", crate::limits::ROW_BYTES)?;
+    Ok(y0s.iter().flat_map(|&y| xdot0s.iter().map(move |&x| [y, x])).collect())
 }
 
 /// The `hopper.fixed_points/1` document: the fixed points found from `starts`, frequency by
@@ -163,13 +170,13 @@ mod tests {
 
     #[test]
     fn grids_nest_y0_outermost() {
-        let g = return_map_grid(&[0.01, 0.02], &[0.0, 0.3], &[2.0, 2.5, 3.0]);
+        let g = return_map_grid(&[0.01, 0.02], &[0.0, 0.3], &[2.0, 2.5, 3.0]).unwrap();
         assert_eq!(g.len(), 12);
         assert_eq!(g[0], (0.01, 0.0, 2.0));
         assert_eq!(g[2], (0.01, 0.0, 3.0));
         assert_eq!(g[3], (0.01, 0.3, 2.0));
         assert_eq!(g[11], (0.02, 0.3, 3.0));
-        let s = fixed_point_starts(&[0.02, 0.04], &[0.0, 0.3]);
+        let s = fixed_point_starts(&[0.02, 0.04], &[0.0, 0.3], 1).unwrap();
         assert_eq!(s, vec![[0.02, 0.0], [0.02, 0.3], [0.04, 0.0], [0.04, 0.3]]);
     }
 

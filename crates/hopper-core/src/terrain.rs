@@ -51,7 +51,7 @@ impl Terrain {
 
     /// Parses `terrain.toml` (`name = …` and `[[step]]` tables with `x` and `height`, m).
     pub fn from_toml_str(text: &str) -> Result<Self, CoreError> {
-        let t: Terrain = toml::from_str(text).map_err(|e| CoreError::parse("terrain", e))?;
+        let t: Terrain = crate::error::parse_toml("terrain", text)?;
         t.validate()?;
         Ok(t)
     }

@@ -68,8 +68,8 @@ pub fn return_map(
     finite_values("xdot0", &xdot0)?;
     finite_values("omega", &omega)?;
     let jobs = jobs_arg(jobs)?;
+    let grid = report::return_map_grid(&y0, &xdot0, &omega).map_err(crate::convert::core_err)?;
     let robot = core_robot(robot)?;
-    let grid = report::return_map_grid(&y0, &xdot0, &omega);
     // The first point checks the values before the rest are spent on.
     let (y, x, w) = grid[0];
     py.detach(|| guarded(|| return_map_point(&robot, y, x, w)))?;
@@ -98,6 +98,7 @@ pub fn sweep(
     let cycles = usize::try_from(cycles).ok().filter(|c| (1..=MAX_SWEEP_CYCLES).contains(c)).ok_or_else(|| {
         crate::convert::core_err(CoreError::invalid("cycles", cycles, &format!("must be in 1..={MAX_SWEEP_CYCLES}")))
     })?;
+    hopper_core::limits::check_sweep(omega.len(), cycles).map_err(crate::convert::core_err)?;
     let jobs = jobs_arg(jobs)?;
     let robot = core_robot(robot)?;
     let terrain = terrain.map(|t| t.terrain.clone()).unwrap_or_default();
@@ -125,7 +126,7 @@ pub fn fixed_points(
     finite_values("xdot_starts", &xdot_starts)?;
     let jobs = jobs_arg(jobs)?;
     let robot = core_robot(robot)?;
-    let starts = report::fixed_point_starts(&y0_starts, &xdot_starts);
+    let starts = report::fixed_point_starts(&y0_starts, &xdot_starts, omega.len()).map_err(crate::convert::core_err)?;
     let (y, x, w) = (y0_starts[0], xdot_starts[0], omega[0]);
     py.detach(|| guarded(|| return_map_point(&robot, y, x, w)))?;
     let per_omega = par_map(py, jobs, &omega, |&w, _| core_fixed_points(&robot, w, &starts).map(Some))?;

@@ -51,7 +51,8 @@ impl Campaign {
 
     /// The campaign of `config_json` from runs made one at a time by `run_seed`, in any
     /// order; missing runs make it partial. ValueError for a run that is not one of this
-    /// campaign's (bad index, duplicate, wrong number of episodes).
+    /// campaign's (bad index, duplicate, wrong number of episodes) or not as `run_seed` wrote
+    /// it (its digest).
     #[staticmethod]
     fn from_runs(py: Python<'_>, config_json: &str, runs: Vec<String>) -> PyResult<Self> {
         let config = parse_config(config_json)?;
@@ -60,20 +61,9 @@ impl Campaign {
         for (i, text) in runs.iter().enumerate() {
             let r: RunResult =
                 serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("runs[{i}]: {e}")))?;
-            let bad = |why: String| PyValueError::new_err(format!("runs[{i}]: {why}"));
-            if r.seed >= config.seeds {
-                return Err(bad(format!("run index {} is not below seeds = {}", r.seed, config.seeds)));
-            }
+            r.validate(&config, i).map_err(core_err)?;
             if !seen.insert(r.seed) {
-                return Err(bad(format!("run index {} appears twice", r.seed)));
-            }
-            if r.distance.len() != config.episodes || r.steps.len() != config.episodes {
-                return Err(bad(format!(
-                    "run {} has {} episodes, expected episodes = {}",
-                    r.seed,
-                    r.distance.len(),
-                    config.episodes
-                )));
+                return Err(PyValueError::new_err(format!("runs[{i}]: run index {} appears twice", r.seed)));
             }
             parsed.push(r);
         }
@@ -183,8 +173,28 @@ pub fn run_seed(py: Python<'_>, config_json: &str, index: i64) -> PyResult<Strin
     Ok(report::to_json(&run))
 }
 
+/// Splits a `FILE#RUN` selection into the file and the run index (None without `#RUN`), as
+/// every reader of a campaign does. ValueError for a `#` not followed by a run index.
+#[pyfunction]
+pub fn split_run_spec(spec: &str) -> PyResult<(String, Option<usize>)> {
+    let (file, run) = hopper_core::campaign::split_run_spec(spec).map_err(core_err)?;
+    Ok((file.to_string(), run))
+}
+
+/// The list position of run index `run` among `runs` (the run indices in a campaign file's
+/// order), or of the campaign's best run `best_run` when `run` is None: the one selection rule
+/// of `hopper simulate --policy FILE#RUN`, `hopper.servo` and `hopper.figures`.
+#[pyfunction]
+#[pyo3(signature = (runs, best_run, run = None))]
+pub fn select_run(runs: Vec<usize>, best_run: Option<usize>, run: Option<i64>) -> PyResult<usize> {
+    let run = run.map(|r| count("run", r)).transpose()?;
+    hopper_core::campaign::select_run(&runs, best_run, run).map_err(core_err)
+}
+
 /// Registers the campaign class and functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(split_run_spec, m)?)?;
+    m.add_function(wrap_pyfunction!(select_run, m)?)?;
     m.add_class::<Campaign>()?;
     m.add_function(wrap_pyfunction!(campaign_config, m)?)?;
     m.add_function(wrap_pyfunction!(run_campaign, m)?)?;

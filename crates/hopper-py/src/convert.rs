@@ -3,7 +3,9 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyPermissionError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyMemoryError, PyOSError, PyPermissionError, PyRuntimeError, PyTypeError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
 
@@ -12,10 +14,12 @@ use hopper_core::{CoreError, RobotParams};
 use crate::robot::Robot;
 use crate::SimulationError;
 
-/// Bad input → `ValueError`; numerical failure → `hopper.SimulationError`.
+/// Bad input → `ValueError`; a request too large for memory → `MemoryError`; numerical failure
+/// → `hopper.SimulationError`.
 pub fn core_err(e: CoreError) -> PyErr {
     match e {
         CoreError::Numerical(_) => SimulationError::new_err(e.to_string()),
+        CoreError::TooLarge { .. } => PyMemoryError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }
 }
@@ -96,12 +100,14 @@ pub fn count(name: &str, value: i64) -> PyResult<usize> {
     usize::try_from(value).map_err(|_| PyValueError::new_err(format!("{name} = {value}: must not be negative")))
 }
 
-/// The `jobs` argument: worker threads, at least 1; `None` for every core.
+/// The `jobs` argument: worker threads in 1..=[`hopper_core::limits::MAX_JOBS`]; `None` for
+/// every core.
 pub fn jobs(value: Option<i64>) -> PyResult<Option<usize>> {
+    let max = hopper_core::limits::MAX_JOBS;
     match value {
         None => Ok(None),
-        Some(n) if n >= 1 => Ok(Some(n as usize)),
-        Some(n) => Err(PyValueError::new_err(format!("jobs = {n}: must be at least 1 (or None for every core)"))),
+        Some(n) if n >= 1 && n as u64 <= max as u64 => Ok(Some(n as usize)),
+        Some(n) => Err(PyValueError::new_err(format!("jobs = {n}: must be in 1..={max} (or None for every core)"))),
     }
 }
 

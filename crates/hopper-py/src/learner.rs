@@ -138,8 +138,8 @@ pub fn learner_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<LearnerConf
         ))
     })?;
     let text = read_text(&path)?;
-    let parsed: LearnerConfig = toml::from_str(&text)
-        .map_err(|e| PyValueError::new_err(format!("{}: {}", path.display(), e.to_string().trim_end())))?;
+    let parsed: LearnerConfig = hopper_core::error::parse_toml("learner", &text)
+        .map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
     parsed.validate().map_err(|e| PyValueError::new_err(format!("{}: {}", path.display(), CoreError::Learn(e))))?;
     Ok(parsed)
 }

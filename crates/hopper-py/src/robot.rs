@@ -34,18 +34,21 @@ impl Robot {
         Ok(Robot { params: RobotParams::preset(name).map_err(core_err)? })
     }
 
-    /// Reads `robot.toml`.
+    /// Reads `robot.toml`: its keys override `preset` (None: the file's own `preset = NAME`,
+    /// else the default preset), as `hopper --robot FILE [--preset NAME]` does.
     #[staticmethod]
-    fn from_toml(path: PathBuf) -> PyResult<Self> {
+    #[pyo3(signature = (path, preset = None))]
+    fn from_toml(path: PathBuf, preset: Option<&str>) -> PyResult<Self> {
         let text = read_text(&path)?;
-        let params = RobotParams::from_toml_str(&text).map_err(|e| core_err(e).into_value_with_path(&path))?;
+        let params = RobotParams::from_toml_over(preset, &text).map_err(|e| core_err(e).into_value_with_path(&path))?;
         Ok(Robot { params })
     }
 
-    /// Parses `robot.toml` text.
+    /// Parses `robot.toml` text over `preset`, as [`Robot::from_toml`] does.
     #[staticmethod]
-    fn from_toml_str(text: &str) -> PyResult<Self> {
-        Ok(Robot { params: RobotParams::from_toml_str(text).map_err(core_err)? })
+    #[pyo3(signature = (text, preset = None))]
+    fn from_toml_str(text: &str, preset: Option<&str>) -> PyResult<Self> {
+        Ok(Robot { params: RobotParams::from_toml_over(preset, text).map_err(core_err)? })
     }
 
     /// A copy with some parameters changed: `robot.replace(mb=0.6)`.

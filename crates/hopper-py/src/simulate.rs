@@ -4,10 +4,11 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 
 use hopper_core::report::{self, sim_document};
-use hopper_core::sim::Until;
+use hopper_core::sim::{simulate_cancellable, Until};
 use hopper_core::{RobotParams, SimOptions, Start};
 
-use crate::convert::{guarded, robot_params};
+use crate::convert::{internal_err, robot_params};
+use crate::parallel::par_map;
 use crate::robot::{Robot, Terrain};
 
 /// The result of [`simulate`]: trajectories as numpy arrays, the rest as JSON for the Python
@@ -68,7 +69,8 @@ impl SimResult {
 }
 
 /// Simulates `omegas` (Hz, one per motor cycle) from an apex `y0` m above the ground moving at
-/// `xdot0` m/s; samples the trajectory at `sample_rate` Hz (None for none). Releases the GIL.
+/// `xdot0` m/s; samples the trajectory at `sample_rate` Hz (None for none). Releases the GIL
+/// and answers Ctrl-C within 50 ms.
 // Python keyword arguments, not a Rust API: the count is the user's interface.
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
@@ -87,11 +89,11 @@ pub fn simulate(
     let terrain = terrain.map(|t| t.terrain.clone()).unwrap_or_default();
     let start = Start { y0, xdot0 };
     let opts = SimOptions { sample_rate_hz: sample_rate, record_events, until: Until::AllCycles };
-    let result = py.detach(|| {
-        guarded(|| {
-            let robot = hopper_core::Robot::new(params.clone())?;
-            hopper_core::simulate(&robot, &terrain, &start, &omegas, &opts)
-        })
+    // On a worker thread, so that this one can look for Ctrl-C while it runs.
+    let mut results = par_map(py, Some(1), &[()], |_, cancelled| {
+        let robot = hopper_core::Robot::new(params.clone())?;
+        simulate_cancellable(&robot, &terrain, &start, &omegas, &opts, cancelled)
     })?;
+    let result = results.pop().ok_or_else(|| internal_err("a simulation returned nothing"))?;
     Ok(SimResult { result, params, terrain, start, omegas })
 }

@@ -77,13 +77,7 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
     /// An episode that will start from `start` (MODEL.md §5) when the first cycle's frequency is
     /// given. Checks `y0` ∈ (0, 1] m, `|ẋ0|` ≤ 10 m/s and the sample rate ∈ (0, 1e5] Hz.
     pub fn new(robot: R, terrain: T, start: Start, opts: SimOptions) -> Result<Self, CoreError> {
-        check(
-            "y0",
-            start.y0,
-            start.y0 > 0.0 && start.y0 <= 1.0,
-            "must be in (0, 1] m (the foot starts above the ground)",
-        )?;
-        check("xdot0", start.xdot0, start.xdot0.abs() <= 10.0, "must be within ±10 m/s")?;
+        start.validate()?;
         if let Some(r) = opts.sample_rate_hz {
             check("sample_rate", r, r > 0.0 && r <= 1e5, "must be in (0, 1e5] Hz")?;
         }

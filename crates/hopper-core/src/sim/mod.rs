@@ -194,6 +194,20 @@ impl Default for Start {
     }
 }
 
+impl Start {
+    /// Checks the clearance (in (0, 1] m) and the speed (within ±10 m/s); the error names
+    /// `y0` or `xdot0`.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        check(
+            "y0",
+            self.y0,
+            self.y0 > 0.0 && self.y0 <= 1.0,
+            "must be in (0, 1] m (the foot starts above the ground)",
+        )?;
+        check("xdot0", self.xdot0, self.xdot0.abs() <= 10.0, "must be within ±10 m/s")
+    }
+}
+
 /// Where a run stops.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Until {
@@ -214,6 +228,21 @@ pub struct SimOptions {
     pub record_events: bool,
     /// Where to stop.
     pub until: Until,
+}
+
+impl SimOptions {
+    /// Checks the sample rate (in (0, 1e5] Hz) and that the trajectory of `omegas` (Hz) at that
+    /// rate fits in memory ([`crate::limits`]).
+    pub fn validate(&self, omegas: &[f64]) -> Result<(), CoreError> {
+        let Some(r) = self.sample_rate_hz else { return Ok(()) };
+        check("sample_rate", r, r > 0.0 && r <= 1e5, "must be in (0, 1e5] Hz")?;
+        // The longest run: every cycle, and for the return map one more at the last frequency.
+        let mut duration: f64 = omegas.iter().map(|w| 1.0 / w).sum();
+        if self.until == Until::FirstApex {
+            duration += omegas.last().map_or(0.0, |w| 1.0 / w);
+        }
+        crate::limits::check_memory("trajectory", (duration * r).ceil() + 1.0, "samples", crate::limits::SAMPLE_BYTES)
+    }
 }
 
 /// A robot ready to simulate: validated parameters and their compiled model.
@@ -340,10 +369,27 @@ pub fn simulate(
     omegas: &[f64],
     opts: &SimOptions,
 ) -> Result<SimResult, CoreError> {
+    let result = simulate_cancellable(robot, terrain, start, omegas, opts, &|| false)?;
+    Ok(result.expect("a run that is never cancelled runs to its end"))
+}
+
+/// [`simulate`], asking `cancelled` before every motor cycle and returning `Ok(None)` as soon as it says true: for callers that must answer an interrupt.
+pub fn simulate_cancellable(
+    robot: &Robot,
+    terrain: &Terrain,
+    start: &Start,
+    omegas: &[f64],
+    opts: &SimOptions,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Option<SimResult>, CoreError> {
     check_policy(omegas)?;
+    opts.validate(omegas)?;
     let mut episode = Episode::new(robot, terrain, *start, *opts)?;
     let n = omegas.len();
     for k in 0.. {
+        if cancelled() {
+            return Ok(None);
+        }
         episode.advance(omegas[k.min(n - 1)])?;
         let done = k + 1;
         // The return map allows one extra cycle at the last frequency while no apex has come.
@@ -351,7 +397,7 @@ pub fn simulate(
             break;
         }
     }
-    Ok(episode.finish())
+    Ok(Some(episode.finish()))
 }
 
 #[cfg(test)]

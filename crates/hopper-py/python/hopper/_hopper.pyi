@@ -26,10 +26,11 @@ class Robot:
     def preset(name: str) -> Robot:
         """A named preset: "paper" or "calibrated"."""
     @staticmethod
-    def from_toml(path: _Path) -> Robot:
-        """Reads ``robot.toml`` (OSError if unreadable, ValueError naming the path if bad)."""
+    def from_toml(path: _Path, preset: Optional[str] = None) -> Robot:
+        """Reads ``robot.toml``; its keys override ``preset`` (None: the file's own ``preset``
+        key, else the default preset). OSError if unreadable, ValueError naming the path if bad."""
     @staticmethod
-    def from_toml_str(text: str) -> Robot: ...
+    def from_toml_str(text: str, preset: Optional[str] = None) -> Robot: ...
     def replace(self, **overrides: Union[float, int, bool, str, None]) -> Robot:
         """A copy with some parameters changed."""
     def to_json(self) -> str:
@@ -189,6 +190,13 @@ def run_campaign(config_json: str, jobs: Optional[int] = None) -> Campaign:
 
 def run_seed(config_json: str, index: int) -> str:
     """Run ``index`` of ``config_json`` on this thread, GIL released; the run as JSON."""
+
+def split_run_spec(spec: str) -> tuple[str, Optional[int]]:
+    """``FILE#RUN`` as (FILE, RUN); ``FILE`` alone as (FILE, None). ValueError for a bad ``#RUN``."""
+
+def select_run(runs: Sequence[int], best_run: Optional[int], run: Optional[int] = None) -> int:
+    """The list position of run index ``run`` among ``runs`` (a campaign's run indices in file
+    order), or of ``best_run`` when ``run`` is None. ValueError if the campaign has no such run."""
 
 # --- the learner -------------------------------------------------------------------------------
 

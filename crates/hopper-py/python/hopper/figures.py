@@ -18,7 +18,7 @@ function                    document                 paper
 :func:`learning_process`    ``hopper.campaign/1``    Fig. 6: ω of every leg step and episode
 :func:`step_heights`        ``hopper.study/1``       Fig. 8: distance and steps against height
 :func:`sweep`               ``hopper.sweep/1``       speed and cycles against a fixed ω
-:func:`servo_log`           ``hopper.servo_log/1``   servo target and measured angle
+:func:`servo_log`           ``hopper.servo-log/1``   servo target and measured angle
 :func:`animate`             ``hopper.sim/1``         GIF (or MP4) of a run
 ==========================  =======================  ======================================
 
@@ -28,8 +28,9 @@ degrees. Episodes are plotted 1-based (episode 1 is the first), leg steps N = 1,
 Command line: ``python -m hopper.figures FILE [FILE ...] --out figs/`` writes PNG and SVG of every
 figure each file's ``"schema"`` allows and prints the paths; a bad file exits with status 2.
 
-Only numpy, json and matplotlib are needed: :mod:`hopper` itself is imported only by
-:func:`simulate_doc`, which runs a simulation.
+Besides numpy and matplotlib it uses two things of :mod:`hopper` so that each lives in one
+place: the servo log's layout (:class:`hopper.servo.ServoLog`) and the rule that picks a run of a
+campaign (``FILE#RUN`` and ``run=`` mean the run index, as in ``hopper simulate --policy``).
 """
 
 from __future__ import annotations
@@ -55,6 +56,9 @@ try:
 except ImportError as exc:  # pragma: no cover - exercised by a test that hides matplotlib
     raise ImportError("hopper.figures needs matplotlib, an optional dependency: pip install hopper[figures]") from exc
 
+from . import _hopper
+from .servo import LOG_SCHEMA, ServoLog
+
 __all__ = [
     "SCHEMAS",
     "FigureError",
@@ -79,7 +83,7 @@ CAMPAIGN = "hopper.campaign/1"
 RETURN_MAP = "hopper.return_map/1"
 SWEEP = "hopper.sweep/1"
 STUDY = "hopper.study/1"
-SERVO_LOG = "hopper.servo_log/1"
+SERVO_LOG = LOG_SCHEMA
 
 GAIT_COLOURS = {1: "tab:blue", 2: "tab:red"}
 _SAVE_SUFFIXES = {".png", ".svg", ".pdf", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp"}
@@ -371,18 +375,17 @@ def _fmt(v: Any) -> str:
 
 
 def _run_index(d: Mapping[str, Any], run: int | None) -> int:
+    """The list position of run index ``run`` (None: the summary's best run), by the rule
+    every reader of a campaign shares (:func:`hopper._hopper.select_run`)."""
     runs = d["runs"]
     if not runs:
         raise FigureError("the campaign has no runs")
-    if run is None:
-        summary = d.get("summary")
-        if summary is not None:
-            run = int(summary["best_run"])
-        else:  # partial campaign: the run with the farthest episode
-            run = int(np.argmax([float(r["best"]["distance"]) for r in runs]))
-    if not 0 <= run < len(runs):
-        raise ValueError(f"run: expected 0..{len(runs) - 1}, got {run}")
-    return run
+    summary = d.get("summary")
+    best_run = int(summary["best_run"]) if isinstance(summary, Mapping) else None
+    try:
+        return _hopper.select_run([int(r["seed"]) for r in runs], best_run, run)
+    except ValueError as exc:
+        raise FigureError(str(exc)) from None
 
 
 def _padded(rows: Sequence[Sequence[Any]]) -> np.ndarray:
@@ -407,8 +410,8 @@ def _campaign_means(d: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
 def learning_curves(campaign_doc: Any, run: int | None = None, *, ax: Any = None, out: Any = None) -> Figure:
     """Fig. 5: (a) distance (m) and (b) leg steps completed against episode (1-based).
 
-    Plots one run (thin line with markers; default: the summary's ``best_run``, or for a partial
-    campaign the run with the farthest episode) and the mean over all runs (thick line; the
+    Plots one run (thin line with markers; ``run`` is its run index, default the summary's
+    ``best_run``) and the mean over all runs (thick line; the
     summary's ``distance_mean`` / ``steps_mean`` when there is a summary). ``ax``: two axes.
     """
     d = _doc(campaign_doc, CAMPAIGN)
@@ -581,15 +584,16 @@ def sweep(sweep_doc: Any, *, ax: Any = None, out: Any = None) -> Figure:
 def servo_log(log_doc: Any, sim_doc: Any = None, *, ax: Any = None, out: Any = None) -> Figure:
     """A hip servo log: (a) target and measured angle (deg) against time (s); (b) lateness (ms).
 
-    Reads ``t`` (s), ``target`` and ``measured`` (rad; null where no reading) and ``late`` (s)
-    from a ``hopper.servo_log/1`` document. ``sim_doc``: a ``hopper.sim/1`` document whose
-    simulated hip angle θ1 (deg) is drawn over the same time axis. ``ax``: two axes.
+    Reads the samples' ``t`` (s), ``target`` and ``measured`` (rad; NaN where no reading) and
+    ``late`` (s) from a ``hopper.servo-log/1`` document, as ``python -m hopper.servo play --out``
+    and :meth:`hopper.servo.ServoLog.save` write it. ``sim_doc``: a ``hopper.sim/1`` document
+    whose simulated hip angle θ1 (deg) is drawn over the same time axis. ``ax``: two axes.
     """
-    d = _doc(log_doc, SERVO_LOG)
-    t = _float_array(d["t"])
-    target = np.degrees(_float_array(d["target"]))
-    measured = np.degrees(_float_array(d["measured"]))
-    late = _float_array(d["late"]) * 1e3
+    log = ServoLog.from_dict(_doc(log_doc, SERVO_LOG))
+    t = _float_array(log.t)
+    target = np.degrees(_float_array(log.target))
+    measured = np.degrees(_float_array(log.measured))
+    late = _float_array(log.late) * 1e3
     if not (t.size == target.size == measured.size):
         raise FigureError(f"t, target and measured differ in length ({t.size}, {target.size}, {measured.size})")
     fig, (ax_a, ax_b) = _axes(ax, 2, figsize=(8.0, 6.0), sharex=True, gridspec_kw={"height_ratios": [3, 1]})

@@ -490,18 +490,16 @@ def compare_with_simulation(log: ServoLog, sim_result: Any) -> Comparison:
 def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     """Frequencies (Hz) of the policy in a results file, and the hip settings found with it.
 
-    ``spec`` is a path to a ``hopper.campaign/1`` file (the best run: largest
-    ``best.distance``, ties to the lowest index), ``PATH#RUN`` for run ``RUN`` (0-based) of a
-    campaign, or a ``hopper.sim/1`` file (its ``policy``). The dict holds the file's hip
-    ``amplitude_deg``, ``offset_deg`` and ``phase_deg`` where the file records them, and
+    ``spec`` is a path to a ``hopper.campaign/1`` file (its best run, the summary's
+    ``best_run``), ``PATH#RUN`` for the run with index ``RUN`` (0-based, as ``hopper simulate
+    --policy PATH#RUN`` reads it: in a partial campaign holding runs 0 and 4, ``#4`` is the
+    second entry), or a ``hopper.sim/1`` file (its ``policy``). The dict holds the hip
+    ``amplitude_deg``, ``offset_deg`` and ``phase_deg`` of the robot the policy ran on (a
+    campaign's ``config.robot``, a simulation's ``robot``) where the file records them, and
     ``source`` describing what was picked.
     """
-    text = os.fspath(spec)
-    run: int | None = None
-    path_text, hash_, run_text = text.rpartition("#")
-    if hash_ and run_text.isdigit() and not Path(text).exists():
-        text, run = path_text, int(run_text)
-    path = Path(text)
+    path_text, run = _hopper.split_run_spec(os.fspath(spec))
+    path = Path(path_text)
     try:
         doc = json.loads(path.read_text())
     except json.JSONDecodeError as e:
@@ -512,7 +510,7 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     if schema == "hopper.sim/1":
         if run is not None:
             raise ValueError(f"{path}: a hopper.sim/1 file has one policy; drop '#{run}'")
-        policy, source = doc.get("policy"), f"{path} (simulation)"
+        policy, source, robot = doc.get("policy"), f"{path} (simulation)", doc.get("robot")
     elif schema == "hopper.campaign/1":
         config = doc.get("config")
         if isinstance(config, dict) and config.get("policy") == "feedback":
@@ -522,28 +520,30 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
                 "(replay the feedback policy in simulation with `hopper simulate --policy`)"
             )
         runs = doc.get("runs")
-        if not isinstance(runs, list) or not runs:
-            raise ValueError(f"{path}: the campaign has no runs")
-        if run is None:
-            distances = []
-            for i, r in enumerate(runs):
-                d = (r.get("best") or {}).get("distance") if isinstance(r, dict) else None
-                distances.append(d if isinstance(d, (int, float)) and math.isfinite(d) else -math.inf)
-            run = max(range(len(runs)), key=lambda i: (distances[i], -i))
-            how = "best run"
-        else:
-            how = "run"
-            if run >= len(runs):
-                raise ValueError(f"{path}#{run}: the campaign has {len(runs)} runs (0..{len(runs) - 1})")
-        best = (runs[run] or {}).get("best") if isinstance(runs[run], dict) else None
+        if not isinstance(runs, list) or not all(isinstance(r, dict) for r in runs):
+            raise ValueError(f"{path}: runs must be a list of runs")
+        indices = [r.get("seed") for r in runs]
+        if not all(isinstance(i, int) and i >= 0 for i in indices):
+            raise ValueError(f"{path}: every run needs its run index (seed)")
+        best_run = (doc.get("summary") or {}).get("best_run") if isinstance(doc.get("summary"), dict) else None
+        try:
+            position = _hopper.select_run(indices, best_run, run)
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}") from None
+        best = runs[position].get("best")
         if not isinstance(best, dict):
-            raise ValueError(f"{path}: run {run} has no best policy")
-        policy, source = best.get("policy"), f"{path} {how} {run} (distance {best.get('distance')})"
+            raise ValueError(f"{path}: run {indices[position]} has no best policy")
+        how = "best run" if run is None else "run"
+        policy = best.get("policy")
+        source = f"{path} {how} {indices[position]} (distance {best.get('distance')})"
+        config = doc.get("config")
+        robot = config.get("robot") if isinstance(config, dict) else None
     else:
         raise ValueError(f"{path}: schema = {schema!r}: expected 'hopper.campaign/1' or 'hopper.sim/1'")
     if not isinstance(policy, list) or not policy or not all(isinstance(w, (int, float)) for w in policy):
         raise ValueError(f"{path}: the policy must be a non-empty list of frequencies in Hz")
-    hip = ((doc.get("robot") or {}).get("hip") or {}) if isinstance(doc.get("robot"), dict) else {}
+    hip = robot.get("hip") if isinstance(robot, dict) else None
+    hip = hip if isinstance(hip, dict) else {}
     info: dict[str, Any] = {"source": source}
     for key in ("amplitude_deg", "offset_deg", "phase_deg"):
         if isinstance(hip.get(key), (int, float)):

@@ -209,8 +209,26 @@ def _open_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     return kwargs
 
 
+def _check_out(path: Path | None) -> None:
+    """Refuses, before the servo moves, a ``--out`` the log could not be saved to (exit 2)."""
+    if path is None:
+        return
+    folder = path.parent
+    if path.is_dir():
+        raise OSError(f"--out {path}: is a folder; give a file name")
+    if not folder.is_dir():
+        raise OSError(f"--out {path}: folder {folder} does not exist")
+    probe = folder / f".{path.name}.probe-{os.getpid()}"
+    try:
+        probe.touch()
+        probe.unlink()
+    except OSError as e:
+        raise OSError(f"--out {path}: cannot write in folder {folder}: {e.strerror or e}") from None
+
+
 def _play(args: argparse.Namespace) -> int:
     policy, info = load_policy(args.results)
+    _check_out(args.out)
     if args.cycles is not None:
         policy = policy[: args.cycles]
     hip = _hip(args, info)
