@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
+import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -18,30 +19,11 @@ ROOT = Path(__file__).resolve().parents[2]
 FIG_SRC = ROOT / "crates" / "hopper-py" / "python" / "hopper" / "figures.py"
 
 
-def _load_figures():
-    """hopper.figures if the package is installed with it, else the source file on its own."""
-    try:
-        import hopper.figures as module
+import hopper
+from hopper import _hopper, figures, servo
 
-        return module, [sys.executable, "-m", "hopper.figures"]
-    except ImportError as exc:
-        if "matplotlib" in str(exc):
-            raise
-    spec = importlib.util.spec_from_file_location("hopper_figures_src", FIG_SRC)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module, [sys.executable, str(FIG_SRC)]
-
-
-figures, CLI = _load_figures()
-
-try:
-    import hopper
-
-    HAVE_HOPPER = hasattr(hopper, "simulate")
-except ImportError:
-    HAVE_HOPPER = False
+CLI = [sys.executable, "-m", "hopper.figures"]
+HAVE_HOPPER = True
 
 
 # --------------------------------------------------------------------------------------------
@@ -230,15 +212,19 @@ def sweep_doc():
 
 
 def servo_doc():
-    t = [0.0, 0.02, 0.04, 0.06]
-    return {
-        "schema": "hopper.servo_log/1",
-        "t": t,
-        "target": [0.1, 0.2, 0.3, 0.4],
-        "measured": [0.1, None, 0.28, 0.41],
-        "late": [0.0, 0.001, 0.0, 0.002],
-        "extra": "ignored",
-    }
+    """A servo log as the real writer saves it: a dry run of one 10 Hz cycle, ServoLog.save."""
+    with servo.open("dynamixel", dry_run=os.devnull, min_angle_deg=-10, max_angle_deg=90, max_rate_deg_s=5000) as hip:
+        log = hip.play([10.0], rate_hz=200.0)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "hip-log.json"
+        log.save(path)
+        return json.loads(path.read_text())
+
+
+def partial_campaign():
+    """A partial campaign from the real writer holding runs 0 and 2 of 3 (run 1 missing)."""
+    cfg = _hopper.campaign_config(seeds=3, episodes=4, config={"max_steps": MAX_STEPS, "actions_hz": ACTIONS_HZ})
+    return json.loads(_hopper.Campaign.from_runs(cfg, [_hopper.run_seed(cfg, i) for i in (0, 2)]).to_json())
 
 
 def _write(tmp_path, name, doc):
@@ -380,16 +366,21 @@ def test_learning_curves_follow_the_summary(tmp_path):
     assert "run 2 (seed 2)" in _by_label(other.axes[0].lines)
 
 
-def test_learning_curves_of_a_partial_campaign():
-    doc = campaign_doc(summary=False)
-    doc["runs"][2]["distance"] = doc["runs"][2]["distance"][:3]  # a run cut short
-    fig = figures.learning_curves(doc)
-    lines = _by_label(fig.axes[0].lines)
-    best = int(np.argmax([r["best"]["distance"] for r in doc["runs"]]))
-    assert f"run {best} (seed {best})" in lines
-    mean = np.asarray(lines["mean over 3 runs"].get_ydata())
-    assert mean[0] == pytest.approx(np.mean([r["distance"][0] for r in doc["runs"]]))
-    assert mean[4] == pytest.approx(np.mean([r["distance"][4] for r in doc["runs"][:2]]))
+def test_learning_curves_of_a_partial_campaign_pick_runs_by_index():
+    doc = partial_campaign()
+    assert [r["seed"] for r in doc["runs"]] == [0, 2] and doc["partial"]
+    best = doc["summary"]["best_run"]
+    lines = _by_label(figures.learning_curves(doc).axes[0].lines)
+    position = [0, 2].index(best)
+    assert f"run {position} (seed {best})" in lines
+    np.testing.assert_allclose(lines[f"run {position} (seed {best})"].get_ydata(), doc["runs"][position]["distance"])
+    # run=2 is run index 2, the second entry, as in `hopper simulate --policy FILE#2`.
+    lines = _by_label(figures.learning_curves(doc, run=2).axes[0].lines)
+    np.testing.assert_allclose(lines["run 1 (seed 2)"].get_ydata(), doc["runs"][1]["distance"])
+    with pytest.raises(figures.FigureError, match="0, 2"):
+        figures.learning_process(doc, run=1)
+    mean = np.asarray(lines["mean over 2 runs"].get_ydata())
+    np.testing.assert_allclose(mean, doc["summary"]["distance_mean"])
 
 
 def test_learning_process_tiles(tmp_path):
@@ -448,17 +439,37 @@ def test_sweep_marks_failures(tmp_path):
 
 
 def test_servo_log_in_degrees_with_simulation(tmp_path):
-    fig = figures.servo_log(servo_doc(), sim_doc(), out=tmp_path / "servo.png")
+    doc = servo_doc()
+    log = servo.ServoLog.from_dict(doc)
+    fig = figures.servo_log(doc, sim_doc(), out=tmp_path / "servo.png")
     assert (tmp_path / "servo.png").stat().st_size > 0
     ax_a, ax_b = fig.axes[:2]
     assert ax_a.get_ylabel() == "hip angle (deg)" and ax_b.get_xlabel() == "t (s)"
     lines = _by_label(ax_a.lines)
-    np.testing.assert_allclose(lines["target"].get_ydata(), np.degrees([0.1, 0.2, 0.3, 0.4]))
-    measured = np.asarray(lines["measured"].get_ydata())
-    assert math.isnan(measured[1]) and measured[2] == pytest.approx(math.degrees(0.28))
+    assert len(log) >= 19
+    np.testing.assert_allclose(lines["target"].get_xdata(), log.t)
+    np.testing.assert_allclose(lines["target"].get_ydata(), np.degrees(log.target))
+    assert np.isnan(np.asarray(lines["measured"].get_ydata(), dtype=float)).all()  # a dry run reads nothing back
     np.testing.assert_allclose(lines["simulated θ1"].get_ydata(), np.degrees(sim_doc()["trajectory"]["theta1"]))
-    np.testing.assert_allclose(ax_b.lines[0].get_ydata(), [0.0, 1.0, 0.0, 2.0])
-    assert "simulated θ1" not in _by_label(figures.servo_log(servo_doc()).axes[0].lines)
+    np.testing.assert_allclose(ax_b.lines[0].get_ydata(), log.late * 1e3)
+    assert "simulated θ1" not in _by_label(figures.servo_log(doc).axes[0].lines)
+
+
+def test_the_log_of_servo_play_is_drawn(tmp_path):
+    """The files of `python -m hopper.servo play --out` go straight into `python -m hopper.figures`."""
+    sim = tmp_path / "sim.json"
+    sim.write_text(hopper.simulate([10.0, 10.0], sample_rate=100.0).to_json())
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    play = subprocess.run(
+        [sys.executable, "-m", "hopper.servo", "play", str(sim), "--protocol", "dynamixel",
+         "--dry-run", str(tmp_path / "stream.txt"), "--max-rate-deg-s", "5000", "--out", str(tmp_path / "hip-log.json")],
+        capture_output=True, text=True, timeout=120, env=env, check=False,
+    )
+    assert play.returncode == 0, play.stderr
+    done = subprocess.run([*CLI, str(tmp_path / "hip-log.json"), "--sim", str(sim), "--out", str(tmp_path / "figs")],
+                          capture_output=True, text=True, timeout=300, env=env, check=False)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "figs" / "hip-log_servo_log.png").stat().st_size > 0
 
 
 def test_wrong_schema_is_refused():

@@ -414,23 +414,57 @@ def test_log_save_load_and_compare_with_simulation(tmp_path):
     assert np.allclose(doc_cmp.simulated, cmp.simulated, equal_nan=True)
 
 
-def test_load_policy_picks_the_best_run(tmp_path):
-    runs = [{"best": {"distance": d, "steps": 3, "speed": 0.1, "policy": p}}
-            for d, p in [(0.5, [2.0]), (0.9, [3.0, 3.5]), (0.9, [1.5])]]
+def real_campaign(path, runs=(0, 1, 2), seeds=3, **robot):
+    """A campaign file from the real writer holding learning runs ``runs`` of ``seeds`` (a
+    partial campaign if some are missing), learnt on ``hopper.Robot(**robot)``."""
+    import hopper
+    from hopper import _hopper
+
+    cfg = _hopper.campaign_config(robot=hopper.Robot(**robot), seeds=seeds, episodes=3, config={"max_steps": 6})
+    _hopper.Campaign.from_runs(cfg, [_hopper.run_seed(cfg, i) for i in runs]).save(path)
+    return json.loads(Path(path).read_text())
+
+
+def test_load_policy_picks_runs_by_index_with_the_campaigns_hip(tmp_path, hopper_bin):
     path = tmp_path / "results.json"
-    path.write_text(json.dumps({"schema": "hopper.campaign/1", "runs": runs}))
-    assert servo.load_policy(path)[0] == [3.0, 3.5]
-    assert servo.load_policy(f"{path}#2")[0] == [1.5]
-    with pytest.raises(ValueError, match="3 runs"):
-        servo.load_policy(f"{path}#3")
-    sim = tmp_path / "sim.json"
-    sim.write_text(json.dumps({"schema": "hopper.sim/1", "policy": [2.5, 2.6],
-                               "robot": {"hip": {"amplitude_deg": 30, "offset_deg": 41, "phase_deg": 0}}}))
-    policy, info = servo.load_policy(sim)
-    assert policy == [2.5, 2.6] and info["amplitude_deg"] == 30 and info["phase_deg"] == 0
+    doc = real_campaign(path, runs=(0, 2), amplitude_deg=20, offset_deg=42, phase_deg=90)
+    assert [r["seed"] for r in doc["runs"]] == [0, 2]
+    policy, info = servo.load_policy(f"{path}#2")
+    assert policy == doc["runs"][1]["best"]["policy"] and "run 2" in info["source"]
+    assert (info["amplitude_deg"], info["offset_deg"], info["phase_deg"]) == (20, 42, 90)
+    best = doc["summary"]["best_run"]
+    assert servo.load_policy(path)[0] == doc["runs"][[0, 2].index(best)]["best"]["policy"]
+    with pytest.raises(ValueError, match="0, 2"):
+        servo.load_policy(f"{path}#1")
+    with pytest.raises(ValueError, match="run index"):
+        servo.load_policy(f"{path}#x")
+    # The same rule as the CLI's replay: the same policy.
+    p = subprocess.run([str(hopper_bin), "simulate", "--policy", f"{path}#2", "--out", "r.json"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120, check=False)
+    assert p.returncode == 0, p.stderr
+    replay = json.loads((tmp_path / "r.json").read_text())
+    assert replay["policy"] == policy
+    policy, info = servo.load_policy(tmp_path / "r.json")  # a hopper.sim/1 file: its robot's hip
+    assert policy == replay["policy"] and info["amplitude_deg"] == 20
     (tmp_path / "other.json").write_text('{"schema": "x"}')
     with pytest.raises(ValueError, match="schema"):
         servo.load_policy(tmp_path / "other.json")
+
+
+def test_play_refuses_an_unwritable_out_before_the_servo_moves(tmp_path):
+    sim = tmp_path / "sim.json"
+    sim.write_text(json.dumps({"schema": "hopper.sim/1", "policy": [10.0]}))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    (tmp_path / "folder").mkdir()
+    for out in (tmp_path / "folder", tmp_path / "nowhere" / "log.json"):
+        stream = tmp_path / "stream.txt"
+        proc = subprocess.run(
+            [sys.executable, "-m", "hopper.servo", "play", str(sim), "--protocol", "maestro",
+             "--dry-run", str(stream), "--out", str(out)],
+            capture_output=True, text=True, timeout=60, env=env, check=False,
+        )
+        assert proc.returncode == 2 and "--out" in proc.stderr, proc.stderr
+        assert not stream.exists(), "the servo was opened before the check"
 
 
 def test_command_line_read_and_dry_run(tmp_path):
@@ -456,23 +490,24 @@ def test_command_line_read_and_dry_run(tmp_path):
 
 
 def test_command_line_play(tmp_path):
-    runs = [{"best": {"distance": 0.2, "policy": [2.0]}}, {"best": {"distance": 0.4, "policy": [9.0, 9.0]}}]
     results = tmp_path / "results.json"
-    results.write_text(json.dumps({"schema": "hopper.campaign/1", "runs": runs}))
+    doc = real_campaign(results)
+    best = doc["runs"][doc["summary"]["best_run"]]["best"]["policy"]
     out = tmp_path / "log.json"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     with dxl_emulator() as emu:
         proc = subprocess.run(
             [sys.executable, "-m", "hopper.servo", "play", str(results), "--protocol", "dynamixel",
              "--port", emu.port, "--baudrate", "1000000", "--id", "1", "--timeout-s", "0.2",
-             "--max-rate-deg-s", "5000", "--out", str(out)],
+             "--max-rate-deg-s", "5000", "--cycles", "1", "--out", str(out)],
             capture_output=True, text=True, timeout=60, env=env,
         )
         assert proc.returncode == 0, proc.stderr
-        assert "best run 1" in proc.stderr and "set-points" in proc.stderr
+        assert f"best run {doc['summary']['best_run']}" in proc.stderr and "set-points" in proc.stderr
         log = servo.ServoLog.load(out)
         assert len(emu.of_kind("goal")) == len(log) and torque_history(emu) == [1, 0]
-    assert len(log) + log.skipped == 45 and log.settings["frequencies_hz"] == [9.0, 9.0]
+    assert log.settings["frequencies_hz"] == best[:1] and set(log.cycle.tolist()) == {0}
+    assert len(log) + log.skipped >= int(200 / best[0]) and log.t[-1] < 1.0 / best[0]
     bad = subprocess.run(
         [sys.executable, "-m", "hopper.servo", "play", str(results), "--protocol", "dynamixel",
          "--port", "/dev/ttyNOSUCHPORT9"],

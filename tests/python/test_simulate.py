@@ -155,6 +155,8 @@ def test_a_robot_file_overrides_the_preset_in_use(tmp_path: Path, hopper_bin: Pa
 def test_requests_too_large_raise_memory_error_and_too_many_threads_value_error() -> None:
     with pytest.raises(MemoryError, match="samples"):
         hopper.simulate([2.7] * 100_000, sample_rate=1e5)
+    with pytest.raises(MemoryError, match="motor cycles"):
+        hopper.simulate([2.7] * 10_000_000, sample_rate=None)
     grid = list(np.linspace(0.01, 0.1, 1000))
     with pytest.raises(MemoryError, match="points"):
         hopper.return_map(grid, list(np.linspace(0, 1, 1000)), list(np.linspace(1.5, 3.5, 1000)))

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check, CoreError};
-use crate::sim::{simulate, Robot, SimOptions, Start, Until};
+use crate::sim::{simulate, simulate_cancellable, Robot, SimOptions, Start, Until};
 use crate::terrain::Terrain;
 
 /// One point of the return map: a cycle at `omega` from an apex (`y0`, `xdot0`) to the next apex.
@@ -81,10 +81,27 @@ pub fn sweep_point(
     omega_hz: f64,
     cycles: usize,
 ) -> Result<SweepRow, CoreError> {
+    let row = sweep_point_cancellable(robot, terrain, start, omega_hz, cycles, &|| false)?;
+    Ok(row.expect("a run that is never cancelled runs to its end"))
+}
+
+/// [`sweep_point`], stopping with `Ok(None)` when `cancelled` says true (asked at least once
+/// per motor cycle).
+pub fn sweep_point_cancellable(
+    robot: &Robot,
+    terrain: &Terrain,
+    start: &Start,
+    omega_hz: f64,
+    cycles: usize,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Option<SweepRow>, CoreError> {
     if cycles == 0 {
         return Err(CoreError::invalid("cycles", 0, "must be at least 1"));
     }
-    let res = simulate(robot, terrain, start, &vec![omega_hz; cycles], &SimOptions::default())?;
+    let policy = vec![omega_hz; cycles];
+    let Some(res) = simulate_cancellable(robot, terrain, start, &policy, &SimOptions::default(), cancelled)? else {
+        return Ok(None);
+    };
     let apexes: Vec<f64> = res.cycles.iter().filter_map(|c| c.apex_height_m).collect();
     let (mean, std) = if apexes.is_empty() {
         (None, None)
@@ -95,7 +112,7 @@ pub fn sweep_point(
     };
     let n = res.cycles.len() as f64;
     let gait = |g: u8| res.cycles.iter().filter(|c| c.gait == Some(g)).count() as f64 / n;
-    Ok(SweepRow {
+    Ok(Some(SweepRow {
         omega: omega_hz,
         status: res.outcome.status.clone(),
         cycles_completed: res.outcome.cycles_completed,
@@ -105,7 +122,7 @@ pub fn sweep_point(
         apex_std: std,
         gait1_fraction: gait(1),
         gait2_fraction: gait(2),
-    })
+    }))
 }
 
 /// The best fixed frequency: the fastest row that completed every cycle moving forward.

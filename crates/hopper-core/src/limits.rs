@@ -15,6 +15,12 @@ pub const MAX_JOBS: usize = 256;
 /// Bytes of one trajectory sample: 12 values in the arrays, in the JSON tree and in its text.
 pub const SAMPLE_BYTES: f64 = 700.0;
 
+/// Bytes of one motor cycle's record, with its JSON tree and text.
+pub const CYCLE_BYTES: f64 = 1000.0;
+
+/// Bytes of one motor cycle's events (about eight, each with its state), with JSON and text.
+pub const CYCLE_EVENTS_BYTES: f64 = 4000.0;
+
 /// Bytes of one return-map or fixed-point row: the row, its JSON tree and its text.
 pub const ROW_BYTES: f64 = 1000.0;
 

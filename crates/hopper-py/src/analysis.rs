@@ -6,7 +6,9 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 
-use hopper_core::analysis::{fixed_points as core_fixed_points, return_map_point, sweep_point};
+use hopper_core::analysis::{
+    fixed_points as core_fixed_points, return_map_point, sweep_point, sweep_point_cancellable,
+};
 use hopper_core::{report, CoreError, Start};
 
 use crate::convert::{finite_values, guarded, jobs as jobs_arg, robot_params, write_atomic};
@@ -104,7 +106,9 @@ pub fn sweep(
     let terrain = terrain.map(|t| t.terrain.clone()).unwrap_or_default();
     let start = Start { y0, xdot0 };
     py.detach(|| guarded(|| sweep_point(&robot, &terrain, &start, omega[0], 1)))?;
-    let rows = par_map(py, jobs, &omega, |&w, _| sweep_point(&robot, &terrain, &start, w, cycles).map(Some))?;
+    let rows = par_map(py, jobs, &omega, |&w, cancelled| {
+        sweep_point_cancellable(&robot, &terrain, &start, w, cycles, cancelled)
+    })?;
     let doc = report::sweep_document(robot.params(), &terrain, &start, cycles, &rows);
     Ok(Document { doc })
 }

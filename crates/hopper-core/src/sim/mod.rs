@@ -231,9 +231,12 @@ pub struct SimOptions {
 }
 
 impl SimOptions {
-    /// Checks the sample rate (in (0, 1e5] Hz) and that the trajectory of `omegas` (Hz) at that
-    /// rate fits in memory ([`crate::limits`]).
+    /// Checks the sample rate (in (0, 1e5] Hz) and that the records of `omegas` (Hz), with the
+    /// trajectory at that rate, fit in memory ([`crate::limits`]).
     pub fn validate(&self, omegas: &[f64]) -> Result<(), CoreError> {
+        use crate::limits::{check_memory, CYCLE_BYTES, CYCLE_EVENTS_BYTES};
+        let per_cycle = CYCLE_BYTES + if self.record_events { CYCLE_EVENTS_BYTES } else { 0.0 };
+        check_memory("simulation", omegas.len() as f64, "motor cycles", per_cycle)?;
         let Some(r) = self.sample_rate_hz else { return Ok(()) };
         check("sample_rate", r, r > 0.0 && r <= 1e5, "must be in (0, 1e5] Hz")?;
         // The longest run: every cycle, and for the return map one more at the last frequency.
