@@ -43,8 +43,8 @@ pub struct CampaignArgs {
 }
 
 impl CampaignArgs {
-    /// The campaign configuration these flags describe, over `terrain`; flags not given keep
-    /// their value in `base`.
+    /// The campaign configuration these flags describe over `base`: flags not given keep its
+    /// values.
     fn over(&self, base: CampaignConfig) -> CliResult<CampaignConfig> {
         let mut c = base;
         if self.robot.given() {
@@ -85,6 +85,7 @@ impl CampaignArgs {
             Some(p) if matches!(e, hopper_core::CoreError::Learn(_)) => {
                 CliError::input(format!("--config {}: {e}", p.display()))
             }
+            _ if matches!(e, hopper_core::CoreError::TooLarge { .. }) => CliError::input(e),
             _ => CliError::input(format!("--{e}")),
         })?;
         Ok(c)
