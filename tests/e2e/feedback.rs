@@ -66,10 +66,10 @@ fn feedback_campaigns_are_byte_identical_and_replay_their_greedy_distance() {
         assert!(o.status.success(), "{}", stderr(&o));
     }
     let files = &common[..common.len() - 4];
-    for set in ["train", "train/*.toml"] {
-        let o = hopper(dir.path(), &[files, &["--terrain", set, "--out", "files.json"]].concat());
+    for (set, out) in [("train", "dir.json"), ("train/*.toml", "glob.json")] {
+        let o = hopper(dir.path(), &[files, &["--terrain", set, "--out", out]].concat());
         assert!(o.status.success(), "{}", stderr(&o));
-        let d = read_json(&dir.path().join("files.json"));
+        let d = read_json(&dir.path().join(out));
         assert_eq!(d["runs"], doc["runs"], "--terrain {set}");
     }
 }
