@@ -379,8 +379,12 @@ mod tests {
         assert!(matches!(out.start_from, StartFrom::Rest));
         assert_eq!(out.clipped, out.trace.sample.len());
         assert_eq!(out.clipped + out.skipped, 20);
-        for pair in out.trace.target.windows(2) {
-            assert!((pair[1] - pair[0]).abs() <= 1e-3 + 1e-3);
+        // One rate-limited step (1e-3 rad) per period between two sends, however many periods a
+        // loaded machine skipped, plus one step of the pulse's quantisation.
+        let sends: Vec<(i64, f64)> = out.trace.sample.iter().copied().zip(out.trace.target.iter().copied()).collect();
+        for pair in sends.windows(2) {
+            let periods = (pair[1].0 - pair[0].0) as f64;
+            assert!((pair[1].1 - pair[0].1).abs() <= periods * 1e-3 + 1e-3, "{pair:?}");
         }
         // Neutral pulse last: 1500 µs = 6000 quarter-µs.
         assert_eq!(link.sent.last().unwrap().1, vec![0x84, 0, 0x70, 0x2E]);
