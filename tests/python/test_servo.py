@@ -166,7 +166,8 @@ def test_safety_limits_clip_and_count():
     deg = (got * 360 / 4096) - 180
     unit = 360 / 4096
     assert deg.min() >= 30 - unit and deg.max() <= 60 + unit
-    assert np.max(np.abs(np.diff(deg))) <= 300 / RATE + 2 * unit
+    # One rate-limited step per period between two sends (a loaded machine may skip periods).
+    assert np.all(np.abs(np.diff(deg)) <= np.diff(log.sample) * 300 / RATE + 2 * unit)
     assert log.clipped_count == int(log.clipped.sum()) > 0
     requested = np.degrees(log.requested)
     assert requested.min() < 30 and requested.max() > 60
