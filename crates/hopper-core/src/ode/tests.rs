@@ -225,3 +225,158 @@ fn guards_return_errors_instead_of_looping() {
     let mut s = Dopri5::new(Options::uniform(1e-6, 1e-9, 1.0)).unwrap();
     assert!(s.start(&Decay, 0.0, [f64::NAN]).is_err());
 }
+
+/// y' = y·cos t, whose solution y = exp(sin t) depends on t explicitly: the stage times c_i
+/// matter, which no autonomous problem can show.
+struct ExpSin;
+impl OdeSystem<1> for ExpSin {
+    fn rhs(&self, t: f64, y: &[f64; 1], d: &mut [f64; 1]) {
+        d[0] = y[0] * t.cos();
+    }
+}
+
+/// y' = 5t⁴: y(t) = t⁵, the highest power a fifth-order quadrature integrates exactly.
+struct Quartic;
+impl OdeSystem<1> for Quartic {
+    fn rhs(&self, t: f64, _y: &[f64; 1], d: &mut [f64; 1]) {
+        d[0] = 5.0 * t.powi(4);
+    }
+}
+
+/// Options that accept every step, so the step is `h` throughout.
+fn fixed(h: f64) -> Options<1> {
+    let mut o = Options::uniform(1e6, 1e6, h);
+    o.h_init = Some(h);
+    o
+}
+
+#[test]
+fn one_step_integrates_a_quartic_in_t_exactly() {
+    // The fifth-order weights satisfy Σ bᵢ cᵢ^(k−1) = 1/k for k ≤ 5, so one step of any length
+    // reproduces t⁵ to rounding. A stage time off by 1e-3 misses by ~1e-3 of the step's gain.
+    for (t0, h) in [(0.0, 1.0), (0.5, 0.75), (-1.0, 2.0)] {
+        let mut s = Dopri5::new(fixed(h)).unwrap();
+        s.start(&Quartic, t0, [t0.powi(5)]).unwrap();
+        assert_eq!(s.solve(&Quartic, &NoEvents, t0 + h, &mut ()).unwrap(), Stop::Reached);
+        assert_eq!(s.stats().accepted, 1);
+        let exact = (t0 + h).powi(5);
+        assert!((s.y()[0] - exact).abs() < 1e-14 * (1.0 + exact.abs()), "from {t0}: {} vs {exact}", s.y()[0]);
+    }
+}
+
+#[test]
+fn a_non_autonomous_problem_converges_at_fifth_order() {
+    let hs = [0.4, 0.2, 0.1, 0.05];
+    let errs: Vec<f64> = hs
+        .iter()
+        .map(|&h| {
+            let (y, _) = run(&ExpSin, fixed(h), [1.0], 8.0);
+            (y[0] - 8.0f64.sin().exp()).abs()
+        })
+        .collect();
+    let p = slope(&hs, &errs);
+    assert!((4.7..5.5).contains(&p), "order {p}, errors {errs:?}");
+    // And adaptively, to a tight tolerance.
+    let (y, _) = run(&ExpSin, Options::uniform(1e-10, 1e-12, 1.0), [1.0], 20.0);
+    assert!((y[0] - 20.0f64.sin().exp()).abs() < 1e-8, "{} vs {}", y[0], 20.0f64.sin().exp());
+}
+
+#[test]
+fn the_controller_proposes_hairers_next_step() {
+    // One accepted step of y' = 5t⁴ from 0 to h: the fifth-order solution is exact, so the
+    // error estimate is the embedded fourth-order solution's quadrature error,
+    // h·Σ (bᵢ − b̂ᵢ)·5(cᵢh)⁴, from Dormand & Prince's published weights (not the code's
+    // difference constants). With rtol negligible, err = |e|/atol.
+    let c: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+    let b5 = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+    let b4 = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
+    let h: f64 = 0.5;
+    let e: f64 = (0..7).map(|i| h * (b5[i] - b4[i]) * 5.0 * (c[i] * h).powi(4)).sum();
+    for target_err in [1e-3, 0.05, 0.6] {
+        let atol = e.abs() / target_err;
+        let mut o = Options::uniform(1e-300, atol, 100.0);
+        o.h_init = Some(h);
+        let mut s = Dopri5::new(o).unwrap();
+        s.start(&Quartic, 0.0, [0.0]).unwrap();
+        s.solve(&Quartic, &NoEvents, h, &mut ()).unwrap();
+        assert_eq!((s.stats().accepted, s.stats().rejected), (1, 0));
+        // DOPRI5's PI controller (Hairer, Solving ODEs II, §IV.2, and the DOPRI5 code):
+        // fac = err^(1/5 − 0.75β) / err_old^β / safety, clamped to [1/10, 5]; the previous error
+        // starts at 1e-4, β = 0.04, safety 0.9. A step that lands on t_end never shrinks h.
+        let fac = (target_err.powf(0.2 - 0.75 * 0.04) / 1e-4f64.powf(0.04) / 0.9).clamp(0.1, 5.0);
+        let expected = (h / fac).max(h);
+        let got = s.step_size();
+        assert!((got - expected).abs() < 1e-9 * expected, "err {target_err}: next step {got}, by hand {expected}");
+    }
+}
+
+/// y' = 1 from t = 0, so y = t, with event functions of known sign changes.
+struct Clock;
+impl OdeSystem<1> for Clock {
+    fn rhs(&self, _t: f64, _y: &[f64; 1], d: &mut [f64; 1]) {
+        d[0] = 1.0;
+    }
+}
+
+/// Each event function crosses zero at known times, rising or falling; each is watched in one
+/// direction and is terminal or not.
+struct Crossings(Vec<(Direction, bool, fn(f64) -> f64)>);
+impl EventSet<1> for Crossings {
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn spec(&self, i: usize) -> EventSpec {
+        EventSpec { direction: self.0[i].0, terminal: self.0[i].1 }
+    }
+    fn eval(&self, _t: f64, y: &[f64; 1], out: &mut [f64]) {
+        for (o, (_, _, g)) in out.iter_mut().zip(&self.0) {
+            *o = g(y[0]);
+        }
+    }
+}
+
+#[derive(Default)]
+struct Seen(Vec<(usize, f64)>);
+impl Observer<1> for Seen {
+    fn event(&mut self, i: usize, t: f64, _y: &[f64; 1]) {
+        self.0.push((i, t));
+    }
+}
+
+#[test]
+fn each_direction_sees_only_its_own_crossings() {
+    use Direction::*;
+    let set = Crossings(vec![
+        (Rising, false, |y| y - 1.0),                // rises at 1
+        (Rising, false, |y| 1.5 - y),                // falls at 1.5: not seen
+        (Falling, false, |y| 2.0 - y),               // falls at 2
+        (Falling, false, |y| y - 2.5),               // rises at 2.5: not seen
+        (Either, false, |y| (y - 0.5) * (3.0 - y)),  // rises at 0.5, falls at 3
+        (Either, false, |y| (y - 3.25) * (y - 3.5)), // falls at 3.25, rises at 3.5
+    ]);
+    let mut s = Dopri5::new(Options::uniform(1e-9, 1e-9, 0.3)).unwrap();
+    s.start(&Clock, 0.0, [0.0]).unwrap();
+    let mut seen = Seen::default();
+    assert_eq!(s.solve(&Clock, &set, 4.0, &mut seen).unwrap(), Stop::Reached);
+    let expected = [(4, 0.5), (0, 1.0), (2, 2.0), (4, 3.0), (5, 3.25), (5, 3.5)];
+    assert_eq!(seen.0.len(), expected.len(), "{:?}", seen.0);
+    for (&(i, t), &(ie, te)) in seen.0.iter().zip(&expected) {
+        assert!(i == ie && (t - te).abs() < 1e-9, "saw {:?}, expected {expected:?}", seen.0);
+    }
+    // Terminal events stop at their first crossing in their own direction only.
+    let cases: [(Direction, fn(f64) -> f64, f64); 4] = [
+        (Rising, |y| (1.0 - y) * (2.0 - y), 2.0), // falls at 1, rises at 2
+        (Falling, |y| (1.0 - y) * (y - 2.0), 2.0), // rises at 1, falls at 2
+        (Either, |y| (1.0 - y) * (2.0 - y), 1.0),
+        (Rising, |y| y - 1.5, 1.5),
+    ];
+    for (dir, g, t_stop) in cases {
+        let set = Crossings(vec![(dir, true, g)]);
+        let mut s = Dopri5::new(Options::uniform(1e-9, 1e-9, 0.3)).unwrap();
+        s.start(&Clock, 0.0, [0.0]).unwrap();
+        match s.solve(&Clock, &set, 4.0, &mut ()).unwrap() {
+            Stop::Event { index: 0, t, .. } => assert!((t - t_stop).abs() < 1e-9, "{dir:?}: stopped at {t}, not {t_stop}"),
+            other => panic!("{dir:?}: {other:?}"),
+        }
+    }
+}
