@@ -7,8 +7,20 @@ use crate::dynamics::{regime_of, Drive, Eval, Regime};
 use crate::ode::{Dopri5, NoEvents};
 use crate::terrain::Step;
 
+/// Most integrator steps one smooth stretch may take in these tests. The longest stretch here
+/// takes under 1000 (a stretch at rtol 1e-9); a broken integrator whose step size collapses then fails in seconds
+/// with `TooManySteps` instead of crawling on for minutes at the default 10⁷.
+const STEP_BUDGET: u64 = 20_000;
+
+/// A robot whose integrator has the test step budget.
+fn budgeted(p: RobotParams) -> Robot {
+    let mut r = Robot::new(p).unwrap();
+    r.options.max_steps = STEP_BUDGET;
+    r
+}
+
 fn robot() -> Robot {
-    Robot::new(RobotParams::default()).unwrap()
+    budgeted(RobotParams::default())
 }
 
 fn with_events() -> SimOptions {
@@ -61,7 +73,9 @@ fn free_flight_conserves_energy_for_seconds() {
         apex_terminal: false,
     };
     let y0 = [0.0, 1.0, 0.7, 2.0, 0.3, 0.5, 4.0, -3.0];
-    let mut s = Dopri5::new(Options::uniform(1e-10, 1e-12, 0.01)).unwrap();
+    let mut o = Options::uniform(1e-10, 1e-12, 0.01);
+    o.max_steps = STEP_BUDGET;
+    let mut s = Dopri5::new(o).unwrap();
     s.start(&seg, 0.0, y0).unwrap();
     let e0 = m.energy(&y0);
     s.solve(&seg, &NoEvents, 3.0, &mut ()).unwrap();
@@ -83,7 +97,7 @@ fn energies(r: &Robot, res: &SimResult) -> Vec<f64> {
 
 #[test]
 fn frictionless_contact_conserves_energy() {
-    let r = Robot::new(conservative_params(0.0)).unwrap();
+    let r = budgeted(conservative_params(0.0));
     let opts = SimOptions { sample_rate_hz: Some(1000.0), ..with_events() };
     let res = simulate(&r, &Terrain::flat(), &Start { y0: 0.03, xdot0: 0.4 }, &[1.0; 3], &opts).unwrap();
     let touchdowns = res.events.iter().filter(|e| e.kind == EventKind::Touchdown).count();
@@ -95,7 +109,7 @@ fn frictionless_contact_conserves_energy() {
 
 #[test]
 fn sliding_never_adds_energy() {
-    let r = Robot::new(conservative_params(0.5)).unwrap();
+    let r = budgeted(conservative_params(0.5));
     let opts = SimOptions { sample_rate_hz: Some(1000.0), ..with_events() };
     let res = simulate(&r, &Terrain::flat(), &Start { y0: 0.03, xdot0: 0.6 }, &[1.0; 3], &opts).unwrap();
     let slides = res.trajectory.as_ref().unwrap().mode.iter().filter(|&&m| m == 1 || m == 2).count();
@@ -263,4 +277,35 @@ fn trajectory_samples_follow_the_rate_and_the_dense_output() {
     let short = simulate(&r, &Terrain::flat(), &Start::default(), &[2.5; 2], &opts).unwrap();
     let n = short.trajectory.as_ref().unwrap().t.len() - 1;
     assert!((short.final_state[0] - tr.x[n]).abs() < 1e-6);
+}
+
+/// |λ|/Gy, the friction a sticking foot would need at a stop event, from the dynamics with the
+/// foot held (the regime and motor cycle the state implies).
+fn stick_friction_ratio(r: &Robot, res: &SimResult, ev: &EventRecord) -> f64 {
+    let m = r.model();
+    let c = res.cycles.iter().rev().find(|c| c.t_start <= ev.t).unwrap();
+    let drive = Drive { omega_hz: c.omega_hz, t_start: c.t_start };
+    let probe = m.eval(ev.t, &ev.state, Contact::Stick, &Regime::default(), &drive, 0.0);
+    let e = m.eval(ev.t, &ev.state, Contact::Stick, &regime_of(&probe, m), &drive, 0.0);
+    e.gx.abs() / e.gy
+}
+
+#[test]
+fn a_foot_stopping_in_the_friction_band_sticks() {
+    // Coulomb's law (MODEL.md §4): a sliding foot that stops is held by static friction when
+    // |λ| ≤ μ_stick·Gy. A wide band μ_slide < |λ|/Gy ≤ μ_stick makes stops land in it, where a
+    // decision with μ_slide would wrongly slide the foot back.
+    let mut p = RobotParams::default();
+    p.ground.mu_slide = 0.2;
+    p.ground.mu_stick = 1.0;
+    let r = budgeted(p);
+    let res = simulate(&r, &Terrain::flat(), &Start { y0: 0.03, xdot0: 0.3 }, &[2.7; 6], &with_events()).unwrap();
+    let mut in_band = 0;
+    for ev in res.events.iter().filter(|e| matches!(e.kind, EventKind::Stick | EventKind::SlideReverse)) {
+        let ratio = stick_friction_ratio(&r, &res, ev);
+        let holds = ratio <= 1.0;
+        assert_eq!(ev.kind == EventKind::Stick, holds, "{:?} at t = {} with |λ|/Gy = {ratio}", ev.kind, ev.t);
+        in_band += usize::from(ratio > 0.2 && holds);
+    }
+    assert!(in_band >= 2, "only {in_band} stops in the band: the test needs them");
 }
