@@ -10,7 +10,8 @@ use hopper_core::RobotParams;
 fn defaults_and_presets_keep_the_papers_stated_values() {
     // Table I (lengths, body, total mass, rest angle), the Appendix (spring, damper, ground,
     // friction, PD gains), §II (A = 35°, B = 40°) and standard gravity (MODEL.md §1).
-    for p in [RobotParams::default(), RobotParams::preset("paper").unwrap(), RobotParams::preset("calibrated").unwrap()] {
+    for p in [RobotParams::default(), RobotParams::preset("paper").unwrap(), RobotParams::preset("calibrated").unwrap()]
+    {
         let g = &p.geometry;
         assert_eq!((g.l0, g.l1, g.l2, g.l3, g.body_back), (0.150, 0.030, 0.030, 0.120, -0.110), "{}", p.name);
         assert!((p.mass.mb + p.mass.m1 + p.mass.m2 - 0.80).abs() < 1e-12, "{}: total mass", p.name);
@@ -80,7 +81,9 @@ fn energy_falls_at_exactly_the_knee_dampers_rate() {
     let drive = Drive { omega_hz: 2.0, t_start: 0.0 };
     let regime = Regime { taut: true, ..Default::default() };
     let mut checked = 0;
-    for (th1, th2, w1, w2) in [(0.7, 2.09, 1.0, 3.0), (0.3, 2.07, -2.0, -4.0), (1.0, 2.12, 0.5, 6.0), (0.6, 2.1, 0.0, -1.5)] {
+    for (th1, th2, w1, w2) in
+        [(0.7, 2.09, 1.0, 3.0), (0.3, 2.07, -2.0, -4.0), (1.0, 2.12, 0.5, 6.0), (0.6, 2.1, 0.0, -1.5)]
+    {
         let y = [0.1, 0.6, th1, th2, 0.4, -0.3, w1, w2];
         let e = m.eval(0.1, &y, Contact::Flight, &regime, &drive, -10.0);
         assert!(e.sw_flex < 0.0 && e.sw_ext < 0.0, "a stop engaged at θ2 = {th2}");
@@ -94,4 +97,65 @@ fn energy_falls_at_exactly_the_knee_dampers_rate() {
         checked += usize::from(damper < -1e-3);
     }
     assert!(checked >= 3, "the damper must be working for this test");
+}
+
+#[test]
+fn the_hip_target_is_eq_5_from_the_cycle_start() {
+    // θd(t) = B + A·sin(2π·ω·(t − t_k) + φ0) (MODEL.md §3), for a cycle that starts at a time
+    // that is no whole number of periods, so (t − t_k) cannot be confused with (t + t_k).
+    let m = Model::new(&RobotParams::default());
+    let (a, b) = (35.0f64.to_radians(), 40.0f64.to_radians());
+    let drive = Drive { omega_hz: 2.0, t_start: 0.3 };
+    // φ0 = 180°: at the start the target is B and falling at A·2π·ω; a quarter period later B − A.
+    let (th, rate) = drive.target(&m, 0.3);
+    assert!((th - b).abs() < 1e-12 && (rate + a * 2.0 * PI * 2.0).abs() < 1e-9, "{th} {rate}");
+    let (th, rate) = drive.target(&m, 0.3 + 0.125);
+    assert!((th - (b - a)).abs() < 1e-12 && rate.abs() < 1e-9, "{th} {rate}");
+}
+
+#[test]
+fn a_torque_beyond_either_limit_saturates_the_servo() {
+    let mut p = RobotParams::default();
+    p.hip.torque_limit = Some(0.5);
+    let m = Model::new(&p.resolved().unwrap());
+    let saturation = |tau: f64| {
+        let e = hopper_core::dynamics::Eval { hip_torque_raw: tau, ..Default::default() };
+        hopper_core::dynamics::regime_of(&e, &m).hip_saturated
+    };
+    assert_eq!(
+        [saturation(-2.0), saturation(-0.4), saturation(0.0), saturation(0.4), saturation(2.0)],
+        [-1, 0, 0, 0, 1]
+    );
+}
+
+#[test]
+fn the_foot_and_its_velocity_follow_the_leg_geometry() {
+    // Positions checked by the segment lengths and the joint angles they make (θ1 of the upper
+    // segment from straight down, θ2 the knee's interior angle); the foot velocity by
+    // differencing the foot position along the motion.
+    let p = RobotParams::default().resolved().unwrap();
+    let m = Model::new(&p);
+    let drive = Drive { omega_hz: 2.7, t_start: 0.0 };
+    let regime = Regime { taut: true, ..Default::default() };
+    let foot_at = |y: &[f64; DIM]| m.eval(0.0, y, Contact::Flight, &regime, &drive, -10.0).foot;
+    for y in [[0.1, 0.3, 0.7, 2.0, 0.3, -0.4, 2.0, -1.0], [-0.2, 0.25, -0.3, 2.4, -0.5, 0.6, -3.0, 4.0]] {
+        let e = m.eval(0.0, &y, Contact::Flight, &regime, &drive, -10.0);
+        let (hip, knee, foot) = ([y[0], y[1]], e.knee, e.foot);
+        let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        assert!((dist(hip, knee) - m.l3).abs() < 1e-12 && (dist(knee, foot) - m.l0).abs() < 1e-12);
+        let upper = (knee[0] - hip[0]).atan2(hip[1] - knee[1]);
+        assert!((upper - y[2]).abs() < 1e-12, "upper segment at {upper} rad, θ1 = {}", y[2]);
+        let (u, v) = ([hip[0] - knee[0], hip[1] - knee[1]], [foot[0] - knee[0], foot[1] - knee[1]]);
+        let interior = ((u[0] * v[0] + u[1] * v[1]) / (m.l3 * m.l0)).acos();
+        assert!((interior - y[3]).abs() < 1e-9, "knee angle {interior} rad, θ2 = {}", y[3]);
+        let h = 1e-6;
+        let (ahead, behind) = (
+            foot_at(&std::array::from_fn(|i| if i < 4 { y[i] + h * y[4 + i] } else { y[i] })),
+            foot_at(&std::array::from_fn(|i| if i < 4 { y[i] - h * y[4 + i] } else { y[i] })),
+        );
+        for k in 0..2 {
+            let fd = (ahead[k] - behind[k]) / (2.0 * h);
+            assert!((e.foot_vel[k] - fd).abs() < 1e-6, "foot velocity[{k}] {} vs {fd}", e.foot_vel[k]);
+        }
+    }
 }

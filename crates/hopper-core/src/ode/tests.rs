@@ -365,7 +365,7 @@ fn each_direction_sees_only_its_own_crossings() {
     }
     // Terminal events stop at their first crossing in their own direction only.
     let cases: [(Direction, fn(f64) -> f64, f64); 4] = [
-        (Rising, |y| (1.0 - y) * (2.0 - y), 2.0), // falls at 1, rises at 2
+        (Rising, |y| (1.0 - y) * (2.0 - y), 2.0),  // falls at 1, rises at 2
         (Falling, |y| (1.0 - y) * (y - 2.0), 2.0), // rises at 1, falls at 2
         (Either, |y| (1.0 - y) * (2.0 - y), 1.0),
         (Rising, |y| y - 1.5, 1.5),
@@ -375,7 +375,9 @@ fn each_direction_sees_only_its_own_crossings() {
         let mut s = Dopri5::new(Options::uniform(1e-9, 1e-9, 0.3)).unwrap();
         s.start(&Clock, 0.0, [0.0]).unwrap();
         match s.solve(&Clock, &set, 4.0, &mut ()).unwrap() {
-            Stop::Event { index: 0, t, .. } => assert!((t - t_stop).abs() < 1e-9, "{dir:?}: stopped at {t}, not {t_stop}"),
+            Stop::Event { index: 0, t, .. } => {
+                assert!((t - t_stop).abs() < 1e-9, "{dir:?}: stopped at {t}, not {t_stop}")
+            }
             other => panic!("{dir:?}: {other:?}"),
         }
     }
