@@ -6,7 +6,8 @@ cd "$(dirname "$0")/.."
 
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --quiet -- -D warnings
-cargo test --workspace --quiet
+# cargo-nextest: every test in its own process, under the time limit of .config/nextest.toml.
+cargo nextest run --workspace --cargo-quiet --status-level slow
 
 venv="${HOPPER_VENV:-target/test-venv}"
 rm -rf "$venv"
