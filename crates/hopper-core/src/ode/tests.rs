@@ -382,3 +382,85 @@ fn each_direction_sees_only_its_own_crossings() {
         }
     }
 }
+
+/// y = [u, v] with u' = cos t, v' = u: non-autonomous, two components of different sizes.
+struct Drift;
+impl OdeSystem<2> for Drift {
+    fn rhs(&self, t: f64, y: &[f64; 2], d: &mut [f64; 2]) {
+        d[0] = t.cos();
+        d[1] = y[0];
+    }
+}
+
+#[test]
+fn the_first_step_follows_hairers_starting_heuristic() {
+    // Hairer, Nørsett & Wanner, Solving ODEs I, §II.4: with sc = atol + rtol·|y0| and RMS norms,
+    // d0 = ‖y0‖, d1 = ‖f0‖, h0 = 0.01·d0/d1 (1e-6 if either is below 1e-5), one Euler step to
+    // f1 = f(t0 + h0, y0 + h0·f0), d2 = ‖f1 − f0‖/h0, h1 = (0.01/max(d1, d2))^(1/5) and
+    // h = min(100·h0, h1, h_max). Worked through by hand for three problems:
+    let first_step = |s: &mut Dopri5<1>, sys: &dyn OdeSystem<1>, y0: f64| {
+        struct By<'a>(&'a dyn OdeSystem<1>);
+        impl OdeSystem<1> for By<'_> {
+            fn rhs(&self, t: f64, y: &[f64; 1], d: &mut [f64; 1]) {
+                self.0.rhs(t, y, d)
+            }
+        }
+        s.start(&By(sys), 0.0, [y0]).unwrap();
+        s.step_size()
+    };
+    // y' = −y, y0 = 1, tolerances 1e-6: sc = 2e-6, d0 = d1 = 5e5, h0 = 0.01, f1 = −0.99,
+    // d2 = 5e5, h1 = (2e-8)^(1/5).
+    let mut s = Dopri5::new(Options::uniform(1e-6, 1e-6, 10.0)).unwrap();
+    let h = first_step(&mut s, &Decay, 1.0);
+    assert!((h - 2e-8f64.powf(0.2)).abs() < 1e-12, "{h}");
+    // y' = 1, y0 = 0: d0 = 0, so h0 = 1e-6; d1 = 1e6, d2 = 0, h1 = (1e-8)^(1/5) ≈ 0.025, and
+    // 100·h0 = 1e-4 is the smaller.
+    let mut s = Dopri5::new(Options::uniform(1e-6, 1e-6, 10.0)).unwrap();
+    let h = first_step(&mut s, &Clock, 0.0);
+    assert!((h - 1e-4).abs() < 1e-16, "{h}");
+    // Two components, starting at t0 = 1 where the right-hand side depends on t.
+    let (rtol, atol) = (1e-3, 1e-6);
+    let (t0, y0) = (1.0f64, [2.0, 0.5]);
+    let sc = [atol + rtol * 2.0, atol + rtol * 0.5];
+    let rms = |a: f64, b: f64| ((a * a + b * b) / 2.0).sqrt();
+    let f0 = [t0.cos(), 2.0];
+    let (d0, d1) = (rms(2.0 / sc[0], 0.5 / sc[1]), rms(f0[0] / sc[0], f0[1] / sc[1]));
+    let h0 = 0.01 * d0 / d1;
+    let f1 = [(t0 + h0).cos(), 2.0 + h0 * f0[0]];
+    let d2 = rms((f1[0] - f0[0]) / sc[0], (f1[1] - f0[1]) / sc[1]) / h0;
+    let expected = (100.0 * h0).min((0.01 / d1.max(d2)).powf(0.2));
+    let mut s = Dopri5::new(Options::uniform(rtol, atol, 10.0)).unwrap();
+    s.start(&Drift, t0, y0).unwrap();
+    assert!((s.step_size() - expected).abs() < 1e-12 * expected, "{} vs {expected}", s.step_size());
+    // h_max caps it.
+    let mut s = Dopri5::new(Options::uniform(rtol, atol, 1e-3)).unwrap();
+    s.start(&Drift, t0, y0).unwrap();
+    assert_eq!(s.step_size(), 1e-3);
+}
+
+#[test]
+fn options_out_of_range_are_refused_by_name() {
+    let refused = |edit: fn(&mut Options<1>), name: &str| {
+        let mut o = Options::uniform(1e-6, 1e-9, 1.0);
+        edit(&mut o);
+        match Dopri5::new(o) {
+            Err(OdeError::InvalidOption(m)) => assert!(m.starts_with(name), "{m} should name {name}"),
+            other => panic!("{name}: {other:?}"),
+        }
+    };
+    refused(|o| o.rtol[0] = 0.0, "rtol");
+    refused(|o| o.rtol[0] = f64::INFINITY, "rtol");
+    refused(|o| o.atol[0] = -1e-9, "atol");
+    refused(|o| o.atol[0] = f64::INFINITY, "atol");
+    refused(|o| o.h_max = 0.0, "h_max");
+    refused(|o| o.h_max = f64::NAN, "h_max");
+    refused(|o| o.h_init = Some(0.0), "h_init");
+    refused(|o| o.h_init = Some(f64::INFINITY), "h_init");
+    refused(|o| o.max_steps = 0, "max_steps");
+    refused(|o| o.event_tol = 0.0, "event_tol");
+    refused(|o| o.event_tol = f64::INFINITY, "event_tol");
+    // The closed ends are allowed: a zero absolute tolerance.
+    let mut o: Options<1> = Options::uniform(1e-6, 0.0, 1.0);
+    o.h_init = Some(1e-3);
+    assert!(Dopri5::new(o).is_ok());
+}
