@@ -418,6 +418,18 @@ fn the_first_step_follows_hairers_starting_heuristic() {
     let mut s = Dopri5::new(Options::uniform(1e-6, 1e-6, 10.0)).unwrap();
     let h = first_step(&mut s, &Clock, 0.0);
     assert!((h - 1e-4).abs() < 1e-16, "{h}");
+    // y' = exp(1000·t), y0 = 1: sc = 2e-6, d0 = d1 = 5e5, h0 = 0.01, and the Euler probe at
+    // t0 + h0 sees f1 = e^10, so d2 = (e^10 − 1)/(sc·h0) sets h1.
+    struct Surge;
+    impl OdeSystem<1> for Surge {
+        fn rhs(&self, t: f64, _y: &[f64; 1], d: &mut [f64; 1]) {
+            d[0] = (1000.0 * t).exp();
+        }
+    }
+    let mut s = Dopri5::new(Options::uniform(1e-6, 1e-6, 10.0)).unwrap();
+    let h = first_step(&mut s, &Surge, 1.0);
+    let d2 = (10f64.exp() - 1.0) / 2e-6 / 0.01;
+    assert!((h - (0.01 / d2).powf(0.2)).abs() < 1e-12, "{h}");
     // Two components, starting at t0 = 1 where the right-hand side depends on t.
     let (rtol, atol) = (1e-3, 1e-6);
     let (t0, y0) = (1.0f64, [2.0, 0.5]);
