@@ -17,7 +17,12 @@ impl OdeSystem<2> for Oscillator {
     }
 }
 
-fn run<const N: usize, S: OdeSystem<N>>(sys: &S, opts: Options<N>, y0: [f64; N], t_end: f64) -> ([f64; N], Stats) {
+/// Most steps one test integration may take: these problems need at most a few thousand, so
+/// a broken error estimate fails at once instead of crawling through 10⁷ tiny steps.
+const STEP_BUDGET: u64 = 100_000;
+
+fn run<const N: usize, S: OdeSystem<N>>(sys: &S, mut opts: Options<N>, y0: [f64; N], t_end: f64) -> ([f64; N], Stats) {
+    opts.max_steps = STEP_BUDGET;
     let mut s = Dopri5::new(opts).unwrap();
     s.start(sys, 0.0, y0).unwrap();
     assert_eq!(s.solve(sys, &NoEvents, t_end, &mut ()).unwrap(), Stop::Reached);
