@@ -481,3 +481,52 @@ fn options_out_of_range_are_refused_by_name() {
     o.h_init = Some(1e-3);
     assert!(Dopri5::new(o).is_ok());
 }
+
+/// Two copies of y' = 5t⁴.
+struct QuarticPair;
+impl OdeSystem<2> for QuarticPair {
+    fn rhs(&self, t: f64, _y: &[f64; 2], d: &mut [f64; 2]) {
+        d[0] = 5.0 * t.powi(4);
+        d[1] = d[0];
+    }
+}
+
+#[test]
+fn the_error_norm_is_a_root_mean_square_over_components() {
+    // Copying a component leaves the RMS error, and so the next step, as for one component.
+    let h = 0.5;
+    let mut one = Options::uniform(1e-300, 1e-3, 100.0);
+    one.h_init = Some(h);
+    let mut s1 = Dopri5::new(one).unwrap();
+    s1.start(&Quartic, 0.0, [0.0]).unwrap();
+    s1.solve(&Quartic, &NoEvents, h, &mut ()).unwrap();
+    let mut two = Options::uniform(1e-300, 1e-3, 100.0);
+    two.h_init = Some(h);
+    let mut s2 = Dopri5::new(two).unwrap();
+    s2.start(&QuarticPair, 0.0, [0.0, 0.0]).unwrap();
+    s2.solve(&QuarticPair, &NoEvents, h, &mut ()).unwrap();
+    assert!(s1.step_size() > h, "the test needs an error that lets the step grow");
+    assert_eq!(s1.step_size(), s2.step_size());
+}
+
+/// y' = 1, defined only up to t = 0.5 (NaN beyond).
+struct Cliff;
+impl OdeSystem<1> for Cliff {
+    fn rhs(&self, t: f64, _y: &[f64; 1], d: &mut [f64; 1]) {
+        d[0] = if t <= 0.5 { 1.0 } else { f64::NAN };
+    }
+}
+
+#[test]
+fn stages_beyond_the_domain_shrink_the_step_until_it_underflows_there() {
+    let mut o = Options::uniform(1e-6, 1e-9, 0.1);
+    o.max_steps = STEP_BUDGET;
+    let mut s = Dopri5::new(o).unwrap();
+    s.start(&Cliff, 0.0, [0.0]).unwrap();
+    match s.solve(&Cliff, &NoEvents, 1.0, &mut ()) {
+        Err(OdeError::StepSizeUnderflow { t, .. }) => assert!(t <= 0.5 && t > 0.5 - 1e-9, "stopped at {t}"),
+        other => panic!("{other:?}"),
+    }
+    // Each retreat divides the step by 5: from 0.1 s to below 4 ε·t takes about 20, not thousands.
+    assert!(s.stats().rejected < 1000, "{:?}", s.stats());
+}

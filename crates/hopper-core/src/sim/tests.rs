@@ -309,3 +309,23 @@ fn a_foot_stopping_in_the_friction_band_sticks() {
     }
     assert!(in_band >= 2, "only {in_band} stops in the band: the test needs them");
 }
+
+#[test]
+fn the_start_state_is_an_apex_moving_with_the_servo_target() {
+    // MODEL.md §5: the hip at l_nom + y0 above the ground, the leg at (B, θ2rest), the body at
+    // rest vertically, and θ̇1 equal to the target's rate at t = 0, A·2πω·cos φ0 = −A·2πω.
+    let r = robot();
+    let m = r.model();
+    let y = r.start_state(&Terrain::flat(), &Start { y0: 0.04, xdot0: 0.2 }, 2.5);
+    let a = 35.0f64.to_radians();
+    assert_eq!((y[0], y[2], y[3], y[4], y[5], y[7]), (0.0, m.offset, m.rest, 0.2, 0.0, 0.0));
+    assert!((y[1] - (m.l_nom + 0.04)).abs() < 1e-15);
+    assert!((y[6] + a * 2.0 * std::f64::consts::PI * 2.5).abs() < 1e-12, "θ̇1 = {}", y[6]);
+}
+
+#[test]
+fn policy_frequencies_must_lie_in_the_half_open_range() {
+    assert!(check_policy(&[100.0, 0.5]).is_ok());
+    assert!(check_policy(&[2.0, 0.0]).unwrap_err().to_string().contains("omega[2]"));
+    assert!(check_policy(&[100.5]).unwrap_err().to_string().contains("omega[1]"));
+}
