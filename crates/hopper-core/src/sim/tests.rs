@@ -329,3 +329,34 @@ fn policy_frequencies_must_lie_in_the_half_open_range() {
     assert!(check_policy(&[2.0, 0.0]).unwrap_err().to_string().contains("omega[2]"));
     assert!(check_policy(&[100.5]).unwrap_err().to_string().contains("omega[1]"));
 }
+
+#[test]
+fn apex_heights_are_the_foot_clearance_at_the_first_apex_of_each_cycle() {
+    // On a raised floor, so that clearance and height differ.
+    let r = robot();
+    let floor = Terrain::new("raised", vec![Step { x: -10.0, height: 0.05 }]).unwrap();
+    let res = simulate(&r, &floor, &Start::default(), &[2.7; 6], &with_events()).unwrap();
+    let mut checked = 0;
+    for c in &res.cycles {
+        let apex = res.events.iter().find(|e| e.kind == EventKind::Apex && e.t >= c.t_start && e.t <= c.t_end);
+        if let (Some(h), Some(ev)) = (c.apex_height_m, apex) {
+            let (_, foot) = r.model().knee_and_foot(&ev.state);
+            assert!((h - (foot[1] - 0.05)).abs() < 1e-12, "cycle {}: {h} vs {}", c.index, foot[1] - 0.05);
+            checked += 1;
+        }
+    }
+    assert!(checked >= 3, "only {checked} apexes");
+}
+
+#[test]
+fn the_return_map_runs_an_extra_cycle_at_the_last_frequency_when_no_apex_came() {
+    // At 10 Hz the first cycle (0.1 s) ends in stance, before any apex after a lift-off.
+    let r = robot();
+    let opts = SimOptions { until: Until::FirstApex, ..with_events() };
+    let res = simulate(&r, &Terrain::flat(), &Start::default(), &[10.0], &opts).unwrap();
+    assert!(res.cycles.len() >= 2, "{:?}", res.cycles);
+    assert!(res.cycles.iter().all(|c| c.omega_hz == 10.0));
+    // And a start at zero clearance is refused: the foot must start above the ground.
+    let e = simulate(&r, &Terrain::flat(), &Start { y0: 0.0, xdot0: 0.0 }, &[2.0], &opts).unwrap_err();
+    assert!(e.to_string().contains("y0"), "{e}");
+}
