@@ -360,3 +360,26 @@ fn the_return_map_runs_an_extra_cycle_at_the_last_frequency_when_no_apex_came() 
     let e = simulate(&r, &Terrain::flat(), &Start { y0: 0.0, xdot0: 0.0 }, &[2.0], &opts).unwrap_err();
     assert!(e.to_string().contains("y0"), "{e}");
 }
+
+#[test]
+fn the_knee_extension_limit_ends_the_run_where_it_is_crossed() {
+    let mut p = RobotParams::default();
+    p.knee.fail_max_deg = 123.0;
+    let r = budgeted(p);
+    let res = simulate(&r, &Terrain::flat(), &Start { y0: 0.2, xdot0: 0.0 }, &[2.7; 10], &with_events()).unwrap();
+    assert_eq!(res.outcome.status, "knee_ext_limit");
+    let last = res.events.last().unwrap();
+    assert_eq!(last.kind, EventKind::Failure(Failure::KneeExtLimit));
+    assert!((last.state[3] - 123.0f64.to_radians()).abs() < 1e-9, "θ2 = {}", last.state[3]);
+}
+
+#[test]
+fn a_foot_that_meets_a_riser_trips_at_its_edge() {
+    let r = robot();
+    let wall = Terrain::new("wall", vec![Step { x: 0.3, height: 0.15 }]).unwrap();
+    let res = simulate(&r, &wall, &Start::default(), &[2.5; 30], &with_events()).unwrap();
+    assert_eq!(res.outcome.status, "tripped");
+    let last = res.events.last().unwrap();
+    let (_, foot) = r.model().knee_and_foot(&last.state);
+    assert!((foot[0] - 0.3).abs() < 1e-9 && foot[1] < 0.15, "foot at {foot:?}");
+}
