@@ -530,3 +530,16 @@ fn stages_beyond_the_domain_shrink_the_step_until_it_underflows_there() {
     // Each retreat divides the step by 5: from 0.1 s to below 4 ε·t takes about 20, not thousands.
     assert!(s.stats().rejected < 1000, "{:?}", s.stats());
 }
+
+#[test]
+fn the_step_budget_counts_attempts_exactly() {
+    // y' = 1 to t = 1 in fixed steps of 0.1 s takes exactly 10 attempts.
+    for (budget, ok) in [(10, true), (9, false)] {
+        let mut o = fixed(0.1);
+        o.max_steps = budget;
+        let mut s = Dopri5::new(o).unwrap();
+        s.start(&Clock, 0.0, [0.0]).unwrap();
+        let r = s.solve(&Clock, &NoEvents, 1.0, &mut ());
+        assert_eq!(r.is_ok(), ok, "budget {budget}: {r:?} after {:?}", s.stats());
+    }
+}

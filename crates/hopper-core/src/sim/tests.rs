@@ -383,3 +383,22 @@ fn a_foot_that_meets_a_riser_trips_at_its_edge() {
     let (_, foot) = r.model().knee_and_foot(&last.state);
     assert!((foot[0] - 0.3).abs() < 1e-9 && foot[1] < 0.15, "foot at {foot:?}");
 }
+
+#[test]
+fn a_stuck_foot_whose_friction_jumps_past_the_limit_at_a_restart_slips() {
+    // A new motor cycle changes the servo's target rate at once, and with it the friction the
+    // stuck foot needs. Over many frequency changes no stick sample may exceed μ_stick·Gy.
+    let r = robot();
+    let policy: Vec<f64> = (0..16).map(|k| if k % 2 == 0 { 1.9 } else { 3.3 }).collect();
+    let opts = SimOptions { sample_rate_hz: Some(4000.0), ..with_events() };
+    let res = simulate(&r, &Terrain::flat(), &Start::default(), &policy, &opts).unwrap();
+    let tr = res.trajectory.as_ref().unwrap();
+    let mut checked = 0;
+    for i in (0..tr.t.len()).filter(|&i| tr.mode[i] == 3) {
+        let e = eval_at(&r, &res, i, Contact::Stick);
+        let limit = r.model().mu_stick * e.gy;
+        assert!(e.gx.abs() <= limit * (1.0 + 1e-6) + 1e-9, "|λ| = {} > {limit} at t = {}", e.gx.abs(), tr.t[i]);
+        checked += 1;
+    }
+    assert!(checked > 50, "only {checked} stick samples");
+}
