@@ -325,7 +325,10 @@ impl OdeSystem<1> for Clock {
 
 /// Each event function crosses zero at known times, rising or falling; each is watched in one
 /// direction and is terminal or not.
-struct Crossings(Vec<(Direction, bool, fn(f64) -> f64)>);
+/// An event function of y.
+type Guard = fn(f64) -> f64;
+
+struct Crossings(Vec<(Direction, bool, Guard)>);
 impl EventSet<1> for Crossings {
     fn len(&self) -> usize {
         self.0.len()
@@ -369,7 +372,7 @@ fn each_direction_sees_only_its_own_crossings() {
         assert!(i == ie && (t - te).abs() < 1e-9, "saw {:?}, expected {expected:?}", seen.0);
     }
     // Terminal events stop at their first crossing in their own direction only.
-    let cases: [(Direction, fn(f64) -> f64, f64); 4] = [
+    let cases: [(Direction, Guard, f64); 4] = [
         (Rising, |y| (1.0 - y) * (2.0 - y), 2.0),  // falls at 1, rises at 2
         (Falling, |y| (1.0 - y) * (y - 2.0), 2.0), // rises at 1, falls at 2
         (Either, |y| (1.0 - y) * (2.0 - y), 1.0),
