@@ -264,6 +264,7 @@ fn one_step_integrates_a_quartic_in_t_exactly() {
         s.start(&Quartic, t0, [t0.powi(5)]).unwrap();
         assert_eq!(s.solve(&Quartic, &NoEvents, t0 + h, &mut ()).unwrap(), Stop::Reached);
         assert_eq!(s.stats().accepted, 1);
+        assert_eq!((s.dense().t0(), s.dense().t1()), (t0, t0 + h));
         let exact = (t0 + h).powi(5);
         assert!((s.y()[0] - exact).abs() < 1e-14 * (1.0 + exact.abs()), "from {t0}: {} vs {exact}", s.y()[0]);
     }
@@ -362,6 +363,7 @@ fn each_direction_sees_only_its_own_crossings() {
         (Either, false, |y| (y - 0.5) * (3.0 - y)),  // rises at 0.5, falls at 3
         (Either, false, |y| (y - 3.25) * (y - 3.5)), // falls at 3.25, rises at 3.5
     ]);
+    assert!(!set.is_empty() && EventSet::<1>::is_empty(&NoEvents));
     let mut s = Dopri5::new(Options::uniform(1e-9, 1e-9, 0.3)).unwrap();
     s.start(&Clock, 0.0, [0.0]).unwrap();
     let mut seen = Seen::default();
