@@ -440,6 +440,16 @@ fn the_first_step_follows_hairers_starting_heuristic() {
     let h = first_step(&mut s, &Surge, 1.0);
     let d2 = (10f64.exp() - 1.0) / 2e-6 / 0.01;
     assert!((h - (0.01 / d2).powf(0.2)).abs() < 1e-12, "{h}");
+    // y' = exp(10⁶·t): the probe overflows (d2 = ∞, h1 = 0); a zero step is no answer, the
+    // fallback 1e-6 s is.
+    struct Blast;
+    impl OdeSystem<1> for Blast {
+        fn rhs(&self, t: f64, _y: &[f64; 1], d: &mut [f64; 1]) {
+            d[0] = (1e6 * t).exp();
+        }
+    }
+    let mut s = Dopri5::new(Options::uniform(1e-6, 1e-6, 10.0)).unwrap();
+    assert_eq!(first_step(&mut s, &Blast, 1.0), 1e-6);
     // Two components, starting at t0 = 1 where the right-hand side depends on t.
     let (rtol, atol) = (1e-3, 1e-6);
     let (t0, y0) = (1.0f64, [2.0, 0.5]);
@@ -547,4 +557,36 @@ fn the_step_budget_counts_attempts_exactly() {
         let r = s.solve(&Clock, &NoEvents, 1.0, &mut ());
         assert_eq!(r.is_ok(), ok, "budget {budget}: {r:?} after {:?}", s.stats());
     }
+}
+
+/// g = y − 1 on y' = 1, counting its evaluations.
+struct CountedCrossing(std::cell::Cell<u32>);
+impl EventSet<1> for CountedCrossing {
+    fn len(&self) -> usize {
+        1
+    }
+    fn spec(&self, _i: usize) -> EventSpec {
+        EventSpec { direction: Direction::Rising, terminal: true }
+    }
+    fn eval(&self, _t: f64, y: &[f64; 1], out: &mut [f64]) {
+        self.0.set(self.0.get() + 1);
+        out[0] = y[0] - 1.0;
+    }
+}
+
+#[test]
+fn a_linear_crossing_is_located_by_the_secant_not_by_bisection() {
+    // On a linear function the secant lands on the root at once; bisecting a 0.3 s bracket to
+    // 1e-12 s would take about 38 evaluations.
+    let events = CountedCrossing(std::cell::Cell::new(0));
+    let mut s = Dopri5::new(fixed(0.3)).unwrap();
+    s.start(&Clock, 0.0, [0.0]).unwrap();
+    let before_steps = events.0.get();
+    match s.solve(&Clock, &events, 4.0, &mut ()).unwrap() {
+        Stop::Event { t, .. } => assert!((t - 1.0).abs() < 1e-12, "{t}"),
+        other => panic!("{other:?}"),
+    }
+    // One evaluation at the start and one per step (4 steps to pass t = 1), then the search.
+    let search = events.0.get() - before_steps - 5;
+    assert!(search <= 6, "{search} evaluations to locate a linear crossing");
 }
