@@ -402,3 +402,27 @@ fn a_stuck_foot_whose_friction_jumps_past_the_limit_at_a_restart_slips() {
     }
     assert!(checked > 50, "only {checked} stick samples");
 }
+
+#[test]
+fn the_knee_flexion_limit_ends_the_run_where_it_is_crossed() {
+    let mut p = RobotParams::default();
+    p.knee.fail_min_deg = 117.0;
+    let r = budgeted(p);
+    let res = simulate(&r, &Terrain::flat(), &Start { y0: 0.2, xdot0: 0.0 }, &[2.7; 10], &with_events()).unwrap();
+    assert_eq!(res.outcome.status, "knee_flex_limit");
+    let last = res.events.last().unwrap();
+    assert_eq!(last.kind, EventKind::Failure(Failure::KneeFlexLimit));
+    assert!((last.state[3] - 117.0f64.to_radians()).abs() < 1e-9, "θ2 = {}", last.state[3]);
+}
+
+#[test]
+fn a_foot_moving_backward_crosses_the_edge_behind_it() {
+    // An edge (of no height) behind the start; the robot starts moving backward.
+    let r = robot();
+    let behind = Terrain::new("behind", vec![Step { x: -0.1, height: 0.0 }]).unwrap();
+    let res = simulate(&r, &behind, &Start { y0: 0.03, xdot0: -0.8 }, &[2.7; 3], &with_events()).unwrap();
+    let edge = res.events.iter().find(|e| e.kind == EventKind::TerrainEdge);
+    let edge = edge.unwrap_or_else(|| panic!("no edge crossed: {:?}", res.outcome));
+    let (_, foot) = r.model().knee_and_foot(&edge.state);
+    assert!((foot[0] + 0.1).abs() < 1e-9, "edge event with the foot at x = {}", foot[0]);
+}
