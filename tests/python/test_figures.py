@@ -446,7 +446,8 @@ def test_servo_log_in_degrees_with_simulation(tmp_path):
     ax_a, ax_b = fig.axes[:2]
     assert ax_a.get_ylabel() == "hip angle (deg)" and ax_b.get_xlabel() == "t (s)"
     lines = _by_label(ax_a.lines)
-    assert len(log) >= 19
+    # One 10 Hz cycle at 200 Hz is 20 samples; a loaded machine may skip some, never add any.
+    assert len(log) >= 2 and len(log) + log.skipped == 20
     np.testing.assert_allclose(lines["target"].get_xdata(), log.t)
     np.testing.assert_allclose(lines["target"].get_ydata(), np.degrees(log.target))
     assert np.isnan(np.asarray(lines["measured"].get_ydata(), dtype=float)).all()  # a dry run reads nothing back
