@@ -59,3 +59,37 @@ def test_the_servo_refuses_a_feedback_policy(tmp_path: Path) -> None:
     ol = tmp_path / "ol.json"
     hopper.optimize(seeds=1, episodes=2, config={"max_steps": 4}).save(ol)
     assert len(servo.load_policy(ol)[0]) >= 1
+
+
+def test_the_generalization_study_runs_small_and_its_figure_draws(tmp_path: Path, hopper_bin: Path) -> None:
+    from hopper import figures
+
+    out = tmp_path / "gen.json"
+    script = Path(__file__).resolve().parents[2] / "scripts" / "study_generalization.py"
+    proc = subprocess.run(
+        [sys.executable, str(script), "--hopper", str(hopper_bin), "--train-seeds", "0:1", "--test-seeds",
+         "1000:1002", "--runs", "1", "--episodes", "3", "--fb-episodes", "3", "--retrain-terrains", "2",
+         "--jobs", "1", "--out", str(out)],
+        capture_output=True, text=True, timeout=600, check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(out.read_text())
+    assert doc["schema"] == "hopper.generalization/1"
+    methods = doc["methods"]
+    assert len(methods) == 4 and "| method | perturbed starts |" in proc.stdout
+    # The floor is the action-set frequency with the most mean steps on the training terrains.
+    train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=0.05) for s in (0, 1)]
+    actions = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3]
+    means = [sum(hopper.run_episode([w] * 50, terrain=t).steps_completed for t in train) for w in actions]
+    best = actions[means.index(max(means))]
+    fixed = methods[f"fixed {best} Hz"]
+    test = [hopper.Terrain.random(seed=s, kind="mixed", max_height=0.05) for s in (1000, 1001, 1002)]
+    assert [r[0] for r in fixed["test"]] == [hopper.run_episode([best] * 50, terrain=t).steps_completed for t in test]
+    # The re-trained method's price and result: one run of --episodes on each of 2 terrains.
+    retrained = methods["open-loop, re-trained per terrain"]
+    assert retrained["training_episodes"] == 6 and len(retrained["test"]) == 2
+    assert retrained["test"][1][0] == hopper.optimize(terrain=test[1], seeds=1, episodes=3).best.steps
+    assert methods["feedback (binned Q)"]["training_episodes"] == 3
+    fig = figures.generalization(out)
+    assert len(fig.axes) == 2 and len(fig.axes[1].get_lines()) == 4
+    assert [name for name, _ in figures.figures_for(doc)] == ["generalization"]

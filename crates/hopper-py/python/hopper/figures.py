@@ -22,6 +22,9 @@ function                    document                 paper
 :func:`animate`             ``hopper.sim/1``         GIF (or MP4) of a run
 ==========================  =======================  ======================================
 
+:func:`generalization` draws a ``hopper.generalization/1`` file of
+``scripts/study_generalization.py`` in the manner of Fig. 8, one line per method.
+
 Units: lengths m, times s, speeds m/s, frequencies Hz; angles are stored in rad and plotted in
 degrees. Episodes are plotted 1-based (episode 1 is the first), leg steps N = 1, 2, ….
 
@@ -84,6 +87,7 @@ RETURN_MAP = "hopper.return_map/1"
 SWEEP = "hopper.sweep/1"
 STUDY = "hopper.study/1"
 SERVO_LOG = LOG_SCHEMA
+GENERALIZATION = "hopper.generalization/1"
 
 GAIT_COLOURS = {1: "tab:blue", 2: "tab:red"}
 _SAVE_SUFFIXES = {".png", ".svg", ".pdf", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp"}
@@ -527,6 +531,27 @@ def step_heights(study_doc: Any, *, which: str = "final", ax: Any = None, out: A
     return _finish(fig, out)
 
 
+def generalization(study_doc: Any, *, ax: Any = None, out: Any = None) -> Figure:
+    """The benchmark of ``scripts/study_generalization.py`` in the manner of Fig. 8: (a) mean
+    distance (m) and (b) median leg steps of 50 on the held-out terrains against their largest
+    obstacle (1 cm bins, drawn at the bin centre), one line per method. ``ax``: two axes."""
+    d = _doc(study_doc, GENERALIZATION)
+    fig, (ax_a, ax_b) = _axes(ax, 2, figsize=(6.4, 6.4), sharex=True)
+    for name, m in d["methods"].items():
+        cells = [c for c in m["bins"] if c["cm"] != "0–3"]
+        x = _float_array(100.0 * (c["lo_m"] + min(c["hi_m"], 0.05)) / 2 for c in cells)
+        ax_a.plot(x, _float_array(c["mean_distance"] for c in cells), marker="o", ms=4, label=name)
+        ax_b.plot(x, _float_array(c["median_steps"] for c in cells), marker="o", ms=4, label=name)
+    for a, ylabel, title in ((ax_a, "mean distance (m)", "(a) travelling distance"),
+                             (ax_b, "median leg steps", "(b) number of leg steps")):
+        a.set_ylabel(ylabel)
+        a.set_title(title)
+        a.grid(True, lw=0.3)
+    _legend(ax_b)
+    ax_b.set_xlabel("largest obstacle of the held-out terrain (cm)")
+    return _finish(fig, out)
+
+
 # --------------------------------------------------------------------------------------------
 # Fixed-frequency sweep
 # --------------------------------------------------------------------------------------------
@@ -723,6 +748,7 @@ SCHEMAS: dict[str, list[tuple[str, Callable[..., Figure]]]] = {
     STUDY: [("step_heights", step_heights)],
     SWEEP: [("sweep", sweep)],
     SERVO_LOG: [("servo_log", servo_log)],
+    GENERALIZATION: [("generalization", generalization)],
 }
 """The figures drawn for each schema: (name, function of the document)."""
 

@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""A bin-free feedback policy for the generalisation benchmark: ω = 2.5 + tanh(w · x + b) Hz
+(within 1.5–3.5 Hz, the continuous Gymnasium env's range), x the `hopper_core::observe`
+observation scaled by fixed typical magnitudes, trained by CMA-ES (the `cmaes` package).
+
+Each generation, every candidate runs one episode (50 leg steps at most, start y0 = 0.03 m at
+rest) on each of --batch training terrains drawn afresh from generator seeds --train-seeds
+(`mixed`, obstacles up to --max-height), all candidates on the same terrains; hopper's episode
+stepper (`hopper._hopper.Episodes`) advances all of them one cycle per call on its thread pool
+with the GIL released. Fitness: mean leg steps survived + mean distance (m). Writes the best
+mean of the last generation's weights, and the training cost in episodes, as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import hopper
+import numpy as np
+from cmaes import CMA
+from hopper import _hopper
+
+AHEAD = (0.1, 0.2, 0.3, 0.4, 0.5)
+#: Typical magnitudes of the observation entries (m, m/s, rad, rad/s, m): x = obs / SCALE.
+SCALE = np.array([0.05, 0.5, 1.0, 1.0, 1.0, 50.0, 50.0] + [0.05] * len(AHEAD))
+STEPS = 50
+
+
+def frequencies(w: np.ndarray, obs: np.ndarray) -> np.ndarray:
+    """Each row's frequency, Hz, for weights ``w`` (len(SCALE) + 1 entries, the bias last)."""
+    return 2.5 + np.tanh((obs / SCALE) @ w[:-1] + w[-1])
+
+
+def run_batch(ws: list[np.ndarray], terrains: list, y0: float = 0.03, xdot0: float = 0.0, threads=None):
+    """One episode per (weights, terrain) pair, all stepped together: (steps, distance) arrays of
+    shape (len(ws), len(terrains))."""
+    robot = hopper.Robot.preset("calibrated")
+    n = len(ws) * len(terrains)
+    eps = _hopper.Episodes(n, list(AHEAD), threads=threads)
+    obs = np.array([eps.reset(i, robot, terrains[i % len(terrains)], y0, xdot0) for i in range(n)])
+    wi = [ws[i // len(terrains)] for i in range(n)]
+    active = np.ones(n, dtype=np.bool_)
+    steps = np.zeros(n, dtype=np.int64)
+    distance = np.zeros(n)
+    for _ in range(STEPS):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        omegas = np.zeros(n)
+        for i in idx:
+            omegas[i] = frequencies(wi[i], obs[i][None, :])[0]
+        out = eps.step(omegas, active)
+        for j, i in enumerate(idx):
+            obs[i] = out["obs"][j]
+            distance[i] = out["distance"][j]
+            if out["failed"][j]:
+                active[i] = False
+            else:
+                steps[i] += 1
+    shape = (len(ws), len(terrains))
+    return steps.reshape(shape), distance.reshape(shape)
+
+
+def play(w: np.ndarray, terrain, y0: float = 0.03, xdot0: float = 0.0) -> tuple[int, float]:
+    """One episode of the policy: (leg steps completed, distance m)."""
+    steps, distance = run_batch([w], [terrain], y0, xdot0, threads=1)
+    return int(steps[0, 0]), float(distance[0, 0])
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--train-seeds", default="0:99")
+    ap.add_argument("--max-height", type=float, default=0.05)
+    ap.add_argument("--batch", type=int, default=16, help="training terrains per generation")
+    ap.add_argument("--generations", type=int, default=30)
+    ap.add_argument("--sigma", type=float, default=0.5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=Path("linear.json"))
+    a = ap.parse_args()
+    lo, hi = (int(s) for s in a.train_seeds.split(":"))
+    train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=a.max_height) for s in range(lo, hi + 1)]
+    rng = np.random.default_rng(a.seed)
+    # Start from the best fixed frequency of the action set on training terrains, 2.7 Hz:
+    # tanh(b) = 0.2.
+    mean0 = np.zeros(len(SCALE) + 1)
+    mean0[-1] = np.arctanh(0.2)
+    opt = CMA(mean=mean0, sigma=a.sigma, seed=a.seed)
+    episodes, t0 = 0, time.time()
+    for g in range(a.generations):
+        batch = [train[k] for k in rng.choice(len(train), size=a.batch, replace=False)]
+        ws = [opt.ask() for _ in range(opt.population_size)]
+        steps, distance = run_batch(ws, batch, threads=a.threads)
+        episodes += steps.size
+        fitness = steps.mean(axis=1) + distance.mean(axis=1)
+        opt.tell([(w, -f) for w, f in zip(ws, fitness, strict=True)])
+        print(f"generation {g}: best {fitness.max():.2f}, mean {fitness.mean():.2f} "
+              f"({episodes} episodes, {time.time() - t0:.0f} s)", file=sys.stderr)
+    a.out.write_text(json.dumps({"w": opt.mean.tolist(), "training_episodes": episodes,
+                                 "observation_scale": SCALE.tolist(), "ahead_m": list(AHEAD),
+                                 "seconds": round(time.time() - t0, 1), "settings": vars(a) | {"out": str(a.out)}}))
+    print(f"wrote {a.out}: {episodes} training episodes in {time.time() - t0:.0f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
