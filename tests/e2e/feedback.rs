@@ -107,3 +107,40 @@ fn bad_feedback_configs_exit_2_naming_the_field() {
     }
     assert!(!dir.path().join("results.json").exists());
 }
+
+#[test]
+fn an_interrupted_feedback_campaign_resumes_to_the_uninterrupted_result() {
+    use std::io::BufRead;
+    let dir = setup();
+    let args = ["optimize", "--policy", "feedback", "--config", "learn.toml", "--seeds", "6", "--episodes", "8"];
+    let full = hopper(dir.path(), &[&args[..], &["--jobs", "2", "--out", "full.json"]].concat());
+    assert!(full.status.success(), "{}", stderr(&full));
+    let mut child = std::process::Command::new(hopper_bin())
+        .args([&args[..], &["--jobs", "1", "--out", "part.json"]].concat())
+        .current_dir(dir.path())
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Ctrl-C once the first run is done: five are still to do.
+    let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
+    for line in lines.by_ref() {
+        let line = line.unwrap();
+        if line.contains("run") && line.contains("done") {
+            break;
+        }
+    }
+    let kill = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", rest.join("\n"));
+    let part = read_json(&dir.path().join("part.json"));
+    assert_eq!(part["partial"], true);
+    assert_eq!(part["config"]["policy"], "feedback");
+    let resumed = hopper(dir.path(), &[&args[..], &["--resume", "part.json"]].concat());
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let same =
+        std::fs::read(dir.path().join("part.json")).unwrap() == std::fs::read(dir.path().join("full.json")).unwrap();
+    assert!(same, "the resumed feedback campaign differs from the uninterrupted one");
+}
