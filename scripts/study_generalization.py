@@ -3,9 +3,10 @@
 on terrains and starts they never saw.
 
 Protocol: training terrains are generator seeds --train-seeds (default 0:99), test terrains
---test-seeds (1000:1099), all `mixed` with obstacles up to --max-height (0.05 m), on the default
-robot, 50 leg steps at most, start y0 = 0.03 m at rest. Test terrains are binned by their largest
-single level change (1 cm bins). Perturbed starts: flat ground from y0 in {0.02, 0.03, 0.04,
+--test-seeds (1000:1099), all `mixed` (5 obstacles), seed s with obstacles up to
+(s mod 5 + 1)/5 × --max-height (0.05 m: caps of 1, 2, 3, 4 and 5 cm in turn, so every height bin
+is populated), on the default robot, 50 leg steps at most, start y0 = 0.03 m at rest. Test
+terrains are binned by their largest single level change (1 cm bins). Perturbed starts: flat ground from y0 in {0.02, 0.03, 0.04,
 0.05} m × ẋ0 in {0, 0.1, 0.2} m/s. Methods, each with its training cost in simulated episodes:
 
 1. open-loop: the paper's learner on flat ground (--runs runs × 100 episodes), its best policy
@@ -50,6 +51,11 @@ STEPS = 50
 def seeds(text: str) -> list[int]:
     a, b = (int(s) for s in text.split(":"))
     return list(range(a, b + 1))
+
+
+def terrain(seed: int, max_height: float) -> hopper.Terrain:
+    """The protocol's terrain of ``seed``: `mixed`, obstacles up to (seed mod 5 + 1)/5 × max_height."""
+    return hopper.Terrain.random(seed=seed, kind="mixed", max_height=max_height * (seed % 5 + 1) / 5)
 
 
 def largest_obstacle(terrain: hopper.Terrain) -> float:
@@ -108,10 +114,13 @@ def main() -> int:
     a = ap.parse_args()
     t_start = time.time()
     work = Path(tempfile.mkdtemp(prefix="hopper-gen-"))
-    gen = {"kind": "mixed", "max_height": a.max_height}
-    train = [hopper.Terrain.random(seed=s, **gen) for s in seeds(a.train_seeds)]
+    train = [terrain(s, a.max_height) for s in seeds(a.train_seeds)]
+    train_dir = work / "train"
+    train_dir.mkdir()
+    for s, t in zip(seeds(a.train_seeds), train, strict=True):
+        (train_dir / f"train-{s:05d}.toml").write_text(t.to_toml())
     test_seeds = seeds(a.test_seeds)
-    test = [hopper.Terrain.random(seed=s, **gen) for s in test_seeds]
+    test = [terrain(s, a.max_height) for s in test_seeds]
     test_files = []
     for s, t in zip(test_seeds, test):
         f = work / f"test-{s}.toml"
@@ -147,8 +156,7 @@ def main() -> int:
     fb = work / "fb.json"
     flags = ["--config", str(a.fb_config)] if a.fb_config else []
     cli(a.hopper, "optimize", "--policy", "feedback", *flags, "--seeds", str(a.runs), "--episodes",
-        str(a.fb_episodes), "--terrain-random", "mixed", "--terrain-seeds", a.train_seeds, "--terrain-max-height",
-        str(a.max_height), "--jobs", str(a.jobs), "--out", str(fb), cwd=work)
+        str(a.fb_episodes), "--terrain", str(train_dir), "--jobs", str(a.jobs), "--out", str(fb), cwd=work)
     record("feedback (binned Q)", a.runs * a.fb_episodes,
            [replay_feedback(a.hopper, fb, f, 0.03, 0.0, work) for f in test_files],
            [replay_feedback(a.hopper, fb, flat, y0, v, work) for y0, v in STARTS], time.time() - t0)

@@ -5,7 +5,8 @@ observation scaled by fixed typical magnitudes, trained by CMA-ES (the `cmaes` p
 
 Each generation, every candidate runs one episode (50 leg steps at most, start y0 = 0.03 m at
 rest) on each of --batch training terrains drawn afresh from generator seeds --train-seeds
-(`mixed`, obstacles up to --max-height), all candidates on the same terrains; hopper's episode
+(the benchmark's terrains: `mixed`, seed s with obstacles up to (s mod 5 + 1)/5 × --max-height),
+all candidates on the same terrains; hopper's episode
 stepper (`hopper._hopper.Episodes`) advances all of them one cycle per call on its thread pool
 with the GIL released. Fitness: mean leg steps survived + mean distance (m). Writes the best
 mean of the last generation's weights, and the training cost in episodes, as JSON.
@@ -83,7 +84,8 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=Path("linear.json"))
     a = ap.parse_args()
     lo, hi = (int(s) for s in a.train_seeds.split(":"))
-    train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=a.max_height) for s in range(lo, hi + 1)]
+    train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=a.max_height * (s % 5 + 1) / 5)
+             for s in range(lo, hi + 1)]
     rng = np.random.default_rng(a.seed)
     # Start from the best fixed frequency of the action set on training terrains, 2.7 Hz:
     # tanh(b) = 0.2.

@@ -78,12 +78,12 @@ def test_the_generalization_study_runs_small_and_its_figure_draws(tmp_path: Path
     methods = doc["methods"]
     assert len(methods) == 4 and "| method | perturbed starts |" in proc.stdout
     # The floor is the action-set frequency with the most mean steps on the training terrains.
-    train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=0.05) for s in (0, 1)]
+    train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=0.05 * (s % 5 + 1) / 5) for s in (0, 1)]
     actions = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3]
     means = [sum(hopper.run_episode([w] * 50, terrain=t).steps_completed for t in train) for w in actions]
     best = actions[means.index(max(means))]
     fixed = methods[f"fixed {best} Hz"]
-    test = [hopper.Terrain.random(seed=s, kind="mixed", max_height=0.05) for s in (1000, 1001, 1002)]
+    test = [hopper.Terrain.random(seed=s, kind="mixed", max_height=0.05 * (s % 5 + 1) / 5) for s in (1000, 1001, 1002)]
     assert [r[0] for r in fixed["test"]] == [hopper.run_episode([best] * 50, terrain=t).steps_completed for t in test]
     # The re-trained method's price and result: one run of --episodes on each of 2 terrains.
     retrained = methods["open-loop, re-trained per terrain"]
