@@ -18,9 +18,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 import hopper
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "peers"))
 import scipy_hopper  # noqa: E402
@@ -65,19 +64,29 @@ def main() -> int:
     t_peer, peer = best_of(lambda: scipy_hopper.simulate(policy), 1)
     dt, dh = first_cycles(ours, peer)
     ok = dt < 1e-4 and dh < 1e-4
-    print(f"10 s at 2.7 Hz, rtol 1e-6: hopper {t_ours * 1e3:.1f} ms, scipy {t_peer * 1e3:.0f} ms: {t_peer / t_ours:.0f}× faster")
-    print(f"  RHS evaluations: hopper {ours.counters['rhs_evals']}, scipy {peer['nfev']} (ratio {peer['nfev'] / ours.counters['rhs_evals']:.2f})")
-    print(f"  first five cycles agree: touchdown times within {dt:.1e} s, apex heights within {dh:.1e} m ({'ok' if ok else 'DISAGREE'})")
+    print(f"10 s at 2.7 Hz, rtol 1e-6: hopper {t_ours * 1e3:.1f} ms, scipy {t_peer * 1e3:.0f} ms: "
+          f"{t_peer / t_ours:.0f}× faster")
+    nfev_ours = ours.counters["rhs_evals"]
+    print(f"  RHS evaluations: hopper {nfev_ours}, scipy {peer['nfev']} (ratio {peer['nfev'] / nfev_ours:.2f})")
+    print(f"  first five cycles agree: touchdown times within {dt:.1e} s, apex heights within {dh:.1e} m "
+          f"({'ok' if ok else 'DISAGREE'})")
 
     rng = np.random.default_rng(7)
     policies = [[ACTIONS[i] for i in rng.integers(0, len(ACTIONS), 20)] for _ in range(20)]
-    t_ours_c, ours_c = best_of(lambda: [hopper.simulate(p, robot=paper, sample_rate=None, record_events=False) for p in policies], a.repeat)
+    t_ours_c, ours_c = best_of(
+        lambda: [hopper.simulate(p, robot=paper, sample_rate=None, record_events=False) for p in policies], a.repeat
+    )
     t_peer_c, peer_c = best_of(lambda: [scipy_hopper.simulate(p) for p in policies], 1)
     nfev_o = sum(r.counters["rhs_evals"] for r in ours_c)
     nfev_p = sum(r["nfev"] for r in peer_c)
-    same = sum(r.outcome["cycles_completed"] == sum(1 for c in p["cycles"] if c.get("completed")) for r, p in zip(ours_c, peer_c))
-    print(f"20 episodes of random 20-step policies: hopper {t_ours_c * 1e3:.0f} ms, scipy {t_peer_c:.1f} s: {t_peer_c / t_ours_c:.0f}× faster")
-    print(f"  RHS evaluations: hopper {nfev_o}, scipy {nfev_p} (ratio {nfev_p / nfev_o:.2f}); same cycles completed in {same} of 20 episodes")
+    same = sum(
+        r.outcome["cycles_completed"] == sum(1 for c in p["cycles"] if c.get("completed"))
+        for r, p in zip(ours_c, peer_c)
+    )
+    print(f"20 episodes of random 20-step policies: hopper {t_ours_c * 1e3:.0f} ms, scipy {t_peer_c:.1f} s: "
+          f"{t_peer_c / t_ours_c:.0f}× faster")
+    print(f"  RHS evaluations: hopper {nfev_o}, scipy {nfev_p} (ratio {nfev_p / nfev_o:.2f}); "
+          f"same cycles completed in {same} of 20 episodes")
     return 0 if ok else 1
 
 

@@ -89,16 +89,20 @@ def main() -> None:
     a = p.parse_args()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
     rate, sim, cpu = bench_hop(a.steps)
-    print(f"Hop-v0 (1 thread):            {rate:8.0f} leg steps/s, {1e3 / sim:6.2f} ms per simulated s, {1e3 * cpu:.3f} CPU ms a step")
+    print(f"Hop-v0 (1 thread):            {rate:8.0f} leg steps/s, {1e3 / sim:6.2f} ms per simulated s, "
+          f"{1e3 * cpu:.3f} CPU ms a step")
     one, sim1, cpu1 = bench_vector(a.steps, a.envs, 1)
-    print(f"HopVectorEnv x{a.envs} (1 thread):  {one:8.0f} leg steps/s, {1e3 / sim1:6.2f} ms per simulated s, {1e3 * cpu1:.3f} CPU ms a step")
+    print(f"HopVectorEnv x{a.envs} (1 thread):  {one:8.0f} leg steps/s, {1e3 / sim1:6.2f} ms per simulated s, "
+          f"{1e3 * cpu1:.3f} CPU ms a step")
     two, sim2, cpu2 = bench_vector(a.steps, a.envs, 2)
-    print(f"HopVectorEnv x{a.envs} (2 threads): {two:8.0f} leg steps/s, {1e3 / sim2:6.2f} ms per simulated s, {1e3 * cpu2:.3f} CPU ms a step")
+    print(f"HopVectorEnv x{a.envs} (2 threads): {two:8.0f} leg steps/s, {1e3 / sim2:6.2f} ms per simulated s, "
+          f"{1e3 * cpu2:.3f} CPU ms a step")
     print(f"  2 threads / 1 thread: {two / one:.2f}x")
     mj = bench_mujoco(a.steps * 5)
     if mj is not None:
         mrate, msim, mcpu = mj
-        print(f"MuJoCo Hopper-v5 env.step:    {mrate:8.0f} steps/s,     {1e3 / msim:6.2f} ms per simulated s, {1e3 * mcpu:.3f} CPU ms a step")
+        print(f"MuJoCo Hopper-v5 env.step:    {mrate:8.0f} steps/s,     {1e3 / msim:6.2f} ms per simulated s, "
+          f"{1e3 * mcpu:.3f} CPU ms a step")
         print(f"  per simulated second, Hopper-v5 / Hop-v0: {sim / msim:.1f}x")
 
 

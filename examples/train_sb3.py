@@ -63,7 +63,11 @@ def evaluate(act: Any, terrains: list[hopper.Terrain], continuous: bool) -> dict
                 break
         dist.append(info["distance"])
         steps.append(n)
-    return {"distance_mean": float(np.mean(dist)), "steps_mean": float(np.mean(steps)), "steps_median": float(np.median(steps))}
+    return {
+        "distance_mean": float(np.mean(dist)),
+        "steps_mean": float(np.mean(steps)),
+        "steps_median": float(np.median(steps)),
+    }
 
 
 class Curve(BaseCallback):
@@ -78,7 +82,10 @@ class Curve(BaseCallback):
     def _on_step(self) -> bool:
         if self.num_timesteps >= self.next:
             self.next += self.every
-            act = (lambda o: self.model.predict(o, deterministic=True)[0])
+
+            def act(o):
+                return self.model.predict(o, deterministic=True)[0]
+
             r = {"timesteps": self.num_timesteps, **evaluate(act, self.terrains, self.continuous)}
             self.points.append(r)
             print(f"  {r['timesteps']:7d} steps: held-out mean {r['distance_mean']:6.3f} m, "
@@ -100,7 +107,9 @@ def main() -> None:
     p.add_argument("--out", default=None, help="write the curve and the baselines here (JSON)")
     a = p.parse_args()
 
-    make = lambda s: hopper.Terrain.random(seed=s, kind=a.kind, max_height=a.max_height)
+    def make(s):
+        return hopper.Terrain.random(seed=s, kind=a.kind, max_height=a.max_height)
+
     train = [make(s) for s in seed_range(a.train_seeds)]
     test = [make(s) for s in seed_range(a.test_seeds)]
     continuous = a.algo == "ppo"

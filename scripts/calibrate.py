@@ -82,7 +82,8 @@ def stage2() -> list[tuple[str, dict, bool]]:
     for w, k, d in itertools.product((4, 5, 6, 7), (50, 200, 400), (0.3, 1.0)):
         c.append((f"stops ±{w}°, k_stop {k}, c_stop {d}", stops(w, k_stop=k, c_stop=d), False))
     for w, m in itertools.product((5, 6), ((0.66, 0.07, 0.07), (0.62, 0.09, 0.09))):
-        c.append((f"stops ±{w}°, mass {m[0]}/{m[1]}/{m[2]}", merge(stops(w), {"mass": dict(zip(("mb", "m1", "m2"), m))}), False))
+        mass = {"mass": dict(zip(("mb", "m1", "m2"), m))}
+        c.append((f"stops ±{w}°, mass {m[0]}/{m[1]}/{m[2]}", merge(stops(w), mass), False))
     for k, w, d in itertools.product((20000, 60000), (8, 10, 12), (0.3, 1.0)):
         c.append((f"K {k} N/m, stops ±{w}°, c_stop {d}", merge({"knee": {"k": float(k)}}, stops(w, c_stop=d)), True))
     return c
@@ -101,7 +102,8 @@ def stage3() -> list[tuple[str, dict, bool]]:
     for c1, c2 in ((0.04, 0.05), (0.08, 0.10), (0.06, 0.05), (0.06, 0.10)):
         c.append((f"winner, c1 {c1} m, c2 {c2} m", merge(base, {"mass": {"c1": c1, "c2": c2}}), False))
     for body in ((-0.055, 0.055), (-0.11, 0.02)):
-        c.append((f"winner, body {body[0]}..{body[1]} m", merge(base, {"geometry": {"body_back": body[0], "body_front": body[1]}}), False))
+        geometry = {"geometry": {"body_back": body[0], "body_front": body[1]}}
+        c.append((f"winner, body {body[0]}..{body[1]} m", merge(base, geometry), False))
     for w, d in ((6, 1.5), (7, 1.5), (7, 2.0), (8, 2.0)):
         c.append((f"stops ±{w}°, k_stop 50, c_stop {d}", stops(w, k_stop=50, c_stop=d), False))
     return c
@@ -131,7 +133,10 @@ def main() -> int:
     cands = (stage1() if a.stage in ("1", "all") else []) + (stage2() if a.stage in ("2", "all") else [])
     cands += stage3() if a.stage in ("3", "all") else []
     rows = []
-    ids = ["self_stable", "hold_apex", "gait_clusters", "sequences_beat_fixed", "step_limit", "knee_spring", "learning_needed"]
+    ids = [
+        "self_stable", "hold_apex", "gait_clusters", "sequences_beat_fixed", "step_limit", "knee_spring",
+        "learning_needed",
+    ]
     print("| candidate | met | " + " | ".join(ids) + " |")
     print("|---|---|" + "---|" * len(ids))
     with tempfile.TemporaryDirectory() as d:
@@ -141,11 +146,13 @@ def main() -> int:
             if "error" in r:
                 print(f"| {name} | error: {r['error']} |", flush=True)
                 continue
-            cells = [("**" if r["claims"][i]["met"] else "") + f"{r['claims'][i]['value']:.2f}" + ("**" if r["claims"][i]["met"] else "") for i in ids]
+            bold = {i: "**" if r["claims"][i]["met"] else "" for i in ids}
+            cells = [f"{bold[i]}{r['claims'][i]['value']:.2f}{bold[i]}" for i in ids]
             print(f"| {name}{' (deviates)' if dev else ''} | {r['met']} | " + " | ".join(cells) + " |", flush=True)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = a.out.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"schema": "hopper.calibration/1", "random": a.random, "candidates": rows}, indent=1) + "\n")
+    doc = {"schema": "hopper.calibration/1", "random": a.random, "candidates": rows}
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
     tmp.replace(a.out)
     print(f"wrote {a.out}", file=sys.stderr)
     return 0

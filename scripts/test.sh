@@ -1,19 +1,23 @@
 #!/usr/bin/env bash
-# Runs every test: formatting and lints, the Rust unit and end-to-end tests, then the Python
-# module built from source into a fresh virtual environment and its pytest suite.
+# Runs every test: formatting and lints (rustfmt, clippy, ruff), the Rust unit and end-to-end
+# tests, then the Python module built from source into a fresh virtual environment and its
+# pytest suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --quiet -- -D warnings
 # cargo-nextest: every test in its own process, under the time limit of .config/nextest.toml.
+cargo nextest --version >/dev/null 2>&1 || cargo install --locked --quiet cargo-nextest
 cargo nextest run --workspace --cargo-quiet --status-level slow
 
 venv="${HOPPER_VENV:-target/test-venv}"
 rm -rf "$venv"
 python3 -m venv "$venv"
 "$venv/bin/pip" install --quiet --upgrade pip
-"$venv/bin/pip" install --quiet "./crates/hopper-py[test,gym]"
+"$venv/bin/pip" install --quiet "./crates/hopper-py[test,gym]" ruff
+# Python lints (ruff.toml) over the module, tests, benches, scripts and examples.
+"$venv/bin/ruff" check .
 # The suite calls the CLI too: build it once in release.
 cargo build --release --quiet -p hopper-cli
 HOPPER_BIN="$PWD/target/release/hopper" "$venv/bin/python" -m pytest -q tests/python benches/peers

@@ -138,7 +138,7 @@ class Model:
                 Ma[i][j] = Ma[j][i]
         s1, s2 = self.s1, self.s2
         T = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, s1, 0], [0, 0, s1, s2]]  # a_dot = T q_dot
-        return [[sum(T[k][i] * Ma[k][l] * T[l][j] for k in range(4) for l in range(4))
+        return [[sum(T[k][i] * Ma[k][m] * T[m][j] for k in range(4) for m in range(4))
                  for j in range(4)] for i in range(4)]
 
     def energy(self, Y):
@@ -305,7 +305,7 @@ class Model:
     def make_events(self, mode, s, tk, om):
         """[(name, fn)] for a mode; fn has .terminal and .direction."""
         s1, s2, l3, l0 = self.s1, self.s2, self.l3, self.l0
-        cos, sin = math.cos, math.sin
+        cos = math.cos
         evs = []
 
         def ev(name, terminal, direction):
@@ -383,7 +383,7 @@ def simulate(omegas, y0=0.03, xdot0=0.0, rtol=1e-6, atol=1e-9, max_step=0.01, pa
     outcome = "completed"
     error = None
     tk = 0.0
-    for k, om in enumerate(omegas):
+    for om in omegas:
         tend = tk + 1.0 / om
         cyc = {"omega": om, "t_start": tk, "t_end": None, "completed": False, "failure": None,
                "gait": None}

@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import sys
 
-import pytest
-
 import hopper
+import pytest
 from conftest import ROOT
 
 pytest.importorskip("scipy")
@@ -29,6 +28,6 @@ def test_first_touchdowns_and_apexes_agree(omega: float) -> None:
     assert worst < 1e-5, f"touchdown times differ by {worst} s"
     ap_ours = [e for e in ours.events if e["kind"] == "apex"]
     m = min(3, len(ap_ours), len(peer["apexes"]))
-    for e, (t_peer, h_peer) in zip(ap_ours[:m], peer["apexes"][:m]):
+    for e, (t_peer, _h_peer) in zip(ap_ours[:m], peer["apexes"][:m]):
         assert abs(e["t"] - t_peer) < 1e-5
     assert ours.outcome["status"] == peer["outcome"]

@@ -6,10 +6,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import hopper
 import numpy as np
 import pytest
-
-import hopper
 from conftest import ROOT, run_cli
 
 

@@ -9,10 +9,9 @@ import threading
 import time
 from pathlib import Path
 
+import hopper
 import numpy as np
 import pytest
-
-import hopper
 from conftest import ROOT, run_cli
 
 SMALL = {"max_steps": 10}

@@ -8,10 +8,9 @@ from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import pytest
-
 import hopper
 import hopper.distributed
+import pytest
 from conftest import run_cli
 
 SMALL = {"max_steps": 10}

@@ -463,7 +463,8 @@ def test_the_log_of_servo_play_is_drawn(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     play = subprocess.run(
         [sys.executable, "-m", "hopper.servo", "play", str(sim), "--protocol", "dynamixel",
-         "--dry-run", str(tmp_path / "stream.txt"), "--max-rate-deg-s", "5000", "--out", str(tmp_path / "hip-log.json")],
+         "--dry-run", str(tmp_path / "stream.txt"), "--max-rate-deg-s", "5000",
+         "--out", str(tmp_path / "hip-log.json")],
         capture_output=True, text=True, timeout=120, env=env, check=False,
     )
     assert play.returncode == 0, play.stderr

@@ -155,7 +155,9 @@ def test_reset_options_robot_terrain_and_start(tmp_path: Path) -> None:
     # Robots: a preset name, an object, a TOML file; the paper robot hops differently.
     (tmp_path / "r.toml").write_text('[mass]\nmb = 0.6\n')
     results = {}
-    for label, robot in [("preset", "paper"), ("object", hopper.Robot.preset("paper")), ("toml", tmp_path / "r.toml"), ("default", None)]:
+    robots = [("preset", "paper"), ("object", hopper.Robot.preset("paper")), ("toml", tmp_path / "r.toml"),
+              ("default", None)]
+    for label, robot in robots:
         env.reset(options={"robot": robot} if robot is not None else None)
         results[label] = env.step(6)[4]["t_end"], env.step(6)[4]["distance"]
     assert results["preset"] == results["object"]
@@ -240,7 +242,8 @@ def test_stepping_after_the_end_or_before_reset_raises() -> None:
         _, r, term, _, info = env.step(6)
         if term:
             break
-    assert term and r == -5.0 and info["failure"] in {"tripped", "knee_touch", "body_touch", "knee_flex_limit", "knee_ext_limit"}
+    failures = {"tripped", "knee_touch", "body_touch", "knee_flex_limit", "knee_ext_limit"}
+    assert term and r == -5.0 and info["failure"] in failures
     with pytest.raises(RuntimeError, match="has ended"):
         env.step(6)
     env.reset()
@@ -269,15 +272,17 @@ def test_terrain_random_equals_the_cli_file(tmp_path: Path, hopper_bin: Path) ->
     t = hopper.Terrain.random(**args)
     assert t.to_toml() == text
     assert hopper.Terrain.from_toml(tmp_path / "t.toml").to_json() == t.to_json()
-    run_cli(hopper_bin, "terrain", "random", "--kind", "paper-steps", "--height", "0.03", "--out", "p.toml", cwd=tmp_path)
+    run_cli(hopper_bin, "terrain", "random", "--kind", "paper-steps", "--height", "0.03", "--out", "p.toml",
+            cwd=tmp_path)
     assert (tmp_path / "p.toml").read_text() == hopper.Terrain.random(kind="paper-steps", height=0.03).to_toml()
 
 
 def test_terrain_random_is_deterministic_and_in_bounds() -> None:
     for kind in ("steps", "stairs", "pits", "mixed"):
         for seed in range(20):
-            t = hopper.Terrain.random(seed=seed, kind=kind, count=6, max_height=0.05, min_gap=0.2, max_gap=0.4)
-            assert t.to_json() == hopper.Terrain.random(seed=seed, kind=kind, count=6, max_height=0.05, min_gap=0.2, max_gap=0.4).to_json()
+            settings = {"seed": seed, "kind": kind, "count": 6, "max_height": 0.05, "min_gap": 0.2, "max_gap": 0.4}
+            t = hopper.Terrain.random(**settings)
+            assert t.to_json() == hopper.Terrain.random(**settings).to_json()
             steps = t.to_dict()["step"]
             xs = [s["x"] for s in steps]
             levels = [0.0] + [s["height"] for s in steps]

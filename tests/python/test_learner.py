@@ -3,10 +3,9 @@ campaign's Rust run exactly; the pieces check their arguments."""
 
 from __future__ import annotations
 
+import hopper
 import numpy as np
 import pytest
-
-import hopper
 
 CFG = {"max_steps": 10, "epsilon": 0.7}
 

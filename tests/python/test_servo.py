@@ -22,9 +22,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from servo_emulator import DynamixelEmulator, MaestroEmulator, decode_dynamixel  # noqa: E402
-
 from hopper import servo  # noqa: E402
+from servo_emulator import DynamixelEmulator, MaestroEmulator, decode_dynamixel  # noqa: E402
 
 A, B, PHI = math.radians(35), math.radians(40), math.pi
 RATE = 200.0

@@ -8,10 +8,9 @@ import threading
 import time
 from pathlib import Path
 
+import hopper
 import numpy as np
 import pytest
-
-import hopper
 from conftest import ROOT, run_cli
 
 
@@ -36,7 +35,8 @@ def test_simulate_returns_numpy_arrays_and_records() -> None:
 
 def test_to_json_equals_the_cli_bytes(tmp_path: Path, hopper_bin: Path) -> None:
     steps = ROOT / "examples" / "terrains" / "steps.toml"
-    p = run_cli(hopper_bin, "simulate", "--terrain", str(steps), "--omegas", "2.5,2.7,3.1,1.9", "--y0", "0.04", "--out", "a.json", cwd=tmp_path)
+    p = run_cli(hopper_bin, "simulate", "--terrain", str(steps), "--omegas", "2.5,2.7,3.1,1.9", "--y0", "0.04",
+                "--out", "a.json", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     r = hopper.simulate([2.5, 2.7, 3.1, 1.9], terrain=hopper.Terrain.from_toml(steps), y0=0.04)
     assert r.to_json().encode() == (tmp_path / "a.json").read_bytes()

@@ -8,9 +8,8 @@ import inspect
 from pathlib import Path
 from typing import Union
 
-import pytest
-
 import hopper
+import pytest
 from hopper import _hopper
 
 STUB = Path(__file__).resolve().parents[2] / "crates" / "hopper-py" / "python" / "hopper" / "_hopper.pyi"

@@ -65,7 +65,9 @@ def _robot(value: Any) -> Robot:
         return Robot.preset(value)
     if isinstance(value, (str, os.PathLike)):
         return Robot.from_toml(os.fspath(value))
-    raise TypeError(f"robot: expected a preset name {_PRESETS}, a hopper.Robot or a TOML path, got {type(value).__name__}")
+    raise TypeError(
+        f"robot: expected a preset name {_PRESETS}, a hopper.Robot or a TOML path, got {type(value).__name__}"
+    )
 
 
 class _Config:
@@ -121,7 +123,9 @@ class _Config:
             return None if rng is None else self.random_terrain(rng)
         if isinstance(spec, (str, os.PathLike)):
             return Terrain.from_toml(os.fspath(spec))
-        raise TypeError(f"terrain: expected a hopper.Terrain, a TOML path, 'flat' or 'random', got {type(spec).__name__}")
+        raise TypeError(
+            f"terrain: expected a hopper.Terrain, a TOML path, 'flat' or 'random', got {type(spec).__name__}"
+        )
 
     def resolve(self, options: dict[str, Any] | None, rng: np.random.Generator) -> dict[str, Any]:
         """The robot, terrain and start of an episode: ``options`` over the defaults."""
@@ -222,7 +226,9 @@ class HopEnv(gymnasium.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
         self.render_mode = render_mode
-        self._cfg = _Config(continuous, actions_hz, max_steps, fail_reward, ahead, robot, terrain, terrain_random, y0, xdot0)
+        self._cfg = _Config(
+            continuous, actions_hz, max_steps, fail_reward, ahead, robot, terrain, terrain_random, y0, xdot0
+        )
         self._episodes = _hopper.Episodes(1, self._cfg.ahead, threads=1)
         self.observation_names: list[str] = self._episodes.observation_names()
         self.observation_space = _observation_space(self._episodes)
@@ -268,7 +274,9 @@ class HopEnv(gymnasium.Env):
 
         ep = self._episode
         omegas = self._omegas or [self._cfg.actions_hz[0]]
-        run = hopper.simulate(omegas, ep["robot"], ep["terrain"], ep["y0"], ep["xdot0"], sample_rate=200.0, record_events=False)
+        run = hopper.simulate(
+            omegas, ep["robot"], ep["terrain"], ep["y0"], ep["xdot0"], sample_rate=200.0, record_events=False
+        )
         last = run.cycles[-1]
         t_range = (last["t_start"], last["t_end"]) if self._omegas else (0.0, 0.0)
         fig = figures.stick_figure(run, every=0.02, t_range=t_range)
@@ -285,7 +293,9 @@ class HopVectorEnv(VectorEnv):
 
     metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int, threads: int | None = None, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, num_envs: int, threads: int | None = None, render_mode: str | None = None, **kwargs: Any
+    ) -> None:
         if render_mode is not None:
             raise ValueError(f"render_mode = {render_mode!r}: HopVectorEnv does not render; render a HopEnv")
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
