@@ -93,3 +93,15 @@ def test_the_generalization_study_runs_small_and_its_figure_draws(tmp_path: Path
     fig = figures.generalization(out)
     assert len(fig.axes) == 2 and len(fig.axes[1].get_lines()) == 4
     assert [name for name, _ in figures.figures_for(doc)] == ["generalization"]
+
+
+def test_bins_given_as_a_dict_equal_the_toml_file(tmp_path: Path) -> None:
+    bins = [{"quantity": "xdot", "edges": [0.1, 0.3]}, {"quantity": "ground_ahead_0.2", "edges": [0.0]}]
+    from_dict = hopper.optimize(seeds=1, episodes=2, config={"max_steps": 10, "bins": bins}, policy="feedback")
+    from_toml = hopper.optimize(seeds=1, episodes=2, config=_learn_toml(tmp_path), policy="feedback")
+    assert from_dict.to_json() == from_toml.to_json()
+    with pytest.raises(ValueError, match=r"bins\[0\]\.edges\[1\] = 0\.1"):
+        hopper.optimize(seeds=1, episodes=1, config={"bins": [{"quantity": "xdot", "edges": [0.2, 0.1]}]},
+                        policy="feedback")
+    with pytest.raises(ValueError, match="quantity"):
+        hopper.optimize(seeds=1, episodes=1, config={"bins": [{"edges": [0.2]}]}, policy="feedback")

@@ -89,6 +89,15 @@ pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> 
     let mut unknown = vec![];
     for (key, v) in pairs {
         match defaults.get(key) {
+            // The feedback bins (a list of {"quantity", "edges"} mappings) are not written while
+            // empty, so they are not among the defaults; serde checks their shape.
+            None if key == "bins" && !v.is_none() => {
+                let text: String = v.py().import("json")?.call_method1("dumps", (v,))?.extract()?;
+                let bins: Value =
+                    serde_json::from_str(&text).map_err(|e| PyValueError::new_err(format!("bins: {e}")))?;
+                fields.insert(key.clone(), bins);
+            }
+            None if key == "bins" => {}
             None => unknown.push(format!("{key:?}")),
             Some(_) if v.is_none() => {}
             Some(d) => {

@@ -180,8 +180,8 @@ def optimize(
 
     ``policy="feedback"`` learns a table Q(s, a) over the binned observation instead of one
     frequency per leg step (``hopper optimize --policy feedback``): the bins are the config's
-    ``bins`` (a list of ``{"quantity": …, "edges": […]}``; only in a ``learn.toml`` path) or the
-    defaults, and the document holds the table of every run.
+    ``bins`` (a list of ``{"quantity": …, "edges": […]}``, in the dict or the ``learn.toml``) or
+    the defaults, and the document holds the table of every run.
     """
     cfg = _hopper.campaign_config(terrain, robot, seeds, episodes, config, seed, y0, xdot0, policy)
     return Campaign._from_raw(_hopper.run_campaign(cfg, jobs))
