@@ -6,10 +6,11 @@ Protocol: training terrains are generator seeds --train-seeds (default 0:99), te
 --test-seeds (1000:1099), all `mixed` (5 obstacles), seed s with obstacles up to
 (s mod 5 + 1)/5 × --max-height (0.05 m: caps of 1, 2, 3, 4 and 5 cm in turn, so every height bin
 is populated), on the default robot, 50 leg steps at most, start y0 = 0.03 m at rest. Test
-terrains are binned by their largest single level change (1 cm bins). Perturbed starts: flat ground from y0 in {0.02, 0.03, 0.04,
-0.05} m × ẋ0 in {0, 0.1, 0.2} m/s. Methods, each with its training cost in simulated episodes:
+terrains are binned by their largest single level change (1 cm bins). Perturbed starts: flat
+ground from y0 in {0.02, 0.03, 0.04, 0.05} m × ẋ0 in {0, 0.1, 0.2} m/s. Methods, each with its
+training cost in simulated episodes:
 
-1. open-loop: the paper's learner on flat ground (--runs runs × 100 episodes), its best policy
+1. open-loop: the paper's learner on flat ground (--runs runs × --episodes episodes, 100), its best policy
    replayed;
 2. open-loop re-trained on each test terrain (one run of 100 episodes per terrain, the best
    policy found there; --retrain-terrains caps how many test terrains get it);
@@ -28,7 +29,6 @@ for the rest.
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import re
 import statistics
@@ -61,7 +61,7 @@ def terrain(seed: int, max_height: float) -> hopper.Terrain:
 def largest_obstacle(terrain: hopper.Terrain) -> float:
     """The largest single level change of a terrain, m."""
     levels = [0.0] + [s["height"] for s in terrain.to_dict()["step"]]
-    return max(abs(b - a) for a, b in itertools.pairwise(levels))
+    return max(abs(b - a) for a, b in zip(levels, levels[1:]))
 
 
 def last_edge(terrain: hopper.Terrain) -> float:
@@ -117,7 +117,7 @@ def main() -> int:
     train = [terrain(s, a.max_height) for s in seeds(a.train_seeds)]
     train_dir = work / "train"
     train_dir.mkdir()
-    for s, t in zip(seeds(a.train_seeds), train, strict=True):
+    for s, t in zip(seeds(a.train_seeds), train):
         (train_dir / f"train-{s:05d}.toml").write_text(t.to_toml())
     test_seeds = seeds(a.test_seeds)
     test = [terrain(s, a.max_height) for s in test_seeds]
@@ -198,7 +198,7 @@ def stats(rows: list, last_edges: list) -> dict:
     """Median and mean leg steps, share crossing the last edge, mean distance of episodes
     ``rows`` of (steps, distance)."""
     steps = [r[0] for r in rows]
-    crossed = [r[1] > e for r, e in zip(rows, last_edges, strict=True)] if last_edges else []
+    crossed = [r[1] > e for r, e in zip(rows, last_edges)] if last_edges else []
     return {"n": len(rows), "median_steps": statistics.median(steps), "mean_steps": statistics.mean(steps),
             "all_crossed": statistics.mean(crossed) if crossed else None,
             "mean_distance": statistics.mean(r[1] for r in rows)}

@@ -99,7 +99,7 @@ def main() -> int:
         steps, distance = run_batch(ws, batch, threads=a.threads)
         episodes += steps.size
         fitness = steps.mean(axis=1) + distance.mean(axis=1)
-        opt.tell([(w, -f) for w, f in zip(ws, fitness, strict=True)])
+        opt.tell([(w, -f) for w, f in zip(ws, fitness)])
         print(f"generation {g}: best {fitness.max():.2f}, mean {fitness.mean():.2f} "
               f"({episodes} episodes, {time.time() - t0:.0f} s)", file=sys.stderr)
     a.out.write_text(json.dumps({"w": opt.mean.tolist(), "training_episodes": episodes,
