@@ -17,7 +17,7 @@ use rand::RngCore;
 use serde::{Deserialize, Serialize};
 
 use crate::error::CoreError;
-use crate::learn::{LearnError, Learner, LearnerConfig, Transition};
+use crate::learn::{argmax, LearnError, Learner, LearnerConfig, Transition};
 use crate::observe::Observation;
 use crate::sim::{Episode, Robot, SimOptions, SimResult, Start};
 use crate::terrain::Terrain;
@@ -250,17 +250,6 @@ impl FeedbackLearner {
             .collect();
         self.table.update_transitions(&transitions)
     }
-}
-
-/// Index of the largest entry, ties to the lowest index.
-fn argmax(row: &[f64]) -> usize {
-    let mut best = 0;
-    for (a, &v) in row.iter().enumerate() {
-        if v > row[best] {
-            best = a;
-        }
-    }
-    best
 }
 
 /// Runs one episode of at most `config.max_steps` cycles, choosing each cycle's action index

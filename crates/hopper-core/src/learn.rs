@@ -482,8 +482,8 @@ fn uniform(rng: &mut impl RngCore) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
-/// Index of the largest entry, ties to the lowest index.
-fn argmax(row: &[f64]) -> usize {
+/// Index of the largest entry, ties to the lowest index (both learners' greedy choice).
+pub(crate) fn argmax(row: &[f64]) -> usize {
     let mut best = 0;
     for (a, &v) in row.iter().enumerate() {
         if v > row[best] {
