@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -30,3 +31,13 @@ def hopper_bin() -> Path:
 def run_cli(bin_path: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     """Runs the CLI and returns the finished process (text output)."""
     return subprocess.run([str(bin_path), *args], cwd=cwd, capture_output=True, text=True, timeout=600)
+
+
+def wait_for(condition, what: str, limit_s: float = 60.0) -> None:
+    """Polls `condition` every 10 ms until it holds; fails naming `what` after `limit_s` s (a bound
+    on a hung process, not a timing assertion)."""
+    deadline = time.monotonic() + limit_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"gave up waiting for {what}")
+        time.sleep(0.01)

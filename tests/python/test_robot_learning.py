@@ -22,9 +22,10 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 import hopper  # noqa: E402
+from conftest import wait_for
 from hopper import servo  # noqa: E402
 from hopper.servo import learning  # noqa: E402
-from servo_emulator import DynamixelEmulator  # noqa: E402
+from servo_emulator import DynamixelEmulator
 
 # Short episodes on the emulator: 3 leg steps at 4-5 Hz, under a second of streaming each.
 LEARN_TOML = 'actions_hz = [4.0, 5.0]\nmax_steps = 3\n'
@@ -59,14 +60,6 @@ def emulator():
 def port_args(emu):
     return ["--protocol", "dynamixel", "--port", emu.port, "--timeout-s", "0.2", "--max-rate-deg-s", "5000",
             "--min-angle-deg", "-10", "--max-angle-deg", "90"]
-
-
-def wait_for(condition, what, limit_s=60.0):
-    deadline = time.monotonic() + limit_s
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"gave up waiting for {what}")
-        time.sleep(0.01)
 
 
 def journal_lines(path):

@@ -11,25 +11,17 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+from conftest import wait_for
 from hopper import servo  # noqa: E402
-from servo_emulator import DynamixelEmulator  # noqa: E402
+from servo_emulator import DynamixelEmulator
 
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
-
-
-def wait_for(condition, what, limit_s=60.0):
-    deadline = time.monotonic() + limit_s
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"gave up waiting for {what}")
-        time.sleep(0.01)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
