@@ -5,9 +5,7 @@ use super::*;
 const LEARN: &str = "max_steps = 12\n";
 
 fn setup() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("learn.toml"), LEARN).unwrap();
-    dir
+    dir_with_learn_config(LEARN)
 }
 
 #[test]

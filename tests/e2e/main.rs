@@ -51,3 +51,10 @@ pub fn stderr(o: &Output) -> String {
 pub fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
+
+/// A temporary folder holding `learn.toml` with the learner settings `learn`.
+pub fn dir_with_learn_config(learn: &str) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("learn.toml"), learn).unwrap();
+    dir
+}
