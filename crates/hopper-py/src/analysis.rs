@@ -11,9 +11,10 @@ use hopper_core::analysis::{
 };
 use hopper_core::{report, CoreError, Start};
 
-use crate::convert::{finite_values, guarded, jobs as jobs_arg, robot_params, write_atomic};
+use crate::convert::{finite_values, jobs as jobs_arg, write_atomic};
+use crate::error::{guarded, Result};
 use crate::parallel::par_map;
-use crate::robot::{Robot, Terrain};
+use crate::robot::{robot_params, Robot, Terrain};
 
 /// Longest sweep, in motor cycles (as `hopper sweep --cycles`).
 const MAX_SWEEP_CYCLES: usize = 100_000;
@@ -32,7 +33,7 @@ impl Document {
     }
 
     /// Writes the document to `path` atomically (a temporary file renamed over it).
-    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+    fn save(&self, py: Python<'_>, path: PathBuf) -> Result<()> {
         let text = self.to_json(py);
         py.detach(|| write_atomic(&path, text.as_bytes()))
     }
@@ -49,7 +50,7 @@ impl Document {
 }
 
 /// The resolved robot, checked.
-fn core_robot(robot: Option<&Robot>) -> PyResult<hopper_core::Robot> {
+fn core_robot(robot: Option<&Robot>) -> Result<hopper_core::Robot> {
     let params = robot_params(robot)?;
     guarded(|| hopper_core::Robot::new(params))
 }
@@ -65,12 +66,12 @@ pub fn return_map(
     omega: Vec<f64>,
     robot: Option<&Robot>,
     jobs: Option<i64>,
-) -> PyResult<Document> {
+) -> Result<Document> {
     finite_values("y0", &y0)?;
     finite_values("xdot0", &xdot0)?;
     finite_values("omega", &omega)?;
     let jobs = jobs_arg(jobs)?;
-    let grid = report::return_map_grid(&y0, &xdot0, &omega).map_err(crate::convert::core_err)?;
+    let grid = report::return_map_grid(&y0, &xdot0, &omega)?;
     let robot = core_robot(robot)?;
     // The first point checks the values before the rest are spent on.
     let (y, x, w) = grid[0];
@@ -95,12 +96,13 @@ pub fn sweep(
     y0: f64,
     xdot0: f64,
     jobs: Option<i64>,
-) -> PyResult<Document> {
+) -> Result<Document> {
     finite_values("omega", &omega)?;
-    let cycles = usize::try_from(cycles).ok().filter(|c| (1..=MAX_SWEEP_CYCLES).contains(c)).ok_or_else(|| {
-        crate::convert::core_err(CoreError::invalid("cycles", cycles, &format!("must be in 1..={MAX_SWEEP_CYCLES}")))
-    })?;
-    hopper_core::limits::check_sweep(omega.len(), cycles).map_err(crate::convert::core_err)?;
+    let cycles = usize::try_from(cycles)
+        .ok()
+        .filter(|c| (1..=MAX_SWEEP_CYCLES).contains(c))
+        .ok_or_else(|| CoreError::invalid("cycles", cycles, &format!("must be in 1..={MAX_SWEEP_CYCLES}")))?;
+    hopper_core::limits::check_sweep(omega.len(), cycles)?;
     let jobs = jobs_arg(jobs)?;
     let robot = core_robot(robot)?;
     let terrain = terrain.map(|t| t.terrain.clone()).unwrap_or_default();
@@ -124,13 +126,13 @@ pub fn fixed_points(
     xdot_starts: Vec<f64>,
     robot: Option<&Robot>,
     jobs: Option<i64>,
-) -> PyResult<Document> {
+) -> Result<Document> {
     finite_values("omega", &omega)?;
     finite_values("y0_starts", &y0_starts)?;
     finite_values("xdot_starts", &xdot_starts)?;
     let jobs = jobs_arg(jobs)?;
     let robot = core_robot(robot)?;
-    let starts = report::fixed_point_starts(&y0_starts, &xdot_starts, omega.len()).map_err(crate::convert::core_err)?;
+    let starts = report::fixed_point_starts(&y0_starts, &xdot_starts, omega.len())?;
     let (y, x, w) = (y0_starts[0], xdot_starts[0], omega[0]);
     py.detach(|| guarded(|| return_map_point(&robot, y, x, w)))?;
     let per_omega = par_map(py, jobs, &omega, |&w, _| core_fixed_points(&robot, w, &starts).map(Some))?;
@@ -140,7 +142,7 @@ pub fn fixed_points(
 }
 
 /// Registers the analyses.
-pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub fn register(m: &Bound<'_, PyModule>) -> Result<()> {
     m.add_class::<Document>()?;
     m.add_function(wrap_pyfunction!(return_map, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;

@@ -4,22 +4,22 @@
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use hopper_core::campaign::{run_one, CampaignConfig, CampaignDoc, PolicyKind, RunResult};
 use hopper_core::{report, Start};
 
-use crate::convert::{core_err, count, guarded, jobs as jobs_arg, read_text, robot_params, seed_value, write_atomic};
+use crate::convert::{count, jobs as jobs_arg, read_text, seed_value, write_atomic};
+use crate::error::{guarded, Error, Result};
 use crate::learner::learner_config;
 use crate::parallel::par_map;
-use crate::robot::{Robot, Terrain};
+use crate::robot::{robot_params, Robot, Terrain};
 
 /// A campaign's configuration from its JSON (as `campaign_config` returns it), checked.
-fn parse_config(config_json: &str) -> PyResult<CampaignConfig> {
+fn parse_config(config_json: &str) -> Result<CampaignConfig> {
     let config: CampaignConfig =
-        serde_json::from_str(config_json).map_err(|e| PyValueError::new_err(format!("config_json: {e}")))?;
-    config.validate().map_err(core_err)?;
+        serde_json::from_str(config_json).map_err(|e| Error::value(format!("config_json: {e}")))?;
+    config.validate()?;
     Ok(config)
 }
 
@@ -33,7 +33,7 @@ pub struct Campaign {
 impl Campaign {
     /// Parses a campaign document.
     #[staticmethod]
-    fn from_json(py: Python<'_>, text: &str) -> PyResult<Self> {
+    fn from_json(py: Python<'_>, text: &str) -> Result<Self> {
         let doc = py.detach(|| guarded(|| CampaignDoc::from_json(text)))?;
         Ok(Campaign { doc })
     }
@@ -41,10 +41,10 @@ impl Campaign {
     /// Reads a campaign file (`hopper optimize`'s `results.json`). OSError if it cannot be
     /// read, ValueError naming the path if it is not a campaign.
     #[staticmethod]
-    fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+    fn load(py: Python<'_>, path: PathBuf) -> Result<Self> {
         let doc = py.detach(|| {
             let text = read_text(&path)?;
-            CampaignDoc::from_json(&text).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))
+            CampaignDoc::from_json(&text).map_err(|e| Error::from(e).within(path.display()))
         })?;
         Ok(Campaign { doc })
     }
@@ -54,20 +54,19 @@ impl Campaign {
     /// campaign's (bad index, duplicate, wrong number of episodes) or not as `run_seed` wrote
     /// it (its digest).
     #[staticmethod]
-    fn from_runs(py: Python<'_>, config_json: &str, runs: Vec<String>) -> PyResult<Self> {
+    fn from_runs(py: Python<'_>, config_json: &str, runs: Vec<String>) -> Result<Self> {
         let config = parse_config(config_json)?;
         let mut seen = BTreeSet::new();
         let mut parsed: Vec<RunResult> = Vec::with_capacity(runs.len());
         for (i, text) in runs.iter().enumerate() {
-            let r: RunResult =
-                serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("runs[{i}]: {e}")))?;
-            r.validate(&config, i).map_err(core_err)?;
+            let r: RunResult = serde_json::from_str(text).map_err(|e| Error::value(format!("runs[{i}]: {e}")))?;
+            r.validate(&config, i)?;
             if !seen.insert(r.seed) {
-                return Err(PyValueError::new_err(format!("runs[{i}]: run index {} appears twice", r.seed)));
+                return Err(Error::value(format!("runs[{i}]: run index {} appears twice", r.seed)));
             }
             parsed.push(r);
         }
-        let doc = py.detach(|| guarded(|| Ok(CampaignDoc::new(config, parsed))))?;
+        let doc = py.detach(|| guarded(|| Ok::<_, Error>(CampaignDoc::new(config, parsed))))?;
         Ok(Campaign { doc })
     }
 
@@ -77,7 +76,7 @@ impl Campaign {
     }
 
     /// Writes the document to `path` atomically (a temporary file renamed over it).
-    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+    fn save(&self, py: Python<'_>, path: PathBuf) -> Result<()> {
         let text = self.to_json(py);
         py.detach(|| write_atomic(&path, text.as_bytes()))
     }
@@ -125,9 +124,9 @@ pub fn campaign_config(
     y0: f64,
     xdot0: f64,
     policy: &str,
-) -> PyResult<String> {
+) -> Result<String> {
     let learner = learner_config(config)?;
-    let policy = PolicyKind::parse(policy).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let policy = PolicyKind::parse(policy)?;
     let mut c = CampaignConfig::new(
         robot_params(robot)?,
         terrain.map(|t| t.terrain.clone()).unwrap_or_default(),
@@ -150,34 +149,34 @@ pub fn campaign_config(
 /// per core) with the GIL released. The result does not depend on `jobs`. Ctrl-C stops it.
 #[pyfunction]
 #[pyo3(signature = (config_json, jobs = None))]
-pub fn run_campaign(py: Python<'_>, config_json: &str, jobs: Option<i64>) -> PyResult<Campaign> {
+pub fn run_campaign(py: Python<'_>, config_json: &str, jobs: Option<i64>) -> Result<Campaign> {
     let config = parse_config(config_json)?;
     let jobs = jobs_arg(jobs)?;
     let indices: Vec<usize> = (0..config.seeds).collect();
     let runs = par_map(py, jobs, &indices, |&i, cancelled| run_one(&config, i, &|| {}, cancelled))?;
-    let doc = py.detach(|| guarded(|| Ok(CampaignDoc::new(config, runs))))?;
+    let doc = py.detach(|| guarded(|| Ok::<_, Error>(CampaignDoc::new(config, runs))))?;
     Ok(Campaign { doc })
 }
 
 /// Runs learning run `index` of the campaign `config_json` on this thread with the GIL
 /// released; returns the run as JSON for `Campaign.from_runs`. For outside executors.
 #[pyfunction]
-pub fn run_seed(py: Python<'_>, config_json: &str, index: i64) -> PyResult<String> {
+pub fn run_seed(py: Python<'_>, config_json: &str, index: i64) -> Result<String> {
     let config = parse_config(config_json)?;
     let index = count("index", index)?;
     if index >= config.seeds {
-        return Err(PyValueError::new_err(format!("index = {index}: the campaign has runs 0..{}", config.seeds)));
+        return Err(Error::value(format!("index = {index}: the campaign has runs 0..{}", config.seeds)));
     }
     let run = py.detach(|| guarded(|| run_one(&config, index, &|| {}, &|| false)))?;
-    let run = run.ok_or_else(|| crate::convert::internal_err("an uncancelled run stopped"))?;
+    let run = run.ok_or_else(|| Error::internal("an uncancelled run stopped"))?;
     Ok(report::to_json(&run))
 }
 
 /// Splits a `FILE#RUN` selection into the file and the run index (None without `#RUN`), as
 /// every reader of a campaign does. ValueError for a `#` not followed by a run index.
 #[pyfunction]
-pub fn split_run_spec(spec: &str) -> PyResult<(String, Option<usize>)> {
-    let (file, run) = hopper_core::campaign::split_run_spec(spec).map_err(core_err)?;
+pub fn split_run_spec(spec: &str) -> Result<(String, Option<usize>)> {
+    let (file, run) = hopper_core::campaign::split_run_spec(spec)?;
     Ok((file.to_string(), run))
 }
 
@@ -186,9 +185,9 @@ pub fn split_run_spec(spec: &str) -> PyResult<(String, Option<usize>)> {
 /// of `hopper simulate --policy FILE#RUN`, `hopper.servo` and `hopper.figures`.
 #[pyfunction]
 #[pyo3(signature = (runs, best_run, run = None))]
-pub fn select_run(runs: Vec<usize>, best_run: Option<usize>, run: Option<i64>) -> PyResult<usize> {
+pub fn select_run(runs: Vec<usize>, best_run: Option<usize>, run: Option<i64>) -> Result<usize> {
     let run = run.map(|r| count("run", r)).transpose()?;
-    hopper_core::campaign::select_run(&runs, best_run, run).map_err(core_err)
+    Ok(hopper_core::campaign::select_run(&runs, best_run, run)?)
 }
 
 /// Registers the campaign class and functions.

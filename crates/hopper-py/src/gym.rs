@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1};
-use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyIndexError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -12,9 +12,8 @@ use hopper_core::observe::Observation;
 use hopper_core::sim::{Episode, SimOptions};
 use hopper_core::{CoreError, Start};
 
-use crate::convert::{core_err, guarded, internal_err, panic_message};
+use crate::error::{guarded, panic_message, Error, Result};
 use crate::robot::{Robot, Terrain};
-use crate::SimulationError;
 
 type Slot = Episode<Arc<hopper_core::Robot>, Arc<hopper_core::Terrain>>;
 
@@ -72,14 +71,14 @@ impl Episodes {
     /// `threads` threads (None: one per core).
     #[new]
     #[pyo3(signature = (num_envs, ahead, threads = None))]
-    fn new(num_envs: usize, ahead: Vec<f64>, threads: Option<usize>) -> PyResult<Self> {
+    fn new(num_envs: usize, ahead: Vec<f64>, threads: Option<usize>) -> Result<Self> {
         if num_envs == 0 || num_envs > 65_536 {
-            return Err(PyValueError::new_err(format!("num_envs = {num_envs}: must be in 1..=65536")));
+            return Err(Error::value(format!("num_envs = {num_envs}: must be in 1..=65536")));
         }
         if threads == Some(0) {
-            return Err(PyValueError::new_err("threads = 0: must be at least 1 (or None for every core)"));
+            return Err(Error::value("threads = 0: must be at least 1 (or None for every core)"));
         }
-        let observation = Observation::new(ahead).map_err(core_err)?;
+        let observation = Observation::new(ahead)?;
         let mut b = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("hopper-gym-{i}"));
         if let Some(n) = threads {
             b = b.num_threads(n);
@@ -109,7 +108,7 @@ impl Episodes {
         terrain: &Terrain,
         y0: f64,
         xdot0: f64,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    ) -> Result<Bound<'py, PyArray1<f64>>> {
         let n = self.slots.len();
         let slot = self.slots.get_mut(i).ok_or_else(|| PyIndexError::new_err(format!("slot {i} of {n}")))?;
         let (params, terrain) = (robot.params.clone(), terrain.terrain.clone());
@@ -135,18 +134,19 @@ impl Episodes {
         py: Python<'py>,
         omegas: PyReadonlyArray1<'py, f64>,
         active: PyReadonlyArray1<'py, bool>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let (omegas, active) = (omegas.as_slice()?.to_vec(), active.as_slice()?.to_vec());
+    ) -> Result<Bound<'py, PyDict>> {
+        let (omegas, active) =
+            (omegas.as_slice().map_err(PyErr::from)?.to_vec(), active.as_slice().map_err(PyErr::from)?.to_vec());
         let n = self.slots.len();
         if omegas.len() != n || active.len() != n {
-            return Err(PyValueError::new_err(format!(
+            return Err(Error::value(format!(
                 "omegas and active: expected {n} values each, got {} and {}",
                 omegas.len(),
                 active.len()
             )));
         }
         if let Some(i) = (0..n).find(|&i| active[i] && self.slots[i].is_none()) {
-            return Err(PyRuntimeError::new_err(format!("slot {i} was never reset")));
+            return Err(PyRuntimeError::new_err(format!("slot {i} was never reset")).into());
         }
         let (slots, observation, pool) = (&mut self.slots, &self.observation, &self.pool);
         let results = py.detach(|| {
@@ -168,11 +168,11 @@ impl Episodes {
             };
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(run))
         });
-        let results = results.map_err(|p| internal_err(&panic_message(p.as_ref())))?;
-        let outs: Vec<CycleOut> = results.into_iter().collect::<Result<_, _>>().map_err(|(i, e)| match e {
-            CoreError::Numerical(_) => SimulationError::new_err(format!("env {i}: {e}")),
-            _ => PyValueError::new_err(format!("env {i}: {e}")),
-        })?;
+        let results = results.map_err(|p| Error::internal(&panic_message(p.as_ref())))?;
+        let outs: Vec<CycleOut> = results
+            .into_iter()
+            .collect::<Result<_, _>>()
+            .map_err(|(i, e)| Error::from(e).within(format_args!("env {i}")))?;
         let d = PyDict::new(py);
         let rows = outs.len();
         let cols = self.observation.len();

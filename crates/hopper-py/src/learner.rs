@@ -2,7 +2,7 @@
 //! Python; and the conversion of a learner configuration given from Python.
 
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
-use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
+use pyo3::exceptions::PyIndexError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyInt, PyMapping, PyString};
 use rand_chacha::ChaCha8Rng;
@@ -10,10 +10,11 @@ use serde_json::{Map, Value};
 
 use hopper_core::campaign::run_rng;
 use hopper_core::learn::{self, EpisodeResult, LearnerConfig};
-use hopper_core::{report, CoreError, Start};
+use hopper_core::{report, Start};
 
-use crate::convert::{core_err, count, guarded, json_loads, read_text, robot_params, seed_value};
-use crate::robot::{Robot, Terrain};
+use crate::convert::{count, json_loads, read_text, seed_value};
+use crate::error::{guarded, Error, Result};
+use crate::robot::{robot_params, Robot, Terrain};
 
 /// Names the value in an error: `config['alpha']` or `alpha`.
 fn label(prefix: &str, key: &str) -> String {
@@ -26,14 +27,14 @@ fn label(prefix: &str, key: &str) -> String {
 
 /// One learner field's Python value as JSON of the kind the field's default has; a value of the
 /// wrong kind is a `TypeError`, an unrepresentable one a `ValueError`.
-fn field_value(what: &str, default: &Value, v: &Bound<'_, PyAny>) -> PyResult<Value> {
-    let type_name = || -> PyResult<String> { Ok(v.get_type().name()?.to_string()) };
+fn field_value(what: &str, default: &Value, v: &Bound<'_, PyAny>) -> Result<Value> {
+    let type_name = || -> Result<String> { Ok(v.get_type().name()?.to_string()) };
     match default {
         Value::Number(n) if n.is_u64() => {
             // Any integer (`__index__`: int, numpy integers), not bool and not float.
             let i = match v.extract::<i64>() {
                 Ok(i) if !v.is_instance_of::<PyBool>() => i,
-                _ => return Err(PyTypeError::new_err(format!("{what}: expected an int, got {}", type_name()?))),
+                _ => return Err(Error::type_error(format!("{what}: expected an int, got {}", type_name()?))),
             };
             Ok(Value::from(count(what, i)? as u64))
         }
@@ -41,18 +42,18 @@ fn field_value(what: &str, default: &Value, v: &Bound<'_, PyAny>) -> PyResult<Va
             // Any real number (`__float__`: int, float, numpy scalars), not bool and not str.
             let x = match v.extract::<f64>() {
                 Ok(x) if !v.is_instance_of::<PyBool>() && !v.is_instance_of::<PyString>() => x,
-                _ => return Err(PyTypeError::new_err(format!("{what}: expected a number, got {}", type_name()?))),
+                _ => return Err(Error::type_error(format!("{what}: expected a number, got {}", type_name()?))),
             };
             serde_json::Number::from_f64(x)
                 .map(Value::Number)
-                .ok_or_else(|| PyValueError::new_err(format!("{what} = {x}: must be a finite number")))
+                .ok_or_else(|| Error::value(format!("{what} = {x}: must be a finite number")))
         }
         Value::Array(_) => {
             if v.is_instance_of::<PyString>() {
-                return Err(PyTypeError::new_err(format!("{what}: expected a sequence of numbers, got str")));
+                return Err(Error::type_error(format!("{what}: expected a sequence of numbers, got str")));
             }
             let xs: Vec<f64> = v.extract().map_err(|_| {
-                PyTypeError::new_err(format!(
+                Error::type_error(format!(
                     "{what}: expected a sequence of numbers, got {}",
                     type_name().unwrap_or_default()
                 ))
@@ -62,25 +63,25 @@ fn field_value(what: &str, default: &Value, v: &Bound<'_, PyAny>) -> PyResult<Va
                 .map(|(i, &x)| {
                     serde_json::Number::from_f64(x)
                         .map(Value::Number)
-                        .ok_or_else(|| PyValueError::new_err(format!("{what}[{i}] = {x}: must be a finite number")))
+                        .ok_or_else(|| Error::value(format!("{what}[{i}] = {x}: must be a finite number")))
                 })
-                .collect::<PyResult<Vec<_>>>()
+                .collect::<Result<Vec<_>>>()
                 .map(Value::Array)
         }
         Value::String(_) => {
             if !v.is_instance_of::<PyString>() {
-                return Err(PyTypeError::new_err(format!("{what}: expected a str, got {}", type_name()?)));
+                return Err(Error::type_error(format!("{what}: expected a str, got {}", type_name()?)));
             }
             Ok(Value::String(v.extract()?))
         }
-        _ => Err(PyTypeError::new_err(format!("{what}: unsupported field"))),
+        _ => Err(Error::type_error(format!("{what}: unsupported field"))),
     }
 }
 
 /// A validated learner configuration from `(field, value)` pairs over the defaults; a value of
 /// None keeps the default. The fields and their kinds are the core's (`LearnerConfig`), so an
 /// unknown name is a `ValueError` naming every unknown one and listing the known ones.
-pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> PyResult<LearnerConfig> {
+pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> Result<LearnerConfig> {
     let defaults = match serde_json::to_value(LearnerConfig::default()) {
         Ok(Value::Object(m)) => m,
         _ => unreachable!("LearnerConfig serialises to an object"),
@@ -93,8 +94,7 @@ pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> 
             // empty, so they are not among the defaults; serde checks their shape.
             None if key == "bins" && !v.is_none() => {
                 let text: String = v.py().import("json")?.call_method1("dumps", (v,))?.extract()?;
-                let bins: Value =
-                    serde_json::from_str(&text).map_err(|e| PyValueError::new_err(format!("bins: {e}")))?;
+                let bins: Value = serde_json::from_str(&text).map_err(|e| Error::value(format!("bins: {e}")))?;
                 fields.insert(key.clone(), bins);
             }
             None if key == "bins" => {}
@@ -108,7 +108,7 @@ pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> 
     if !unknown.is_empty() {
         let known: Vec<&str> = defaults.keys().map(String::as_str).collect();
         let what = if prefix.is_empty() { "learner" } else { prefix };
-        return Err(PyValueError::new_err(format!(
+        return Err(Error::value(format!(
             "{what}: unknown field{} {}; the fields are {}",
             if unknown.len() > 1 { "s" } else { "" },
             unknown.join(", "),
@@ -117,16 +117,16 @@ pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> 
     }
     let config: LearnerConfig = serde_json::from_value(Value::Object(fields)).map_err(|e| {
         let what = if prefix.is_empty() { "learner" } else { prefix };
-        PyValueError::new_err(format!("{what}: {e}"))
+        Error::value(format!("{what}: {e}"))
     })?;
-    config.validate().map_err(|e| core_err(CoreError::Learn(e)))?;
+    config.validate()?;
     Ok(config)
 }
 
 /// The learner configuration `config` describes: None (the defaults), a mapping of
 /// `LearnerConfig` fields, or the path (str or os.PathLike) of a `learn.toml` file as
 /// `hopper optimize --config` reads it.
-pub fn learner_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<LearnerConfig> {
+pub fn learner_config(config: Option<&Bound<'_, PyAny>>) -> Result<LearnerConfig> {
     let Some(config) = config.filter(|c| !c.is_none()) else {
         return Ok(LearnerConfig::default());
     };
@@ -135,26 +135,26 @@ pub fn learner_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<LearnerConf
         for item in mapping.items()?.iter() {
             let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
             let key: String =
-                k.extract().map_err(|_| PyTypeError::new_err(format!("config: keys must be str, got {k:?}")))?;
+                k.extract().map_err(|_| Error::type_error(format!("config: keys must be str, got {k:?}")))?;
             pairs.push((key, v));
         }
         return config_from_pairs("config", &pairs);
     }
     let path: std::path::PathBuf = config.extract().map_err(|_| {
-        PyTypeError::new_err(format!(
+        Error::type_error(format!(
             "config: expected a dict of learner fields or the path of a learn.toml, got {}",
             config.get_type().name().map(|n| n.to_string()).unwrap_or_default()
         ))
     })?;
     let text = read_text(&path)?;
-    let parsed: LearnerConfig = hopper_core::error::parse_toml("learner", &text)
-        .map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
-    parsed.validate().map_err(|e| PyValueError::new_err(format!("{}: {}", path.display(), CoreError::Learn(e))))?;
+    let parsed: LearnerConfig =
+        hopper_core::error::parse_toml("learner", &text).map_err(|e| Error::from(e).within(path.display()))?;
+    parsed.validate().map_err(|e| Error::from(e).within(path.display()))?;
     Ok(parsed)
 }
 
 /// A learner configuration as a Python dict.
-pub fn config_dict<'py>(py: Python<'py>, config: &LearnerConfig) -> PyResult<Bound<'py, PyAny>> {
+pub fn config_dict<'py>(py: Python<'py>, config: &LearnerConfig) -> Result<Bound<'py, PyAny>> {
     json_loads(py, &report::to_json(config))
 }
 
@@ -172,7 +172,7 @@ pub struct Rng {
 impl Rng {
     #[new]
     #[pyo3(signature = (seed, run = 0))]
-    fn new(seed: &Bound<'_, PyAny>, run: i64) -> PyResult<Self> {
+    fn new(seed: &Bound<'_, PyAny>, run: i64) -> Result<Self> {
         let s = seed_value(seed)?;
         let run = count("run", run)?;
         Ok(Rng { rng: run_rng(s, run), seed: s, run })
@@ -200,7 +200,7 @@ impl Rng {
     /// The stream of run `run` of campaign seed `seed`, `word_pos` words in (see `word_pos`):
     /// a journal's saved state, restored.
     #[staticmethod]
-    fn at(seed: &Bound<'_, PyAny>, run: i64, word_pos: u128) -> PyResult<Self> {
+    fn at(seed: &Bound<'_, PyAny>, run: i64, word_pos: u128) -> Result<Self> {
         let mut rng = Rng::new(seed, run)?;
         rng.rng.set_word_pos(word_pos);
         Ok(rng)
@@ -228,16 +228,15 @@ impl Learner {
     }
 
     /// Action indices from Python ints, each a column of Q.
-    fn indices(&self, actions: &[i64]) -> PyResult<Vec<usize>> {
+    fn indices(&self, actions: &[i64]) -> Result<Vec<usize>> {
         let n = self.columns();
         actions
             .iter()
             .enumerate()
             .map(|(i, &a)| {
-                usize::try_from(a)
-                    .ok()
-                    .filter(|&a| a < n)
-                    .ok_or_else(|| PyIndexError::new_err(format!("actions[{i}] = {a}: not an action index (0..{n})")))
+                usize::try_from(a).ok().filter(|&a| a < n).ok_or_else(|| {
+                    Error::from(PyIndexError::new_err(format!("actions[{i}] = {a}: not an action index (0..{n})")))
+                })
             })
             .collect()
     }
@@ -260,7 +259,7 @@ impl Learner {
         fail_reward: Option<Bound<'_, PyAny>>,
         rule: Option<Bound<'_, PyAny>>,
         q: Option<Vec<Vec<f64>>>,
-    ) -> PyResult<Self> {
+    ) -> Result<Self> {
         let named = [
             ("actions_hz", actions_hz),
             ("max_steps", max_steps),
@@ -279,7 +278,7 @@ impl Learner {
             Some(rows) => {
                 let n = config.actions_hz.len();
                 if let Some(i) = rows.iter().position(|r| r.len() != n) {
-                    return Err(PyValueError::new_err(format!(
+                    return Err(Error::value(format!(
                         "q: row {i} has {} entries, expected n_actions = {n}",
                         rows[i].len()
                     )));
@@ -287,13 +286,13 @@ impl Learner {
                 learn::Learner::from_q(config, rows.concat())
             }
         };
-        Ok(Learner { inner: inner.map_err(|e| core_err(CoreError::Learn(e)))? })
+        Ok(Learner { inner: inner? })
     }
 
     /// The configuration: a dict of `actions_hz` (Hz), `max_steps`, `q_init`, `alpha`, `gamma`,
     /// `epsilon`, `fail_reward` (m) and `rule`. `Learner(**learner.config)` makes a fresh one.
     #[getter]
-    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+    fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
         config_dict(py, self.inner.config())
     }
 
@@ -317,7 +316,7 @@ impl Learner {
 
     /// A copy of Q (max_steps × n_actions, read-only numpy array).
     #[getter]
-    fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn q<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f64>>> {
         let a = self.inner.q().to_vec().into_pyarray(py).reshape([self.inner.config().max_steps, self.columns()])?;
         a.getattr("flags")?.setattr("writeable", false)?;
         Ok(a)
@@ -332,18 +331,18 @@ impl Learner {
         py: Python<'py>,
         rng: &Bound<'py, PyAny>,
         run: Option<i64>,
-    ) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    ) -> Result<Bound<'py, PyArray1<i64>>> {
         let policy = if let Ok(r) = rng.downcast::<Rng>() {
             if run.is_some() {
-                return Err(PyTypeError::new_err("run: give it with an int seed, not with an Rng (it has its run)"));
+                return Err(Error::type_error("run: give it with an int seed, not with an Rng (it has its run)"));
             }
-            let mut r = r.try_borrow_mut()?;
+            let mut r = r.try_borrow_mut().map_err(PyErr::from)?;
             self.inner.propose(&mut r.rng)
         } else if rng.is_instance_of::<PyInt>() {
             let mut r = run_rng(seed_value(rng)?, count("run", run.unwrap_or(0))?);
             self.inner.propose(&mut r)
         } else {
-            return Err(PyTypeError::new_err(format!(
+            return Err(Error::type_error(format!(
                 "rng: expected a hopper.Rng or an int seed, got {}",
                 rng.get_type().name()?
             )));
@@ -352,7 +351,7 @@ impl Learner {
     }
 
     /// The frequencies (Hz) of action indices: `actions_hz[a]` for each.
-    fn omegas<'py>(&self, py: Python<'py>, actions: Vec<i64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn omegas<'py>(&self, py: Python<'py>, actions: Vec<i64>) -> Result<Bound<'py, PyArray1<f64>>> {
         let hz = &self.inner.config().actions_hz;
         let idx = self.indices(&actions)?;
         Ok(idx.into_iter().map(|a| hz[a]).collect::<Vec<_>>().into_pyarray(py))
@@ -360,19 +359,19 @@ impl Learner {
 
     /// Learns from one episode (eq. 7–8): the executed `actions`, the leg steps completed, whether
     /// it failed at step `steps_completed`, and the distance travelled, m. On error Q is unchanged.
-    fn update(&mut self, actions: Vec<i64>, steps_completed: i64, failed: bool, distance: f64) -> PyResult<()> {
+    fn update(&mut self, actions: Vec<i64>, steps_completed: i64, failed: bool, distance: f64) -> Result<()> {
         let steps_completed = count("steps_completed", steps_completed)?;
         let executed = (steps_completed + usize::from(failed)).min(actions.len());
         // Indices past the executed steps were never run; the core ignores them.
         let mut idx = self.indices(&actions[..executed])?;
         idx.extend(actions[executed..].iter().map(|&a| a.max(0) as usize));
         let episode = EpisodeResult { actions: idx, steps_completed, failed, distance_m: distance };
-        self.inner.update(&episode).map_err(|e| core_err(CoreError::Learn(e)))
+        Ok(self.inner.update(&episode)?)
     }
 
     /// The roulette wheel of eq. 6 for leg step `step` (0-based row of Q): the probability of
     /// each action. IndexError unless `0 <= step < max_steps`.
-    fn probabilities<'py>(&self, py: Python<'py>, step: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn probabilities<'py>(&self, py: Python<'py>, step: i64) -> Result<Bound<'py, PyArray1<f64>>> {
         let rows = self.inner.config().max_steps;
         let step = usize::try_from(step)
             .ok()
@@ -409,7 +408,7 @@ pub fn run_episode(
     terrain: Option<&Terrain>,
     y0: f64,
     xdot0: f64,
-) -> PyResult<(usize, bool, f64)> {
+) -> Result<(usize, bool, f64)> {
     let params = robot_params(robot)?;
     let terrain = terrain.map(|t| t.terrain.clone()).unwrap_or_default();
     let start = Start { y0, xdot0 };

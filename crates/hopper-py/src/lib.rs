@@ -5,6 +5,7 @@
 mod analysis;
 mod campaign;
 mod convert;
+mod error;
 mod gym;
 mod learner;
 mod parallel;
@@ -14,17 +15,10 @@ mod simulate;
 
 use pyo3::prelude::*;
 
-pyo3::create_exception!(
-    _hopper,
-    SimulationError,
-    pyo3::exceptions::PyRuntimeError,
-    "The integrator could not go on (step-size underflow, non-finite state, chattering events)."
-);
-
 #[pymodule]
 fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("SimulationError", m.py().get_type::<SimulationError>())?;
+    m.add("SimulationError", m.py().get_type::<error::SimulationError>())?;
     m.add_class::<robot::Robot>()?;
     m.add_class::<robot::Terrain>()?;
     m.add_class::<simulate::SimResult>()?;

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use hopper_core::CoreError;
 
-use crate::convert::{core_err, internal_err, panic_message};
+use crate::error::{panic_message, Error, Result};
 
 /// How often the waiting thread looks for KeyboardInterrupt.
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
@@ -25,12 +25,12 @@ enum Outcome<R> {
 }
 
 /// A pool of `jobs` threads (`None`: one per core, or `RAYON_NUM_THREADS`).
-fn thread_pool(jobs: Option<usize>) -> PyResult<rayon::ThreadPool> {
+fn thread_pool(jobs: Option<usize>) -> Result<rayon::ThreadPool> {
     let mut b = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("hopper-{i}"));
     if let Some(n) = jobs {
         b = b.num_threads(n);
     }
-    b.build().map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(format!("starting {jobs:?} threads: {e}")))
+    b.build().map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(format!("starting {jobs:?} threads: {e}")).into())
 }
 
 /// `f` over every item on a pool of `jobs` threads, one item per task, with the GIL released.
@@ -39,7 +39,7 @@ fn thread_pool(jobs: Option<usize>) -> PyResult<rayon::ThreadPool> {
 /// it stopped because of it. The first failure in item order is raised (after the other items
 /// stop); KeyboardInterrupt (looked for every 50 ms while waiting, on the main thread) stops
 /// every item and is re-raised.
-pub fn par_map<T, R, F>(py: Python<'_>, jobs: Option<usize>, items: &[T], f: F) -> PyResult<Vec<R>>
+pub fn par_map<T, R, F>(py: Python<'_>, jobs: Option<usize>, items: &[T], f: F) -> Result<Vec<R>>
 where
     T: Sync,
     R: Send,
@@ -97,9 +97,9 @@ where
         })
     });
     if let Some(e) = interrupt {
-        return Err(e);
+        return Err(e.into());
     }
-    let outcomes = joined.map_err(|p| internal_err(&panic_message(p.as_ref())))?;
+    let outcomes = joined.map_err(|p| Error::internal(&panic_message(p.as_ref())))?;
     let mut done = Vec::with_capacity(outcomes.len());
     let mut first_error = None;
     for o in outcomes {
@@ -107,10 +107,10 @@ where
             Outcome::Done(r) => done.push(r),
             Outcome::Cancelled => {}
             Outcome::Failed(e) => {
-                first_error.get_or_insert_with(|| core_err(e));
+                first_error.get_or_insert(Error::Core(e));
             }
             Outcome::Panicked(m) => {
-                first_error.get_or_insert_with(|| internal_err(&m));
+                first_error.get_or_insert_with(|| Error::internal(&m));
             }
         }
     }
@@ -118,7 +118,7 @@ where
         return Err(e);
     }
     if done.len() != items.len() {
-        return Err(internal_err("items were cancelled without a cause"));
+        return Err(Error::internal("items were cancelled without a cause"));
     }
     Ok(done)
 }

@@ -8,7 +8,8 @@ use pyo3::types::PyDict;
 use hopper_core::terrain::Step;
 use hopper_core::{report, RobotParams};
 
-use crate::convert::{core_err, overrides, read_text};
+use crate::convert::{overrides, read_text};
+use crate::error::{Error, Result};
 
 /// The robot's parameters (every value of the paper's Table I and Appendix, and the
 /// reconstruction's choices). `Robot(**overrides)` starts from the default preset.
@@ -22,39 +23,38 @@ pub struct Robot {
 impl Robot {
     #[new]
     #[pyo3(signature = (**kwargs))]
-    fn new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let base = RobotParams::preset(hopper_core::params::DEFAULT_PRESET).map_err(core_err)?;
-        let params = base.with_overrides(&overrides(kwargs)?).map_err(core_err)?;
+    fn new(kwargs: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+        let params = robot_params(None)?.with_overrides(&overrides(kwargs)?)?;
         Ok(Robot { params })
     }
 
     /// A named preset: "paper" or "calibrated".
     #[staticmethod]
-    fn preset(name: &str) -> PyResult<Self> {
-        Ok(Robot { params: RobotParams::preset(name).map_err(core_err)? })
+    fn preset(name: &str) -> Result<Self> {
+        Ok(Robot { params: RobotParams::preset(name)? })
     }
 
     /// Reads `robot.toml`: its keys override `preset` (None: the file's own `preset = NAME`,
     /// else the default preset), as `hopper --robot FILE [--preset NAME]` does.
     #[staticmethod]
     #[pyo3(signature = (path, preset = None))]
-    fn from_toml(path: PathBuf, preset: Option<&str>) -> PyResult<Self> {
+    fn from_toml(path: PathBuf, preset: Option<&str>) -> Result<Self> {
         let text = read_text(&path)?;
-        let params = RobotParams::from_toml_over(preset, &text).map_err(|e| core_err(e).into_value_with_path(&path))?;
+        let params = RobotParams::from_toml_over(preset, &text).map_err(|e| Error::from(e).within(path.display()))?;
         Ok(Robot { params })
     }
 
     /// Parses `robot.toml` text over `preset`, as [`Robot::from_toml`] does.
     #[staticmethod]
     #[pyo3(signature = (text, preset = None))]
-    fn from_toml_str(text: &str, preset: Option<&str>) -> PyResult<Self> {
-        Ok(Robot { params: RobotParams::from_toml_over(preset, text).map_err(core_err)? })
+    fn from_toml_str(text: &str, preset: Option<&str>) -> Result<Self> {
+        Ok(Robot { params: RobotParams::from_toml_over(preset, text)? })
     }
 
     /// A copy with some parameters changed: `robot.replace(mb=0.6)`.
     #[pyo3(signature = (**kwargs))]
-    fn replace(&self, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(Robot { params: self.params.with_overrides(&overrides(kwargs)?).map_err(core_err)? })
+    fn replace(&self, kwargs: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+        Ok(Robot { params: self.params.with_overrides(&overrides(kwargs)?)? })
     }
 
     /// Every parameter as JSON, grouped in sections as in `robot.toml`.
@@ -67,17 +67,11 @@ impl Robot {
     }
 }
 
-/// Helps name the file in a parse error.
-trait WithPath {
-    fn into_value_with_path(self, path: &std::path::Path) -> PyErr;
-}
-
-impl WithPath for PyErr {
-    fn into_value_with_path(self, path: &std::path::Path) -> PyErr {
-        Python::attach(|py| {
-            let msg = format!("{}: {}", path.display(), self.value(py));
-            PyErr::from_type(self.get_type(py), msg)
-        })
+/// The robot's parameters, or the default preset's.
+pub fn robot_params(robot: Option<&Robot>) -> Result<RobotParams> {
+    match robot {
+        Some(r) => Ok(r.params.clone()),
+        None => Ok(RobotParams::preset(hopper_core::params::DEFAULT_PRESET)?),
     }
 }
 
@@ -99,15 +93,15 @@ impl Terrain {
     /// Steps `[(x, height), …]` in m: from each `x` on the ground is at `height`.
     #[staticmethod]
     #[pyo3(signature = (steps, name = "steps"))]
-    fn steps(steps: Vec<(f64, f64)>, name: &str) -> PyResult<Self> {
+    fn steps(steps: Vec<(f64, f64)>, name: &str) -> Result<Self> {
         let steps = steps.into_iter().map(|(x, height)| Step { x, height }).collect();
-        Ok(Terrain { terrain: hopper_core::Terrain::new(name, steps).map_err(core_err)? })
+        Ok(Terrain { terrain: hopper_core::Terrain::new(name, steps)? })
     }
 
     /// The paper's Fig. 7 course: three steps of `height` m at x = 0.6, 1.2, 1.8 m.
     #[staticmethod]
-    fn three_steps(height: f64) -> PyResult<Self> {
-        Ok(Terrain { terrain: hopper_core::Terrain::three_steps(height).map_err(core_err)? })
+    fn three_steps(height: f64) -> Result<Self> {
+        Ok(Terrain { terrain: hopper_core::Terrain::three_steps(height)? })
     }
 
     /// A terrain from the seeded generator, the same as `hopper terrain random` with the same
@@ -126,11 +120,11 @@ impl Terrain {
         max_gap: Option<f64>,
         start: Option<f64>,
         height: Option<f64>,
-    ) -> PyResult<Self> {
+    ) -> Result<Self> {
         use hopper_core::terrain::{RandomKind, RandomTerrain};
         let d = RandomTerrain::default();
         let spec = RandomTerrain {
-            kind: RandomKind::parse(kind).map_err(core_err)?,
+            kind: RandomKind::parse(kind)?,
             count: count.unwrap_or(d.count),
             max_height: max_height.unwrap_or(d.max_height),
             min_gap: min_gap.unwrap_or(d.min_gap),
@@ -138,7 +132,7 @@ impl Terrain {
             start: start.unwrap_or(d.start),
             height: height.unwrap_or(d.height),
         };
-        Ok(Terrain { terrain: spec.generate(seed).map_err(core_err)? })
+        Ok(Terrain { terrain: spec.generate(seed)? })
     }
 
     /// The terrain as `terrain.toml` text (what `hopper terrain random --out` writes).
@@ -148,17 +142,16 @@ impl Terrain {
 
     /// Reads `terrain.toml`.
     #[staticmethod]
-    fn from_toml(path: PathBuf) -> PyResult<Self> {
+    fn from_toml(path: PathBuf) -> Result<Self> {
         let text = read_text(&path)?;
-        let terrain =
-            hopper_core::Terrain::from_toml_str(&text).map_err(|e| core_err(e).into_value_with_path(&path))?;
+        let terrain = hopper_core::Terrain::from_toml_str(&text).map_err(|e| Error::from(e).within(path.display()))?;
         Ok(Terrain { terrain })
     }
 
     /// Parses `terrain.toml` text.
     #[staticmethod]
-    fn from_toml_str(text: &str) -> PyResult<Self> {
-        Ok(Terrain { terrain: hopper_core::Terrain::from_toml_str(text).map_err(core_err)? })
+    fn from_toml_str(text: &str) -> Result<Self> {
+        Ok(Terrain { terrain: hopper_core::Terrain::from_toml_str(text)? })
     }
 
     /// Ground height under `x` (m), m.

@@ -7,9 +7,9 @@ use hopper_core::report::{self, sim_document};
 use hopper_core::sim::{simulate_cancellable, Until};
 use hopper_core::{RobotParams, SimOptions, Start};
 
-use crate::convert::{internal_err, robot_params};
+use crate::error::{Error, Result};
 use crate::parallel::par_map;
-use crate::robot::{Robot, Terrain};
+use crate::robot::{robot_params, Robot, Terrain};
 
 /// The result of [`simulate`]: trajectories as numpy arrays, the rest as JSON for the Python
 /// wrapper to decode.
@@ -45,9 +45,9 @@ impl SimResult {
 
     /// One trajectory array by name (`t`, `x`, `y`, `theta1`, `theta2`, `xdot`, `ydot`,
     /// `theta1dot`, `theta2dot`, `foot_x`, `foot_y`; `mode` as uint8).
-    fn array<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    fn array<'py>(&self, py: Python<'py>, name: &str) -> Result<Bound<'py, PyAny>> {
         let Some(t) = self.result.trajectory.as_ref() else {
-            return Err(pyo3::exceptions::PyValueError::new_err("no trajectory: sample_rate was None"));
+            return Err(Error::value("no trajectory: sample_rate was None"));
         };
         let v = match name {
             "t" => &t.t,
@@ -62,7 +62,7 @@ impl SimResult {
             "foot_x" => &t.foot_x,
             "foot_y" => &t.foot_y,
             "mode" => return Ok(t.mode.clone().into_pyarray(py).into_any()),
-            _ => return Err(pyo3::exceptions::PyKeyError::new_err(format!("no trajectory array {name:?}"))),
+            _ => return Err(pyo3::exceptions::PyKeyError::new_err(format!("no trajectory array {name:?}")).into()),
         };
         Ok(array(py, v).into_any())
     }
@@ -84,7 +84,7 @@ pub fn simulate(
     xdot0: f64,
     sample_rate: Option<f64>,
     record_events: bool,
-) -> PyResult<SimResult> {
+) -> Result<SimResult> {
     let params = robot_params(robot)?;
     let terrain = terrain.map(|t| t.terrain.clone()).unwrap_or_default();
     let start = Start { y0, xdot0 };
@@ -94,6 +94,6 @@ pub fn simulate(
         let robot = hopper_core::Robot::new(params.clone())?;
         simulate_cancellable(&robot, &terrain, &start, &omegas, &opts, cancelled)
     })?;
-    let result = results.pop().ok_or_else(|| internal_err("a simulation returned nothing"))?;
+    let result = results.pop().ok_or_else(|| Error::internal("a simulation returned nothing"))?;
     Ok(SimResult { result, params, terrain, start, omegas })
 }
