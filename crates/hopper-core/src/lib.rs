@@ -5,8 +5,8 @@
 //! ([`dynamics`]), our own Dormand–Prince integrator ([`ode`]), the hybrid simulator ([`sim`]),
 //! the cycle-by-cycle [`sim::Episode`] and what a feedback policy observes ([`observe`]),
 //! return-map analysis ([`analysis`]), the Q-matrix learner of §IV.A ([`learn`]) and its feedback
-//! form over observed states ([`feedback`]), campaign types ([`campaign`]), the size limits of a
-//! request ([`limits`]) and sans-I/O servo protocol codecs ([`servo`]).
+//! form over observed states ([`feedback`]), campaign types ([`campaign`]) and the size limits of
+//! a request ([`limits`]). The real robot's hip servo has its own crate, `hopper-servo`.
 
 // Index loops mirror the formulas (Butcher tableaux, Cholesky) more plainly than iterators.
 #![allow(clippy::needless_range_loop)]
@@ -23,7 +23,6 @@ pub mod ode;
 pub mod params;
 pub mod report;
 pub mod scorecard;
-pub mod servo;
 pub mod sim;
 pub mod terrain;
 

@@ -1,14 +1,11 @@
-//! `hopper._hopper` servo backend: stream the hip target of MODEL.md §3 to a real servo over a
-//! serial port (or to a dry-run file), reading the position back where the protocol allows.
+//! `hopper._hopper` servo binding: the Python face of `hopper-servo`, which streams the hip target
+//! of MODEL.md §3 to a real servo over a serial port (or to a dry-run file), reading the position
+//! back where the protocol allows.
 //!
 //! The Python package `hopper.servo` wraps [`ServoPort`] in a context manager and turns the run's
 //! dictionary into a `ServoLog`. The streaming loop runs with the GIL released and looks for
 //! KeyboardInterrupt between samples; whatever ends a run, the servo is made safe (Dynamixel
 //! torque off, Maestro neutral pulse).
-
-mod driver;
-mod link;
-mod player;
 
 use std::sync::Mutex;
 use std::time::Duration;
@@ -18,13 +15,13 @@ use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use hopper_core::servo::dynamixel::DynamixelCalibration;
-use hopper_core::servo::maestro::MaestroCalibration;
-use hopper_core::servo::schedule::{HipSchedule, SafetyLimits};
-
-use driver::{Driver, Dynamixel, Maestro, Patience};
-use link::{DryRunLink, Link, SerialLink};
-use player::{Outcome, Plan};
+use hopper_servo::driver::{Driver, Dynamixel, Maestro, Patience};
+use hopper_servo::dynamixel::DynamixelCalibration;
+use hopper_servo::link::{DryRunLink, Link, SerialLink};
+use hopper_servo::maestro::MaestroCalibration;
+use hopper_servo::player::{self, Outcome, Plan};
+use hopper_servo::schedule::{HipSchedule, SafetyLimits};
+use hopper_servo::{Fault, Stop};
 
 pyo3::create_exception!(
     _hopper,
@@ -52,56 +49,22 @@ pyo3::create_exception!(
     "The servo reported an error (Dynamixel error byte or hardware alert, Maestro error register)."
 );
 
-/// Why a servo operation failed; becomes a Python exception at the boundary.
-#[derive(Debug)]
-pub enum Fault {
-    /// Bad configuration or argument → `ValueError`.
-    Config(String),
-    /// The port could not be opened, or failed while in use → `ServoError`.
-    Port(String),
-    /// No reply in time → `ServoTimeoutError`.
-    Timeout(String),
-    /// Damaged or malformed replies → `ServoProtocolError`.
-    Protocol(String),
-    /// The servo reported an error → `ServoFaultError`.
-    Device(String),
-    /// The check for signals raised (KeyboardInterrupt): re-raised as is.
-    Interrupted(PyErr),
-}
-
-impl Fault {
-    /// The message, without the exception type.
-    pub fn message(&self) -> String {
-        match self {
-            Fault::Config(m) | Fault::Port(m) | Fault::Timeout(m) | Fault::Protocol(m) | Fault::Device(m) => m.clone(),
-            Fault::Interrupted(e) => e.to_string(),
-        }
-    }
-
-    /// The same fault with `; note` appended to its message (an interrupt is kept as is).
-    pub fn note(self, note: &str) -> Self {
-        let add = |m: String| format!("{m}; {note}");
-        match self {
-            Fault::Config(m) => Fault::Config(add(m)),
-            Fault::Port(m) => Fault::Port(add(m)),
-            Fault::Timeout(m) => Fault::Timeout(add(m)),
-            Fault::Protocol(m) => Fault::Protocol(add(m)),
-            Fault::Device(m) => Fault::Device(add(m)),
-            Fault::Interrupted(e) => Fault::Interrupted(e),
-        }
+/// The Python exception for a servo fault.
+fn py_err(fault: Fault) -> PyErr {
+    match fault {
+        Fault::Config(m) => PyValueError::new_err(m),
+        Fault::Port(m) => ServoError::new_err(m),
+        Fault::Timeout(m) => ServoTimeoutError::new_err(m),
+        Fault::Protocol(m) => ServoProtocolError::new_err(m),
+        Fault::Device(m) => ServoFaultError::new_err(m),
     }
 }
 
-impl From<Fault> for PyErr {
-    fn from(fault: Fault) -> PyErr {
-        match fault {
-            Fault::Config(m) => PyValueError::new_err(m),
-            Fault::Port(m) => ServoError::new_err(m),
-            Fault::Timeout(m) => ServoTimeoutError::new_err(m),
-            Fault::Protocol(m) => ServoProtocolError::new_err(m),
-            Fault::Device(m) => ServoFaultError::new_err(m),
-            Fault::Interrupted(e) => e,
-        }
+/// The Python exception for what ended a run: a fault's, or the interrupt re-raised as is.
+fn stop_err(stop: Stop<PyErr>) -> PyErr {
+    match stop {
+        Stop::Fault(fault) => py_err(fault),
+        Stop::Interrupted(e) => e,
     }
 }
 
@@ -127,18 +90,18 @@ fn calibration<T: Default>(
     json: Option<&str>,
     protocol: &str,
     parse: impl Fn(&str) -> serde_json::Result<T>,
-) -> Result<T, Fault> {
+) -> PyResult<T> {
     match json {
         None => Ok(T::default()),
-        Some(text) => parse(text).map_err(|e| Fault::Config(format!("{protocol} calibration: {e}"))),
+        Some(text) => parse(text).map_err(|e| PyValueError::new_err(format!("{protocol} calibration: {e}"))),
     }
 }
 
-fn seconds(field: &str, value: f64) -> Result<Duration, Fault> {
+fn seconds(field: &str, value: f64) -> PyResult<Duration> {
     if value.is_finite() && value > 0.0 && value <= 10.0 {
         Ok(Duration::from_secs_f64(value))
     } else {
-        Err(Fault::Config(format!("{field} = {value}: must be a positive number of seconds, at most 10")))
+        Err(PyValueError::new_err(format!("{field} = {value}: must be a positive number of seconds, at most 10")))
     }
 }
 
@@ -149,7 +112,7 @@ impl ServoPort {
             .try_lock()
             .map_err(|_| ServoError::new_err(format!("{}: busy in another thread", self.description)))?;
         let session = guard.as_mut().ok_or_else(|| ServoError::new_err(format!("{}: closed", self.description)))?;
-        Ok(f(session)?)
+        f(session).map_err(py_err)
     }
 }
 
@@ -180,19 +143,19 @@ impl ServoPort {
     ) -> PyResult<Self> {
         let patience = Patience { timeout: seconds("timeout_s", timeout_s)?, retries };
         if retries > 100 {
-            return Err(Fault::Config(format!("retries = {retries}: at most 100")).into());
+            return Err(PyValueError::new_err(format!("retries = {retries}: at most 100")));
         }
         let (driver, protocol, what): (Box<dyn Driver>, &'static str, String) = match protocol {
             "dynamixel" => {
                 let cal =
                     calibration(calibration_json, protocol, |t: &str| serde_json::from_str::<DynamixelCalibration>(t))?;
-                let d = Dynamixel::new(address, cal, patience, acks, read_back)?;
+                let d = Dynamixel::new(address, cal, patience, acks, read_back).map_err(py_err)?;
                 (Box::new(d), "dynamixel", format!("Dynamixel id {address}"))
             }
             "maestro" => {
                 let cal =
                     calibration(calibration_json, protocol, |t: &str| serde_json::from_str::<MaestroCalibration>(t))?;
-                let d = Maestro::new(address, cal, patience, read_back)?;
+                let d = Maestro::new(address, cal, patience, read_back).map_err(py_err)?;
                 (Box::new(d), "maestro", format!("Maestro channel {address}"))
             }
             other => {
@@ -202,8 +165,10 @@ impl ServoPort {
             }
         };
         let link: Box<dyn Link> = match (port, dry_run) {
-            (Some(path), None) => Box::new(py.detach(|| SerialLink::open(&path, baudrate))?),
-            (None, Some(path)) => Box::new(DryRunLink::create(&path, &format!("{what}, {baudrate} baud"))?),
+            (Some(path), None) => Box::new(py.detach(|| SerialLink::open(&path, baudrate)).map_err(py_err)?),
+            (None, Some(path)) => {
+                Box::new(DryRunLink::create(&path, &format!("{what}, {baudrate} baud")).map_err(py_err)?)
+            }
             _ => {
                 return Err(PyValueError::new_err(
                     "give exactly one of port (a serial device) and dry_run (a file path)",
@@ -212,7 +177,7 @@ impl ServoPort {
         };
         let description = format!("{what} on {}", link.name());
         let mut session = Session { link, driver, protocol };
-        py.detach(|| session.driver.connect(session.link.as_mut()))?;
+        py.detach(|| session.driver.connect(session.link.as_mut())).map_err(py_err)?;
         Ok(Self { session: Mutex::new(Some(session)), description })
     }
 
@@ -250,7 +215,7 @@ impl ServoPort {
         limits.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
         let plan = Plan { schedule, limits, rate_hz };
         let (outcome, protocol, retries) = self.with_session(|s| {
-            let mut check = || Python::attach(|py| py.check_signals()).map_err(Fault::Interrupted);
+            let mut check = || Python::attach(|py| py.check_signals());
             let retries_before = s.driver.retries_used();
             let outcome = py.detach(|| player::play(s.link.as_mut(), s.driver.as_mut(), &plan, &mut check));
             Ok((outcome, s.protocol, s.driver.retries_used() - retries_before))
@@ -258,9 +223,9 @@ impl ServoPort {
         let log = log_dict(py, &outcome, protocol, &self.description, retries, &plan, &frequencies_hz)?;
         match outcome.result {
             Ok(()) => Ok(log),
-            Err(fault) => {
-                log.set_item("error", fault.message())?;
-                let err = PyErr::from(fault);
+            Err(stop) => {
+                log.set_item("error", stop.message())?;
+                let err = stop_err(stop);
                 err.value(py).setattr("log", &log)?;
                 Err(err)
             }
@@ -288,7 +253,7 @@ impl ServoPort {
             .try_lock()
             .map_err(|_| ServoError::new_err(format!("{}: busy in another thread", self.description)))?;
         match guard.take() {
-            Some(mut session) => Ok(py.detach(|| session.link.flush())?),
+            Some(mut session) => py.detach(|| session.link.flush()).map_err(py_err),
             None => Ok(()),
         }
     }
@@ -303,7 +268,7 @@ impl ServoPort {
 /// The run as a Python dict: numpy arrays per sample and the run's settings and counters.
 fn log_dict<'py>(
     py: Python<'py>,
-    outcome: &Outcome,
+    outcome: &Outcome<PyErr>,
     protocol: &str,
     description: &str,
     retries: u64,

@@ -9,18 +9,17 @@
 
 use std::time::{Duration, Instant};
 
-use hopper_core::servo::schedule::{HipSchedule, SafetyLimits};
-
-use super::driver::Driver;
-use super::link::Link;
-use super::Fault;
+use crate::driver::Driver;
+use crate::link::Link;
+use crate::schedule::{HipSchedule, SafetyLimits};
+use crate::{Fault, Stop};
 
 /// The loop sleeps until this long before a deadline, then spins (OS sleeps overshoot).
 const SPIN: Duration = Duration::from_micros(300);
 /// Interval between checks for Ctrl-C while time is to spare.
 const CHECK_EVERY: Duration = Duration::from_millis(10);
-/// A check is made only with at least this long left before the next deadline (it takes the
-/// GIL, which another Python thread may hold for a few ms)...
+/// A check is made only with at least this long left before the next deadline (the Python
+/// binding's takes the GIL, which another Python thread may hold for a few ms)...
 const CHECK_MARGIN: Duration = Duration::from_millis(1);
 /// ...unless the last check is this old: Ctrl-C is always seen within about this long.
 const CHECK_AT_LEAST: Duration = Duration::from_millis(50);
@@ -82,8 +81,8 @@ impl StartFrom {
     }
 }
 
-/// Everything a run produced, including how it ended.
-pub struct Outcome {
+/// Everything a run produced, including how it ended; `E` is the error of the caller's check.
+pub struct Outcome<E> {
     /// The samples sent before the run ended.
     pub trace: Trace,
     /// Angle the rate limit starts from, rad (inside the angle limits).
@@ -94,28 +93,28 @@ pub struct Outcome {
     pub clipped: usize,
     /// Samples skipped because the next one was already due.
     pub skipped: usize,
-    /// Ok, or the fault that ended the run (with a note if making the servo safe failed too).
-    pub result: Result<(), Fault>,
+    /// Ok, or what ended the run (a fault with a note if making the servo safe failed too).
+    pub result: Result<(), Stop<E>>,
     /// Why making the servo safe failed, if it did (also part of the fault's message).
     pub release_error: Option<String>,
 }
 
 /// Calls the caller's check (Ctrl-C) between samples, when it cannot delay a send.
-struct Interrupts<'a> {
-    check: &'a mut dyn FnMut() -> Result<(), Fault>,
+struct Interrupts<'a, E> {
+    check: &'a mut dyn FnMut() -> Result<(), E>,
     last: Instant,
 }
 
-impl Interrupts<'_> {
+impl<E> Interrupts<'_, E> {
     /// Checks now, whatever the time.
-    fn now(&mut self) -> Result<(), Fault> {
+    fn now(&mut self) -> Result<(), Stop<E>> {
         self.last = Instant::now();
-        (self.check)()
+        (self.check)().map_err(Stop::Interrupted)
     }
 
     /// Checks if the last check is at least `every` old and `deadline` leaves time to spare, or
     /// if the last check is older than [`CHECK_AT_LEAST`].
-    fn poll(&mut self, deadline: Instant, every: Duration) -> Result<(), Fault> {
+    fn poll(&mut self, deadline: Instant, every: Duration) -> Result<(), Stop<E>> {
         let now = Instant::now();
         let since = now - self.last;
         let spare = deadline.saturating_duration_since(now) >= CHECK_MARGIN;
@@ -128,7 +127,7 @@ impl Interrupts<'_> {
 
     /// Waits until `deadline`: sleeps, then spins the last [`SPIN`], checking every
     /// [`CHECK_EVERY`] while time is to spare.
-    fn wait_until(&mut self, deadline: Instant) -> Result<(), Fault> {
+    fn wait_until(&mut self, deadline: Instant) -> Result<(), Stop<E>> {
         loop {
             self.poll(deadline, CHECK_EVERY)?;
             let now = Instant::now();
@@ -147,16 +146,16 @@ impl Interrupts<'_> {
 
 /// Plays `plan` through `driver` over `link`; `check` is called between samples (every sample
 /// when time is to spare, every [`CHECK_EVERY`] during long waits, and at least every
-/// [`CHECK_AT_LEAST`]), and a fault from it (KeyboardInterrupt) ends the run.
+/// [`CHECK_AT_LEAST`]), and an error from it ends the run as [`Stop::Interrupted`].
 ///
 /// Before the first sample the present position is read where possible (it is where the rate
 /// limit starts) and the servo is enabled. Whatever happens, `driver.release` is then called.
-pub fn play(
+pub fn play<E>(
     link: &mut dyn Link,
     driver: &mut dyn Driver,
     plan: &Plan,
-    check: &mut dyn FnMut() -> Result<(), Fault>,
-) -> Outcome {
+    check: &mut dyn FnMut() -> Result<(), E>,
+) -> Outcome<E> {
     let mut outcome = Outcome {
         trace: Trace::default(),
         start_rad: f64::NAN,
@@ -171,28 +170,28 @@ pub fn play(
         let why = format!("making the servo safe failed too: {}", e.message());
         outcome.release_error = Some(why.clone());
         result = match result {
-            Ok(()) => Err(e),
-            Err(fault) => Err(fault.note(&why)),
+            Ok(()) => Err(e.into()),
+            Err(stop) => Err(stop.note(&why)),
         };
     } else if result.is_ok() {
-        result = driver.final_check(link);
+        result = driver.final_check(link).map_err(Stop::Fault);
     }
     if let Err(e) = link.flush() {
         if result.is_ok() {
-            result = Err(e);
+            result = Err(e.into());
         }
     }
     outcome.result = result;
     outcome
 }
 
-fn stream(
+fn stream<E>(
     link: &mut dyn Link,
     driver: &mut dyn Driver,
     plan: &Plan,
-    check: &mut dyn FnMut() -> Result<(), Fault>,
-    outcome: &mut Outcome,
-) -> Result<(), Fault> {
+    check: &mut dyn FnMut() -> Result<(), E>,
+    outcome: &mut Outcome<E>,
+) -> Result<(), Stop<E>> {
     let limits = plan.limits;
     let clamp = |angle: f64| angle.clamp(limits.min_angle_rad, limits.max_angle_rad);
     let first = plan.schedule.sample(0).ok_or_else(|| Fault::Config("the policy has no samples".to_string()))?;
@@ -246,10 +245,10 @@ fn stream(
 
 #[cfg(test)]
 mod tests {
-    use super::super::driver::{Dynamixel, Maestro, Patience};
     use super::*;
-    use hopper_core::servo::dynamixel::{DynamixelCalibration, PacketDecoder};
-    use hopper_core::servo::maestro::MaestroCalibration;
+    use crate::driver::{Dynamixel, Maestro, Patience};
+    use crate::dynamixel::{DynamixelCalibration, PacketDecoder};
+    use crate::maestro::MaestroCalibration;
     use std::f64::consts::PI;
 
     /// Records what is sent, and when it was handed over; answers nothing.
@@ -328,7 +327,7 @@ mod tests {
         let plan = plan(&[20.0, 40.0], 400.0, 1000.0);
         // The first check comes just before the clock of the deadlines starts.
         let mut first_check: Option<Instant> = None;
-        let out = play(&mut link, &mut driver, &plan, &mut || {
+        let out = play::<&str>(&mut link, &mut driver, &plan, &mut || {
             first_check.get_or_insert_with(Instant::now);
             Ok(())
         });
@@ -374,7 +373,7 @@ mod tests {
         .unwrap();
         // Starts from the neutral pulse (45°); the first target is 0.7 rad ≈ 40°.
         let plan = plan(&[50.0], 1000.0, 1.0);
-        let out = play(&mut link, &mut driver, &plan, &mut || Ok(()));
+        let out = play::<&str>(&mut link, &mut driver, &plan, &mut || Ok(()));
         assert!(out.result.is_ok());
         assert!(matches!(out.start_from, StartFrom::Rest));
         assert_eq!(out.clipped, out.trace.sample.len());
@@ -394,7 +393,7 @@ mod tests {
     fn a_fault_mid_stream_still_releases_and_keeps_the_samples() {
         let mut link = Recorder { fail_after: Some(5), ..Recorder::default() };
         let mut driver = Dynamixel::new(1, DynamixelCalibration::default(), patience(), true, true).unwrap();
-        let out = play(&mut link, &mut driver, &plan(&[5.0], 200.0, 100.0), &mut || Ok(()));
+        let out = play::<&str>(&mut link, &mut driver, &plan(&[5.0], 200.0, 100.0), &mut || Ok(()));
         let err = out.result.unwrap_err();
         assert!(err.message().contains("unplugged"), "{}", err.message());
         assert!(err.message().contains("making the servo safe failed too"));
@@ -408,7 +407,7 @@ mod tests {
         // The 5th check (just after sample 2 is sent at 4 ms) stalls for 11 ms: samples 3..=6
         // (due at 6..=12 ms) are stale by the time the loop wakes at 15 ms.
         let mut calls = 0;
-        let out = play(&mut link, &mut driver, &plan(&[25.0], 500.0, 1000.0), &mut || {
+        let out = play::<&str>(&mut link, &mut driver, &plan(&[25.0], 500.0, 1000.0), &mut || {
             calls += 1;
             if calls == 5 {
                 std::thread::sleep(Duration::from_millis(11));
@@ -431,7 +430,7 @@ mod tests {
         // After an 11 ms stall the next sample is five periods on: it must not be clipped.
         let mut calls = 0;
         let plan = plan(&[25.0], 500.0, 100.0);
-        let out = play(&mut link, &mut driver, &plan, &mut || {
+        let out = play::<&str>(&mut link, &mut driver, &plan, &mut || {
             calls += 1;
             if calls == 5 {
                 std::thread::sleep(Duration::from_millis(11));
@@ -452,15 +451,15 @@ mod tests {
         let mut link = Recorder::default();
         let mut driver = Dynamixel::new(1, DynamixelCalibration::default(), patience(), true, true).unwrap();
         let mut calls = 0;
-        let out = play(&mut link, &mut driver, &plan(&[1.0], 100.0, 100.0), &mut || {
+        let out = play::<&str>(&mut link, &mut driver, &plan(&[1.0], 100.0, 100.0), &mut || {
             calls += 1;
             if calls > 10 {
-                Err(Fault::Timeout("stop".to_string()))
+                Err("stop")
             } else {
                 Ok(())
             }
         });
-        assert!(out.result.is_err());
+        assert!(matches!(out.result, Err(Stop::Interrupted("stop"))));
         // Stopped early (a check comes at least every 50 ms, however loaded the machine).
         assert!(out.trace.t.len() + out.skipped < 100, "{}", out.trace.t.len());
         let (_, torque) = decode(&link.sent);

@@ -13,7 +13,7 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
-use super::{finite, invalid, Clipped, ServoError};
+use crate::{finite, invalid, Clipped, ServoError};
 
 /// The four header bytes that start every packet (the fourth is "reserved", always 0).
 pub const HEADER: [u8; 4] = [0xFF, 0xFF, 0xFD, 0x00];

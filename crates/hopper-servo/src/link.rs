@@ -8,7 +8,7 @@ use std::io::{self, BufWriter, Write};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use super::Fault;
+use crate::Fault;
 
 /// Longest a single write may block before the port counts as gone, s.
 const WRITE_TIMEOUT: Duration = Duration::from_millis(200);
@@ -109,8 +109,8 @@ impl Link for SerialLink {
                 Ok(0) => return Err(self.io_fault("read", &io::ErrorKind::UnexpectedEof.into())),
                 Ok(n) => return Ok(n),
                 Err(e) if e.kind() == io::ErrorKind::TimedOut => return Ok(0),
-                // A signal (Ctrl-C) woke the wait: go on until the deadline; the player checks
-                // for KeyboardInterrupt between samples.
+                // A signal (Ctrl-C) woke the wait: go on until the deadline; the player calls
+                // the caller's check (KeyboardInterrupt in Python) between samples.
                 Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
                 Err(e) => return Err(self.io_fault("read", &e)),
             }

@@ -1,17 +1,15 @@
 //! Protocol drivers: what to send for each step of a run and how to wait for the answers, on top
-//! of the sans-I/O codecs of `hopper_core::servo`.
+//! of the sans-I/O codecs [`crate::dynamixel`] and [`crate::maestro`].
 //!
 //! Every wait is bounded by the configured reply timeout, and a reply that is late, damaged or
 //! malformed is asked for again up to the configured number of retries before the driver fails.
 
 use std::time::{Duration, Instant};
 
-use hopper_core::servo::dynamixel::{self, DynamixelCalibration, StatusError, StatusPacket};
-use hopper_core::servo::maestro::{self, MaestroCalibration, Query, Reply, ReplyDecoder};
-use hopper_core::servo::ServoError;
-
-use super::link::Link;
-use super::Fault;
+use crate::dynamixel::{self, DynamixelCalibration, StatusError, StatusPacket};
+use crate::link::Link;
+use crate::maestro::{self, MaestroCalibration, Query, Reply, ReplyDecoder};
+use crate::{Fault, ServoError};
 
 /// How long to wait for a reply and how often to ask again.
 #[derive(Debug, Clone, Copy)]

@@ -7,7 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{finite, invalid, Clipped, ServoError};
+use crate::{finite, invalid, Clipped, ServoError};
 
 /// Fraction of a sample period by which a sample may precede a cycle boundary and still count
 /// as after it, so that rounding in the sum of cycle durations never moves a switch by a sample.

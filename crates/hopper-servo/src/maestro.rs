@@ -8,7 +8,7 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
-use super::{finite, invalid, Clipped, ServoError};
+use crate::{finite, invalid, Clipped, ServoError};
 
 /// Command byte Set Target: channel, target bits 0–6, target bits 7–13.
 pub const CMD_SET_TARGET: u8 = 0x84;

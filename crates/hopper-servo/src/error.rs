@@ -1,28 +1,9 @@
-//! Sans-I/O servo protocols: bytes in, bytes out.
-//!
-//! Nothing here opens a port, reads a clock or prints. The codecs build the exact bytes a servo
-//! expects and parse the bytes it answers with; the caller owns the serial line and the timing.
-//!
-//! - [`dynamixel`]: ROBOTIS Dynamixel Protocol 2.0 (X-series smart servos).
-//! - [`maestro`]: Pololu Maestro compact protocol (hobby servos driven by pulse width).
-//! - [`schedule`]: the hip target of MODEL.md §3 (eq. 5) sampled at a fixed rate, and the safety
-//!   clipper a streaming player applies before any set-point leaves the host.
-//!
-//! Every decoder accepts arbitrary bytes in arbitrary chunks, never panics and holds a bounded
-//! amount of memory however much garbage it is fed.
+//! What can go wrong: [`ServoError`] for the sans-I/O codecs, calibrations and schedules, [`Fault`]
+//! for a servo on a link, and [`Stop`] for a run, which the caller's check can end too.
 
-pub mod dynamixel;
-pub mod maestro;
-pub mod schedule;
+use std::fmt::Display;
 
-/// A value that may have been limited to a safe range, with a flag saying whether it was.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Clipped<T> {
-    /// The value to send, always inside the limits it was clipped to.
-    pub value: T,
-    /// True when the requested value lay outside the limits and `value` is the nearest limit.
-    pub clipped: bool,
-}
+use crate::dynamixel::StatusError;
 
 /// Every error of the servo codecs, calibrations and schedules.
 ///
@@ -112,7 +93,7 @@ pub enum ServoError {
         /// Servo id.
         id: u8,
         /// The error number of the ERROR byte, if any.
-        error: Option<dynamixel::StatusError>,
+        error: Option<StatusError>,
         /// Bit 7 of the ERROR byte: the servo has a hardware error (see its Hardware Error Status).
         hardware_alert: bool,
     },
@@ -143,7 +124,7 @@ pub enum ServoError {
 }
 
 /// Words for a status packet's ERROR byte, for [`ServoError::DeviceStatus`].
-fn status_summary(error: &Option<dynamixel::StatusError>, hardware_alert: &bool) -> String {
+fn status_summary(error: &Option<StatusError>, hardware_alert: &bool) -> String {
     let error = error.map_or_else(|| "no error".to_string(), |e| e.to_string());
     if *hardware_alert {
         format!("{error} with hardware alert")
@@ -163,5 +144,77 @@ pub(crate) fn finite(field: &str, value: f64) -> Result<(), ServoError> {
         Ok(())
     } else {
         Err(invalid(field, value, "must be finite"))
+    }
+}
+
+/// Why a servo operation failed; the Python binding maps each kind to its own exception.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Fault {
+    /// Bad configuration or argument.
+    Config(String),
+    /// The port could not be opened, or failed while in use.
+    Port(String),
+    /// No reply in time, after every retry.
+    Timeout(String),
+    /// Damaged or malformed replies, after every retry.
+    Protocol(String),
+    /// The servo reported an error.
+    Device(String),
+}
+
+impl Fault {
+    /// The message, without the kind.
+    pub fn message(&self) -> String {
+        match self {
+            Fault::Config(m) | Fault::Port(m) | Fault::Timeout(m) | Fault::Protocol(m) | Fault::Device(m) => m.clone(),
+        }
+    }
+
+    /// The same fault with `; note` appended to its message.
+    pub fn note(self, note: &str) -> Self {
+        let add = |m: String| format!("{m}; {note}");
+        match self {
+            Fault::Config(m) => Fault::Config(add(m)),
+            Fault::Port(m) => Fault::Port(add(m)),
+            Fault::Timeout(m) => Fault::Timeout(add(m)),
+            Fault::Protocol(m) => Fault::Protocol(add(m)),
+            Fault::Device(m) => Fault::Device(add(m)),
+        }
+    }
+}
+
+/// Why a run ended early: a [`Fault`], or an error `E` from the caller's check between samples
+/// (the Python binding's KeyboardInterrupt), passed through untouched.
+#[derive(Debug)]
+pub enum Stop<E> {
+    /// The servo or its link failed.
+    Fault(Fault),
+    /// The caller's check failed.
+    Interrupted(E),
+}
+
+impl<E> From<Fault> for Stop<E> {
+    fn from(fault: Fault) -> Self {
+        Stop::Fault(fault)
+    }
+}
+
+impl<E: Display> Stop<E> {
+    /// The message: the fault's, or the check error's `Display`.
+    pub fn message(&self) -> String {
+        match self {
+            Stop::Fault(f) => f.message(),
+            Stop::Interrupted(e) => e.to_string(),
+        }
+    }
+}
+
+impl<E> Stop<E> {
+    /// A fault with `; note` appended to its message; a check error is kept as is.
+    pub fn note(self, note: &str) -> Self {
+        match self {
+            Stop::Fault(f) => Stop::Fault(f.note(note)),
+            interrupted => interrupted,
+        }
     }
 }
