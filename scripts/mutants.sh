@@ -17,9 +17,10 @@ cd "$(dirname "$0")/.."
 args=("$@")
 [[ $# -eq 0 ]] && args=(--shard 0/6)
 
-# The servo codec property tests take most of the suite's time and cannot see these files.
+# Only hopper-core's tests run: the servo codec property tests, most of the workspace's test time,
+# are in hopper-servo, which these files are not part of.
 exec cargo mutants -p hopper-core --test-tool nextest --jobs 1 --sharding round-robin \
   --timeout 30 --build-timeout 300 \
   -f 'crates/hopper-core/src/ode/*.rs' -f crates/hopper-core/src/dynamics.rs \
   -f 'crates/hopper-core/src/sim/*.rs' -f crates/hopper-core/src/learn.rs \
-  "${args[@]}" -- -E 'not test(/^servo::/)'
+  "${args[@]}"
