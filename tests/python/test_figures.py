@@ -15,10 +15,6 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-ROOT = Path(__file__).resolve().parents[2]
-FIG_SRC = ROOT / "crates" / "hopper-py" / "python" / "hopper" / "figures.py"
-
-
 import hopper
 from hopper import _hopper, figures, servo
 
@@ -559,11 +555,10 @@ def test_cli_as_a_program(tmp_path):
 
 def test_import_without_matplotlib_hints_at_the_extra():
     code = (
-        "import sys, importlib.util\n"
+        "import sys\n"
         "sys.modules['matplotlib'] = None\n"
-        f"spec = importlib.util.spec_from_file_location('f', {str(FIG_SRC)!r})\n"
         "try:\n"
-        "    spec.loader.exec_module(importlib.util.module_from_spec(spec))\n"
+        "    import hopper.figures\n"
         "except ImportError as exc:\n"
         "    print(exc)\n"
     )
