@@ -3,7 +3,9 @@ loopback) merge into the same bytes as `hopper optimize` and the local run."""
 
 from __future__ import annotations
 
+import json
 import multiprocessing
+import pickle
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -81,3 +83,25 @@ def test_merging_refuses_runs_of_another_campaign() -> None:
         _hopper.run_seed(cfg, 2)
     partial = hopper.Campaign._from_raw(_hopper.Campaign.from_runs(cfg, [run0]))
     assert partial.partial and [r.index for r in partial.runs] == [0]
+
+
+def test_a_campaign_config_pickles_as_its_checked_json() -> None:
+    from hopper import _hopper
+
+    robot = hopper.Robot.preset("paper").replace(mb=0.6)
+    cfg = _hopper.campaign_config(robot=robot, seeds=2, episodes=3, config=SMALL, seed=9, y0=0.04)
+    back = pickle.loads(pickle.dumps(cfg))
+    assert back == cfg and back.to_json() == cfg.to_json()
+    assert (back.seeds, back.episodes) == (2, 3)
+    doc = json.loads(cfg.to_json())
+    assert doc["seed"] == 9 and doc["start"]["y0"] == 0.04 and doc["robot"]["mass"]["mb"] == 0.6
+    assert _hopper.campaign_config(seeds=2, episodes=4, config=SMALL) != cfg
+    # The campaign keeps the configuration it ran; the runs of either are the same bytes.
+    campaign = _hopper.Campaign.from_runs(cfg, [_hopper.run_seed(back, 1)])
+    assert campaign.config() == cfg
+    # Unpickling checks again: a tampered configuration is refused, naming the field.
+    doc["episodes"] = 0
+    with pytest.raises(ValueError, match="episodes = 0"):
+        _hopper.CampaignConfig(json.dumps(doc))
+    with pytest.raises(TypeError):
+        _hopper.run_seed(cfg.to_json(), 0)  # type: ignore[arg-type]

@@ -5,22 +5,66 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
+use pyo3::types::PyType;
 
 use hopper_core::campaign::{run_one, CampaignConfig, CampaignDoc, PolicyKind, RunResult};
 use hopper_core::{report, Start};
 
 use crate::convert::{count, jobs as jobs_arg, read_text, seed_value, write_atomic};
 use crate::error::{guarded, Error, Result};
-use crate::learner::learner_config;
+use crate::learner::{learner_config, LearnerArg};
 use crate::parallel::par_map;
 use crate::robot::{robot_params, Robot, Terrain};
 
-/// A campaign's configuration from its JSON (as `campaign_config` returns it), checked.
-fn parse_config(config_json: &str) -> Result<CampaignConfig> {
-    let config: CampaignConfig =
-        serde_json::from_str(config_json).map_err(|e| Error::value(format!("config_json: {e}")))?;
-    config.validate()?;
-    Ok(config)
+/// A campaign's configuration, checked once when made (by `campaign_config`, or from its JSON):
+/// what `run_campaign`, `run_seed` and `Campaign.from_runs` take. It pickles as its JSON, checked
+/// again when unpickled, so that an outside executor can send it to its workers.
+#[pyclass(module = "hopper._hopper", name = "CampaignConfig", frozen, eq)]
+#[derive(PartialEq)]
+pub struct Config {
+    config: CampaignConfig,
+}
+
+#[pymethods]
+impl Config {
+    /// Parses and checks a configuration's JSON, as [`Config::to_json`] writes it. Checking
+    /// runs one short simulation of the start, with the GIL released.
+    #[new]
+    fn new(py: Python<'_>, json: &str) -> Result<Self> {
+        let config: CampaignConfig =
+            serde_json::from_str(json).map_err(|e| Error::value(format!("CampaignConfig: {e}")))?;
+        py.detach(|| guarded(|| config.validate()))?;
+        Ok(Config { config })
+    }
+
+    /// The configuration as JSON: the `config` of the campaign document.
+    fn to_json(&self) -> String {
+        report::to_json(&self.config)
+    }
+
+    /// Learning runs in the campaign.
+    #[getter]
+    fn seeds(&self) -> usize {
+        self.config.seeds
+    }
+
+    /// Episodes in each learning run.
+    #[getter]
+    fn episodes(&self) -> usize {
+        self.config.episodes
+    }
+
+    /// Pickles as `CampaignConfig(json)`.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> (Bound<'py, PyType>, (String,)) {
+        (slf.get_type(), (slf.get().to_json(),))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "CampaignConfig(seeds={}, episodes={}, seed={})",
+            self.config.seeds, self.config.episodes, self.config.seed
+        )
+    }
 }
 
 /// A `hopper.campaign/1` document: configuration, finished runs and their summary.
@@ -49,13 +93,13 @@ impl Campaign {
         Ok(Campaign { doc })
     }
 
-    /// The campaign of `config_json` from runs made one at a time by `run_seed`, in any
+    /// The campaign of `config` from runs made one at a time by `run_seed`, in any
     /// order; missing runs make it partial. ValueError for a run that is not one of this
     /// campaign's (bad index, duplicate, wrong number of episodes) or not as `run_seed` wrote
     /// it (its digest).
     #[staticmethod]
-    fn from_runs(py: Python<'_>, config_json: &str, runs: Vec<String>) -> Result<Self> {
-        let config = parse_config(config_json)?;
+    fn from_runs(py: Python<'_>, config: &Config, runs: Vec<String>) -> Result<Self> {
+        let config = config.config.clone();
         let mut seen = BTreeSet::new();
         let mut parsed: Vec<RunResult> = Vec::with_capacity(runs.len());
         for (i, text) in runs.iter().enumerate() {
@@ -81,9 +125,9 @@ impl Campaign {
         py.detach(|| write_atomic(&path, text.as_bytes()))
     }
 
-    /// The configuration as JSON (the input of `run_seed` and `from_runs`).
-    fn config_json(&self) -> String {
-        report::to_json(&self.doc.config)
+    /// The configuration (the input of `run_seed` and `from_runs`).
+    fn config(&self) -> Config {
+        Config { config: self.doc.config.clone() }
     }
 
     /// Whether runs are missing (an interrupted campaign).
@@ -103,7 +147,7 @@ impl Campaign {
     }
 }
 
-/// The checked configuration of a campaign, as JSON: `seeds` runs of `episodes` episodes each
+/// The checked configuration of a campaign: `seeds` runs of `episodes` episodes each
 /// on `robot` (default preset) and `terrain` (flat), learner `config` (None, a dict of learner
 /// fields or a `learn.toml` path), campaign `seed`, every episode from an apex `y0` m above the
 /// ground moving at `xdot0` m/s, learning `policy` (`"open-loop"` or `"feedback"`, whose bins
@@ -119,12 +163,12 @@ pub fn campaign_config(
     robot: Option<&Robot>,
     seeds: i64,
     episodes: i64,
-    config: Option<&Bound<'_, PyAny>>,
+    config: Option<LearnerArg<'_>>,
     seed: Option<&Bound<'_, PyAny>>,
     y0: f64,
     xdot0: f64,
     policy: &str,
-) -> Result<String> {
+) -> Result<Config> {
     let learner = learner_config(config)?;
     let policy = PolicyKind::parse(policy)?;
     let mut c = CampaignConfig::new(
@@ -142,15 +186,15 @@ pub fn campaign_config(
     c.start = Start { y0, xdot0 };
     // Validation runs one cycle to check the start state: release the GIL for it.
     py.detach(|| guarded(|| c.validate()))?;
-    Ok(report::to_json(&c))
+    Ok(Config { config: c })
 }
 
-/// Runs every seed of the campaign `config_json` on a rayon pool of `jobs` threads (None: one
+/// Runs every seed of the campaign `config` on a rayon pool of `jobs` threads (None: one
 /// per core) with the GIL released. The result does not depend on `jobs`. Ctrl-C stops it.
 #[pyfunction]
-#[pyo3(signature = (config_json, jobs = None))]
-pub fn run_campaign(py: Python<'_>, config_json: &str, jobs: Option<i64>) -> Result<Campaign> {
-    let config = parse_config(config_json)?;
+#[pyo3(signature = (config, jobs = None))]
+pub fn run_campaign(py: Python<'_>, config: &Config, jobs: Option<i64>) -> Result<Campaign> {
+    let config = config.config.clone();
     let jobs = jobs_arg(jobs)?;
     let indices: Vec<usize> = (0..config.seeds).collect();
     let runs = par_map(py, jobs, &indices, |&i, cancelled| run_one(&config, i, &|| {}, cancelled))?;
@@ -158,16 +202,16 @@ pub fn run_campaign(py: Python<'_>, config_json: &str, jobs: Option<i64>) -> Res
     Ok(Campaign { doc })
 }
 
-/// Runs learning run `index` of the campaign `config_json` on this thread with the GIL
+/// Runs learning run `index` of the campaign `config` on this thread with the GIL
 /// released; returns the run as JSON for `Campaign.from_runs`. For outside executors.
 #[pyfunction]
-pub fn run_seed(py: Python<'_>, config_json: &str, index: i64) -> Result<String> {
-    let config = parse_config(config_json)?;
+pub fn run_seed(py: Python<'_>, config: &Config, index: i64) -> Result<String> {
+    let config = &config.config;
     let index = count("index", index)?;
     if index >= config.seeds {
         return Err(Error::value(format!("index = {index}: the campaign has runs 0..{}", config.seeds)));
     }
-    let run = py.detach(|| guarded(|| run_one(&config, index, &|| {}, &|| false)))?;
+    let run = py.detach(|| guarded(|| run_one(config, index, &|| {}, &|| false)))?;
     let run = run.ok_or_else(|| Error::internal("an uncancelled run stopped"))?;
     Ok(report::to_json(&run))
 }
@@ -195,6 +239,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(split_run_spec, m)?)?;
     m.add_function(wrap_pyfunction!(select_run, m)?)?;
     m.add_class::<Campaign>()?;
+    m.add_class::<Config>()?;
     m.add_function(wrap_pyfunction!(campaign_config, m)?)?;
     m.add_function(wrap_pyfunction!(run_campaign, m)?)?;
     m.add_function(wrap_pyfunction!(run_seed, m)?)?;

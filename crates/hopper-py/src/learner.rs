@@ -1,6 +1,8 @@
 //! The §IV.A learner in pieces (`Learner`, `Rng`, `run_episode`), for a learning loop written in
 //! Python; and the conversion of a learner configuration given from Python.
 
+use std::path::PathBuf;
+
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::PyIndexError;
 use pyo3::prelude::*;
@@ -123,29 +125,34 @@ pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> 
     Ok(config)
 }
 
-/// The learner configuration `config` describes: None (the defaults), a mapping of
-/// `LearnerConfig` fields, or the path (str or os.PathLike) of a `learn.toml` file as
-/// `hopper optimize --config` reads it.
-pub fn learner_config(config: Option<&Bound<'_, PyAny>>) -> Result<LearnerConfig> {
-    let Some(config) = config.filter(|c| !c.is_none()) else {
-        return Ok(LearnerConfig::default());
-    };
-    if let Ok(mapping) = config.downcast::<PyMapping>() {
-        let mut pairs = vec![];
-        for item in mapping.items()?.iter() {
-            let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
-            let key: String =
-                k.extract().map_err(|_| Error::type_error(format!("config: keys must be str, got {k:?}")))?;
-            pairs.push((key, v));
+/// A learner `config` argument: a mapping of `LearnerConfig` fields, or the path (str or
+/// os.PathLike) of a `learn.toml` file as `hopper optimize --config` reads it.
+#[derive(FromPyObject)]
+pub enum LearnerArg<'py> {
+    /// `{"max_steps": 10, "alpha": 0.3}`: fields over the defaults.
+    #[pyo3(annotation = "dict")]
+    Fields(Bound<'py, PyMapping>),
+    /// A `learn.toml` file.
+    #[pyo3(annotation = "str | os.PathLike")]
+    File(PathBuf),
+}
+
+/// The learner configuration `config` describes (None: the defaults).
+pub fn learner_config(config: Option<LearnerArg<'_>>) -> Result<LearnerConfig> {
+    let path = match config {
+        None => return Ok(LearnerConfig::default()),
+        Some(LearnerArg::File(path)) => path,
+        Some(LearnerArg::Fields(mapping)) => {
+            let mut pairs = vec![];
+            for item in mapping.items()?.iter() {
+                let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
+                let key: String =
+                    k.extract().map_err(|_| Error::type_error(format!("config: keys must be str, got {k:?}")))?;
+                pairs.push((key, v));
+            }
+            return config_from_pairs("config", &pairs);
         }
-        return config_from_pairs("config", &pairs);
-    }
-    let path: std::path::PathBuf = config.extract().map_err(|_| {
-        Error::type_error(format!(
-            "config: expected a dict of learner fields or the path of a learn.toml, got {}",
-            config.get_type().name().map(|n| n.to_string()).unwrap_or_default()
-        ))
-    })?;
+    };
     let text = read_text(&path)?;
     let parsed: LearnerConfig =
         hopper_core::error::parse_toml("learner", &text).map_err(|e| Error::from(e).within(path.display()))?;
@@ -214,6 +221,17 @@ impl Rng {
     fn __repr__(&self) -> String {
         format!("Rng(seed={}, run={})", self.seed, self.run)
     }
+}
+
+/// What `Learner.propose` draws from: a stream it advances, or the start of one.
+#[derive(FromPyObject)]
+pub enum RngArg<'py> {
+    /// A `hopper.Rng`, advanced by the draw.
+    #[pyo3(annotation = "hopper.Rng")]
+    Stream(Bound<'py, Rng>),
+    /// A campaign seed: the draw starts its stream `run`.
+    #[pyo3(annotation = "int")]
+    Seed(Bound<'py, PyInt>),
 }
 
 /// The Q-matrix learner of §IV.A: Q has one row per leg step and one column per action.
@@ -326,26 +344,13 @@ impl Learner {
     /// `Rng`, advanced by the draw; or an int campaign seed, with `run` the run index, for a
     /// one-off draw from the start of that stream.
     #[pyo3(signature = (rng, run = None))]
-    fn propose<'py>(
-        &self,
-        py: Python<'py>,
-        rng: &Bound<'py, PyAny>,
-        run: Option<i64>,
-    ) -> Result<Bound<'py, PyArray1<i64>>> {
-        let policy = if let Ok(r) = rng.downcast::<Rng>() {
-            if run.is_some() {
+    fn propose<'py>(&self, py: Python<'py>, rng: RngArg<'py>, run: Option<i64>) -> Result<Bound<'py, PyArray1<i64>>> {
+        let policy = match rng {
+            RngArg::Stream(_) if run.is_some() => {
                 return Err(Error::type_error("run: give it with an int seed, not with an Rng (it has its run)"));
             }
-            let mut r = r.try_borrow_mut().map_err(PyErr::from)?;
-            self.inner.propose(&mut r.rng)
-        } else if rng.is_instance_of::<PyInt>() {
-            let mut r = run_rng(seed_value(rng)?, count("run", run.unwrap_or(0))?);
-            self.inner.propose(&mut r)
-        } else {
-            return Err(Error::type_error(format!(
-                "rng: expected a hopper.Rng or an int seed, got {}",
-                rng.get_type().name()?
-            )));
+            RngArg::Stream(r) => self.inner.propose(&mut r.try_borrow_mut().map_err(PyErr::from)?.rng),
+            RngArg::Seed(seed) => self.inner.propose(&mut run_rng(seed_value(&seed)?, count("run", run.unwrap_or(0))?)),
         };
         Ok(policy.into_iter().map(|a| a as i64).collect::<Vec<_>>().into_pyarray(py))
     }

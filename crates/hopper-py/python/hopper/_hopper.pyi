@@ -162,15 +162,27 @@ class Campaign:
     def load(path: _Path) -> Campaign:
         """OSError if unreadable, ValueError naming the path if not a campaign."""
     @staticmethod
-    def from_runs(config_json: str, runs: Sequence[str]) -> Campaign:
-        """Merges runs (JSON from :func:`run_seed`, any order) into the campaign of ``config_json``."""
+    def from_runs(config: CampaignConfig, runs: Sequence[str]) -> Campaign:
+        """Merges runs (JSON from :func:`run_seed`, any order) into the campaign of ``config``."""
     def to_json(self) -> str:
         """Byte-identical to ``hopper optimize``'s file for the same inputs."""
     def save(self, path: _Path) -> None:
         """Atomic write."""
-    def config_json(self) -> str: ...
+    def config(self) -> CampaignConfig: ...
     @property
     def partial(self) -> bool: ...
+
+class CampaignConfig:
+    """A campaign's configuration, checked when made; pickles as its JSON (checked again)."""
+
+    def __init__(self, json: str) -> None:
+        """Parses and checks :meth:`to_json`'s text (ValueError naming the field)."""
+    def to_json(self) -> str:
+        """The ``config`` of the campaign document."""
+    @property
+    def seeds(self) -> int: ...
+    @property
+    def episodes(self) -> int: ...
 
 def campaign_config(
     terrain: Optional[Terrain] = None,
@@ -182,14 +194,14 @@ def campaign_config(
     y0: float = 0.03,
     xdot0: float = 0.0,
     policy: str = "open-loop",
-) -> str:
-    """The checked campaign configuration as JSON (seed None: 0; policy open-loop or feedback)."""
+) -> CampaignConfig:
+    """The checked campaign configuration (seed None: 0; policy open-loop or feedback)."""
 
-def run_campaign(config_json: str, jobs: Optional[int] = None) -> Campaign:
-    """Every run of ``config_json`` on ``jobs`` threads (None: one per core), GIL released."""
+def run_campaign(config: CampaignConfig, jobs: Optional[int] = None) -> Campaign:
+    """Every run of ``config`` on ``jobs`` threads (None: one per core), GIL released."""
 
-def run_seed(config_json: str, index: int) -> str:
-    """Run ``index`` of ``config_json`` on this thread, GIL released; the run as JSON."""
+def run_seed(config: CampaignConfig, index: int) -> str:
+    """Run ``index`` of ``config`` on this thread, GIL released; the run as JSON."""
 
 def split_run_spec(spec: str) -> tuple[str, Optional[int]]:
     """``FILE#RUN`` as (FILE, RUN); ``FILE`` alone as (FILE, None). ValueError for a bad ``#RUN``."""

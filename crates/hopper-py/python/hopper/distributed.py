@@ -1,8 +1,9 @@
 """Campaigns spread over processes or machines, through any ``concurrent.futures`` executor.
 
 :func:`optimize` takes the arguments of :func:`hopper.optimize` and an ``executor``; it submits
-each learning run (seed index) as one task, ``_run_seed(config_json, index)``, a picklable
-module-level function that runs the run in Rust and returns it as JSON. The runs are merged in
+each learning run (seed index) as one task, ``_run_seed(config, index)``, a picklable
+module-level function that runs the run in Rust and returns it as JSON (``config``, a
+:class:`hopper._hopper.CampaignConfig`, pickles as its JSON and is checked again on the worker). The runs are merged in
 index order into the same :class:`hopper.Campaign` a local run gives: a run depends only on the
 configuration, the campaign seed and its index, so the file is byte-identical to
 ``hopper.optimize(...)`` and to ``hopper optimize``'s, whichever worker ran what.
@@ -47,9 +48,9 @@ from ._hopper import Robot, Terrain
 __all__ = ["optimize"]
 
 
-def _run_seed(config_json: str, index: int) -> str:
-    """Runs learning run ``index`` of the campaign ``config_json``; the run as JSON (a task)."""
-    return _hopper.run_seed(config_json, index)
+def _run_seed(config: _hopper.CampaignConfig, index: int) -> str:
+    """Runs learning run ``index`` of the campaign ``config``; the run as JSON (a task)."""
+    return _hopper.run_seed(config, index)
 
 
 def optimize(
@@ -72,18 +73,18 @@ def optimize(
     checked here before anything is submitted. If a task fails the rest are cancelled and its
     exception is raised. The result is byte-identical to the local run's.
     """
-    config_json = _hopper.campaign_config(terrain, robot, seeds, episodes, config, seed, y0, xdot0)
+    campaign = _hopper.campaign_config(terrain, robot, seeds, episodes, config, seed, y0, xdot0)
     if executor is None:
         with ProcessPoolExecutor(mp_context=multiprocessing.get_context("spawn")) as own:
-            return _gather(own, config_json, seeds)
+            return _gather(own, campaign, seeds)
     if not callable(getattr(executor, "submit", None)):
         raise TypeError(f"executor: expected a concurrent.futures.Executor, got {type(executor).__name__}")
-    return _gather(executor, config_json, seeds)
+    return _gather(executor, campaign, seeds)
 
 
-def _gather(executor: Any, config_json: str, seeds: int) -> Campaign:
+def _gather(executor: Any, config: _hopper.CampaignConfig, seeds: int) -> Campaign:
     """Submits every run, waits for them in index order, merges them."""
-    futures = [executor.submit(_run_seed, config_json, i) for i in range(seeds)]
+    futures = [executor.submit(_run_seed, config, i) for i in range(seeds)]
     runs = []
     try:
         for f in futures:
@@ -92,4 +93,4 @@ def _gather(executor: Any, config_json: str, seeds: int) -> Campaign:
         for f in futures:
             f.cancel()
         raise
-    return Campaign._from_raw(_hopper.Campaign.from_runs(config_json, runs))
+    return Campaign._from_raw(_hopper.Campaign.from_runs(config, runs))

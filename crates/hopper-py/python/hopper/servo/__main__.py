@@ -376,7 +376,7 @@ def _learn(args: argparse.Namespace) -> int:
             init, found, y0 = info["spec"], info["hip"], info["start"]["y0"]
             print(f"warm start: {info['source']}", file=sys.stderr)
         elif args.learner is not None:
-            cfg = json.loads(_hopper.campaign_config(None, None, 1, 1, str(args.learner), 0, 0.03, 0.0))
+            cfg = json.loads(_hopper.campaign_config(None, None, 1, 1, str(args.learner), 0, 0.03, 0.0).to_json())
             learner = Learner(**cfg["learner"])
         else:
             learner = Learner()
