@@ -100,6 +100,9 @@ def test_bins_given_as_a_dict_equal_the_toml_file(tmp_path: Path) -> None:
     from_dict = hopper.optimize(seeds=1, episodes=2, config={"max_steps": 10, "bins": bins}, policy="feedback")
     from_toml = hopper.optimize(seeds=1, episodes=2, config=_learn_toml(tmp_path), policy="feedback")
     assert from_dict.to_json() == from_toml.to_json()
+    with pytest.raises(TypeError, match=r"""config\["bins"\]\[0\]\.edges\[1\] = 'a'"""):
+        hopper.optimize(seeds=1, episodes=1, config={"bins": [{"quantity": "xdot", "edges": [0.1, "a"]}]},
+                        policy="feedback")
     with pytest.raises(ValueError, match=r"bins\[0\]\.edges\[1\] = 0\.1"):
         hopper.optimize(seeds=1, episodes=1, config={"bins": [{"quantity": "xdot", "edges": [0.2, 0.1]}]},
                         policy="feedback")

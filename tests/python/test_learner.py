@@ -102,6 +102,8 @@ def test_learner_config_errors_name_the_field() -> None:
         hopper.Learner(max_steps=2.5)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="rule"):
         hopper.Learner(rule=1)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="max_steps = True"):
+        hopper.Learner(max_steps=True)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="softmax"):
         hopper.Learner(rule="boltzmann")
     # numpy scalars and arrays are numbers like any other.

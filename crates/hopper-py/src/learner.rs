@@ -4,11 +4,10 @@
 use std::path::PathBuf;
 
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
-use pyo3::exceptions::PyIndexError;
+use pyo3::exceptions::{PyIndexError, PyTypeError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyInt, PyMapping, PyString};
+use pyo3::types::{PyBool, PyDict, PyInt, PyMapping};
 use rand_chacha::ChaCha8Rng;
-use serde_json::{Map, Value};
 
 use hopper_core::campaign::run_rng;
 use hopper_core::learn::{self, EpisodeResult, LearnerConfig};
@@ -18,98 +17,55 @@ use crate::convert::{count, json_loads, read_text, seed_value};
 use crate::error::{guarded, Error, Result};
 use crate::robot::{robot_params, Robot, Terrain};
 
-/// Names the value in an error: `config['alpha']` or `alpha`.
-fn label(prefix: &str, key: &str) -> String {
-    if prefix.is_empty() {
-        key.to_string()
-    } else {
-        format!("{prefix}[{key:?}]")
+/// Names the value at `path` in an error: `config["bins"][0].edges` or `bins[0].edges`.
+fn label(prefix: &str, path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut out = prefix.to_string();
+    for (i, segment) in path.iter().enumerate() {
+        match segment {
+            Segment::Map { key } if i == 0 && !prefix.is_empty() => out.push_str(&format!("[{key:?}]")),
+            Segment::Map { key } if out.is_empty() => out.push_str(key),
+            Segment::Map { key } => out.push_str(&format!(".{key}")),
+            Segment::Seq { index } => out.push_str(&format!("[{index}]")),
+            Segment::Enum { .. } | Segment::Unknown => {}
+        }
     }
+    out
 }
 
-/// One learner field's Python value as JSON of the kind the field's default has; a value of the
-/// wrong kind is a `TypeError`, an unrepresentable one a `ValueError`.
-fn field_value(what: &str, default: &Value, v: &Bound<'_, PyAny>) -> Result<Value> {
-    let type_name = || -> Result<String> { Ok(v.get_type().name()?.to_string()) };
-    match default {
-        Value::Number(n) if n.is_u64() => {
-            // Any integer (`__index__`: int, numpy integers), not bool and not float.
-            let i = match v.extract::<i64>() {
-                Ok(i) if !v.is_instance_of::<PyBool>() => i,
-                _ => return Err(Error::type_error(format!("{what}: expected an int, got {}", type_name()?))),
-            };
-            Ok(Value::from(count(what, i)? as u64))
+/// The `repr` of the value at `path` in `fields`, or `?` if it is not there (a missing field).
+fn repr_at(fields: &Bound<'_, PyAny>, path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut v = fields.clone();
+    for segment in path.iter() {
+        let next = match segment {
+            Segment::Map { key } => v.get_item(key),
+            Segment::Seq { index } => v.get_item(index),
+            Segment::Enum { .. } | Segment::Unknown => continue,
+        };
+        match next {
+            Ok(n) => v = n,
+            Err(_) => return "?".into(),
         }
-        Value::Number(_) => {
-            // Any real number (`__float__`: int, float, numpy scalars), not bool and not str.
-            let x = match v.extract::<f64>() {
-                Ok(x) if !v.is_instance_of::<PyBool>() && !v.is_instance_of::<PyString>() => x,
-                _ => return Err(Error::type_error(format!("{what}: expected a number, got {}", type_name()?))),
-            };
-            serde_json::Number::from_f64(x)
-                .map(Value::Number)
-                .ok_or_else(|| Error::value(format!("{what} = {x}: must be a finite number")))
-        }
-        Value::Array(_) => {
-            if v.is_instance_of::<PyString>() {
-                return Err(Error::type_error(format!("{what}: expected a sequence of numbers, got str")));
-            }
-            let xs: Vec<f64> = v.extract().map_err(|_| {
-                Error::type_error(format!(
-                    "{what}: expected a sequence of numbers, got {}",
-                    type_name().unwrap_or_default()
-                ))
-            })?;
-            xs.iter()
-                .enumerate()
-                .map(|(i, &x)| {
-                    serde_json::Number::from_f64(x)
-                        .map(Value::Number)
-                        .ok_or_else(|| Error::value(format!("{what}[{i}] = {x}: must be a finite number")))
-                })
-                .collect::<Result<Vec<_>>>()
-                .map(Value::Array)
-        }
-        Value::String(_) => {
-            if !v.is_instance_of::<PyString>() {
-                return Err(Error::type_error(format!("{what}: expected a str, got {}", type_name()?)));
-            }
-            Ok(Value::String(v.extract()?))
-        }
-        _ => Err(Error::type_error(format!("{what}: unsupported field"))),
     }
+    v.repr().map_or_else(|_| "?".into(), |r| r.to_string())
 }
 
 /// A validated learner configuration from `(field, value)` pairs over the defaults; a value of
-/// None keeps the default. The fields and their kinds are the core's (`LearnerConfig`), so an
-/// unknown name is a `ValueError` naming every unknown one and listing the known ones.
+/// None keeps the default. serde reads the fields into the core's `LearnerConfig` (pythonize),
+/// so a value of the wrong kind is a `TypeError` and one out of range a `ValueError`, each
+/// naming the field; an unknown name is a `ValueError` naming every unknown one and listing the
+/// known ones.
 pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> Result<LearnerConfig> {
-    let defaults = match serde_json::to_value(LearnerConfig::default()) {
-        Ok(Value::Object(m)) => m,
+    let known = match serde_json::to_value(LearnerConfig::default()) {
+        Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect::<Vec<_>>(),
         _ => unreachable!("LearnerConfig serialises to an object"),
     };
-    let mut fields = Map::new();
-    let mut unknown = vec![];
-    for (key, v) in pairs {
-        match defaults.get(key) {
-            // The feedback bins (a list of {"quantity", "edges"} mappings) are not written while
-            // empty, so they are not among the defaults; serde checks their shape.
-            None if key == "bins" && !v.is_none() => {
-                let text: String = v.py().import("json")?.call_method1("dumps", (v,))?.extract()?;
-                let bins: Value = serde_json::from_str(&text).map_err(|e| Error::value(format!("bins: {e}")))?;
-                fields.insert(key.clone(), bins);
-            }
-            None if key == "bins" => {}
-            None => unknown.push(format!("{key:?}")),
-            Some(_) if v.is_none() => {}
-            Some(d) => {
-                fields.insert(key.clone(), field_value(&label(prefix, key), d, v)?);
-            }
-        }
-    }
+    let what = if prefix.is_empty() { "learner" } else { prefix };
+    // The feedback bins are not written while empty, so they are not among the defaults' keys.
+    let unknown: Vec<String> =
+        pairs.iter().filter(|(k, _)| k != "bins" && !known.contains(k)).map(|(k, _)| format!("{k:?}")).collect();
     if !unknown.is_empty() {
-        let known: Vec<&str> = defaults.keys().map(String::as_str).collect();
-        let what = if prefix.is_empty() { "learner" } else { prefix };
         return Err(Error::value(format!(
             "{what}: unknown field{} {}; the fields are {}",
             if unknown.len() > 1 { "s" } else { "" },
@@ -117,10 +73,30 @@ pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> 
             known.join(", ")
         )));
     }
-    let config: LearnerConfig = serde_json::from_value(Value::Object(fields)).map_err(|e| {
-        let what = if prefix.is_empty() { "learner" } else { prefix };
-        Error::value(format!("{what}: {e}"))
-    })?;
+    let Some(py) = pairs.first().map(|(_, v)| v.py()) else {
+        return Ok(LearnerConfig::default());
+    };
+    let fields = PyDict::new(py);
+    for (key, v) in pairs.iter().filter(|(_, v)| !v.is_none()) {
+        // No field is a bool, and Python would take True for 1; numpy values become Python ones.
+        if v.is_instance_of::<PyBool>() {
+            let what = if prefix.is_empty() { key.clone() } else { format!("{prefix}[{key:?}]") };
+            return Err(Error::type_error(format!("{what} = {v}: expected a number, str or list, not bool")));
+        }
+        let plain = if v.hasattr("tolist")? { v.call_method0("tolist")? } else { v.clone() };
+        fields.set_item(key, plain)?;
+    }
+    let config: LearnerConfig =
+        serde_path_to_error::deserialize(&mut pythonize::Depythonizer::from_object(fields.as_any())).map_err(|e| {
+            let (what, value) = (label(prefix, e.path()), repr_at(fields.as_any(), e.path()));
+            let err = PyErr::from(e.into_inner());
+            let msg = format!("{what} = {value}: {}", err.value(py));
+            if err.is_instance_of::<PyTypeError>(py) {
+                Error::type_error(msg)
+            } else {
+                Error::value(msg)
+            }
+        })?;
     config.validate()?;
     Ok(config)
 }
