@@ -27,7 +27,7 @@ impl CliError {
 impl From<hopper_core::CoreError> for CliError {
     fn from(e: hopper_core::CoreError) -> Self {
         match e {
-            hopper_core::CoreError::Numerical(_) => CliError::runtime(e),
+            hopper_core::CoreError::Numerical(_) | hopper_core::CoreError::Chattering { .. } => CliError::runtime(e),
             _ => CliError::input(e),
         }
     }

@@ -29,6 +29,17 @@ pub enum CoreError {
     /// The integrator failed (step-size underflow, non-finite state, too many steps).
     #[error("numerical failure: {0}")]
     Numerical(#[from] OdeError),
+    /// Events fired again and again at one instant (more than `restarts` restarts of the
+    /// integrator without time advancing): the run cannot get past `t`.
+    #[error("events chatter at t = {t} s (more than {restarts} restarts at one instant), state {state:?}")]
+    Chattering {
+        /// Time, s.
+        t: f64,
+        /// The most restarts allowed at one instant.
+        restarts: u32,
+        /// State `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` there (m, rad, m/s, rad/s).
+        state: [f64; crate::dynamics::DIM],
+    },
     /// A request whose result would not fit in memory (or take far too long): refused up front.
     #[error("{what}: {size} is above the limit of {limit}")]
     TooLarge {

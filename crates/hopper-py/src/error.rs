@@ -67,7 +67,9 @@ impl Error {
             None => msg,
         };
         match self {
-            Error::Core(e @ CoreError::Numerical(_)) => SimulationError::new_err(lead(e.to_string())),
+            Error::Core(e @ (CoreError::Numerical(_) | CoreError::Chattering { .. })) => {
+                SimulationError::new_err(lead(e.to_string()))
+            }
             Error::Core(e @ CoreError::TooLarge { .. }) => PyMemoryError::new_err(lead(e.to_string())),
             Error::Core(e) => PyValueError::new_err(lead(e.to_string())),
             Error::Python(e) if context.is_none() => e,

@@ -14,7 +14,8 @@ use crate::error::{check, CoreError};
 use crate::ode::{Dopri5, Stop};
 use crate::terrain::Terrain;
 
-use super::segment::*;
+use super::guard::Reaction;
+use super::segment::Segment;
 use super::{
     slip_contact, Counters, CycleRecord, EventKind, EventRecord, Failure, Outcome, Recorder, Robot, SimOptions,
     SimResult, Start, Trajectory, Until, MAX_RESTARTS_AT_ONE_TIME,
@@ -282,6 +283,8 @@ impl State {
         });
     }
 
+    /// The episode's step: one motor cycle, integrated stretch by stretch, each stretch ended
+    /// by the servo switching to the cycle (when it lags), the cycle's end, or a guard.
     fn integrate_cycle(
         &mut self,
         robot: &Robot,
@@ -289,78 +292,27 @@ impl State {
         rec: &mut Recorder<'_>,
         w: f64,
     ) -> Result<(), CoreError> {
-        let m = seg.model;
-        let terrain = seg.terrain;
-        if !self.begun {
-            self.begun = true;
-            self.y = robot.start_state(terrain, &self.start, w);
-            self.x0 = self.y[0];
-            self.t = 0.0;
-            seg.contact = Contact::Flight;
-            seg.drive = Drive { omega_hz: w, t_start: 0.0 };
-            let (_, foot) = m.knee_and_foot(&self.y);
-            seg.set_level(terrain.segment(foot[0]));
-            seg.regime = regime_of(&seg.eval(self.t, &self.y), m);
-            rec.contact = Contact::Flight;
-            if self.opts.sample_rate_hz.is_some() {
-                rec.sample(0.0, &self.y);
-                rec.next_sample = 1;
-            }
-            self.new_cycle(w);
-            self.t_cycle_end = 1.0 / w;
-            self.solver.start(&*seg, self.t, self.y)?;
+        if self.begun {
+            self.begin_next_cycle(seg, w)?;
         } else {
-            self.new_cycle(w);
-            let drive = Drive { omega_hz: w, t_start: self.t };
-            if m.delay > 0.0 {
-                self.servo_behind.push_back((self.t + m.delay, drive));
-            } else {
-                seg.drive = drive;
-            }
-            self.t_cycle_end = self.t + 1.0 / w;
-            seg.regime = regime_of(&seg.eval(self.t, &self.y), m);
-            self.restart(seg)?;
+            self.begin_first_cycle(robot, seg, rec, w)?;
         }
-
         loop {
             self.segments += 1;
             rec.contact = seg.contact;
             let t_stop = self.servo_behind.front().map_or(self.t_cycle_end, |&(at, _)| at.min(self.t_cycle_end));
             let stop = self.solver.solve(&*seg, &*seg, t_stop, rec)?;
-            // Apexes the observer saw in passing.
-            for (ta, ya) in rec.apexes.drain(..) {
-                let (_, foot) = m.knee_and_foot(&ya);
-                let c = self.open_cycle();
-                if c.apex_height_m.is_none() {
-                    c.apex_height_m = Some(foot[1] - terrain.height(foot[0]));
-                }
-                self.push_event(ta, EventKind::Apex, &ya);
-            }
+            self.record_passing_apexes(seg, rec);
             self.t_prev = self.t;
             match stop {
-                Stop::Reached if t_stop < self.t_cycle_end => {
-                    // The delayed servo starts following the next cycle: its target's rate jumps.
-                    self.t = self.solver.t();
-                    self.y = *self.solver.y();
-                    seg.drive = self.servo_behind.pop_front().expect("a switch was due").1;
-                    seg.regime = regime_of(&seg.eval(self.t, &self.y), m);
-                }
+                Stop::Reached if t_stop < self.t_cycle_end => self.servo_follows_next_cycle(seg),
                 Stop::Reached => {
-                    self.t = self.solver.t();
-                    self.y = *self.solver.y();
-                    let (t, y) = (self.t, self.y);
-                    let c = self.open_cycle();
-                    c.t_end = t;
-                    c.x_end = y[0];
-                    c.completed = true;
-                    self.push_event(t, EventKind::CycleEnd, &y);
-                    self.k += 1;
+                    self.complete_cycle();
                     return Ok(());
                 }
-                Stop::Event { index, t: te, y: ye } => {
-                    self.t = te;
-                    self.y = ye;
-                    if self.handle_event(seg, rec, index) {
+                Stop::Event { index, t, y } => {
+                    (self.t, self.y) = (t, y);
+                    if self.handle_event(seg, rec, seg.guard(index).reaction) {
                         self.over = true;
                         return Ok(());
                     }
@@ -370,124 +322,211 @@ impl State {
         }
     }
 
-    /// Applies the event with guard `index` at the current time and state; true if it ended the
-    /// episode (a failure, or the terminal apex).
-    fn handle_event(&mut self, seg: &mut Segment<'_>, rec: &mut Recorder<'_>, index: usize) -> bool {
+    /// The start state of MODEL.md §5, whose hip rate the first frequency `w` (Hz) sets.
+    fn begin_first_cycle(
+        &mut self,
+        robot: &Robot,
+        seg: &mut Segment<'_>,
+        rec: &mut Recorder<'_>,
+        w: f64,
+    ) -> Result<(), CoreError> {
         let (m, terrain) = (seg.model, seg.terrain);
+        self.begun = true;
+        self.y = robot.start_state(terrain, &self.start, w);
+        self.x0 = self.y[0];
+        self.t = 0.0;
+        seg.contact = Contact::Flight;
+        seg.drive = Drive { omega_hz: w, t_start: 0.0 };
+        let (_, foot) = m.knee_and_foot(&self.y);
+        seg.set_level(terrain.segment(foot[0]));
+        seg.regime = regime_of(&seg.eval(self.t, &self.y), m);
+        rec.contact = Contact::Flight;
+        if self.opts.sample_rate_hz.is_some() {
+            rec.sample(0.0, &self.y);
+            rec.next_sample = 1;
+        }
+        self.new_cycle(w);
+        self.t_cycle_end = 1.0 / w;
+        self.solver.start(&*seg, self.t, self.y)?;
+        Ok(())
+    }
+
+    /// A new frequency `w` (Hz) at the end of the last cycle; a lagging servo follows it later.
+    fn begin_next_cycle(&mut self, seg: &mut Segment<'_>, w: f64) -> Result<(), CoreError> {
+        let m = seg.model;
+        self.new_cycle(w);
+        let drive = Drive { omega_hz: w, t_start: self.t };
+        if m.delay > 0.0 {
+            self.servo_behind.push_back((self.t + m.delay, drive));
+        } else {
+            seg.drive = drive;
+        }
+        self.t_cycle_end = self.t + 1.0 / w;
+        seg.regime = regime_of(&seg.eval(self.t, &self.y), m);
+        self.restart(seg)
+    }
+
+    /// Records the apexes the observer saw in passing (non-terminal ones).
+    fn record_passing_apexes(&mut self, seg: &Segment<'_>, rec: &mut Recorder<'_>) {
+        for (ta, ya) in rec.apexes.drain(..) {
+            let (_, foot) = seg.model.knee_and_foot(&ya);
+            let c = self.open_cycle();
+            if c.apex_height_m.is_none() {
+                c.apex_height_m = Some(foot[1] - seg.terrain.height(foot[0]));
+            }
+            self.push_event(ta, EventKind::Apex, &ya);
+        }
+    }
+
+    /// The delayed servo starts following the next cycle: its target's rate jumps.
+    fn servo_follows_next_cycle(&mut self, seg: &mut Segment<'_>) {
+        self.t = self.solver.t();
+        self.y = *self.solver.y();
+        seg.drive = self.servo_behind.pop_front().expect("a switch was due").1;
+        seg.regime = regime_of(&seg.eval(self.t, &self.y), seg.model);
+    }
+
+    /// The cycle ran to its end time.
+    fn complete_cycle(&mut self) {
+        self.t = self.solver.t();
+        self.y = *self.solver.y();
         let (t, y) = (self.t, self.y);
+        self.close_cycle().completed = true;
+        self.push_event(t, EventKind::CycleEnd, &y);
+        self.k += 1;
+    }
+
+    /// Ends the open cycle at the current time and state.
+    fn close_cycle(&mut self) -> &mut CycleRecord {
+        let (t, x) = (self.t, self.y[0]);
+        let c = self.open_cycle();
+        c.t_end = t;
+        c.x_end = x;
+        c
+    }
+
+    /// Applies the reaction of the guard that fired at the current time and state; true if it
+    /// ended the episode (a failure, or the terminal apex).
+    fn handle_event(&mut self, seg: &mut Segment<'_>, rec: &mut Recorder<'_>, reaction: Reaction) -> bool {
         let before = seg.regime;
-        let mut fired_regime: Option<usize> = None;
-        match index {
-            KNEE_TOUCH => self.failure = Some(Failure::KneeTouch),
-            BODY_TOUCH => self.failure = Some(Failure::BodyTouch),
-            FLEX_LIMIT => self.failure = Some(Failure::KneeFlexLimit),
-            EXT_LIMIT => self.failure = Some(Failure::KneeExtLimit),
-            EDGE_AHEAD | EDGE_BEHIND => {
-                let new_level = if index == EDGE_AHEAD { seg.level + 1 } else { seg.level - 1 };
-                let (old, new) = (seg.ground, terrain.level(new_level));
-                let (_, foot) = m.knee_and_foot(&y);
-                self.push_event(t, EventKind::TerrainEdge, &y);
-                seg.set_level(new_level);
-                if foot[1] < new {
-                    if new > old {
-                        self.failure = Some(Failure::Tripped);
-                    }
-                } else if seg.contact != Contact::Flight {
-                    // The ground fell away under the foot.
-                    seg.contact = Contact::Flight;
-                    self.push_event(t, EventKind::Liftoff, &y);
-                    rec.watch_apex = true;
-                }
-            }
-            SW_FLEX | SW_EXT | SW_SPRING | SW_HIP => fired_regime = Some(index),
-            GROUND if seg.contact == Contact::Flight => {
-                let e = seg.eval(t, &y);
-                seg.contact = Contact::Slide(SlideDir::of(e.foot_vel[0]));
-                self.push_event(t, EventKind::Touchdown, &y);
-                let (_, thd_dot) = seg.drive.target(m, t);
-                let c = self.open_cycle();
-                if c.touchdown_s.is_none() {
-                    c.touchdown_s = Some(t);
-                    c.gait = Some(if m.s1 * thd_dot < 0.0 { 1 } else { 2 });
-                }
-                rec.watch_apex = false;
-            }
-            GROUND => {
-                seg.contact = Contact::Flight;
-                self.push_event(t, EventKind::Liftoff, &y);
-                let c = self.open_cycle();
-                if c.touchdown_s.is_some() && c.liftoff_s.is_none() {
-                    c.liftoff_s = Some(t);
-                }
-                rec.watch_apex = true;
-            }
-            APEX_OR_DAMPING if seg.contact == Contact::Flight => {
-                // Terminal only when the run stops at the first apex.
-                if rec.watch_apex {
-                    let (_, foot) = m.knee_and_foot(&y);
-                    let c = self.open_cycle();
-                    c.apex_height_m.get_or_insert(foot[1] - terrain.height(foot[0]));
-                    self.push_event(t, EventKind::Apex, &y);
-                    self.stopped_at_apex = true;
-                }
-            }
-            APEX_OR_DAMPING => fired_regime = Some(APEX_OR_DAMPING),
-            _ => match seg.contact {
-                Contact::Slide(dir) => {
-                    // The foot stopped: static friction holds it if it can.
-                    let e = Segment { contact: Contact::Stick, ..*seg }.eval(t, &y);
-                    if e.gx.abs() <= m.mu_stick * e.gy && e.gy > 0.0 {
-                        seg.contact = Contact::Stick;
-                        self.push_event(t, EventKind::Stick, &y);
-                    } else {
-                        seg.contact = Contact::Slide(match dir {
-                            SlideDir::Forward => SlideDir::Backward,
-                            SlideDir::Backward => SlideDir::Forward,
-                        });
-                        self.push_event(t, EventKind::SlideReverse, &y);
-                    }
-                }
-                _ => {
-                    // Friction λ > 0 held the foot against sliding back: it slides back.
-                    seg.contact = slip_contact(&seg.eval(t, &y));
-                    self.push_event(t, EventKind::Slip, &y);
-                }
-            },
+        match reaction {
+            Reaction::Fail(f) => self.failure = Some(f),
+            Reaction::Edge(step) => self.cross_edge(seg, rec, step),
+            Reaction::Switch(_) => {} // the regime below changes
+            Reaction::Touchdown => self.touchdown(seg, rec),
+            Reaction::Liftoff => self.liftoff(seg, rec),
+            Reaction::Apex => self.apex(seg, rec),
+            Reaction::FootStops => self.foot_stops(seg),
+            Reaction::Slip => self.slip(seg),
         }
         if let Some(f) = self.failure {
+            let (t, y) = (self.t, self.y);
             self.push_event(t, EventKind::Failure(f), &y);
-            let c = self.open_cycle();
-            c.t_end = t;
-            c.x_end = y[0];
-            c.failure = Some(f);
+            self.close_cycle().failure = Some(f);
             return true;
         }
         if self.stopped_at_apex {
-            let c = self.open_cycle();
-            c.t_end = t;
-            c.x_end = y[0];
+            self.close_cycle();
             return true;
         }
         // Every flag from the state, except the one whose guard just hit zero: the state cannot
         // tell its side, the crossing can.
-        let e = seg.eval(t, &y);
-        let mut regime = regime_of(&e, m);
-        match fired_regime {
-            Some(SW_FLEX) => regime.flex_stop = !before.flex_stop,
-            Some(SW_EXT) => regime.ext_stop = !before.ext_stop,
-            Some(SW_SPRING) => regime.taut = !before.taut,
-            Some(SW_HIP) => {
-                regime.hip_saturated = match before.hip_saturated {
-                    0 if e.hip_torque_raw > 0.0 => 1,
-                    0 => -1,
-                    _ => 0,
-                }
-            }
-            Some(APEX_OR_DAMPING) => regime.ground_damped = !before.ground_damped,
-            _ => {}
+        let e = seg.eval(self.t, &self.y);
+        let mut regime = regime_of(&e, seg.model);
+        if let Reaction::Switch(cross) = reaction {
+            cross(&before, &e, &mut regime);
         }
         seg.regime = regime;
         false
+    }
+
+    /// The foot crossed onto the level `step` (±1) from its own: a trip if that level is above
+    /// the foot and higher, a lift-off if the ground fell away under a foot in contact.
+    fn cross_edge(&mut self, seg: &mut Segment<'_>, rec: &mut Recorder<'_>, step: isize) {
+        let (t, y) = (self.t, self.y);
+        let new_level = seg.level.checked_add_signed(step).expect("level 0 has no edge behind it");
+        let (old, new) = (seg.ground, seg.terrain.level(new_level));
+        let (_, foot) = seg.model.knee_and_foot(&y);
+        self.push_event(t, EventKind::TerrainEdge, &y);
+        seg.set_level(new_level);
+        if foot[1] < new {
+            if new > old {
+                self.failure = Some(Failure::Tripped);
+            }
+        } else if seg.contact != Contact::Flight {
+            self.leave_ground(seg, rec);
+        }
+    }
+
+    /// The foot meets the ground: it slides the way it moves. The cycle's first touchdown sets
+    /// its gait (1 if the commanded hip swings the foot backward).
+    fn touchdown(&mut self, seg: &mut Segment<'_>, rec: &mut Recorder<'_>) {
+        let (t, y, m) = (self.t, self.y, seg.model);
+        let e = seg.eval(t, &y);
+        seg.contact = Contact::Slide(SlideDir::of(e.foot_vel[0]));
+        self.push_event(t, EventKind::Touchdown, &y);
+        let (_, thd_dot) = seg.drive.target(m, t);
+        let c = self.open_cycle();
+        if c.touchdown_s.is_none() {
+            c.touchdown_s = Some(t);
+            c.gait = Some(if m.s1 * thd_dot < 0.0 { 1 } else { 2 });
+        }
+        rec.watch_apex = false;
+    }
+
+    /// The foot lifts off; the first lift-off after the cycle's touchdown is its lift-off time.
+    fn liftoff(&mut self, seg: &mut Segment<'_>, rec: &mut Recorder<'_>) {
+        self.leave_ground(seg, rec);
+        let t = self.t;
+        let c = self.open_cycle();
+        if c.touchdown_s.is_some() && c.liftoff_s.is_none() {
+            c.liftoff_s = Some(t);
+        }
+    }
+
+    /// Flight begins, and with it the watch for an apex.
+    fn leave_ground(&mut self, seg: &mut Segment<'_>, rec: &mut Recorder<'_>) {
+        seg.contact = Contact::Flight;
+        let (t, y) = (self.t, self.y);
+        self.push_event(t, EventKind::Liftoff, &y);
+        rec.watch_apex = true;
+    }
+
+    /// A terminal apex (the run stops at the first apex after a lift-off); one before any
+    /// lift-off is the start state's own and passes.
+    fn apex(&mut self, seg: &Segment<'_>, rec: &Recorder<'_>) {
+        if rec.watch_apex {
+            let (t, y) = (self.t, self.y);
+            let (_, foot) = seg.model.knee_and_foot(&y);
+            let c = self.open_cycle();
+            c.apex_height_m.get_or_insert(foot[1] - seg.terrain.height(foot[0]));
+            self.push_event(t, EventKind::Apex, &y);
+            self.stopped_at_apex = true;
+        }
+    }
+
+    /// A sliding foot stopped: static friction holds it if it can, else it slides back.
+    fn foot_stops(&mut self, seg: &mut Segment<'_>) {
+        let (t, y) = (self.t, self.y);
+        let Contact::Slide(dir) = seg.contact else { unreachable!("only a slide watches the foot stopping") };
+        let e = Segment { contact: Contact::Stick, ..*seg }.eval(t, &y);
+        if e.gx.abs() <= seg.model.mu_stick * e.gy && e.gy > 0.0 {
+            seg.contact = Contact::Stick;
+            self.push_event(t, EventKind::Stick, &y);
+        } else {
+            seg.contact = Contact::Slide(match dir {
+                SlideDir::Forward => SlideDir::Backward,
+                SlideDir::Backward => SlideDir::Forward,
+            });
+            self.push_event(t, EventKind::SlideReverse, &y);
+        }
+    }
+
+    /// A sticking foot breaks free.
+    fn slip(&mut self, seg: &mut Segment<'_>) {
+        let (t, y) = (self.t, self.y);
+        seg.contact = slip_contact(&seg.eval(t, &y));
+        self.push_event(t, EventKind::Slip, &y);
     }
 
     /// Restarts the integrator after an event or a cycle boundary.
@@ -505,9 +544,7 @@ impl State {
         if t == self.t_prev {
             self.restarts_here += 1;
             if self.restarts_here > MAX_RESTARTS_AT_ONE_TIME {
-                return Err(CoreError::Numerical(crate::ode::OdeError::InvalidStart(format!(
-                    "events chatter at t = {t} s (more than {MAX_RESTARTS_AT_ONE_TIME} restarts), state {y:?}"
-                ))));
+                return Err(CoreError::Chattering { t, restarts: MAX_RESTARTS_AT_ONE_TIME, state: y });
             }
         } else {
             self.restarts_here = 0;
@@ -564,6 +601,40 @@ mod tests {
         assert!(msg.contains("episode") && msg.contains("is over"), "{msg}");
         let c = ep.cycles().last().unwrap();
         assert!(!c.completed && c.failure == ep.failure());
+    }
+
+    /// More than `MAX_RESTARTS_AT_ONE_TIME` restarts without time advancing is chattering, an
+    /// error naming the time; as many as that are allowed, and time moving on clears the count.
+    #[test]
+    fn restarts_at_one_instant_past_the_limit_are_chattering() {
+        let (robot, terrain) = (robot(), Terrain::flat());
+        let mut ep = Episode::new(&robot, &terrain, Start::default(), SimOptions::default()).unwrap();
+        ep.advance(2.7).unwrap();
+        let st = &mut ep.st;
+        let mut seg = Segment {
+            model: &robot.model,
+            terrain: &terrain,
+            contact: st.contact,
+            regime: st.regime,
+            drive: st.drive,
+            level: st.level,
+            ground: st.ground,
+            apex_terminal: false,
+        };
+        st.t_prev = st.t - 0.1;
+        st.restart(&mut seg).unwrap();
+        st.t_prev = st.t;
+        for _ in 0..MAX_RESTARTS_AT_ONE_TIME {
+            st.restart(&mut seg).unwrap();
+        }
+        let t = st.t;
+        match st.restart(&mut seg).unwrap_err() {
+            CoreError::Chattering { t: at, restarts, .. } => assert_eq!((at, restarts), (t, MAX_RESTARTS_AT_ONE_TIME)),
+            e => panic!("not chattering: {e}"),
+        }
+        st.t_prev = t - 0.1;
+        st.restart(&mut seg).unwrap();
+        assert_eq!(st.restarts_here, 0);
     }
 
     #[test]
