@@ -3,7 +3,7 @@
 //!
 //! Every guard is positive while the stretch holds and fires when it falls through zero (the
 //! one direction the simulator watches). All are terminal except the apex, which ends a
-//! stretch only when the run stops at the first apex.
+//! stretch only when the run stops at the first apex ([`apexes`]).
 //!
 //! # Adding a force law with a kink
 //! A force that switches branch (a stop engaging, a cable going slack) is held on one branch
@@ -58,13 +58,6 @@ pub(crate) struct Guard {
     pub value: fn(seg: &Segment<'_>, e: &Eval, y: &[f64; DIM]) -> f64,
     /// What happens when it falls through zero.
     pub reaction: Reaction,
-}
-
-impl Guard {
-    /// Whether the integration stops where the guard fires.
-    pub fn terminal(&self, apex_terminal: bool) -> bool {
-        !matches!(self.reaction, Reaction::Apex) || apex_terminal
-    }
 }
 
 /// Signed so that it is positive while the flag holds.
@@ -166,14 +159,14 @@ const GROUND_DAMPING: Guard = Guard {
 };
 
 /// In flight, after [`ALWAYS`].
-const FLIGHT: &[Guard] = &[
+pub(crate) const FLIGHT: [Guard; 2] = [
     Guard { value: |seg, e, _| clearance(seg, e), reaction: Reaction::Touchdown },
     // Body ẏ falls through zero.
     Guard { value: |_, _, y| y[5], reaction: Reaction::Apex },
 ];
 
 /// In a slide, after [`ALWAYS`].
-const SLIDE: &[Guard] = &[
+pub(crate) const SLIDE: [Guard; 3] = [
     LIFTOFF,
     GROUND_DAMPING,
     // The foot's velocity along the slide reaches zero.
@@ -187,7 +180,7 @@ const SLIDE: &[Guard] = &[
 ];
 
 /// In stick, after [`ALWAYS`].
-const STICK: &[Guard] = &[
+pub(crate) const STICK: [Guard; 3] = [
     LIFTOFF,
     GROUND_DAMPING,
     // The friction margin μ_stick·Gy − |λ| reaches zero.
@@ -197,8 +190,34 @@ const STICK: &[Guard] = &[
 /// The guards after [`ALWAYS`] that only contact state `contact` has.
 pub(crate) fn of_contact(contact: Contact) -> &'static [Guard] {
     match contact {
-        Contact::Flight => FLIGHT,
-        Contact::Slide(_) => SLIDE,
-        Contact::Stick => STICK,
+        Contact::Flight => &FLIGHT,
+        Contact::Slide(_) => &SLIDE,
+        Contact::Stick => &STICK,
+    }
+}
+
+/// Bit `i` set where guard `i` of contact state `contact` is an apex: the guard that lets the
+/// integration pass unless the run stops at the first apex. (A mask from the tables, since the
+/// solver asks this of every guard at every step.)
+pub(crate) fn apexes(contact: Contact) -> u32 {
+    const fn mask(own: &[Guard]) -> u32 {
+        let mut bits = 0;
+        let mut i = 0;
+        while i < ALWAYS.len() + own.len() {
+            let g = if i < ALWAYS.len() { &ALWAYS[i] } else { &own[i - ALWAYS.len()] };
+            if matches!(g.reaction, Reaction::Apex) {
+                bits |= 1 << i;
+            }
+            i += 1;
+        }
+        bits
+    }
+    const IN_FLIGHT: u32 = mask(&FLIGHT);
+    const IN_SLIDE: u32 = mask(&SLIDE);
+    const IN_STICK: u32 = mask(&STICK);
+    match contact {
+        Contact::Flight => IN_FLIGHT,
+        Contact::Slide(_) => IN_SLIDE,
+        Contact::Stick => IN_STICK,
     }
 }

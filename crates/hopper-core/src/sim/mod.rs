@@ -346,7 +346,7 @@ impl Observer<DIM> for Recorder<'_> {
     }
 
     fn event(&mut self, _index: usize, t: f64, y: &[f64; DIM]) {
-        // The only non-terminal guard is the apex (`guard::Guard::terminal`).
+        // The only non-terminal guard is the apex (`guard::apexes`).
         // Every apex of a flight that began with a lift-off (not the start state, which is one
         // by construction); a leg swing can lift the body into a second apex in one flight.
         if self.watch_apex {

@@ -32,14 +32,21 @@ impl Segment<'_> {
         self.ground = self.terrain.level(level);
     }
 
-    /// The guards watched in the current contact state, in the solver's order.
-    fn guards(&self) -> impl Iterator<Item = &'static Guard> {
-        ALWAYS.iter().chain(guard::of_contact(self.contact))
-    }
-
-    /// Guard `i` of the current contact state (`i` as the solver numbers events).
+    /// Guard `i` of the current contact state: those of [`ALWAYS`], then the contact's own.
     pub fn guard(&self, i: usize) -> &'static Guard {
-        self.guards().nth(i).expect("the solver numbers only the segment's guards")
+        match i.checked_sub(ALWAYS.len()) {
+            None => &ALWAYS[i],
+            Some(j) => &guard::of_contact(self.contact)[j],
+        }
+    }
+}
+
+impl Segment<'_> {
+    #[inline(always)]
+    fn fill<const N: usize>(&self, out: &mut [f64], guards: &[Guard; N], e: &Eval, y: &[f64; DIM]) {
+        for (o, g) in out.iter_mut().zip(guards) {
+            *o = (g.value)(self, e, y);
+        }
     }
 }
 
@@ -58,13 +65,19 @@ impl EventSet<DIM> for Segment<'_> {
     }
 
     fn spec(&self, i: usize) -> EventSpec {
-        EventSpec { direction: Direction::Falling, terminal: self.guard(i).terminal(self.apex_terminal) }
+        let passes = guard::apexes(self.contact) & (1 << i) != 0;
+        EventSpec { direction: Direction::Falling, terminal: self.apex_terminal || !passes }
     }
 
     fn eval(&self, t: f64, y: &[f64; DIM], out: &mut [f64]) {
         let e = self.model.eval_guards(t, y, self.contact, &self.regime, &self.drive, self.ground);
-        for (o, g) in out.iter_mut().zip(self.guards()) {
-            *o = (g.value)(self, &e, y);
+        // Loops over constant tables, which the compiler unrolls into direct calls.
+        let (always, own) = out.split_at_mut(ALWAYS.len());
+        self.fill(always, &ALWAYS, &e, y);
+        match self.contact {
+            Contact::Flight => self.fill(own, &guard::FLIGHT, &e, y),
+            Contact::Slide(_) => self.fill(own, &guard::SLIDE, &e, y),
+            Contact::Stick => self.fill(own, &guard::STICK, &e, y),
         }
     }
 }
