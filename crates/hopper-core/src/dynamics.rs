@@ -215,10 +215,8 @@ impl Drive {
     /// `t − delay`.
     #[inline]
     pub fn target(&self, m: &Model, t: f64) -> (f64, f64) {
-        let w = 2.0 * PI * self.omega_hz;
         // With no delay, t − 0 is t exactly: undelayed results keep every bit.
-        let (s, c) = (w * (t - m.delay - self.t_start) + m.phase).sin_cos();
-        (m.offset + m.amplitude * s, m.amplitude * w * c)
+        crate::hip::target(m.offset, m.amplitude, m.phase, self.omega_hz, t - m.delay - self.t_start)
     }
 }
 

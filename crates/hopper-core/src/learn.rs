@@ -47,6 +47,9 @@ pub enum RouletteRule {
     EpsilonGreedy,
 }
 
+/// The paper's ten actions, Hz (§IV.A): the learner's default and the scorecard's frequencies.
+pub const PAPER_ACTIONS_HZ: [f64; 10] = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3];
+
 /// Every tunable of the §IV.A learner.
 ///
 /// Missing fields take their defaults when deserialised; unknown fields are rejected.
@@ -54,7 +57,7 @@ pub enum RouletteRule {
 #[serde(deny_unknown_fields, default)]
 pub struct LearnerConfig {
     /// The discrete motor frequencies ω the learner chooses among, Hz; column `a` of Q commands
-    /// `actions_hz[a]` (§IV.A: 10 actions; default: `[1.5, 1.7, …, 3.3]`).
+    /// `actions_hz[a]` (§IV.A: 10 actions; default: [`PAPER_ACTIONS_HZ`]).
     pub actions_hz: Vec<f64>,
     /// Number of rows of Q, i.e. the longest policy in leg steps `N = 1..=max_steps`
     /// (default: 50).
@@ -82,7 +85,7 @@ pub struct LearnerConfig {
 impl Default for LearnerConfig {
     fn default() -> Self {
         Self {
-            actions_hz: vec![1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3],
+            actions_hz: PAPER_ACTIONS_HZ.to_vec(),
             max_steps: 50,
             q_init: 0.0,
             alpha: 0.2,

@@ -2,7 +2,7 @@
 //!
 //! Pure and deterministic: no files, threads, clocks or printing. The modules follow the paper:
 //! robot parameters ([`params`]), ground ([`terrain`]), the planar dynamics of eq. 1–5
-//! ([`dynamics`]), our own Dormand–Prince integrator ([`ode`]), the hybrid simulator ([`sim`]),
+//! ([`dynamics`]) with the hip target of eq. 5 ([`hip`]), our own Dormand–Prince integrator ([`ode`]), the hybrid simulator ([`sim`]),
 //! the cycle-by-cycle [`sim::Episode`] and what a feedback policy observes ([`observe`]),
 //! return-map analysis ([`analysis`]), the Q-matrix learner of §IV.A ([`learn`]) and its feedback
 //! form over observed states ([`feedback`]), campaign types ([`campaign`]) and the size limits of
@@ -16,6 +16,7 @@ pub mod campaign;
 pub mod dynamics;
 pub mod error;
 pub mod feedback;
+pub mod hip;
 pub mod learn;
 pub mod limits;
 pub mod observe;

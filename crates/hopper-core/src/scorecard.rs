@@ -10,11 +10,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::analysis::{return_map_point, ReturnRow};
 use crate::error::CoreError;
+use crate::learn::PAPER_ACTIONS_HZ;
 use crate::sim::{simulate, Robot, SimOptions, Start};
 use crate::terrain::Terrain;
-
-/// The paper's ten actions, Hz (§IV.A).
-pub const ACTIONS_HZ: [f64; 10] = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3];
 
 /// Seed of the scorecard's random sequences.
 const SEED: u64 = 20_070_612;
@@ -49,7 +47,7 @@ pub const STEP_HEIGHTS: [f64; 6] = [0.01, 0.02, 0.03, 0.04, 0.05, -0.05];
 /// The scorecard's tasks: 10 fixed frequencies, a return map over the 0.02–0.06 m band and
 /// above it, and random sequences on flat ground and on the Fig. 7 course.
 pub fn plan(random_sequences: usize) -> Vec<Task> {
-    let mut t: Vec<Task> = ACTIONS_HZ.iter().map(|&w| Task::Fixed(w)).collect();
+    let mut t: Vec<Task> = PAPER_ACTIONS_HZ.iter().map(|&w| Task::Fixed(w)).collect();
     for i in 0..=16 {
         let y0 = 0.02 + 0.0025 * i as f64;
         for xd in [0.0, 0.2, 0.4] {
@@ -85,7 +83,7 @@ fn round(v: f64) -> f64 {
 pub fn random_sequence(steps: usize, index: usize) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED);
     rng.set_stream(index as u64);
-    (0..steps).map(|_| ACTIONS_HZ[(rng.next_u64() % ACTIONS_HZ.len() as u64) as usize]).collect()
+    (0..steps).map(|_| PAPER_ACTIONS_HZ[(rng.next_u64() % PAPER_ACTIONS_HZ.len() as u64) as usize]).collect()
 }
 
 /// Runs one task.
@@ -345,7 +343,7 @@ mod tests {
     fn random_sequences_are_fixed_by_their_index() {
         assert_eq!(random_sequence(20, 3), random_sequence(20, 3));
         assert_ne!(random_sequence(20, 3), random_sequence(20, 4));
-        assert!(random_sequence(50, 0).iter().all(|w| ACTIONS_HZ.contains(w)));
+        assert!(random_sequence(50, 0).iter().all(|w| PAPER_ACTIONS_HZ.contains(w)));
     }
 
     #[test]

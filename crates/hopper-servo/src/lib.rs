@@ -5,8 +5,9 @@
 //!
 //! - [`dynamixel`]: ROBOTIS Dynamixel Protocol 2.0 (X-series smart servos).
 //! - [`maestro`]: Pololu Maestro compact protocol (hobby servos driven by pulse width).
-//! - [`schedule`]: the hip target of MODEL.md §3 (eq. 5) sampled at a fixed rate, and the safety
-//!   clipper a streaming player applies before any set-point leaves the host.
+//! - [`schedule`]: the hip target of MODEL.md §3 (eq. 5, `hopper_core::hip`, the one formula the
+//!   simulator uses too) sampled at a fixed rate, and the safety clipper a streaming player
+//!   applies before any set-point leaves the host.
 //!
 //! Every decoder accepts arbitrary bytes in arbitrary chunks, never panics and holds a bounded
 //! amount of memory however much garbage it is fed.

@@ -3,7 +3,8 @@
 //!
 //! During motor cycle `k` (starting at `t_k`, lasting `1/ω_k`) the target is
 //! `θd(t) = B + A·sin(2π·ω_k·(t − t_k) + φ0)`, so every cycle starts at phase `φ0` and the target is
-//! continuous at each boundary; its rate `θ̇d` jumps there when `ω` changes.
+//! continuous at each boundary; its rate `θ̇d` jumps there when `ω` changes. The formula is
+//! `hopper_core::hip::target`, the simulated servo's too.
 
 use serde::{Deserialize, Serialize};
 
@@ -31,7 +32,7 @@ pub struct Setpoint {
 /// Eq. 5 cycle by cycle through a policy's frequencies, sampled at a fixed rate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HipSchedule {
-    bias_rad: f64,
+    offset_rad: f64,
     amplitude_rad: f64,
     phase_rad: f64,
     frequencies_hz: Vec<f64>,
@@ -41,18 +42,18 @@ pub struct HipSchedule {
 }
 
 impl HipSchedule {
-    /// A schedule of bias `B` (rad), amplitude `A` (rad), phase at each cycle start `φ0` (rad),
+    /// A schedule of offset `B` (rad), amplitude `A` (rad), phase at each cycle start `φ0` (rad),
     /// one cycle per entry of `frequencies_hz` (ω_k, Hz), sampled at `sample_rate_hz` (Hz).
     ///
     /// All values must be finite; frequencies and the rate positive; the policy non-empty.
     pub fn new(
-        bias_rad: f64,
+        offset_rad: f64,
         amplitude_rad: f64,
         phase_rad: f64,
         frequencies_hz: &[f64],
         sample_rate_hz: f64,
     ) -> Result<Self, ServoError> {
-        finite("bias_rad", bias_rad)?;
+        finite("offset_rad", offset_rad)?;
         finite("amplitude_rad", amplitude_rad)?;
         finite("phase_rad", phase_rad)?;
         positive("sample_rate_hz", sample_rate_hz)?;
@@ -67,7 +68,7 @@ impl HipSchedule {
             cycle_ends_s.push(end_s);
         }
         Ok(Self {
-            bias_rad,
+            offset_rad,
             amplitude_rad,
             phase_rad,
             frequencies_hz: frequencies_hz.to_vec(),
@@ -99,14 +100,9 @@ impl HipSchedule {
         let cycle = self.cycle_ends_s.partition_point(|&end| end <= shifted_s);
         let omega = *self.frequencies_hz.get(cycle)?;
         let start_s = self.cycle_start_s(cycle)?;
-        let phase = std::f64::consts::TAU * omega * (time_s - start_s) + self.phase_rad;
-        Some(Setpoint {
-            sample: n,
-            time_s,
-            angle_rad: self.bias_rad + self.amplitude_rad * phase.sin(),
-            rate_rad_s: self.amplitude_rad * std::f64::consts::TAU * omega * phase.cos(),
-            cycle,
-        })
+        let (angle_rad, rate_rad_s) =
+            hopper_core::hip::target(self.offset_rad, self.amplitude_rad, self.phase_rad, omega, time_s - start_s);
+        Some(Setpoint { sample: n, time_s, angle_rad, rate_rad_s, cycle })
     }
 
     /// Every sample from n = 0 until the policy is over.
@@ -312,6 +308,19 @@ mod tests {
     }
 
     #[test]
+    fn samples_are_the_simulated_servos_target_bit_for_bit() {
+        use hopper_core::dynamics::{Drive, Model};
+        // What the real servo is sent is what the simulated one (no delay) tracks at that time.
+        let m = Model::new(&hopper_core::RobotParams::default());
+        let frequencies = [2.7, 1.9, 3.3];
+        let s = HipSchedule::new(m.offset, m.amplitude, m.phase, &frequencies, 200.0).unwrap();
+        for p in s.samples() {
+            let drive = Drive { omega_hz: frequencies[p.cycle], t_start: s.cycle_start_s(p.cycle).unwrap() };
+            assert_eq!(drive.target(&m, p.time_s), (p.angle_rad, p.rate_rad_s), "sample {}", p.sample);
+        }
+    }
+
+    #[test]
     fn invalid_inputs_name_the_value() {
         let err = |r: Result<HipSchedule, ServoError>| r.unwrap_err().to_string();
         assert_eq!(
@@ -330,7 +339,7 @@ mod tests {
             err(HipSchedule::new(0.0, 0.1, 0.0, &[], 100.0)),
             "frequencies_hz.len() = 0: a policy needs at least one cycle"
         );
-        assert_eq!(err(HipSchedule::new(f64::NAN, 0.1, 0.0, &[2.0], 100.0)), "bias_rad = NaN: must be finite");
+        assert_eq!(err(HipSchedule::new(f64::NAN, 0.1, 0.0, &[2.0], 100.0)), "offset_rad = NaN: must be finite");
     }
 
     fn limits() -> SafetyLimits {
