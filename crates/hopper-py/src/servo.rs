@@ -23,6 +23,8 @@ use hopper_servo::player::{self, Outcome, Plan};
 use hopper_servo::schedule::{HipSchedule, SafetyLimits};
 use hopper_servo::{Fault, Stop};
 
+use crate::error::{Error, Result};
+
 pyo3::create_exception!(
     _hopper,
     ServoError,
@@ -49,22 +51,33 @@ pyo3::create_exception!(
     "The servo reported an error (Dynamixel error byte or hardware alert, Maestro error register)."
 );
 
-/// The Python exception for a servo fault.
-fn py_err(fault: Fault) -> PyErr {
-    match fault {
-        Fault::Config(m) => PyValueError::new_err(m),
-        Fault::Port(m) => ServoError::new_err(m),
-        Fault::Timeout(m) => ServoTimeoutError::new_err(m),
-        Fault::Protocol(m) => ServoProtocolError::new_err(m),
-        Fault::Device(m) => ServoFaultError::new_err(m),
+/// A servo fault raises its own exception class; bad configuration is a `ValueError`.
+impl From<Fault> for Error {
+    fn from(fault: Fault) -> Error {
+        Error::Python(match fault {
+            Fault::Config(m) => PyValueError::new_err(m),
+            Fault::Port(m) => ServoError::new_err(m),
+            Fault::Timeout(m) => ServoTimeoutError::new_err(m),
+            Fault::Protocol(m) => ServoProtocolError::new_err(m),
+            Fault::Device(m) => ServoFaultError::new_err(m),
+        })
     }
 }
 
-/// The Python exception for what ended a run: a fault's, or the interrupt re-raised as is.
-fn stop_err(stop: Stop<PyErr>) -> PyErr {
-    match stop {
-        Stop::Fault(fault) => py_err(fault),
-        Stop::Interrupted(e) => e,
+/// What ended a run: a fault's exception, or the interrupt (KeyboardInterrupt) re-raised as is.
+impl From<Stop<PyErr>> for Error {
+    fn from(stop: Stop<PyErr>) -> Error {
+        match stop {
+            Stop::Fault(fault) => fault.into(),
+            Stop::Interrupted(e) => Error::Python(e),
+        }
+    }
+}
+
+/// A schedule or safety limit refused by the codecs: a `ValueError`.
+impl From<hopper_servo::ServoError> for Error {
+    fn from(e: hopper_servo::ServoError) -> Error {
+        Error::value(e.to_string())
     }
 }
 
@@ -90,29 +103,29 @@ fn calibration<T: Default>(
     json: Option<&str>,
     protocol: &str,
     parse: impl Fn(&str) -> serde_json::Result<T>,
-) -> PyResult<T> {
+) -> Result<T> {
     match json {
         None => Ok(T::default()),
-        Some(text) => parse(text).map_err(|e| PyValueError::new_err(format!("{protocol} calibration: {e}"))),
+        Some(text) => parse(text).map_err(|e| Error::value(format!("{protocol} calibration: {e}"))),
     }
 }
 
-fn seconds(field: &str, value: f64) -> PyResult<Duration> {
+fn seconds(field: &str, value: f64) -> Result<Duration> {
     if value.is_finite() && value > 0.0 && value <= 10.0 {
         Ok(Duration::from_secs_f64(value))
     } else {
-        Err(PyValueError::new_err(format!("{field} = {value}: must be a positive number of seconds, at most 10")))
+        Err(Error::value(format!("{field} = {value}: must be a positive number of seconds, at most 10")))
     }
 }
 
 impl ServoPort {
-    fn with_session<T>(&self, f: impl FnOnce(&mut Session) -> Result<T, Fault>) -> PyResult<T> {
+    fn with_session<T>(&self, f: impl FnOnce(&mut Session) -> Result<T, Fault>) -> Result<T> {
         let mut guard = self
             .session
             .try_lock()
             .map_err(|_| ServoError::new_err(format!("{}: busy in another thread", self.description)))?;
         let session = guard.as_mut().ok_or_else(|| ServoError::new_err(format!("{}: closed", self.description)))?;
-        f(session).map_err(py_err)
+        Ok(f(session)?)
     }
 }
 
@@ -140,44 +153,34 @@ impl ServoPort {
         retries: u32,
         read_back: bool,
         acks: bool,
-    ) -> PyResult<Self> {
+    ) -> Result<Self> {
         let patience = Patience { timeout: seconds("timeout_s", timeout_s)?, retries };
         if retries > 100 {
-            return Err(PyValueError::new_err(format!("retries = {retries}: at most 100")));
+            return Err(Error::value(format!("retries = {retries}: at most 100")));
         }
         let (driver, protocol, what): (Box<dyn Driver>, &'static str, String) = match protocol {
             "dynamixel" => {
                 let cal =
                     calibration(calibration_json, protocol, |t: &str| serde_json::from_str::<DynamixelCalibration>(t))?;
-                let d = Dynamixel::new(address, cal, patience, acks, read_back).map_err(py_err)?;
+                let d = Dynamixel::new(address, cal, patience, acks, read_back)?;
                 (Box::new(d), "dynamixel", format!("Dynamixel id {address}"))
             }
             "maestro" => {
                 let cal =
                     calibration(calibration_json, protocol, |t: &str| serde_json::from_str::<MaestroCalibration>(t))?;
-                let d = Maestro::new(address, cal, patience, read_back).map_err(py_err)?;
+                let d = Maestro::new(address, cal, patience, read_back)?;
                 (Box::new(d), "maestro", format!("Maestro channel {address}"))
             }
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "protocol = {other:?}: expected \"dynamixel\" or \"maestro\""
-                )))
-            }
+            other => return Err(Error::value(format!("protocol = {other:?}: expected \"dynamixel\" or \"maestro\""))),
         };
         let link: Box<dyn Link> = match (port, dry_run) {
-            (Some(path), None) => Box::new(py.detach(|| SerialLink::open(&path, baudrate)).map_err(py_err)?),
-            (None, Some(path)) => {
-                Box::new(DryRunLink::create(&path, &format!("{what}, {baudrate} baud")).map_err(py_err)?)
-            }
-            _ => {
-                return Err(PyValueError::new_err(
-                    "give exactly one of port (a serial device) and dry_run (a file path)",
-                ))
-            }
+            (Some(path), None) => Box::new(py.detach(|| SerialLink::open(&path, baudrate))?),
+            (None, Some(path)) => Box::new(DryRunLink::create(&path, &format!("{what}, {baudrate} baud"))?),
+            _ => return Err(Error::value("give exactly one of port (a serial device) and dry_run (a file path)")),
         };
         let description = format!("{what} on {}", link.name());
         let mut session = Session { link, driver, protocol };
-        py.detach(|| session.driver.connect(session.link.as_mut())).map_err(py_err)?;
+        py.detach(|| session.driver.connect(session.link.as_mut()))?;
         Ok(Self { session: Mutex::new(Some(session)), description })
     }
 
@@ -187,7 +190,7 @@ impl ServoPort {
         self.description.clone()
     }
 
-    /// Plays eq. 5 through the policy's `frequencies_hz` (Hz, one per motor cycle) with bias
+    /// Plays eq. 5 through the policy's `frequencies_hz` (Hz, one per motor cycle) with offset
     /// `offset_rad`, amplitude `amplitude_rad` and phase `phase_rad` (rad) at `rate_hz` (Hz),
     /// within the angle limits `min_angle_rad..=max_angle_rad` (rad) and `max_rate_rad_s`
     /// (rad/s). Returns the run as a dict of numpy arrays and scalars; on failure raises with
@@ -205,14 +208,13 @@ impl ServoPort {
         min_angle_rad: f64,
         max_angle_rad: f64,
         max_rate_rad_s: f64,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    ) -> Result<Bound<'py, PyDict>> {
         if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= 5000.0) {
-            return Err(PyValueError::new_err(format!("rate_hz = {rate_hz}: must be positive, at most 5000")));
+            return Err(Error::value(format!("rate_hz = {rate_hz}: must be positive, at most 5000")));
         }
-        let schedule = HipSchedule::new(offset_rad, amplitude_rad, phase_rad, &frequencies_hz, rate_hz)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let schedule = HipSchedule::new(offset_rad, amplitude_rad, phase_rad, &frequencies_hz, rate_hz)?;
         let limits = SafetyLimits { min_angle_rad, max_angle_rad, max_rate_rad_s };
-        limits.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
+        limits.validate()?;
         let plan = Plan { schedule, limits, rate_hz };
         let (outcome, protocol, retries) = self.with_session(|s| {
             let mut check = || Python::attach(|py| py.check_signals());
@@ -225,16 +227,16 @@ impl ServoPort {
             Ok(()) => Ok(log),
             Err(stop) => {
                 log.set_item("error", stop.message())?;
-                let err = stop_err(stop);
+                let err = PyErr::from(Error::from(stop));
                 err.value(py).setattr("log", &log)?;
-                Err(err)
+                Err(err.into())
             }
         }
     }
 
     /// The present position: `(raw, theta1_rad)`, or None where it cannot be read (dry run,
     /// Maestro channel sending no pulses). Does not move the servo.
-    fn read_position(&self, py: Python<'_>) -> PyResult<Option<(i64, f64)>> {
+    fn read_position(&self, py: Python<'_>) -> Result<Option<(i64, f64)>> {
         self.with_session(|s| {
             let reading = py.detach(|| s.driver.read_position(s.link.as_mut()))?;
             Ok(reading.map(|r| (r.raw, r.angle_rad)))
@@ -242,18 +244,18 @@ impl ServoPort {
     }
 
     /// Makes the servo safe now (Dynamixel torque off, Maestro neutral pulse).
-    fn release(&self, py: Python<'_>) -> PyResult<()> {
+    fn release(&self, py: Python<'_>) -> Result<()> {
         self.with_session(|s| py.detach(|| s.driver.release(s.link.as_mut())))
     }
 
     /// Closes the port (or dry-run file). Later calls raise `ServoError`; closing twice is fine.
-    fn close(&self, py: Python<'_>) -> PyResult<()> {
+    fn close(&self, py: Python<'_>) -> Result<()> {
         let mut guard = self
             .session
             .try_lock()
             .map_err(|_| ServoError::new_err(format!("{}: busy in another thread", self.description)))?;
         match guard.take() {
-            Some(mut session) => py.detach(|| session.link.flush()).map_err(py_err),
+            Some(mut session) => Ok(py.detach(|| session.link.flush())?),
             None => Ok(()),
         }
     }
