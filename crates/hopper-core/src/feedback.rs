@@ -10,7 +10,9 @@
 //! failed one, or the last of `max_steps`) has no successor and its mean term is 0.
 //!
 //! A learnt policy is played greedily: in state `s`, the action with the largest `Q(s, ·)` (ties
-//! to the lowest index). It needs only the configuration (actions, bins, `max_steps`) and the
+//! to the lowest index). A state the learner never updated (its row still all `q_init`) has
+//! learnt nothing, and its argmax would be action 0 by the tie rule; it plays the greedy action
+//! of the nearest state that was updated instead ([`FeedbackLearner::greedy`]). It needs only the configuration (actions, bins, `max_steps`) and the
 //! table, which a campaign file holds, so it replays on any terrain and start.
 
 use rand::RngCore;
@@ -43,14 +45,15 @@ pub struct BinSpec {
 }
 
 /// The bins a feedback campaign uses when the learner config gives none: the hip's horizontal
-/// speed, the foot's clearance (in flight or not) and the ground 0.3 m ahead relative to the
-/// foot (an obstacle coming). 5 × 4 × 4 = 80 states. Picked by hand from the ranges these
-/// quantities take at cycle starts on flat ground and 1–5 cm steps, not by a search.
+/// speed, its vertical speed (rising, falling, or near an apex) and the ground 0.3 m ahead
+/// relative to the foot (an obstacle coming). 5 × 4 × 4 = 80 states. Picked by
+/// `scripts/search_bins.py` (docs/generalization.md): the best of eight candidate sets on
+/// validation terrains and perturbed starts, none of them the benchmark's test terrains.
 pub fn default_bins() -> Vec<BinSpec> {
     let bin = |quantity: &str, edges: &[f64]| BinSpec { quantity: quantity.into(), edges: edges.to_vec() };
     vec![
         bin("xdot", &[0.1, 0.2, 0.3, 0.4]),
-        bin("foot_clearance", &[0.0, 0.01, 0.03]),
+        bin("ydot", &[-0.3, 0.0, 0.3]),
         bin("ground_ahead_0.3", &[-0.02, 0.0, 0.02]),
     ]
 }
@@ -143,6 +146,24 @@ impl Discretiser {
         self.n_states
     }
 
+    /// The cell of every bin in state `state`, first bin first: the inverse of the combination
+    /// [`Discretiser::state`] makes.
+    pub fn cells(&self, state: usize) -> Vec<usize> {
+        let mut rest = state;
+        let mut cells: Vec<usize> = self
+            .columns
+            .iter()
+            .rev()
+            .map(|(_, edges)| {
+                let cell = rest % (edges.len() + 1);
+                rest /= edges.len() + 1;
+                cell
+            })
+            .collect();
+        cells.reverse();
+        cells
+    }
+
     /// The state index of observation vector `obs` (as [`Observation::observe`] writes it).
     pub fn state(&self, obs: &[f64]) -> usize {
         self.columns.iter().fold(0, |s, (c, edges)| {
@@ -218,9 +239,32 @@ impl FeedbackLearner {
         self.table.choose(state, rng)
     }
 
-    /// The greedy action of `state`: the largest entry of its row, ties to the lowest index.
+    /// Whether training ever updated the row of `state`: some entry differs from `q_init`.
+    /// (An update that lands exactly on `q_init` in every entry would count as unvisited; with
+    /// eq. 8's α-weighted averages of distances that does not happen in practice.)
+    pub fn visited(&self, state: usize) -> bool {
+        self.table.q_row(state).iter().any(|&q| q != self.config.q_init)
+    }
+
+    /// The nearest visited state to `state`: the fewest cells between them summed over the bins
+    /// (the L1 distance on the grid of cells), ties to the lowest state index; `None` when no
+    /// state was visited.
+    pub fn nearest_visited(&self, state: usize) -> Option<usize> {
+        let here = self.disc.cells(state);
+        (0..self.disc.n_states()).filter(|&s| self.visited(s)).min_by_key(|&s| {
+            let there = self.disc.cells(s);
+            let steps: usize = here.iter().zip(&there).map(|(a, b)| a.abs_diff(*b)).sum();
+            (steps, s)
+        })
+    }
+
+    /// The greedy action of `state`: the largest entry of its row, ties to the lowest index. A
+    /// state training never visited plays the greedy action of [`Self::nearest_visited`]
+    /// instead (a neighbouring speed, clearance or ground cell), since its own row is still
+    /// `q_init` and would always pick action 0; with no visited state at all, action 0.
     pub fn greedy(&self, state: usize) -> usize {
-        argmax(self.table.q_row(state))
+        let row = if self.visited(state) { state } else { self.nearest_visited(state).unwrap_or(state) };
+        argmax(self.table.q_row(row))
     }
 
     /// Eq. 7–8 for one episode; on error the table is unchanged.
@@ -375,6 +419,48 @@ mod tests {
         // The open-loop learner (rows = leg steps) would give other values: its row 1 is not
         // the state the second cycle began in.
         assert_eq!(l.q(), &[1.0, 3.0, 3.875, -2.5]);
+    }
+
+    #[test]
+    fn cells_invert_the_state_index() {
+        let d =
+            Discretiser::new(&bins(&[("xdot", &[0.1, 0.2]), ("ydot", &[0.0]), ("theta1", &[0.0, 1.0, 2.0])])).unwrap();
+        assert_eq!(d.n_states(), 24);
+        for s in 0..24 {
+            let c = d.cells(s);
+            assert_eq!(s, (c[0] * 2 + c[1]) * 4 + c[2], "{s}: {c:?}");
+        }
+        assert_eq!(d.cells(23), vec![2, 1, 3]);
+    }
+
+    #[test]
+    fn unvisited_states_play_the_nearest_visited_states_action() {
+        // 3 × 3 cells (xdot, ydot) × 3 actions, q_init 0. Visited: state 0 (cells 0,0) prefers
+        // action 2, state 5 (cells 1,2) action 1, state 7 (cells 2,1) action 2 but from a
+        // negative row (every entry moved below q_init is still visited).
+        let cfg = config(3, 5, bins(&[("xdot", &[0.1, 0.2]), ("ydot", &[0.0, 1.0])]));
+        let mut q = vec![0.0; 27];
+        q[2] = 1.0;
+        q[5 * 3 + 1] = 0.5;
+        q[7 * 3..7 * 3 + 3].copy_from_slice(&[-3.0, -2.0, -1.0]);
+        let l = FeedbackLearner::from_q(cfg.clone(), q).unwrap();
+        let visited: Vec<usize> = (0..9).filter(|&s| l.visited(s)).collect();
+        assert_eq!(visited, vec![0, 5, 7]);
+        // Visited states play their own argmax.
+        assert_eq!((l.greedy(0), l.greedy(5), l.greedy(7)), (2, 1, 2));
+        // State 4 (1,1): 0 is 2 cells away, 5 and 7 one each; the tie goes to 5.
+        assert_eq!(l.nearest_visited(4), Some(5));
+        assert_eq!(l.greedy(4), 1);
+        // State 1 (0,1): 0 is one cell away; state 6 (2,0): 7 is one away.
+        assert_eq!((l.greedy(1), l.greedy(6)), (2, 2));
+        // State 2 (0,2): 5 is one away, 0 two.
+        assert_eq!(l.greedy(2), 1);
+        // Without the fallback state 4 would take action 0, the lowest frequency.
+        assert_eq!(argmax(&l.q()[12..15]), 0);
+        // A table nothing visited plays action 0 everywhere.
+        let fresh = FeedbackLearner::new(LearnerConfig { q_init: 2.0, ..cfg }).unwrap();
+        assert_eq!(fresh.nearest_visited(4), None);
+        assert!((0..9).all(|s| fresh.greedy(s) == 0));
     }
 
     #[test]
