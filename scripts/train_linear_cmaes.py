@@ -8,32 +8,39 @@ rest) on each of --batch training terrains drawn afresh from generator seeds --t
 (the benchmark's terrains: `mixed`, seed s with obstacles up to (s mod 5 + 1)/5 × --max-height),
 all candidates on the same terrains; hopper's episode
 stepper (`hopper._hopper.Episodes`) advances all of them one cycle per call on its thread pool
-with the GIL released. Fitness: mean leg steps survived + mean distance (m). Writes the best
-mean of the last generation's weights, and the training cost in episodes, as JSON.
+with the GIL released. Fitness: mean leg steps survived + mean distance (m).
+
+Writes the mean of the last generation as a `hopper.linear/1` document (`hopper_core::linear`):
+the policy in full, its training cost in episodes, and its replay on training terrain 0 from the
+start, which `hopper simulate --policy linear.json` reproduces. That replay is played by
+:func:`play`, which computes each frequency with the same floating-point operations in the same
+order as the core, so the two agree bit for bit.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
 
 import hopper
 import numpy as np
-from cmaes import CMA
 from hopper import _hopper
 
 AHEAD = (0.1, 0.2, 0.3, 0.4, 0.5)
 #: Typical magnitudes of the observation entries (m, m/s, rad, rad/s, m): x = obs / SCALE.
 SCALE = np.array([0.05, 0.5, 1.0, 1.0, 1.0, 50.0, 50.0] + [0.05] * len(AHEAD))
 STEPS = 50
+#: The frequency band: ω = CENTER_HZ + HALF_RANGE_HZ · tanh(z), the continuous env's 1.5–3.5 Hz.
+CENTER_HZ, HALF_RANGE_HZ = 2.5, 1.0
 
 
 def frequencies(w: np.ndarray, obs: np.ndarray) -> np.ndarray:
     """Each row's frequency, Hz, for weights ``w`` (len(SCALE) + 1 entries, the bias last)."""
-    return 2.5 + np.tanh((obs / SCALE) @ w[:-1] + w[-1])
+    return CENTER_HZ + HALF_RANGE_HZ * np.tanh((obs / SCALE) @ w[:-1] + w[-1])
 
 
 def run_batch(ws: list[np.ndarray], terrains: list, y0: float = 0.03, xdot0: float = 0.0, threads=None):
@@ -66,10 +73,50 @@ def run_batch(ws: list[np.ndarray], terrains: list, y0: float = 0.03, xdot0: flo
     return steps.reshape(shape), distance.reshape(shape)
 
 
-def play(w: np.ndarray, terrain, y0: float = 0.03, xdot0: float = 0.0) -> tuple[int, float]:
-    """One episode of the policy: (leg steps completed, distance m)."""
-    steps, distance = run_batch([w], [terrain], y0, xdot0, threads=1)
-    return int(steps[0, 0]), float(distance[0, 0])
+def policy_of(w) -> dict:
+    """The `policy` table of a `hopper.linear/1` document for weights ``w`` (the bias last)."""
+    w = [float(v) for v in w]
+    return {"ahead_m": list(AHEAD), "scale": SCALE.tolist(), "weights": w[:-1], "bias": w[-1],
+            "center_hz": CENTER_HZ, "half_range_hz": HALF_RANGE_HZ}
+
+
+def omega(policy: dict, obs) -> float:
+    """The policy's frequency for observation ``obs``, Hz, as `hopper_core::linear` computes it:
+    the scaled entries weighted and summed in order, the bias added last, then squashed."""
+    z = 0.0
+    for o, s, w in zip(obs, policy["scale"], policy["weights"]):
+        z += w * (float(o) / s)
+    return policy["center_hz"] + policy["half_range_hz"] * math.tanh(z + policy["bias"])
+
+
+def play(policy: dict, terrain, y0: float = 0.03, xdot0: float = 0.0, steps: int = STEPS,
+         robot=None) -> tuple[int, float, str]:
+    """One episode of ``policy`` (a `policy_of` table): (leg steps completed, distance m, how it
+    ended: `completed` or the failure)."""
+    robot = robot or hopper.Robot.preset("calibrated")
+    eps = _hopper.Episodes(1, list(policy["ahead_m"]), threads=1)
+    obs = eps.reset(0, robot, terrain, y0, xdot0)
+    done, distance, outcome = 0, 0.0, "completed"
+    for _ in range(steps):
+        out = eps.step(np.array([omega(policy, obs)]), np.ones(1, dtype=np.bool_))
+        obs, distance = out["obs"][0], float(out["distance"][0])
+        if out["failed"][0]:
+            outcome = out["failure"][0]
+            break
+        done += 1
+    return done, distance, outcome
+
+
+def document(w, terrain, training: dict, y0: float = 0.03, xdot0: float = 0.0) -> dict:
+    """The `hopper.linear/1` document of weights ``w``: the policy, its training record
+    (``optimiser``, ``episodes``, ``settings``) and its replay on ``terrain`` from (y0, ẋ0)."""
+    robot = hopper.Robot.preset("calibrated")
+    policy = policy_of(w)
+    steps, distance, outcome = play(policy, terrain, y0, xdot0, robot=robot)
+    return {"schema": "hopper.linear/1", "version": hopper.__version__, "robot": json.loads(robot.to_json()),
+            "terrain": json.loads(terrain.to_json()), "start": {"y0": y0, "xdot0": xdot0}, "max_steps": STEPS,
+            "policy": policy, "training": training,
+            "replay": {"distance": distance, "steps": steps, "outcome": outcome}}
 
 
 def main() -> int:
@@ -83,6 +130,8 @@ def main() -> int:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("linear.json"))
     a = ap.parse_args()
+    from cmaes import CMA
+
     lo, hi = (int(s) for s in a.train_seeds.split(":"))
     train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=a.max_height * (s % 5 + 1) / 5)
              for s in range(lo, hi + 1)]
@@ -102,9 +151,12 @@ def main() -> int:
         opt.tell([(w, -f) for w, f in zip(ws, fitness)])
         print(f"generation {g}: best {fitness.max():.2f}, mean {fitness.mean():.2f} "
               f"({episodes} episodes, {time.time() - t0:.0f} s)", file=sys.stderr)
-    a.out.write_text(json.dumps({"w": opt.mean.tolist(), "training_episodes": episodes,
-                                 "observation_scale": SCALE.tolist(), "ahead_m": list(AHEAD),
-                                 "seconds": round(time.time() - t0, 1), "settings": vars(a) | {"out": str(a.out)}}))
+    settings = {k: str(v) if isinstance(v, Path) else v for k, v in vars(a).items()}
+    training = {"optimiser": "CMA-ES (cmaes package)", "episodes": int(episodes), "settings": settings}
+    doc = document(opt.mean, train[0], training)
+    tmp = a.out.with_name(a.out.name + ".tmp")
+    tmp.write_text(json.dumps(doc) + "\n")
+    tmp.replace(a.out)
     print(f"wrote {a.out}: {episodes} training episodes in {time.time() - t0:.0f} s", file=sys.stderr)
     return 0
 

@@ -142,3 +142,49 @@ fn an_interrupted_feedback_campaign_resumes_to_the_uninterrupted_result() {
         std::fs::read(dir.path().join("part.json")).unwrap() == std::fs::read(dir.path().join("full.json")).unwrap();
     assert!(same, "the resumed feedback campaign differs from the uninterrupted one");
 }
+
+#[test]
+fn a_linear_policy_file_replays_anywhere_and_bad_ones_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let steps = root().join("examples/terrains/steps.toml");
+    let steps = steps.to_str().unwrap();
+    // The recorded replay: 2.7 Hz for 30 cycles over the example steps, from y0 = 0.035 m.
+    let o = hopper(
+        dir.path(),
+        &["simulate", "--omega", "2.7", "--cycles", "30", "--terrain", steps, "--y0", "0.035", "--out", "s.json"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let sim = read_json(&dir.path().join("s.json"));
+    // A linear policy whose weights are all 0 plays its band's centre, 2.7 Hz, every cycle.
+    let n = 7 + 2;
+    let mut lin = serde_json::json!({
+        "schema": "hopper.linear/1", "version": "test", "robot": sim["robot"], "terrain": sim["terrain"],
+        "start": sim["start"], "max_steps": 30,
+        "policy": {"ahead_m": [0.2, 0.4], "scale": vec![0.5; n], "weights": vec![0.0; n], "bias": 0.0,
+                   "center_hz": 2.7, "half_range_hz": 0.8},
+        "training": {"optimiser": "none", "episodes": 0, "settings": {}},
+        "replay": {"distance": sim["outcome"]["distance"], "steps": sim["outcome"]["cycles_completed"],
+                   "outcome": sim["outcome"]["status"]},
+    });
+    std::fs::write(dir.path().join("lin.json"), lin.to_string()).unwrap();
+    let o = hopper(dir.path(), &["simulate", "--policy", "lin.json", "--out", "r.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&dir.path().join("r.json"));
+    assert_eq!(r["outcome"], sim["outcome"]);
+    assert_eq!(r["outcome"]["distance"], lin["replay"]["distance"]);
+    assert_eq!(r["terrain"], sim["terrain"]);
+    // Anywhere else: flags choose the terrain and start.
+    let o =
+        hopper(dir.path(), &["simulate", "--policy", "lin.json", "--y0", "0.02", "--xdot", "0.1", "--out", "f.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read_json(&dir.path().join("f.json"))["start"], serde_json::json!({"y0": 0.02, "xdot0": 0.1}));
+    // One policy per file; bad entries are named.
+    let o = hopper(dir.path(), &["simulate", "--policy", "lin.json#1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("drop '#1'"), "{}", stderr(&o));
+    lin["policy"]["weights"] = serde_json::json!(vec![0.0; n - 1]);
+    std::fs::write(dir.path().join("bad.json"), lin.to_string()).unwrap();
+    let o = hopper(dir.path(), &["simulate", "--policy", "bad.json"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("policy.weights = 8 entries"), "{}", stderr(&o));
+}

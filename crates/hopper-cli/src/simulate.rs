@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use hopper_core::campaign::{play_feedback, CampaignConfig, PolicyKind};
 use hopper_core::feedback::FeedbackLearner;
+use hopper_core::linear::{play_linear, LinearDoc, LinearPolicy, LINEAR_SCHEMA};
 use hopper_core::report::{self, sim_document};
 use hopper_core::sim::{check_policy, Until};
 use hopper_core::{simulate, Robot, SimOptions};
@@ -32,7 +33,8 @@ pub struct Args {
     /// Replay the best policy of a campaign file: FILE (the campaign's best run) or FILE#RUN,
     /// on the campaign's robot, terrain and start unless flags say otherwise. A feedback
     /// campaign's table is played greedily (the run whose greedy replay went farthest), reading
-    /// the state each cycle, so it runs on any --terrain and start.
+    /// the state each cycle, so it runs on any --terrain and start; so does a hopper.linear/1
+    /// file (a linear policy of the observation, scripts/train_linear_cmaes.py).
     #[arg(long, value_name = "FILE[#RUN]", conflicts_with_all = ["omega", "omegas"])]
     policy: Option<String>,
     /// Foot clearance above the ground at the start apex, m (default 0.03).
@@ -74,21 +76,44 @@ enum Replay {
     OpenLoop(Vec<f64>),
     /// A feedback table, played greedily.
     Feedback(Box<FeedbackLearner>),
+    /// A linear policy of the observation, for this many cycles at most.
+    Linear(Box<LinearPolicy>, usize),
 }
 
-/// The best policy of `FILE` or `FILE#RUN` (a `hopper.campaign/1` document), and the campaign.
-fn campaign_policy(spec: &str) -> CliResult<(Replay, CampaignConfig)> {
+/// Where a policy file's replay runs unless flags say otherwise.
+struct Recorded {
+    robot: hopper_core::RobotParams,
+    terrain: hopper_core::Terrain,
+    start: hopper_core::Start,
+}
+
+/// The best policy of `FILE` or `FILE#RUN` (a `hopper.campaign/1` document, or a
+/// `hopper.linear/1` one without `#RUN`), and where it ran.
+fn campaign_policy(spec: &str) -> CliResult<(Replay, Recorded)> {
     let (file, run) =
         hopper_core::campaign::split_run_spec(spec).map_err(|e| CliError::input(format!("--policy {spec}: {e}")))?;
     let text = io::read_text("--policy", std::path::Path::new(file))?;
+    let schema =
+        serde_json::from_str::<serde_json::Value>(&text).ok().and_then(|v| v["schema"].as_str().map(String::from));
+    if schema.as_deref() == Some(LINEAR_SCHEMA) {
+        if let Some(r) = run {
+            return Err(CliError::input(format!(
+                "--policy {spec}: a {LINEAR_SCHEMA} file holds one policy; drop '#{r}'"
+            )));
+        }
+        let doc = LinearDoc::from_json(&text).map_err(|e| CliError::input(format!("--policy {file}: {e}")))?;
+        let at = Recorded { robot: doc.robot, terrain: doc.terrain, start: doc.start };
+        return Ok((Replay::Linear(Box::new(doc.policy), doc.max_steps), at));
+    }
     let doc = hopper_core::campaign::CampaignDoc::from_json(&text)
         .map_err(|e| CliError::input(format!("--policy {file}: {e}")))?;
+    let at = |c: CampaignConfig| Recorded { robot: c.robot, terrain: c.terrain, start: c.start };
     if doc.config.policy == PolicyKind::Feedback {
         let (_, learner) = doc.feedback_policy(run).map_err(|e| CliError::input(format!("--policy {spec}: {e}")))?;
-        return Ok((Replay::Feedback(Box::new(learner)), doc.config));
+        return Ok((Replay::Feedback(Box::new(learner)), at(doc.config)));
     }
     let best = doc.best_policy(run).map_err(|e| CliError::input(format!("--policy {spec}: {e}")))?;
-    Ok((Replay::OpenLoop(best.policy.clone()), doc.config))
+    Ok((Replay::OpenLoop(best.policy.clone()), at(doc.config)))
 }
 
 /// Runs `hopper simulate`.
@@ -136,6 +161,12 @@ pub fn run(a: Args) -> CliResult<()> {
         Replay::Feedback(learner) => {
             io::flag_check("--sample-rate", opts.validate(&[]))?;
             let result = play_feedback(&robot, &terrain, &start, &opts, learner)?;
+            let omegas = result.cycles.iter().map(|c| c.omega_hz).collect();
+            (result, omegas)
+        }
+        Replay::Linear(policy, max_steps) => {
+            io::flag_check("--sample-rate", opts.validate(&[]))?;
+            let result = play_linear(&robot, &terrain, &start, &opts, policy, *max_steps)?;
             let omegas = result.cycles.iter().map(|c| c.omega_hz).collect();
             (result, omegas)
         }

@@ -19,6 +19,7 @@ pub mod feedback;
 pub mod hip;
 pub mod learn;
 pub mod limits;
+pub mod linear;
 pub mod observe;
 pub mod ode;
 pub mod params;

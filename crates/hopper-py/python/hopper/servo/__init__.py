@@ -507,6 +507,12 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: expected a JSON object")
     schema = doc.get("schema")
+    if schema == "hopper.linear/1":
+        raise ValueError(
+            f"{path}: a linear policy chooses each cycle's frequency from the robot's sensed state, "
+            "and the servo has no state sensing: it can only play an open-loop frequency list "
+            "(replay the linear policy in simulation with `hopper simulate --policy`)"
+        )
     if schema == "hopper.sim/1":
         if run is not None:
             raise ValueError(f"{path}: a hopper.sim/1 file has one policy; drop '#{run}'")

@@ -1,0 +1,214 @@
+//! Bin-free feedback policies: the hip frequency of each motor cycle as a squashed linear
+//! function of the [`crate::observe`] observation at the cycle's start,
+//!
+//! ω = `center_hz` + `half_range_hz` · tanh(Σ_j w_j · (o_j / s_j) + b)  (Hz),
+//!
+//! with `o` the observation, `s` fixed typical magnitudes (one per entry) and `w`, `b` the
+//! learnt weights. `scripts/train_linear_cmaes.py` trains one with CMA-ES and writes a
+//! `hopper.linear/1` document ([`LinearDoc`]) that holds the policy in full, so
+//! `hopper simulate --policy lin.json` replays it on any terrain and start. The sum runs in
+//! entry order and the bias is added last, so another implementation that does the same
+//! floating-point operations in the same order gets the same frequencies bit for bit.
+
+use serde::{Deserialize, Serialize};
+
+use crate::campaign::GreedyResult;
+use crate::error::{check, CoreError};
+use crate::observe::Observation;
+use crate::params::RobotParams;
+use crate::sim::{Episode, Robot, SimOptions, SimResult, Start};
+use crate::terrain::Terrain;
+
+/// Schema tag of a linear-policy document.
+pub const LINEAR_SCHEMA: &str = "hopper.linear/1";
+
+/// A linear policy over the observation, squashed into a frequency band.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinearPolicy {
+    /// The observation's look-ahead distances, m (see [`Observation::new`]).
+    pub ahead_m: Vec<f64>,
+    /// Typical magnitude of each observation entry, in its unit (m, m/s, rad, rad/s): the
+    /// entry is divided by it. One per entry, each finite and positive.
+    pub scale: Vec<f64>,
+    /// Weight of each scaled entry (dimensionless), one per entry.
+    pub weights: Vec<f64>,
+    /// Bias b (dimensionless).
+    pub bias: f64,
+    /// Centre of the frequency band, Hz.
+    pub center_hz: f64,
+    /// Half-width of the band, Hz: ω stays within `center_hz ± half_range_hz`.
+    pub half_range_hz: f64,
+}
+
+impl LinearPolicy {
+    /// Checks the policy and builds the observation it reads. Errors name the field
+    /// (`policy.scale[3]`).
+    pub fn observation(&self) -> Result<Observation, CoreError> {
+        let obs = Observation::new(self.ahead_m.clone())
+            .map_err(|e| CoreError::invalid("policy.ahead_m", format!("{:?}", self.ahead_m), &e.to_string()))?;
+        let n = obs.len();
+        for (field, len) in [("policy.scale", self.scale.len()), ("policy.weights", self.weights.len())] {
+            if len != n {
+                return Err(CoreError::invalid(
+                    field,
+                    format!("{len} entries"),
+                    &format!("needs one per observation entry: {n} (7 state entries + {} ahead)", self.ahead_m.len()),
+                ));
+            }
+        }
+        for (j, &s) in self.scale.iter().enumerate() {
+            check(&format!("policy.scale[{j}]"), s, s.is_finite() && s > 0.0, "must be finite and positive")?;
+        }
+        for (j, &w) in self.weights.iter().enumerate() {
+            check(&format!("policy.weights[{j}]"), w, w.is_finite(), "must be finite")?;
+        }
+        check("policy.bias", self.bias, self.bias.is_finite(), "must be finite")?;
+        check("policy.half_range_hz", self.half_range_hz, self.half_range_hz >= 0.0, "must be ≥ 0")?;
+        let (lo, hi) = (self.center_hz - self.half_range_hz, self.center_hz + self.half_range_hz);
+        check(
+            "policy.center_hz",
+            self.center_hz,
+            lo > 0.0 && hi <= 100.0,
+            "center_hz ± half_range_hz must lie in (0, 100] Hz",
+        )?;
+        Ok(obs)
+    }
+
+    /// The frequency for observation vector `obs` (as [`Observation::observe`] writes it), Hz.
+    pub fn omega(&self, obs: &[f64]) -> f64 {
+        let z = obs.iter().zip(&self.scale).zip(&self.weights).fold(0.0, |z, ((o, s), w)| z + w * (o / s));
+        self.center_hz + self.half_range_hz * (z + self.bias).tanh()
+    }
+}
+
+/// How a linear policy was trained, as its trainer records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinearTraining {
+    /// The optimiser, in words (`CMA-ES (cmaes package)`).
+    pub optimiser: String,
+    /// Simulated episodes spent on training: the training cost.
+    pub episodes: u64,
+    /// The trainer's settings (its flags), for the record.
+    pub settings: serde_json::Map<String, serde_json::Value>,
+}
+
+/// A `hopper.linear/1` document: a linear policy, where it was recorded, and its replay there.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinearDoc {
+    /// Always [`LINEAR_SCHEMA`].
+    pub schema: String,
+    /// The hopper version that wrote it.
+    pub version: String,
+    /// The robot.
+    pub robot: RobotParams,
+    /// The terrain of the recorded replay.
+    pub terrain: Terrain,
+    /// The start of the recorded replay.
+    pub start: Start,
+    /// Motor cycles per episode (the benchmark: 50).
+    pub max_steps: usize,
+    /// The policy.
+    pub policy: LinearPolicy,
+    /// Its training.
+    pub training: LinearTraining,
+    /// The policy played on `terrain` from `start`: what `hopper simulate --policy` reproduces.
+    pub replay: GreedyResult,
+}
+
+impl LinearDoc {
+    /// Parses and checks a linear-policy document (schema, policy, `max_steps` in 1..=100000).
+    pub fn from_json(text: &str) -> Result<Self, CoreError> {
+        let doc: LinearDoc = serde_json::from_str(text).map_err(|e| CoreError::parse("linear policy", e))?;
+        if doc.schema != LINEAR_SCHEMA {
+            return Err(CoreError::invalid("schema", &doc.schema, &format!("expected {LINEAR_SCHEMA}")));
+        }
+        doc.policy.observation()?;
+        if doc.max_steps == 0 || doc.max_steps > 100_000 {
+            return Err(CoreError::invalid("max_steps", doc.max_steps, "must be in 1..=100000"));
+        }
+        Ok(doc)
+    }
+}
+
+/// Plays `policy` for at most `max_steps` cycles on `terrain` from `start`, choosing each
+/// cycle's frequency from the observation at its start.
+pub fn play_linear(
+    robot: &Robot,
+    terrain: &Terrain,
+    start: &Start,
+    opts: &SimOptions,
+    policy: &LinearPolicy,
+    max_steps: usize,
+) -> Result<SimResult, CoreError> {
+    let observation = policy.observation()?;
+    let mut ep = Episode::new(robot, terrain, *start, *opts)?;
+    let mut obs = vec![];
+    for _ in 0..max_steps {
+        observation.observe(robot, terrain, ep.state(), &mut obs);
+        ep.advance(policy.omega(&obs))?;
+        if ep.is_over() {
+            break;
+        }
+    }
+    Ok(ep.finish())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn policy(weights: Vec<f64>, bias: f64) -> LinearPolicy {
+        LinearPolicy {
+            ahead_m: vec![0.3],
+            scale: vec![0.05, 0.5, 1.0, 1.0, 1.0, 50.0, 50.0, 0.05],
+            weights,
+            bias,
+            center_hz: 2.7,
+            half_range_hz: 0.8,
+        }
+    }
+
+    #[test]
+    fn the_frequency_is_the_squashed_scaled_sum() {
+        let p = policy(vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -2.0], 0.25);
+        p.observation().unwrap();
+        // Clearance 0.025 m / 0.05 = 0.5; ahead −0.01 m / 0.05 = −0.2, × −2 = 0.4; + 0.25.
+        let obs = [0.025, 0.3, 0.0, 0.1, 2.0, 10.0, -10.0, -0.01];
+        let want = 2.7 + 0.8 * (0.5f64 + 0.4 + 0.25).tanh();
+        assert!((p.omega(&obs) - want).abs() < 1e-15, "{}", p.omega(&obs));
+        // Saturates inside the band.
+        let big = policy(vec![1e6; 8], 0.0);
+        assert!((big.omega(&obs) - 3.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_constant_policy_replays_the_fixed_frequency_bit_for_bit() {
+        let robot = Robot::new(RobotParams::default()).unwrap();
+        let terrain = Terrain::three_steps(0.01).unwrap();
+        let start = Start { y0: 0.035, xdot0: 0.1 };
+        let res =
+            play_linear(&robot, &terrain, &start, &SimOptions::default(), &policy(vec![0.0; 8], 0.0), 20).unwrap();
+        let open = crate::simulate(&robot, &terrain, &start, &[2.7; 20], &SimOptions::default()).unwrap();
+        assert_eq!(res.outcome, open.outcome);
+        assert_eq!(res.final_state, open.final_state);
+    }
+
+    #[test]
+    fn bad_policies_are_named() {
+        let cases = [
+            (LinearPolicy { weights: vec![0.0; 7], ..policy(vec![], 0.0) }, "policy.weights = 7 entries"),
+            (LinearPolicy { scale: vec![0.0; 8], ..policy(vec![0.0; 8], 0.0) }, "policy.scale[0] = 0"),
+            (policy(vec![f64::NAN; 8], 0.0), "policy.weights[0] = NaN"),
+            (policy(vec![0.0; 8], f64::INFINITY), "policy.bias = inf"),
+            (LinearPolicy { half_range_hz: 3.0, ..policy(vec![0.0; 8], 0.0) }, "policy.center_hz = 2.7"),
+            (LinearPolicy { ahead_m: vec![9.0], ..policy(vec![0.0; 8], 0.0) }, "policy.ahead_m = [9.0]"),
+        ];
+        for (p, needle) in cases {
+            let msg = p.observation().unwrap_err().to_string();
+            assert!(msg.contains(needle), "{msg:?} lacks {needle:?}");
+        }
+    }
+}
