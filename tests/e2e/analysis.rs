@@ -54,3 +54,105 @@ fn analysis_flags_are_checked() {
         assert!(!dir.path().join("o.json").exists());
     }
 }
+
+/// `hopper study generalization` at a toy size: every method, and one to three episodes each.
+const GEN_SMALL: [&str; 18] = [
+    "study",
+    "generalization",
+    "--train-seeds",
+    "0:1",
+    "--test-seeds",
+    "1000:1002",
+    "--max-steps",
+    "3",
+    "--runs",
+    "2",
+    "--episodes",
+    "2",
+    "--fb-episodes",
+    "3",
+    "--retrain-terrains",
+    "2",
+    "--seed",
+    "4",
+];
+
+#[test]
+fn the_generalization_study_is_the_same_bytes_for_any_jobs_and_bounds_the_methods() {
+    let dir = tempfile::tempdir().unwrap();
+    let o1 = hopper(dir.path(), &[&GEN_SMALL[..], &["--jobs", "1", "--out", "one.json"]].concat());
+    assert!(o1.status.success(), "{}", stderr(&o1));
+    let o2 = hopper(dir.path(), &[&GEN_SMALL[..], &["--jobs", "2", "--out", "two.json"]].concat());
+    assert!(o2.status.success(), "{}", stderr(&o2));
+    let one = std::fs::read(dir.path().join("one.json")).unwrap();
+    assert!(one == std::fs::read(dir.path().join("two.json")).unwrap(), "one and two threads differ");
+    let doc = read_json(&dir.path().join("one.json"));
+    assert_eq!(doc["schema"], "hopper.generalization/2");
+    let keys: Vec<&str> = doc["methods"].as_array().unwrap().iter().map(|m| m["key"].as_str().unwrap()).collect();
+    assert_eq!(keys, ["fixed", "open_loop_flat", "open_loop_retrained", "feedback", "model_predictive"]);
+    let m = |k: &str| doc["methods"].as_array().unwrap().iter().find(|m| m["key"] == k).unwrap().clone();
+    // Training costs: 10 frequencies × 2 terrains; 2 × 2; 2 terrains × 2; 2 × 3; none.
+    let costs: Vec<u64> = keys.iter().map(|k| m(k)["training_episodes"].as_u64().unwrap()).collect();
+    assert_eq!(costs, [20, 4, 4, 6, 0]);
+    assert_eq!(m("open_loop_retrained")["test"].as_array().unwrap().len(), 2);
+    assert!(m("open_loop_retrained")["starts"].is_null());
+    assert_eq!(m("feedback")["starts"].as_array().unwrap().len(), 12);
+    // The bound survives all 3 cycles everywhere; every other method is a share of it.
+    for s in m("model_predictive")["test"].as_array().unwrap() {
+        assert_eq!(s["steps"], 3);
+    }
+    let share = &m("fixed")["share_of_bound"];
+    let pooled = m("fixed")["bins"].as_array().unwrap().iter().find(|b| b["cm"] == "0–3").unwrap().clone();
+    assert_eq!(share["test_steps"].as_f64().unwrap(), pooled["mean_steps"].as_f64().unwrap() / 3.0);
+    // The floor replays as `hopper simulate` on the same generated terrain.
+    let fixed_hz = m("fixed")["name"].as_str().unwrap().split(' ').nth(1).unwrap().to_string();
+    let o = hopper(
+        dir.path(),
+        &["terrain", "random", "--seed", "1001", "--kind", "mixed", "--max-height", "0.02", "--out", "t.toml"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = hopper(
+        dir.path(),
+        &["simulate", "--omega", &fixed_hz, "--cycles", "3", "--terrain", "t.toml", "--out", "s.json"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = read_json(&dir.path().join("s.json"));
+    assert_eq!(m("fixed")["test"][1]["distance"], s["outcome"]["distance"]);
+}
+
+/// A small study (every flag here is refused before any work); the flags under test add the rest.
+const GEN_TINY: [&str; 11] = [
+    "study",
+    "generalization",
+    "--max-steps",
+    "2",
+    "--runs",
+    "1",
+    "--episodes",
+    "1",
+    "--retrain-terrains",
+    "1",
+    "--no-upper-bound",
+];
+
+#[test]
+fn bad_generalization_flags_exit_2_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("bad.toml"), "[[bins]]\nquantity = \"xdoot\"\nedges = [0.1]\n").unwrap();
+    std::fs::write(dir.path().join("lin.json"), "{\"schema\": \"hopper.linear/1\"}").unwrap();
+    for (flags, needle) in [
+        (&["--test-seeds", "90:105"][..], "--test-seeds 90:105: must not overlap the training seeds 0:99"),
+        (&["--train-seeds", "9:3"][..], "--train-seeds 9:3"),
+        (&["--test-seeds", "x:3"][..], "--test-seeds \"x:3\": \"x\" is not a seed"),
+        (&["--fb-episodes", "0"][..], "--fb-episodes 0"),
+        (&["--max-height", "0.5"][..], "--max-height 0.5"),
+        (&["--config", "bad.toml"][..], "bins[0].quantity = \"xdoot\""),
+        (&["--linear", "lin.json"][..], "--linear lin.json"),
+        (&["--jobs", "100000"][..], "--jobs"),
+    ] {
+        let o = hopper(dir.path(), &[&GEN_TINY[..], flags, &["--out", "g.json"]].concat());
+        assert_eq!(o.status.code(), Some(2), "{flags:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{flags:?}: {:?} lacks {needle:?}", stderr(&o));
+        assert!(!dir.path().join("g.json").exists());
+    }
+}

@@ -61,37 +61,68 @@ def test_the_servo_refuses_a_feedback_policy(tmp_path: Path) -> None:
     assert len(servo.load_policy(ol)[0]) >= 1
 
 
-def test_the_generalization_study_runs_small_and_its_figure_draws(tmp_path: Path, hopper_bin: Path) -> None:
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
+
+
+def _linear_script():
+    sys.path.insert(0, str(SCRIPTS))
+    try:
+        import train_linear_cmaes
+    finally:
+        sys.path.remove(str(SCRIPTS))
+    return train_linear_cmaes
+
+
+def test_a_linear_policy_file_replays_to_its_recorded_distance(tmp_path: Path, hopper_bin: Path) -> None:
+    lin = _linear_script()
+    # Weights that make the frequency follow the state: the replay must compute every cycle's
+    # frequency as the script did, bit for bit, or the chaotic gait drifts apart.
+    w = [-0.05, 0.08, -0.06, 0.04, -0.03, -0.13, -0.05, -0.14, 0.0, -0.17, -0.16, 0.22, 0.2]
+    terrain = hopper.Terrain.random(seed=3, kind="mixed", max_height=0.02)
+    doc = lin.document(w, terrain, {"optimiser": "none", "episodes": 0, "settings": {}}, y0=0.035, xdot0=0.05)
+    assert doc["replay"]["steps"] >= 10, doc["replay"]
+    path = tmp_path / "lin.json"
+    path.write_text(json.dumps(doc))
+    p = run_cli(hopper_bin, "simulate", "--policy", str(path), "--out", "r.json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["outcome"]["distance"] == doc["replay"]["distance"]
+    assert r["outcome"]["cycles_completed"] == doc["replay"]["steps"]
+    assert r["outcome"]["status"] == doc["replay"]["outcome"]
+    # The frequencies were not constant: the policy read the state.
+    assert len({round(w, 9) for w in r["policy"]}) > 3, r["policy"]
+    # The servo refuses it: it senses no state.
+    with pytest.raises(ValueError, match="linear policy.*no state sensing"):
+        servo.load_policy(path)
+
+
+def test_the_generalization_study_document_tabulates_and_draws(tmp_path: Path, hopper_bin: Path) -> None:
     from hopper import figures
 
+    p = run_cli(hopper_bin, "study", "generalization", "--train-seeds", "0:1", "--test-seeds", "1000:1004",
+                "--max-steps", "4", "--runs", "1", "--episodes", "2", "--fb-episodes", "2",
+                "--retrain-terrains", "2", "--jobs", "2", "--out", "gen.json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
     out = tmp_path / "gen.json"
-    script = Path(__file__).resolve().parents[2] / "scripts" / "study_generalization.py"
-    proc = subprocess.run(
-        [sys.executable, str(script), "--hopper", str(hopper_bin), "--train-seeds", "0:1", "--test-seeds",
-         "1000:1002", "--runs", "1", "--episodes", "3", "--fb-episodes", "3", "--retrain-terrains", "2",
-         "--jobs", "1", "--out", str(out)],
-        capture_output=True, text=True, timeout=600, check=False,
-    )
-    assert proc.returncode == 0, proc.stderr
     doc = json.loads(out.read_text())
-    assert doc["schema"] == "hopper.generalization/1"
-    methods = doc["methods"]
-    assert len(methods) == 4 and "| method | perturbed starts |" in proc.stdout
-    # The floor is the action-set frequency with the most mean steps on the training terrains.
+    assert doc["schema"] == "hopper.generalization/2"
+    assert len(doc["methods"]) == 5
+    # The floor is the action-set frequency with the most steps on the training terrains (the
+    # first of equals), and its test scores are plain replays.
     train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=0.05 * (s % 5 + 1) / 5) for s in (0, 1)]
     actions = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3]
-    means = [sum(hopper.run_episode([w] * 50, terrain=t).steps_completed for t in train) for w in actions]
+    means = [sum(hopper.run_episode([w] * 4, terrain=t).steps_completed for t in train) for w in actions]
     best = actions[means.index(max(means))]
-    fixed = methods[f"fixed {best} Hz"]
-    test = [hopper.Terrain.random(seed=s, kind="mixed", max_height=0.05 * (s % 5 + 1) / 5) for s in (1000, 1001, 1002)]
-    assert [r[0] for r in fixed["test"]] == [hopper.run_episode([best] * 50, terrain=t).steps_completed for t in test]
-    # The re-trained method's price and result: one run of --episodes on each of 2 terrains.
-    retrained = methods["open-loop, re-trained per terrain"]
-    assert retrained["training_episodes"] == 6 and len(retrained["test"]) == 2
-    assert retrained["test"][1][0] == hopper.optimize(terrain=test[1], seeds=1, episodes=3).best.steps
-    assert methods["feedback (binned Q)"]["training_episodes"] == 3
+    fixed = doc["methods"][0]
+    assert fixed["name"] == f"fixed {best} Hz (floor)"
+    t = hopper.Terrain.random(seed=1002, kind="mixed", max_height=0.05 * 3 / 5)
+    assert fixed["test"][2]["distance"] == hopper.run_episode([best] * 4, terrain=t).distance
+    proc = subprocess.run([sys.executable, str(SCRIPTS / "study_generalization.py"), str(out)],
+                          capture_output=True, text=True, timeout=60, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert "| method | perturbed starts |" in proc.stdout and "share of the bound" in proc.stdout
     fig = figures.generalization(out)
-    assert len(fig.axes) == 2 and len(fig.axes[1].get_lines()) == 4
+    assert len(fig.axes) == 2 and len(fig.axes[1].get_lines()) == 5
     assert [name for name, _ in figures.figures_for(doc)] == ["generalization"]
 
 

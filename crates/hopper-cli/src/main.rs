@@ -4,6 +4,7 @@
 
 mod analysis;
 mod error;
+mod generalization;
 mod io;
 mod optimize;
 mod ranges;

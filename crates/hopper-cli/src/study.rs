@@ -19,6 +19,10 @@ use crate::{io, ranges};
 pub enum Study {
     /// Fig. 7/8: campaigns on three steps of each height (edges at 0.6, 1.2, 1.8 m).
     StepHeights(StepArgs),
+    /// The generalisation benchmark (docs/generalization.md): open-loop, feedback, linear and
+    /// fixed-frequency policies and a model-predictive upper bound, trained on generated
+    /// terrains and run on held-out ones and perturbed starts.
+    Generalization(crate::generalization::Args),
 }
 
 /// Flags of `hopper study step-heights`.
@@ -47,7 +51,14 @@ fn stats(values: &[(f64, usize)]) -> serde_json::Value {
 
 /// Runs a study.
 pub fn run(s: Study) -> CliResult<()> {
-    let Study::StepHeights(a) = s;
+    match s {
+        Study::StepHeights(a) => step_heights(a),
+        Study::Generalization(a) => crate::generalization::run(a),
+    }
+}
+
+/// Runs `hopper study step-heights`.
+fn step_heights(a: StepArgs) -> CliResult<()> {
     let heights = ranges::parse_values("--heights", &a.heights)?;
     io::check_out_dir(&a.out)?;
     let configs: Vec<CampaignConfig> = heights

@@ -16,6 +16,7 @@ pub mod campaign;
 pub mod dynamics;
 pub mod error;
 pub mod feedback;
+pub mod generalization;
 pub mod hip;
 pub mod learn;
 pub mod limits;

@@ -22,8 +22,8 @@ function                    document                 paper
 :func:`animate`             ``hopper.sim/1``         GIF (or MP4) of a run
 ==========================  =======================  ======================================
 
-:func:`generalization` draws a ``hopper.generalization/1`` file of
-``scripts/study_generalization.py`` in the manner of Fig. 8, one line per method.
+:func:`generalization` draws a ``hopper.generalization/2`` file of
+``hopper study generalization`` in the manner of Fig. 8, one line per method.
 
 Units: lengths m, times s, speeds m/s, frequencies Hz; angles are stored in rad and plotted in
 degrees. Episodes are plotted 1-based (episode 1 is the first), leg steps N = 1, 2, ….

@@ -27,7 +27,7 @@ RETURN_MAP = "hopper.return_map/1"
 SWEEP = "hopper.sweep/1"
 STUDY = "hopper.study/1"
 SERVO_LOG = LOG_SCHEMA
-GENERALIZATION = "hopper.generalization/1"
+GENERALIZATION = "hopper.generalization/2"
 
 GAIT_COLOURS = {1: "tab:blue", 2: "tab:red"}
 _SAVE_SUFFIXES = {".png", ".svg", ".pdf", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp"}

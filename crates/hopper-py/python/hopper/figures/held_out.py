@@ -10,16 +10,18 @@ from ._common import GENERALIZATION, _axes, _doc, _finish, _float_array, _legend
 
 
 def generalization(study_doc: Any, *, ax: Any = None, out: Any = None) -> Figure:
-    """The benchmark of ``scripts/study_generalization.py`` in the manner of Fig. 8: (a) mean
-    distance (m) and (b) median leg steps of 50 on the held-out terrains against their largest
-    obstacle (1 cm bins, drawn at the bin centre), one line per method. ``ax``: two axes."""
+    """The benchmark of ``hopper study generalization`` in the manner of Fig. 8: (a) mean
+    distance (m) and (b) median leg steps on the held-out terrains against their largest
+    obstacle (1 cm bins, drawn at the bin centre), one line per method, the model-predictive
+    upper bound dashed. ``ax``: two axes."""
     d = _doc(study_doc, GENERALIZATION)
     fig, (ax_a, ax_b) = _axes(ax, 2, figsize=(6.4, 6.4), sharex=True)
-    for name, m in d["methods"].items():
+    for m in d["methods"]:
         cells = [c for c in m["bins"] if c["cm"] != "0–3"]
         x = _float_array(100.0 * (c["lo_m"] + min(c["hi_m"], 0.05)) / 2 for c in cells)
-        ax_a.plot(x, _float_array(c["mean_distance"] for c in cells), marker="o", ms=4, label=name)
-        ax_b.plot(x, _float_array(c["median_steps"] for c in cells), marker="o", ms=4, label=name)
+        style = {"color": "k", "ls": "--"} if m["key"] == "model_predictive" else {}
+        for a, key in ((ax_a, "mean_distance"), (ax_b, "median_steps")):
+            a.plot(x, _float_array(c[key] for c in cells), marker="o", ms=4, label=m["name"], **style)
     for a, ylabel, title in ((ax_a, "mean distance (m)", "(a) travelling distance"),
                              (ax_b, "median leg steps", "(b) number of leg steps")):
         a.set_ylabel(ylabel)
