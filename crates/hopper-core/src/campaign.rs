@@ -22,6 +22,10 @@ use crate::params::RobotParams;
 use crate::sim::{simulate, Robot, SimOptions, Start};
 use crate::terrain::Terrain;
 
+mod prefix;
+
+pub use prefix::PrefixCache;
+
 /// Schema tag of a campaign document.
 pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/1";
 
@@ -580,13 +584,15 @@ fn run_open_loop(
     let mut draw = TerrainDraw::new(config, index);
     let hz = &config.learner.actions_hz;
     let mut rec = Records::new(config.episodes);
+    let mut cache = PrefixCache::new(&robot, config.start);
     for e in 0..config.episodes {
         if cancelled() {
             return Ok(None);
         }
         let policy = learner.propose(&mut rng);
-        let terrain = terrain_at(config, draw.next());
-        let (ep, duration, status) = run_episode(&robot, terrain, &config.start, hz, &policy)?;
+        let terrain_index = draw.next();
+        let terrain = terrain_at(config, terrain_index);
+        let (ep, duration, status) = cache.run_episode(terrain_index, terrain, hz, &policy)?;
         let executed = (ep.steps_completed + usize::from(ep.failed)).min(policy.len());
         rec.push(e, hz, &policy[..executed], (ep.distance_m, ep.steps_completed, duration), status);
         learner.update(&ep)?;

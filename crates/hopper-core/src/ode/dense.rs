@@ -1,47 +1,32 @@
 //! Dense output: the Dormand–Prince pair's own fourth-order continuous extension.
+//!
+//! A step keeps its stages, not the interpolant's coefficients: most steps are never
+//! interpolated (no event crossed, no sample due), so the coefficients are formed only when
+//! [`DenseStep::eval`] is called, with the same operations as forming them up front.
 
 use super::tableau::*;
 
 /// The solution over one accepted step `[t0, t0 + h]` as a polynomial in time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DenseStep<const N: usize> {
-    t0: f64,
-    h: f64,
-    // Hairer's five coefficient vectors (`rcont1..5` in DOPRI5).
-    r: [[f64; N]; 5],
+    pub(crate) t0: f64,
+    pub(crate) h: f64,
+    pub(crate) y0: [f64; N],
+    pub(crate) y1: [f64; N],
+    // The stages the extension reads (the second has weight zero).
+    pub(crate) k1: [f64; N],
+    pub(crate) k3: [f64; N],
+    pub(crate) k4: [f64; N],
+    pub(crate) k5: [f64; N],
+    pub(crate) k6: [f64; N],
+    pub(crate) k7: [f64; N],
 }
 
 impl<const N: usize> DenseStep<N> {
     /// A zero-length step that evaluates to `y` everywhere (before the first step).
     pub(crate) fn constant(t0: f64, y: [f64; N]) -> Self {
-        DenseStep { t0, h: 0.0, r: [y, [0.0; N], [0.0; N], [0.0; N], [0.0; N]] }
-    }
-
-    /// Builds the interpolant from the stages of an accepted step.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn from_stages(
-        t0: f64,
-        h: f64,
-        y0: &[f64; N],
-        y1: &[f64; N],
-        k1: &[f64; N],
-        k3: &[f64; N],
-        k4: &[f64; N],
-        k5: &[f64; N],
-        k6: &[f64; N],
-        k7: &[f64; N],
-    ) -> Self {
-        let mut r = [[0.0; N]; 5];
-        for i in 0..N {
-            let dy = y1[i] - y0[i];
-            let bspl = h * k1[i] - dy;
-            r[0][i] = y0[i];
-            r[1][i] = dy;
-            r[2][i] = bspl;
-            r[3][i] = dy - h * k7[i] - bspl;
-            r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
-        }
-        DenseStep { t0, h, r }
+        let z = [0.0; N];
+        DenseStep { t0, h: 0.0, y0: y, y1: y, k1: z, k3: z, k4: z, k5: z, k6: z, k7: z }
     }
 
     /// Start of the step, s.
@@ -58,13 +43,24 @@ impl<const N: usize> DenseStep<N> {
     pub fn eval(&self, t: f64) -> [f64; N] {
         let mut y = [0.0; N];
         if self.h == 0.0 {
-            return self.r[0];
+            return self.y0;
         }
-        let s = (t - self.t0) / self.h;
+        let h = self.h;
+        let s = (t - self.t0) / h;
         let s1 = 1.0 - s;
         for (i, yi) in y.iter_mut().enumerate() {
-            let r = &self.r;
-            *yi = r[0][i] + s * (r[1][i] + s1 * (r[2][i] + s * (r[3][i] + s1 * r[4][i])));
+            // Hairer's five coefficients (`rcont1..5` in DOPRI5); the first is y0.
+            let dy = self.y1[i] - self.y0[i];
+            let bspl = h * self.k1[i] - dy;
+            let r3 = dy - h * self.k7[i] - bspl;
+            let r4 = h
+                * (D1 * self.k1[i]
+                    + D3 * self.k3[i]
+                    + D4 * self.k4[i]
+                    + D5 * self.k5[i]
+                    + D6 * self.k6[i]
+                    + D7 * self.k7[i]);
+            *yi = self.y0[i] + s * (dy + s1 * (bspl + s * (r3 + s1 * r4)));
         }
         y
     }

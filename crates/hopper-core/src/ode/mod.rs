@@ -267,14 +267,10 @@ impl<const N: usize> Dopri5<N> {
     /// the error control demands. Counts attempts into `attempts`.
     fn step<S: OdeSystem<N>>(&mut self, sys: &S, t_max: f64, attempts: &mut u64) -> Result<(), OdeError> {
         let (t, y, k1) = (self.t, self.y, self.k1);
+        // The stages go straight into the dense output (rewritten by a rejected attempt, read
+        // only once a step is accepted), so accepting a step copies no stage.
         let mut k2 = [0.0; N];
-        let mut k3 = [0.0; N];
-        let mut k4 = [0.0; N];
-        let mut k5 = [0.0; N];
-        let mut k6 = [0.0; N];
-        let mut k7 = [0.0; N];
         let mut ys = [0.0; N];
-        let mut y_new = [0.0; N];
         loop {
             *attempts += 1;
             if *attempts > self.opts.max_steps {
@@ -288,6 +284,7 @@ impl<const N: usize> Dopri5<N> {
             if h <= 4.0 * f64::EPSILON * t.abs().max(1e-3) {
                 return Err(OdeError::StepSizeUnderflow { t, h });
             }
+            let d = &mut self.dense;
             for i in 0..N {
                 ys[i] = y[i] + h * A21 * k1[i];
             }
@@ -295,26 +292,27 @@ impl<const N: usize> Dopri5<N> {
             for i in 0..N {
                 ys[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
             }
-            sys.rhs(t + C3 * h, &ys, &mut k3);
+            sys.rhs(t + C3 * h, &ys, &mut d.k3);
             for i in 0..N {
-                ys[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+                ys[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * d.k3[i]);
             }
-            sys.rhs(t + C4 * h, &ys, &mut k4);
+            sys.rhs(t + C4 * h, &ys, &mut d.k4);
             for i in 0..N {
-                ys[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+                ys[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * d.k3[i] + A54 * d.k4[i]);
             }
-            sys.rhs(t + C5 * h, &ys, &mut k5);
+            sys.rhs(t + C5 * h, &ys, &mut d.k5);
             for i in 0..N {
-                ys[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+                ys[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * d.k3[i] + A64 * d.k4[i] + A65 * d.k5[i]);
             }
             let t_new = if last { t_max } else { t + h };
-            sys.rhs(t_new, &ys, &mut k6);
+            sys.rhs(t_new, &ys, &mut d.k6);
             for i in 0..N {
-                y_new[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+                d.y1[i] = y[i] + h * (A71 * k1[i] + A73 * d.k3[i] + A74 * d.k4[i] + A75 * d.k5[i] + A76 * d.k6[i]);
             }
-            sys.rhs(t_new, &y_new, &mut k7);
+            sys.rhs(t_new, &d.y1, &mut d.k7);
             self.stats.rhs_evals += 6;
 
+            let (k3, k4, k5, k6, k7, y_new) = (&d.k3, &d.k4, &d.k5, &d.k6, &d.k7, &d.y1);
             let mut err = 0.0;
             for i in 0..N {
                 let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
@@ -340,10 +338,10 @@ impl<const N: usize> Dopri5<N> {
                 self.fac_old = err.max(1e-4);
                 self.last_rejected = false;
                 self.stats.accepted += 1;
-                self.dense = DenseStep::from_stages(t, h, &y, &y_new, &k1, &k3, &k4, &k5, &k6, &k7);
                 self.t = t_new;
-                self.y = y_new;
-                self.k1 = k7;
+                self.y = *y_new;
+                self.k1 = *k7;
+                (d.t0, d.h, d.y0, d.k1) = (t, h, y, k1);
                 // A step shortened to land on t_max says nothing about the size the error allows.
                 self.h = if last { h_new.max(self.h) } else { h_new };
                 return Ok(());
