@@ -7,7 +7,9 @@ side by side in one process: the same robot, start, policies and tolerances.
 Prints, for 10 simulated seconds at 2.7 Hz and for a small campaign's worth of episodes (20
 random 20-step policies over the paper's ten actions): the wall-time ratio, the RHS-evaluation
 ratio, and the agreement of the first five cycles' apex heights and touchdown times (largest
-difference; they must agree to 1e-4). Needs `pip install ./crates/hopper-py scipy`.
+difference; they must agree to 1e-4). Needs `pip install ./crates/hopper-py scipy`. With `pip install
+mujoco` it also times MuJoCo on the same 10 s (benches/peers/mujoco_hopper.py) at several integrators
+and steps, and prints where each lands, which shows that its answers do not converge as dt shrinks.
 """
 
 from __future__ import annotations
@@ -27,13 +29,13 @@ import scipy_hopper  # noqa: E402
 ACTIONS = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3]
 
 
-def best_of(fn, repeat: int) -> tuple[float, object]:
-    """The fastest of `repeat` calls (s) and the last result."""
+def best_of(fn, repeat: int, clock=time.perf_counter) -> tuple[float, object]:
+    """The fastest of `repeat` calls (s, on `clock`) and the last result."""
     best, out = float("inf"), None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out
 
 
@@ -87,7 +89,45 @@ def main() -> int:
           f"{t_peer_c / t_ours_c:.0f}× faster")
     print(f"  RHS evaluations: hopper {nfev_o}, scipy {nfev_p} (ratio {nfev_p / nfev_o:.2f}); "
           f"same cycles completed in {same} of 20 episodes")
+    compare_mujoco(paper, policy, a.repeat)
     return 0 if ok else 1
+
+
+def compare_mujoco(paper, policy, repeat: int) -> None:
+    """hopper against MuJoCo on the same 10 s (benches/peers/mujoco_hopper.py), if MuJoCo is installed.
+
+    Timed in CPU seconds of this process (both run on one thread): MuJoCo's rollout runs in a worker
+    thread, whose wall time on a loaded machine is mostly waiting for a core.
+    """
+    try:
+        import mujoco_hopper
+    except ImportError:
+        print("MuJoCo: not installed (pip install mujoco), skipped")
+        return
+    seconds = sum(1.0 / w for w in policy)
+    t_ours, ours = best_of(lambda: hopper.simulate(policy, robot=paper, sample_rate=None), repeat, time.process_time)
+    t_samp, _ = best_of(lambda: hopper.simulate(policy, robot=paper), repeat, time.process_time)
+    td_ours = [e["t"] for e in ours.events if e["kind"] == "touchdown"][:3]
+    print(f"MuJoCo {mujoco_hopper.mujoco.__version__} on the same 10 s (rollout in C, one thread, CPU time); "
+          f"hopper {t_ours / seconds * 1e3:.2f} ms per simulated s "
+          f"({t_samp / seconds * 1e3:.2f} with its trajectory sampled), x(10 s) = {ours.outcome['distance']:+.4f} m, "
+          f"touchdowns {', '.join(f'{x:.4f}' for x in td_ours)} s")
+    settings = [("Euler", 1e-3, True), ("implicitfast", 1e-3, True), ("RK4", 1e-3, True), ("Euler", 1e-3, False),
+                ("RK4", 1e-3, False), ("Euler", 5e-4, False), ("Euler", 2.5e-4, False), ("Euler", 1.25e-4, False),
+                ("RK4", 5e-4, False), ("RK4", 2.5e-4, False)]
+    for integrator, dt, soft in settings:
+        m = mujoco_hopper.model(integrator, dt, soft_stops=soft)
+        def roll(integrator=integrator, dt=dt, m=m):
+            return mujoco_hopper.run(policy, integrator, dt, m)
+
+        t_mj, (t, q, _, unstable) = best_of(roll, repeat, time.process_time)
+        tds = ", ".join(f"{x:.4f}" for x in mujoco_hopper.touchdowns(t, q, 3))
+        stops = "soft stops" if soft else "the stops"
+        if unstable:
+            print(f"  {integrator:12s} dt {dt:.2e}, {stops}: unstable (MuJoCo reset the state), not timed")
+            continue
+        print(f"  {integrator:12s} dt {dt:.2e}, {stops}: {t_mj / seconds * 1e3:6.2f} ms per simulated s "
+              f"(hopper {t_mj / t_ours:5.1f}× faster), x(10 s) = {q[-1, 0]:+.4f} m, touchdowns {tds} s")
 
 
 if __name__ == "__main__":
