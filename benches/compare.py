@@ -4,7 +4,8 @@ side by side in one process: the same robot, start, policies and tolerances.
 
     python benches/compare.py [--repeat 3]
 
-Prints, for 10 simulated seconds at 2.7 Hz and for a small campaign's worth of episodes (20
+Times are CPU seconds of this process, best of `--repeat` (one run for scipy): every contender runs
+on one thread. Prints, for 10 simulated seconds at 2.7 Hz and for a small campaign's worth of episodes (20
 random 20-step policies over the paper's ten actions): the wall-time ratio, the RHS-evaluation
 ratio, and the agreement of the first five cycles' apex heights and touchdown times (largest
 difference; they must agree to 1e-4). Needs `pip install ./crates/hopper-py scipy`. With `pip install
@@ -29,8 +30,13 @@ import scipy_hopper  # noqa: E402
 ACTIONS = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3]
 
 
-def best_of(fn, repeat: int, clock=time.perf_counter) -> tuple[float, object]:
-    """The fastest of `repeat` calls (s, on `clock`) and the last result."""
+def best_of(fn, repeat: int) -> tuple[float, object]:
+    """The fastest of `repeat` calls in CPU seconds of this process, and the last result.
+
+    Every contender runs on one thread, so on a quiet machine this is the wall time; on a loaded one
+    it leaves out the time spent waiting for a core (and MuJoCo's rollout runs in a worker thread).
+    """
+    clock = time.process_time
     best, out = float("inf"), None
     for _ in range(repeat):
         t0 = clock()
@@ -94,19 +100,15 @@ def main() -> int:
 
 
 def compare_mujoco(paper, policy, repeat: int) -> None:
-    """hopper against MuJoCo on the same 10 s (benches/peers/mujoco_hopper.py), if MuJoCo is installed.
-
-    Timed in CPU seconds of this process (both run on one thread): MuJoCo's rollout runs in a worker
-    thread, whose wall time on a loaded machine is mostly waiting for a core.
-    """
+    """hopper against MuJoCo on the same 10 s (benches/peers/mujoco_hopper.py), if MuJoCo is installed."""
     try:
         import mujoco_hopper
     except ImportError:
         print("MuJoCo: not installed (pip install mujoco), skipped")
         return
     seconds = sum(1.0 / w for w in policy)
-    t_ours, ours = best_of(lambda: hopper.simulate(policy, robot=paper, sample_rate=None), repeat, time.process_time)
-    t_samp, _ = best_of(lambda: hopper.simulate(policy, robot=paper), repeat, time.process_time)
+    t_ours, ours = best_of(lambda: hopper.simulate(policy, robot=paper, sample_rate=None), repeat)
+    t_samp, _ = best_of(lambda: hopper.simulate(policy, robot=paper), repeat)
     td_ours = [e["t"] for e in ours.events if e["kind"] == "touchdown"][:3]
     print(f"MuJoCo {mujoco_hopper.mujoco.__version__} on the same 10 s (rollout in C, one thread, CPU time); "
           f"hopper {t_ours / seconds * 1e3:.2f} ms per simulated s "
@@ -120,7 +122,7 @@ def compare_mujoco(paper, policy, repeat: int) -> None:
         def roll(integrator=integrator, dt=dt, m=m):
             return mujoco_hopper.run(policy, integrator, dt, m)
 
-        t_mj, (t, q, _, unstable) = best_of(roll, repeat, time.process_time)
+        t_mj, (t, q, _, unstable) = best_of(roll, repeat)
         tds = ", ".join(f"{x:.4f}" for x in mujoco_hopper.touchdowns(t, q, 3))
         stops = "soft stops" if soft else "the stops"
         if unstable:
