@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use hopper_core::analysis::return_map_point;
-use hopper_core::campaign::{run_episode, run_one, CampaignConfig};
+use hopper_core::campaign::{run_episode, run_one, CampaignConfig, PrefixCache};
 use hopper_core::dynamics::{Contact, Drive, Regime, SlideDir};
 use hopper_core::learn::LearnerConfig;
 use hopper_core::ode::{Dopri5, NoEvents, OdeSystem, Options};
@@ -114,6 +114,21 @@ fn episode(c: &mut Criterion) {
     let hz = LearnerConfig::default().actions_hz;
     let (ep, duration, status) = run_episode(&robot, &Terrain::flat(), &Start::default(), &hz, &actions).unwrap();
     eprintln!("the benchmarked episode: {status} after {} steps, {duration:.2} simulated s", ep.steps_completed);
+    // What the prefix cache saves over one learning run's 100 episodes.
+    let mut learner = hopper_core::learn::Learner::new(LearnerConfig::default()).unwrap();
+    let mut rng = hopper_core::campaign::run_rng(0, 0);
+    let flat = Terrain::flat();
+    let mut cache = PrefixCache::new(std::sync::Arc::new(robot.clone()), Start::default());
+    for _ in 0..100 {
+        let policy = learner.propose(&mut rng);
+        learner.update(&cache.run_episode(0, &flat, &hz, &policy).unwrap().0).unwrap();
+    }
+    let (reused, simulated) = cache.counts();
+    eprintln!(
+        "run 0 of the campaign: {reused} of {} cycles ({:.1}%) read from the prefix cache",
+        reused + simulated,
+        100.0 * reused as f64 / (reused + simulated) as f64
+    );
     c.bench_function("one episode (learner's first proposal, default robot)", |b| {
         b.iter(|| {
             black_box(run_episode(&robot, &Terrain::flat(), &Start::default(), &hz, &actions).unwrap().0.distance_m)

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use hopper_core::campaign::{run_one, CampaignConfig, RunResult};
+use hopper_core::campaign::{CampaignConfig, RunResult, SharedPrefixes};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -126,9 +126,11 @@ pub fn run_jobs(
     let pool = builder.build().map_err(|e| CliError::runtime(format!("starting {threads:?} threads: {e}")))?;
     let tick = || progress.tick();
     let cancelled = || interrupted.load(Ordering::Relaxed);
+    // Runs of one campaign share their cycle-boundary states: same results, less work.
+    let shared = configs.iter().map(SharedPrefixes::new).collect::<Result<Vec<_>, _>>()?;
     let result: Result<(), hopper_core::CoreError> = pool.install(|| {
         jobs.par_iter().with_max_len(1).try_for_each(|&job| {
-            if let Some(run) = run_one(&configs[job.config], job.run, &tick, &cancelled)? {
+            if let Some(run) = shared[job.config].run_one(job.run, &tick, &cancelled)? {
                 on_done(job, run);
                 progress.run_done(job);
             }

@@ -24,7 +24,7 @@ use crate::terrain::Terrain;
 
 mod prefix;
 
-pub use prefix::PrefixCache;
+pub use prefix::{PrefixCache, SharedPrefixes};
 
 /// Schema tag of a campaign document.
 pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/1";
@@ -500,15 +500,26 @@ fn terrain_at(config: &CampaignConfig, i: usize) -> &Terrain {
 
 /// Runs learning run `index` of `config` (open-loop or feedback, as `config.policy` says).
 /// `on_episode` is told after every episode; when `cancelled` turns true the run stops and
-/// returns `Ok(None)`.
+/// returns `Ok(None)`. [`SharedPrefixes::run_one`] gives the same result, faster when several
+/// runs of one campaign share it.
 pub fn run_one(
     config: &CampaignConfig,
     index: usize,
     on_episode: &(dyn Fn() + Sync),
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Option<RunResult>, CoreError> {
+    run_one_with(config, index, None, on_episode, cancelled)
+}
+
+fn run_one_with<'a>(
+    config: &'a CampaignConfig,
+    index: usize,
+    shared: Option<&SharedPrefixes<'a>>,
+    on_episode: &(dyn Fn() + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Option<RunResult>, CoreError> {
     let run = match config.policy {
-        PolicyKind::OpenLoop => run_open_loop(config, index, on_episode, cancelled)?,
+        PolicyKind::OpenLoop => run_open_loop(config, index, shared, on_episode, cancelled)?,
         PolicyKind::Feedback => run_feedback(config, index, on_episode, cancelled)?,
     };
     Ok(run.map(|mut r| {
@@ -572,19 +583,22 @@ impl Records {
     }
 }
 
-fn run_open_loop(
-    config: &CampaignConfig,
+fn run_open_loop<'a>(
+    config: &'a CampaignConfig,
     index: usize,
+    shared: Option<&SharedPrefixes<'a>>,
     on_episode: &(dyn Fn() + Sync),
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Option<RunResult>, CoreError> {
-    let robot = Robot::new(config.robot.clone())?;
+    let mut cache = match shared {
+        Some(s) => PrefixCache::with_shared(s),
+        None => PrefixCache::new(std::sync::Arc::new(Robot::new(config.robot.clone())?), config.start),
+    };
     let mut learner = Learner::new(config.learner.clone())?;
     let mut rng = run_rng(config.seed, index);
     let mut draw = TerrainDraw::new(config, index);
     let hz = &config.learner.actions_hz;
     let mut rec = Records::new(config.episodes);
-    let mut cache = PrefixCache::new(&robot, config.start);
     for e in 0..config.episodes {
         if cancelled() {
             return Ok(None);

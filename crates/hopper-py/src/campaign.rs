@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use pyo3::types::PyType;
 
-use hopper_core::campaign::{run_one, CampaignConfig, CampaignDoc, PolicyKind, RunResult};
+use hopper_core::campaign::{run_one, CampaignConfig, CampaignDoc, PolicyKind, RunResult, SharedPrefixes};
 use hopper_core::{report, Start};
 
 use crate::convert::{count, jobs as jobs_arg, read_text, seed_value, write_atomic};
@@ -197,7 +197,10 @@ pub fn run_campaign(py: Python<'_>, config: &Config, jobs: Option<i64>) -> Resul
     let config = config.config.clone();
     let jobs = jobs_arg(jobs)?;
     let indices: Vec<usize> = (0..config.seeds).collect();
-    let runs = par_map(py, jobs, &indices, |&i, cancelled| run_one(&config, i, &|| {}, cancelled))?;
+    // The runs share their cycle-boundary states: same results, less work.
+    let shared = SharedPrefixes::new(&config)?;
+    let runs = par_map(py, jobs, &indices, |&i, cancelled| shared.run_one(i, &|| {}, cancelled))?;
+    drop(shared);
     let doc = py.detach(|| guarded(|| Ok::<_, Error>(CampaignDoc::new(config, runs))))?;
     Ok(Campaign { doc })
 }

@@ -8,30 +8,99 @@
 //! so part of each episode is read instead of simulated.
 
 use std::collections::HashMap;
+use std::sync::{Arc, RwLock};
 
 use crate::error::CoreError;
 use crate::learn::EpisodeResult;
 use crate::sim::{Episode, Robot, SimOptions, Start};
 use crate::terrain::Terrain;
 
-/// Most cycle-boundary states one cache keeps (each a few kB); past it, nothing more is stored
-/// and episodes still run, only without new entries.
+use super::{CampaignConfig, RunResult};
+
+/// Most cycle-boundary states one run's cache keeps, and most the campaign-wide one keeps (each a
+/// few kB); past it, nothing more is stored and episodes still run, only without new entries.
 const MAX_ENTRIES: usize = 1 << 14;
 
-/// Cycle-boundary states of the episodes run so far, for one robot and start.
-pub struct PrefixCache<'a> {
-    robot: &'a Robot,
+/// (terrain index, action prefix).
+type Key = (usize, Vec<usize>);
+type Stored<'a> = Episode<Arc<Robot>, &'a Terrain>;
+
+/// Cycle-boundary states published by every run of one campaign, for the others to read.
+///
+/// The value stored under a key does not depend on which run simulated it, so which run got
+/// there first (the thread schedule) changes the time taken, never a result.
+pub struct SharedPrefixes<'a> {
+    config: &'a CampaignConfig,
+    robot: Arc<Robot>,
+    states: RwLock<HashMap<Key, Stored<'a>>>,
+}
+
+impl<'a> SharedPrefixes<'a> {
+    /// An empty cache for the runs of `config` (whose robot it compiles once).
+    pub fn new(config: &'a CampaignConfig) -> Result<Self, CoreError> {
+        let robot = Arc::new(Robot::new(config.robot.clone())?);
+        Ok(SharedPrefixes { config, robot, states: RwLock::new(HashMap::new()) })
+    }
+
+    /// Runs learning run `index` of the campaign as [`super::run_one`] does, with the same
+    /// result, reading and publishing cycle-boundary states here.
+    pub fn run_one(
+        &self,
+        index: usize,
+        on_episode: &(dyn Fn() + Sync),
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> Result<Option<RunResult>, CoreError> {
+        super::run_one_with(self.config, index, Some(self), on_episode, cancelled)
+    }
+
+    fn read(&self) -> std::sync::RwLockReadGuard<'_, HashMap<Key, Stored<'a>>> {
+        // A panic elsewhere cannot leave a half-inserted entry: reading on is sound.
+        self.states.read().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn offer(&self, key: &Key, episode: &Stored<'a>) {
+        if self.read().len() >= MAX_ENTRIES {
+            return;
+        }
+        let mut states = self.states.write().unwrap_or_else(|e| e.into_inner());
+        if states.len() < MAX_ENTRIES && !states.contains_key(key) {
+            states.insert(key.clone(), episode.clone());
+        }
+    }
+}
+
+/// Cycle-boundary states of the episodes one learning run has simulated, in front of the
+/// campaign's [`SharedPrefixes`] if it has one.
+pub struct PrefixCache<'s, 'a> {
+    robot: Arc<Robot>,
     start: Start,
-    states: HashMap<(usize, Vec<usize>), Episode<&'a Robot, &'a Terrain>>,
-    /// Cycles read from the cache and cycles simulated, for the benchmarks.
+    states: HashMap<Key, Stored<'a>>,
+    shared: Option<&'s SharedPrefixes<'a>>,
+    /// Cycles read from the caches and cycles simulated.
     reused: u64,
     simulated: u64,
 }
 
-impl<'a> PrefixCache<'a> {
+impl<'s, 'a> PrefixCache<'s, 'a> {
     /// An empty cache for episodes of `robot` from `start`.
-    pub fn new(robot: &'a Robot, start: Start) -> Self {
-        PrefixCache { robot, start, states: HashMap::new(), reused: 0, simulated: 0 }
+    pub fn new(robot: Arc<Robot>, start: Start) -> Self {
+        PrefixCache { robot, start, states: HashMap::new(), shared: None, reused: 0, simulated: 0 }
+    }
+
+    /// An empty cache for one run of `shared`'s campaign, reading and publishing there too.
+    pub fn with_shared(shared: &'s SharedPrefixes<'a>) -> Self {
+        PrefixCache { shared: Some(shared), ..PrefixCache::new(shared.robot.clone(), shared.config.start) }
+    }
+
+    fn holds(&self, key: &Key) -> bool {
+        self.states.contains_key(key) || self.shared.is_some_and(|s| s.read().contains_key(key))
+    }
+
+    fn take(&self, key: &Key) -> Option<Stored<'a>> {
+        match self.states.get(key) {
+            Some(ep) => Some(ep.clone()),
+            None => self.shared.and_then(|s| s.read().get(key).cloned()),
+        }
     }
 
     /// Runs `actions` (indices into `actions_hz`, Hz) on terrain `terrain_index` (`terrain`) as
@@ -46,28 +115,31 @@ impl<'a> PrefixCache<'a> {
     ) -> Result<(EpisodeResult, f64, String), CoreError> {
         // Every prefix of a stored prefix is stored too, so the longest one is found going up.
         let mut key = (terrain_index, Vec::with_capacity(actions.len()));
-        let mut resumed = None;
         for &a in actions {
             key.1.push(a);
-            match self.states.get(&key) {
-                Some(ep) => resumed = Some(ep),
-                None => {
-                    key.1.pop();
-                    break;
-                }
+            if !self.holds(&key) {
+                key.1.pop();
+                break;
             }
         }
+        let resumed = if key.1.is_empty() { None } else { self.take(&key) };
         let mut episode = match resumed {
-            Some(ep) => ep.clone(),
-            None => Episode::new(self.robot, terrain, self.start, SimOptions::default())?,
+            Some(ep) => ep,
+            None => {
+                key.1.clear();
+                Episode::new(self.robot.clone(), terrain, self.start, SimOptions::default())?
+            }
         };
         let mut done = key.1.len();
         self.reused += done as u64;
         while !episode.is_over() && done < actions.len() {
             episode.advance(actions_hz[actions[done]])?;
+            key.1.push(actions[done]);
             done += 1;
             self.simulated += 1;
-            key.1.push(actions[done - 1]);
+            if let Some(shared) = self.shared {
+                shared.offer(&key, &episode);
+            }
             if self.states.len() < MAX_ENTRIES {
                 self.states.insert(key.clone(), episode.clone());
             }
@@ -83,7 +155,7 @@ impl<'a> PrefixCache<'a> {
         Ok((result, o.duration, o.status))
     }
 
-    /// Cycles read from the cache and cycles simulated so far.
+    /// Cycles read from the caches and cycles simulated so far.
     pub fn counts(&self) -> (u64, u64) {
         (self.reused, self.simulated)
     }
@@ -97,12 +169,12 @@ mod tests {
 
     #[test]
     fn shared_prefixes_give_the_bits_of_a_fresh_run() {
-        let robot = Robot::new(RobotParams::default()).unwrap();
+        let robot = Arc::new(Robot::new(RobotParams::default()).unwrap());
         let steps = Terrain::three_steps(0.01).unwrap();
         let flat = Terrain::flat();
         let hz = [1.5, 2.1, 2.7, 3.3];
         let start = Start::default();
-        let mut cache = PrefixCache::new(&robot, start);
+        let mut cache = PrefixCache::new(robot.clone(), start);
         // Policies that share prefixes of several lengths, on two terrains, and one repeated.
         let policies: [&[usize]; 6] = [
             &[2, 2, 2, 2, 2, 2],
@@ -124,5 +196,25 @@ mod tests {
         let (reused, simulated) = cache.counts();
         // The second policy reads three cycles, the third four, the fourth and fifth all theirs.
         assert!(reused >= 2 * (3 + 4 + 2 + 6), "reused {reused}, simulated {simulated}");
+    }
+
+    #[test]
+    fn runs_sharing_states_give_the_results_of_runs_alone_in_any_order() {
+        let learner = crate::learn::LearnerConfig { max_steps: 12, ..Default::default() };
+        let c = CampaignConfig::new(RobotParams::default(), Terrain::flat(), learner, 4, 12);
+        let alone: Vec<_> =
+            (0..4).map(|i| crate::campaign::run_one(&c, i, &|| {}, &|| false).unwrap().unwrap()).collect();
+        let shared = SharedPrefixes::new(&c).unwrap();
+        // Two threads, each its own order, so runs read states the other published.
+        let (a, b) = std::thread::scope(|s| {
+            let forward = s.spawn(|| [0, 1, 2, 3].map(|i| shared.run_one(i, &|| {}, &|| false).unwrap().unwrap()));
+            let backward = s.spawn(|| [3, 2, 1, 0].map(|i| shared.run_one(i, &|| {}, &|| false).unwrap().unwrap()));
+            (forward.join().unwrap(), backward.join().unwrap())
+        });
+        for i in 0..4 {
+            assert_eq!(a[i], alone[i], "run {i}");
+            assert_eq!(b[3 - i], alone[i], "run {i}");
+        }
+        assert!(!shared.read().is_empty());
     }
 }

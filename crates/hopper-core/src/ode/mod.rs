@@ -225,7 +225,7 @@ impl<const N: usize> Dopri5<N> {
         self.stats
     }
 
-    /// Dense output of the last accepted step.
+    /// Dense output of the last accepted step (unspecified after a [`Dopri5::solve`] error).
     pub fn dense(&self) -> &DenseStep<N> {
         &self.dense
     }
