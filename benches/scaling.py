@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
 """Parallel efficiency of `hopper optimize`: measured from 1 to 2 jobs, modelled for many cores.
 
-    python benches/scaling.py [--hopper PATH] [--runs 100] [--episodes 100] [--cores 16,64]
+    python benches/scaling.py [--hopper PATH] [--runs 100] [--episodes 100] [--cores 16,64] [--model-runs N]
 
 Runs the campaign on one job, timing every run from the runner's "run i done" lines (stderr is a
 pipe, so it prints one per run), then on two jobs, and checks the two files are the same bytes.
 From the per-run times it models P cores: the runs handed out in index order to whichever core is
 free (what the runner's pool does), and the same with the longest runs first (an oracle: all runs of
 one campaign have the same expected length, so only the measured times can order them). Efficiency
-is the total work over P times the makespan.
+is the total work over P times the makespan. `--model-runs N` models a campaign of N runs from fewer
+measured ones, run i taking the measured time of run i mod RUNS.
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--cores", default="16,64")
+    ap.add_argument("--model-runs", type=int, help="model this many runs (default: --runs)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         one, two = Path(tmp, "one.json"), Path(tmp, "two.json")
@@ -61,11 +63,13 @@ def main() -> int:
     per_run, prev = {}, 0.0
     for i in order:
         per_run[i], prev = done[i] - prev, done[i]
-    times = [per_run[i] for i in sorted(per_run)]
+    measured = [per_run[i] for i in sorted(per_run)]
+    times = [measured[i % len(measured)] for i in range(a.model_runs or len(measured))]
     total = sum(times)
     print(f"{a.runs} runs × {a.episodes} episodes: 1 job {t1:.1f} s, 2 jobs {t2:.1f} s: {t1 / t2:.2f}× "
           f"(efficiency {t1 / t2 / 2:.0%}); files {'byte-identical' if same else 'DIFFER'}")
-    print(f"per-run time: mean {total / len(times):.2f} s, min {min(times):.2f}, max {max(times):.2f}")
+    print(f"per-run time: mean {sum(measured) / len(measured):.2f} s, min {min(measured):.2f}, "
+          f"max {max(measured):.2f}; modelled: {len(times)} runs")
     for cores in [2] + [int(c) for c in a.cores.split(",")]:
         in_order = total / (cores * makespan(times, cores))
         longest = total / (cores * makespan(sorted(times, reverse=True), cores))
