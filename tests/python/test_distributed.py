@@ -25,6 +25,27 @@ def test_process_pool_equals_the_local_run() -> None:
     assert spread.to_json() == local.to_json()
 
 
+def test_a_local_ray_pool_equals_the_local_run() -> None:
+    ray = pytest.importorskip("ray")
+    from ray.util.multiprocessing import Pool
+
+    local = hopper.optimize(seeds=3, episodes=3, config=SMALL, seed=4)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        with Pool(processes=2) as pool:
+            spread = hopper.distributed.optimize(seeds=3, episodes=3, config=SMALL, seed=4, executor=pool)
+    finally:
+        ray.shutdown()
+    assert spread.to_json() == local.to_json()
+
+
+def test_a_multiprocessing_pool_is_driven_through_apply_async() -> None:
+    local = hopper.optimize(seeds=2, episodes=3, config=SMALL, seed=5)
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        spread = hopper.distributed.optimize(seeds=2, episodes=3, config=SMALL, seed=5, executor=pool)
+    assert spread.to_json() == local.to_json()
+
+
 def test_dask_local_cluster_equals_the_cli_bytes(tmp_path: Path, hopper_bin: Path) -> None:
     distributed = pytest.importorskip("dask.distributed")
     (tmp_path / "learn.toml").write_text("max_steps = 10\n")

@@ -26,13 +26,17 @@ work), then::
     with Client("tcp://scheduler:8786") as client:
         campaign = hopper.distributed.optimize(seeds=100, executor=client.get_executor())
 
-Ray (its ``concurrent.futures`` executor, an alpha API in ``ray.util``)::
+Ray, through its multiprocessing pool (``ray.util.multiprocessing.Pool``; tested with Ray 2.61, which
+has no ``concurrent.futures`` executor)::
 
-    from ray.util.concurrent.futures.ray_executor import RayExecutor
-    with RayExecutor(address="auto") as ex:   # or "ray://head:10001"; None starts a local Ray
-        campaign = hopper.distributed.optimize(seeds=100, executor=ex)
+    import ray
+    from ray.util.multiprocessing import Pool
+    ray.init(address="auto")                  # or "ray://head:10001"; ray.init() starts a local Ray
+    with Pool() as pool:
+        campaign = hopper.distributed.optimize(seeds=100, executor=pool)
 
-Anything with ``submit(fn, *args)`` returning futures with ``result()`` and ``cancel()`` works.
+Anything with ``submit(fn, *args)`` returning futures with ``result()`` and ``cancel()`` works, and so
+does a pool with ``apply_async(fn, args)`` (``multiprocessing.Pool`` and the pools that copy it).
 """
 
 from __future__ import annotations
@@ -78,8 +82,34 @@ def optimize(
         with ProcessPoolExecutor(mp_context=multiprocessing.get_context("spawn")) as own:
             return _gather(own, campaign, seeds)
     if not callable(getattr(executor, "submit", None)):
-        raise TypeError(f"executor: expected a concurrent.futures.Executor, got {type(executor).__name__}")
+        if not callable(getattr(executor, "apply_async", None)):
+            raise TypeError(f"executor: expected a concurrent.futures.Executor, got {type(executor).__name__}")
+        executor = _PoolTasks(executor)
     return _gather(executor, campaign, seeds)
+
+
+class _PoolTasks:
+    """``submit`` over a pool's ``apply_async`` (``multiprocessing.Pool``, ``ray.util.multiprocessing.Pool``)."""
+
+    def __init__(self, pool: Any) -> None:
+        self._pool = pool
+
+    def submit(self, fn: Any, *args: Any) -> "_Pending":
+        return _Pending(self._pool.apply_async(fn, args))
+
+
+class _Pending:
+    """A pool task seen as a future. A pool cannot withdraw a task: ``cancel`` does nothing, and
+    the tasks left run to their end unless the pool's owner terminates it."""
+
+    def __init__(self, task: Any) -> None:
+        self._task = task
+
+    def result(self) -> str:
+        return self._task.get()
+
+    def cancel(self) -> bool:
+        return False
 
 
 def _gather(executor: Any, config: _hopper.CampaignConfig, seeds: int) -> Campaign:
