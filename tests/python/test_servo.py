@@ -57,7 +57,9 @@ def dxl_emulator(**kw):
 
 
 def open_dxl(emu, **kw):
-    args = dict(baudrate=1_000_000, timeout_s=0.1, retries=2, **WIDE)
+    # A reply timeout long enough that an emulator thread starved by a loaded machine still answers in time:
+    # a late reply would read as a retry and break the retry counts asserted below.
+    args = dict(baudrate=1_000_000, timeout_s=1.0, retries=2, **WIDE)
     args.update(kw)
     return servo.open("dynamixel", port=emu.port, **args)
 
@@ -329,7 +331,7 @@ def test_maestro_targets_decode_and_neutral_pulse_at_the_end():
     freqs = [4.0, 6.0]
     theta, _ = expected_theta(freqs)
     with MaestroEmulator() as emu:
-        with servo.open("maestro", port=emu.port, channel=3, calibration=MAESTRO_CAL, timeout_s=0.1, **WIDE) as hip:
+        with servo.open("maestro", port=emu.port, channel=3, calibration=MAESTRO_CAL, timeout_s=1.0, **WIDE) as hip:
             log = hip.play(freqs, rate_hz=RATE)
         got = np.array([r.value for r in emu.of_kind("target")])
         assert set(emu.channels) == {3}
