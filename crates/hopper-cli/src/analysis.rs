@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use hopper_core::analysis::{best_fixed, fixed_points, return_map_point, sweep_point};
+use hopper_core::analysis::{best_fixed, fixed_points, return_map_point, sweep_point, ReturnOutcome};
 use hopper_core::report;
-use hopper_core::sim::check_policy;
+use hopper_core::sim::{check_policy, Status};
 use hopper_core::Robot;
 use rayon::prelude::*;
 
@@ -93,7 +93,7 @@ pub fn return_map(a: ReturnMapArgs) -> CliResult<()> {
             .collect::<Result<Vec<_>, _>>()
     })?;
     progress.finish();
-    let ok = rows.iter().filter(|r| r.outcome == "ok").count();
+    let ok = rows.iter().filter(|r| r.outcome == ReturnOutcome::Ok).count();
     let doc = report::return_map_document(robot.params(), &y0s, &xds, &omegas, &rows);
     io::write_atomic(&a.common.out, report::to_json(&doc).as_bytes())?;
     println!(
@@ -154,8 +154,8 @@ pub fn sweep(a: SweepArgs) -> CliResult<()> {
     let best = best_fixed(&rows);
     let doc = report::sweep_document(robot.params(), &terrain, &start, a.cycles, &rows);
     io::write_atomic(&a.common.out, report::to_json(&doc).as_bytes())?;
-    let completed = rows.iter().filter(|r| r.status == "completed").count();
-    let forward = rows.iter().filter(|r| r.status == "completed" && r.distance > 0.0).count();
+    let completed = rows.iter().filter(|r| r.status == Status::Completed).count();
+    let forward = rows.iter().filter(|r| r.status == Status::Completed && r.distance > 0.0).count();
     print!(
         "wrote {}: {completed} of {} frequencies complete {} cycles ({forward} forward)",
         a.common.out.display(),

@@ -4,8 +4,48 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check, CoreError};
-use crate::sim::{simulate, simulate_cancellable, Robot, SimOptions, Start, Until};
+use crate::sim::{named_or_failure, simulate, simulate_cancellable, Failure, Robot, SimOptions, Start, Status, Until};
 use crate::terrain::Terrain;
+
+/// How a return-map cycle ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReturnOutcome {
+    /// It reached the next apex (`ok`).
+    Ok,
+    /// It completed without a flight to an apex within two cycles (`no_apex`).
+    NoApex,
+    /// A failure ended it (the failure's name).
+    Failed(Failure),
+}
+
+impl ReturnOutcome {
+    /// `ok`, `no_apex`, or the failure's name: what JSON and messages write.
+    pub fn name(self) -> &'static str {
+        match self {
+            ReturnOutcome::Ok => "ok",
+            ReturnOutcome::NoApex => "no_apex",
+            ReturnOutcome::Failed(f) => f.name(),
+        }
+    }
+}
+
+impl std::fmt::Display for ReturnOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl Serialize for ReturnOutcome {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for ReturnOutcome {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        named_or_failure(d, &[("ok", ReturnOutcome::Ok), ("no_apex", ReturnOutcome::NoApex)], ReturnOutcome::Failed)
+    }
+}
 
 /// One point of the return map: a cycle at `omega` from an apex (`y0`, `xdot0`) to the next apex.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -25,7 +65,7 @@ pub struct ReturnRow {
     /// `ok`, a failure reason (the paper's "more than one contact point" is `knee_touch` or
     /// `body_touch`, its "large threshold angles" `knee_flex_limit` / `knee_ext_limit`), or
     /// `no_apex` when no flight followed within two cycles.
-    pub outcome: String,
+    pub outcome: ReturnOutcome,
 }
 
 /// The next apex after one motor cycle at `omega_hz` from an apex at (`y0` m, `xdot0` m/s) on
@@ -35,17 +75,15 @@ pub fn return_map_point(robot: &Robot, y0: f64, xdot0: f64, omega_hz: f64) -> Re
     let res = simulate(robot, &Terrain::flat(), &Start { y0, xdot0 }, &[omega_hz], &opts)?;
     let gait = res.cycles.iter().find_map(|c| c.gait);
     let apex = res.cycles.iter().find_map(|c| c.apex_height_m);
-    let mut row =
-        ReturnRow { y0, xdot0, omega: omega_hz, y1: None, xdot1: None, gait, outcome: res.outcome.status.clone() };
-    if res.outcome.status == "completed" {
-        match apex {
-            Some(h) => {
-                row.outcome = "ok".into();
-                row.y1 = Some(h);
-                row.xdot1 = Some(res.final_state[4]);
-            }
-            None => row.outcome = "no_apex".into(),
+    let mut row = ReturnRow { y0, xdot0, omega: omega_hz, y1: None, xdot1: None, gait, outcome: ReturnOutcome::NoApex };
+    match (res.outcome.status, apex) {
+        (Status::Failed(f), _) => row.outcome = ReturnOutcome::Failed(f),
+        (Status::Completed, Some(h)) => {
+            row.outcome = ReturnOutcome::Ok;
+            row.y1 = Some(h);
+            row.xdot1 = Some(res.final_state[4]);
         }
+        (Status::Completed, None) => {}
     }
     Ok(row)
 }
@@ -55,8 +93,8 @@ pub fn return_map_point(robot: &Robot, y0: f64, xdot0: f64, omega_hz: f64) -> Re
 pub struct SweepRow {
     /// Hip frequency, Hz.
     pub omega: f64,
-    /// `completed` or the failure reason.
-    pub status: String,
+    /// `completed` or the failure that ended the run.
+    pub status: Status,
     /// Cycles completed.
     pub cycles_completed: usize,
     /// Distance, m (negative when it hopped backward).
@@ -114,7 +152,7 @@ pub fn sweep_point_cancellable(
     let gait = |g: u8| res.cycles.iter().filter(|c| c.gait == Some(g)).count() as f64 / n;
     Ok(Some(SweepRow {
         omega: omega_hz,
-        status: res.outcome.status.clone(),
+        status: res.outcome.status,
         cycles_completed: res.outcome.cycles_completed,
         distance: res.outcome.distance,
         speed: res.outcome.speed,
@@ -127,12 +165,13 @@ pub fn sweep_point_cancellable(
 
 /// The best fixed frequency: the fastest row that completed every cycle moving forward.
 pub fn best_fixed(rows: &[SweepRow]) -> Option<&SweepRow> {
-    rows.iter().filter(|r| r.status == "completed" && r.distance > 0.0).fold(None, |best: Option<&SweepRow>, r| {
-        match best {
+    rows.iter().filter(|r| r.status == Status::Completed && r.distance > 0.0).fold(
+        None,
+        |best: Option<&SweepRow>, r| match best {
             Some(b) if b.speed >= r.speed => Some(b),
             _ => Some(r),
-        }
-    })
+        },
+    )
 }
 
 /// A periodic apex state of the one-cycle map at one frequency.
@@ -260,6 +299,23 @@ mod tests {
         Robot::new(RobotParams::default()).unwrap()
     }
 
+    /// A return-map outcome is written `ok`, `no_apex` or the failure's name and read back;
+    /// a status name that is not an outcome (`completed`) is refused.
+    #[test]
+    fn return_outcomes_are_written_by_name_and_read_back() {
+        for (o, name) in [
+            (ReturnOutcome::Ok, "ok"),
+            (ReturnOutcome::NoApex, "no_apex"),
+            (ReturnOutcome::Failed(Failure::KneeTouch), "knee_touch"),
+        ] {
+            let json = serde_json::to_string(&o).unwrap();
+            assert_eq!((json.as_str(), o.to_string().as_str()), (format!("\"{name}\"").as_str(), name));
+            assert_eq!(serde_json::from_str::<ReturnOutcome>(&json).unwrap(), o);
+        }
+        let err = serde_json::from_str::<ReturnOutcome>("\"completed\"").unwrap_err().to_string();
+        assert!(err.contains("`completed`") && err.contains("`no_apex`"), "{err}");
+    }
+
     #[test]
     fn a_return_map_row_equals_a_direct_simulation() {
         let r = robot();
@@ -268,7 +324,7 @@ mod tests {
         let res = simulate(&r, &Terrain::flat(), &Start { y0: 0.04, xdot0: 0.2 }, &[2.3], &opts).unwrap();
         let apex = res.events.iter().rev().find(|e| e.kind == crate::sim::EventKind::Apex).unwrap();
         let (_, foot) = r.model().knee_and_foot(&apex.state);
-        assert_eq!(row.outcome, "ok");
+        assert_eq!(row.outcome, ReturnOutcome::Ok);
         assert_eq!(row.y1, Some(foot[1]));
         assert_eq!(row.xdot1, Some(apex.state[4]));
         assert!(row.gait.is_some());
@@ -307,7 +363,7 @@ mod tests {
     fn sweep_rows_summarise_the_run() {
         let r = robot();
         let row = sweep_point(&r, &Terrain::flat(), &Start::default(), 2.5, 10).unwrap();
-        assert_eq!(row.status, "completed");
+        assert_eq!(row.status, Status::Completed);
         assert_eq!(row.cycles_completed, 10);
         assert!((row.speed - row.distance / 4.0).abs() < 1e-12);
         assert!((row.gait1_fraction + row.gait2_fraction) <= 1.0 + 1e-12);

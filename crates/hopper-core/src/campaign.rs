@@ -19,7 +19,7 @@ use crate::error::CoreError;
 use crate::feedback::{default_bins, run_feedback_episode, FeedbackLearner};
 use crate::learn::{EpisodeResult, Learner, LearnerConfig};
 use crate::params::RobotParams;
-use crate::sim::{simulate, Robot, SimOptions, Start};
+use crate::sim::{simulate, Robot, SimOptions, Start, Status};
 use crate::terrain::Terrain;
 
 mod prefix;
@@ -187,8 +187,8 @@ pub struct RunResult {
     pub distance: Vec<f64>,
     /// Leg steps completed in every episode.
     pub steps: Vec<usize>,
-    /// How every episode ended: `completed` or the failure reason.
-    pub outcome: Vec<String>,
+    /// How every episode ended: `completed` or the failure.
+    pub outcome: Vec<Status>,
     /// Action indices of every episode's executed leg steps (Fig. 6).
     pub actions: Vec<Vec<u8>>,
     /// The episode that went farthest (the first of equals).
@@ -271,8 +271,8 @@ pub struct GreedyResult {
     pub distance: f64,
     /// Cycles completed.
     pub steps: usize,
-    /// `completed` or the failure reason.
-    pub outcome: String,
+    /// `completed` or the failure.
+    pub outcome: Status,
 }
 
 /// Per-episode statistics over the runs: what Figs. 5 and 8 plot.
@@ -444,11 +444,11 @@ pub fn run_episode(
     start: &Start,
     actions_hz: &[f64],
     actions: &[usize],
-) -> Result<(EpisodeResult, f64, String), CoreError> {
+) -> Result<(EpisodeResult, f64, Status), CoreError> {
     let omegas: Vec<f64> = actions.iter().map(|&a| actions_hz[a]).collect();
     let res = simulate(robot, terrain, start, &omegas, &SimOptions::default())?;
     let o = res.outcome;
-    let failed = o.status != "completed";
+    let failed = o.status != Status::Completed;
     let episode = EpisodeResult {
         actions: actions.to_vec(),
         steps_completed: o.cycles_completed,
@@ -532,7 +532,7 @@ fn run_one_with<'a>(
 struct Records {
     distance: Vec<f64>,
     steps: Vec<usize>,
-    outcome: Vec<String>,
+    outcome: Vec<Status>,
     actions: Vec<Vec<u8>>,
     best: Option<BestEpisode>,
 }
@@ -549,7 +549,7 @@ impl Records {
     }
 
     /// Records episode `e`: its executed action indices, distance, steps, duration and status.
-    fn push(&mut self, e: usize, hz: &[f64], executed: &[usize], ep: (f64, usize, f64), status: String) {
+    fn push(&mut self, e: usize, hz: &[f64], executed: &[usize], ep: (f64, usize, f64), status: Status) {
         let (distance, steps, duration) = ep;
         if self.best.as_ref().is_none_or(|b| distance > b.distance) {
             self.best = Some(BestEpisode {
@@ -638,7 +638,7 @@ fn run_feedback(
                 learner.choose(s, &mut rng)
             })?;
         let o = &res.outcome;
-        rec.push(e, hz, &ep.actions, (o.distance, o.cycles_completed, o.duration), o.status.clone());
+        rec.push(e, hz, &ep.actions, (o.distance, o.cycles_completed, o.duration), o.status);
         learner.update(&ep)?;
         on_episode();
     }

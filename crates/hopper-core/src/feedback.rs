@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::CoreError;
 use crate::learn::{argmax, LearnError, Learner, LearnerConfig, Transition};
 use crate::observe::Observation;
-use crate::sim::{Episode, Robot, SimOptions, SimResult, Start};
+use crate::sim::{Episode, Robot, SimOptions, SimResult, Start, Status};
 use crate::terrain::Terrain;
 
 /// Most states (cells over all bins) a feedback learner may have.
@@ -329,7 +329,7 @@ pub fn run_feedback_episode(
         states,
         actions,
         steps_completed: o.cycles_completed,
-        failed: o.status != "completed",
+        failed: o.status != Status::Completed,
         distance_m: o.distance,
     };
     Ok((fb, result))

@@ -185,7 +185,7 @@ mod tests {
         let robot = RobotParams::default().resolved().unwrap();
         let row = |omega: f64, speed: f64| SweepRow {
             omega,
-            status: "completed".into(),
+            status: crate::sim::Status::Completed,
             cycles_completed: 4,
             distance: speed * 2.0,
             speed,

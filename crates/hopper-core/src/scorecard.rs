@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::{return_map_point, ReturnRow};
 use crate::error::CoreError;
 use crate::learn::PAPER_ACTIONS_HZ;
-use crate::sim::{simulate, Robot, SimOptions, Start};
+use crate::sim::{simulate, Robot, SimOptions, Start, Status};
 use crate::terrain::Terrain;
 
 /// Seed of the scorecard's random sequences.
@@ -34,11 +34,11 @@ pub enum Task {
 pub enum TaskResult {
     /// A fixed-frequency run: status, cycles completed, distance m, speed m/s, and the mean
     /// over stances of the knee's excursion (max − min θ2), rad.
-    Fixed { status: String, cycles: usize, distance: f64, speed: f64, knee_excursion: f64 },
+    Fixed { status: Status, cycles: usize, distance: f64, speed: f64, knee_excursion: f64 },
     /// A return-map row.
     Map(ReturnRow),
     /// A random sequence: status, cycles completed, distance m, speed m/s, final hip x m.
-    Random { status: String, cycles: usize, distance: f64, speed: f64, x_end: f64 },
+    Random { status: Status, cycles: usize, distance: f64, speed: f64, x_end: f64 },
 }
 
 /// Heights of the step-climbing claim, m (negative: the large down-step).
@@ -172,7 +172,7 @@ pub fn score(robot: &Robot, tasks: &[Task], results: &[TaskResult]) -> Scorecard
     for (t, r) in tasks.iter().zip(results) {
         match (t, r) {
             (Task::Fixed(w), TaskResult::Fixed { status, distance, speed, knee_excursion, .. }) => {
-                fixed.push((*w, status == "completed" && *distance > 0.0, *speed, *knee_excursion))
+                fixed.push((*w, *status == Status::Completed && *distance > 0.0, *speed, *knee_excursion))
             }
             (Task::Map(..), TaskResult::Map(row)) => map.push(row),
             (Task::Random { height, steps, .. }, r) => random.push((*height, *steps, r)),
@@ -241,7 +241,7 @@ pub fn score(robot: &Robot, tasks: &[Task], results: &[TaskResult]) -> Scorecard
         .iter()
         .filter(|(h, s, _)| *h == 0.0 && *s == 20)
         .filter_map(|(_, _, r)| match r {
-            TaskResult::Random { status, distance, speed, .. } if status == "completed" && *distance > 0.0 => {
+            TaskResult::Random { status, distance, speed, .. } if *status == Status::Completed && *distance > 0.0 => {
                 Some(*speed)
             }
             _ => None,
@@ -265,7 +265,7 @@ pub fn score(robot: &Robot, tasks: &[Task], results: &[TaskResult]) -> Scorecard
             .map(|(_, _, r)| match r {
                 TaskResult::Random { status, x_end, .. } => {
                     // Past the third edge (1.8 m) with at least one more landing, and not failed.
-                    *x_end > 1.9 || (status == "completed" && *x_end > 1.8)
+                    *x_end > 1.9 || (*status == Status::Completed && *x_end > 1.8)
                 }
                 _ => false,
             })
@@ -359,7 +359,7 @@ mod tests {
         let stable = &card.claims[0];
         assert_eq!(
             stable.value,
-            if matches!(&results[0], TaskResult::Fixed { status, distance, .. } if status == "completed" && *distance > 0.0)
+            if matches!(&results[0], TaskResult::Fixed { status, distance, .. } if *status == Status::Completed && *distance > 0.0)
             {
                 1.0
             } else {

@@ -41,7 +41,7 @@ fn a_delayed_servo_follows_the_target_of_delay_seconds_ago() {
         simulate(&stiff_servo(delay), &Terrain::flat(), &Start { y0: 1.0, xdot0: 0.0 }, &omegas, &opts).unwrap()
     };
     let delayed = run(tau);
-    assert_eq!(delayed.outcome.status, "completed");
+    assert_eq!(delayed.outcome.status, Status::Completed);
     assert_eq!(delayed.outcome.cycles_completed, 3);
     let tr = delayed.trajectory.as_ref().unwrap();
     // After the start transient (the start state is the undelayed target's), the joint is within

@@ -196,7 +196,7 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
         let distance = st.y[0] - st.x0;
         let t = st.t;
         Outcome {
-            status: st.failure.map_or("completed", Failure::name).to_string(),
+            status: st.failure.into(),
             distance,
             cycles_completed: st.cycles.iter().filter(|c| c.completed).count(),
             duration: t,

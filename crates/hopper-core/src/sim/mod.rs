@@ -44,6 +44,70 @@ impl Failure {
     }
 }
 
+/// How a run ended: every cycle it was given, or the failure that stopped it. JSON and messages
+/// write it as its [`Status::name`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// No failure: every cycle ran (or the run stopped at the first apex).
+    Completed,
+    /// A failure ended the run.
+    Failed(Failure),
+}
+
+impl Status {
+    /// `completed`, or the failure's name ([`Failure::name`]).
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::Failed(f) => f.name(),
+        }
+    }
+}
+
+impl From<Option<Failure>> for Status {
+    fn from(failure: Option<Failure>) -> Self {
+        failure.map_or(Status::Completed, Status::Failed)
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl Serialize for Status {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Status {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        named_or_failure(d, &[("completed", Status::Completed)], Status::Failed)
+    }
+}
+
+/// Reads a name that is one of `named` or else a failure's, wrapped by `failed`: the JSON form
+/// of the enums that add outcomes of their own to [`Failure`] ([`Status`],
+/// [`crate::analysis::ReturnOutcome`]).
+pub(crate) fn named_or_failure<'de, D: serde::Deserializer<'de>, T: Copy>(
+    d: D,
+    named: &[(&str, T)],
+    failed: fn(Failure) -> T,
+) -> Result<T, D::Error> {
+    use serde::de::{value::StrDeserializer, Error, IntoDeserializer};
+    let name = String::deserialize(d)?;
+    if let Some(&(_, v)) = named.iter().find(|(n, _)| *n == name) {
+        return Ok(v);
+    }
+    let others: Vec<String> = named.iter().map(|(n, _)| format!("`{n}`")).collect();
+    let as_failure: StrDeserializer<'_, D::Error> = name.as_str().into_deserializer();
+    Failure::deserialize(as_failure)
+        .map(failed)
+        .map_err(|e| D::Error::custom(format_args!("{e}, or {}", others.join(", "))))
+}
+
 /// What happened at an event.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -109,8 +173,8 @@ pub struct CycleRecord {
 /// How the whole run ended.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Outcome {
-    /// `completed`, or the failure reason.
-    pub status: String,
+    /// `completed`, or the failure that ended the run.
+    pub status: Status,
     /// Hip x at the end minus at the start, m (negative when it hopped backward).
     pub distance: f64,
     /// Cycles that ended without failure.

@@ -221,7 +221,7 @@ fn cycle_records_are_consistent() {
             assert!(c.touchdown_s.is_some());
         }
     }
-    assert_eq!(res.outcome.status, "completed");
+    assert_eq!(res.outcome.status, Status::Completed);
     assert!((res.outcome.distance - (res.final_state[0])).abs() < 1e-12);
 }
 
@@ -243,7 +243,11 @@ fn a_tall_up_step_trips_and_a_down_step_is_survivable() {
     let r = robot();
     let wall = Terrain::new("wall", vec![Step { x: 0.3, height: 0.15 }]).unwrap();
     let res = simulate(&r, &wall, &Start::default(), &[3.0; 30], &with_events()).unwrap();
-    assert!(matches!(res.outcome.status.as_str(), "tripped" | "knee_touch" | "body_touch"), "{:?}", res.outcome);
+    assert!(
+        matches!(res.outcome.status, Status::Failed(Failure::Tripped | Failure::KneeTouch | Failure::BodyTouch)),
+        "{:?}",
+        res.outcome
+    );
     assert!(res.final_state[0] < 0.3);
     // The ground under the foot changes at the edges: a terrain edge event is recorded.
     let drop = Terrain::new("drop", vec![Step { x: 0.5, height: -0.05 }]).unwrap();
@@ -367,7 +371,7 @@ fn the_knee_extension_limit_ends_the_run_where_it_is_crossed() {
     p.knee.fail_max_deg = 123.0;
     let r = budgeted(p);
     let res = simulate(&r, &Terrain::flat(), &Start { y0: 0.2, xdot0: 0.0 }, &[2.7; 10], &with_events()).unwrap();
-    assert_eq!(res.outcome.status, "knee_ext_limit");
+    assert_eq!(res.outcome.status, Status::Failed(Failure::KneeExtLimit));
     let last = res.events.last().unwrap();
     assert_eq!(last.kind, EventKind::Failure(Failure::KneeExtLimit));
     assert!((last.state[3] - 123.0f64.to_radians()).abs() < 1e-9, "θ2 = {}", last.state[3]);
@@ -378,7 +382,7 @@ fn a_foot_that_meets_a_riser_trips_at_its_edge() {
     let r = robot();
     let wall = Terrain::new("wall", vec![Step { x: 0.3, height: 0.15 }]).unwrap();
     let res = simulate(&r, &wall, &Start::default(), &[2.5; 30], &with_events()).unwrap();
-    assert_eq!(res.outcome.status, "tripped");
+    assert_eq!(res.outcome.status, Status::Failed(Failure::Tripped));
     let last = res.events.last().unwrap();
     let (_, foot) = r.model().knee_and_foot(&last.state);
     assert!((foot[0] - 0.3).abs() < 1e-9 && foot[1] < 0.15, "foot at {foot:?}");
@@ -409,7 +413,7 @@ fn the_knee_flexion_limit_ends_the_run_where_it_is_crossed() {
     p.knee.fail_min_deg = 117.0;
     let r = budgeted(p);
     let res = simulate(&r, &Terrain::flat(), &Start { y0: 0.2, xdot0: 0.0 }, &[2.7; 10], &with_events()).unwrap();
-    assert_eq!(res.outcome.status, "knee_flex_limit");
+    assert_eq!(res.outcome.status, Status::Failed(Failure::KneeFlexLimit));
     let last = res.events.last().unwrap();
     assert_eq!(last.kind, EventKind::Failure(Failure::KneeFlexLimit));
     assert!((last.state[3] - 117.0f64.to_radians()).abs() < 1e-9, "θ2 = {}", last.state[3]);
@@ -425,4 +429,21 @@ fn a_foot_moving_backward_crosses_the_edge_behind_it() {
     let edge = edge.unwrap_or_else(|| panic!("no edge crossed: {:?}", res.outcome));
     let (_, foot) = r.model().knee_and_foot(&edge.state);
     assert!((foot[0] + 0.1).abs() < 1e-9, "edge event with the foot at x = {}", foot[0]);
+}
+
+/// The JSON of a status is the name the documents have always held (`completed` or the
+/// failure's), read back as the same status; another name is refused and named.
+#[test]
+fn statuses_are_written_by_name_and_read_back() {
+    let failures =
+        [Failure::KneeTouch, Failure::BodyTouch, Failure::KneeFlexLimit, Failure::KneeExtLimit, Failure::Tripped];
+    let statuses = std::iter::once(Status::Completed).chain(failures.map(Status::Failed));
+    let names = ["completed", "knee_touch", "body_touch", "knee_flex_limit", "knee_ext_limit", "tripped"];
+    for (s, name) in statuses.zip(names) {
+        let json = serde_json::to_string(&s).unwrap();
+        assert_eq!(json, format!("\"{name}\""));
+        assert_eq!((s.to_string(), serde_json::from_str::<Status>(&json).unwrap()), (name.to_string(), s));
+    }
+    let err = serde_json::from_str::<Status>("\"ok\"").unwrap_err().to_string();
+    assert!(err.contains("`ok`") && err.contains("`completed`") && err.contains("`tripped`"), "{err}");
 }
