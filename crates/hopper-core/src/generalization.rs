@@ -528,7 +528,7 @@ mod tests {
             .count();
         assert_eq!(fixed, 0, "{fixed} fixed frequencies lasted 20 cycles");
         let mpc = play_model_predictive(&robot, &flat, &start, &hz, 20).unwrap();
-        assert_eq!((mpc.outcome.status.as_str(), mpc.outcome.cycles_completed), ("completed", 20));
+        assert_eq!((mpc.outcome.status, mpc.outcome.cycles_completed), (crate::sim::Status::Completed, 20));
         assert!(mpc.outcome.distance > 1.0, "{:?}", mpc.outcome);
         // Its choices replay open-loop to the same outcome: it only picks frequencies.
         let omegas: Vec<f64> = mpc.cycles.iter().map(|c| c.omega_hz).collect();
