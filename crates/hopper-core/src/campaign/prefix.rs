@@ -12,7 +12,7 @@ use std::sync::{Arc, RwLock};
 
 use crate::error::CoreError;
 use crate::learn::EpisodeResult;
-use crate::sim::{Episode, Robot, SimOptions, Start};
+use crate::sim::{Episode, Robot, SimOptions, Start, Status};
 use crate::terrain::Terrain;
 
 use super::{CampaignConfig, RunResult};
@@ -112,7 +112,7 @@ impl<'s, 'a> PrefixCache<'s, 'a> {
         terrain: &'a Terrain,
         actions_hz: &[f64],
         actions: &[usize],
-    ) -> Result<(EpisodeResult, f64, String), CoreError> {
+    ) -> Result<(EpisodeResult, f64, Status), CoreError> {
         // Every prefix of a stored prefix is stored too, so the longest one is found going up.
         let mut key = (terrain_index, Vec::with_capacity(actions.len()));
         for &a in actions {
@@ -145,7 +145,7 @@ impl<'s, 'a> PrefixCache<'s, 'a> {
             }
         }
         let o = episode.outcome();
-        let failed = o.status != "completed";
+        let failed = o.status != Status::Completed;
         let result = EpisodeResult {
             actions: actions.to_vec(),
             steps_completed: o.cycles_completed,
