@@ -321,5 +321,5 @@ def test_warm_start_from_a_campaign_and_a_simulated_robot(tmp_path):
     targets = [r for r in rows if r.split()[2] == "84"]
     assert len(targets) > 10
     bad = cli("learn", "--init", f"{results}#7", "--journal", tmp_path / "x.jsonl", "--simulate-robot", "paper")
-    assert bad.returncode == 2 and "no such run; the campaign holds runs 0, 1, 2" in bad.stderr
+    assert bad.returncode == 2 and "is not among the finished runs (0, 1, 2)" in bad.stderr
     assert not (tmp_path / "x.jsonl").exists()

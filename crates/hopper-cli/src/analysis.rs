@@ -8,10 +8,10 @@ use hopper_core::analysis::{best_fixed, fixed_points, return_map_point, sweep_po
 use hopper_core::report;
 use hopper_core::sim::{check_policy, Status};
 use hopper_core::Robot;
-use rayon::prelude::*;
+use hopper_host::Progress;
 
 use crate::error::{CliError, CliResult};
-use crate::runner::Progress;
+use crate::runner::par_map;
 use crate::{io, ranges};
 
 /// The robot flags every analysis takes.
@@ -31,10 +31,6 @@ impl RobotArgs {
     fn robot(&self) -> CliResult<Robot> {
         io::check_out_dir(&self.out)?;
         Ok(Robot::new(self.robot.load()?)?)
-    }
-
-    fn pool(&self) -> CliResult<rayon::ThreadPool> {
-        io::thread_pool(self.jobs)
     }
 }
 
@@ -83,16 +79,7 @@ pub fn return_map(a: ReturnMapArgs) -> CliResult<()> {
     return_map_point(&robot, grid[0].0, grid[0].1, grid[0].2)?;
     let progress = Progress::with_unit("return-map", grid.len() as u64, "cycles");
     let t0 = Instant::now();
-    let rows = a.common.pool()?.install(|| {
-        grid.par_iter()
-            .map(|&(y, x, w)| {
-                let r = return_map_point(&robot, y, x, w);
-                progress.tick();
-                r
-            })
-            .collect::<Result<Vec<_>, _>>()
-    })?;
-    progress.finish();
+    let rows = par_map(a.common.jobs, &grid, &progress, |&(y, x, w)| return_map_point(&robot, y, x, w))?;
     let ok = rows.iter().filter(|r| r.outcome == ReturnOutcome::Ok).count();
     let doc = report::return_map_document(robot.params(), &y0s, &xds, &omegas, &rows);
     io::write_atomic(&a.common.out, report::to_json(&doc).as_bytes())?;
@@ -140,17 +127,7 @@ pub fn sweep(a: SweepArgs) -> CliResult<()> {
     let terrain = io::load_terrain(a.terrain.as_deref())?;
     sweep_point(&robot, &terrain, &start, omegas[0], 1)?;
     let progress = Progress::with_unit("sweep", omegas.len() as u64, "frequencies");
-    let rows = a.common.pool()?.install(|| {
-        omegas
-            .par_iter()
-            .map(|&w| {
-                let r = sweep_point(&robot, &terrain, &start, w, a.cycles);
-                progress.tick();
-                r
-            })
-            .collect::<Result<Vec<_>, _>>()
-    })?;
-    progress.finish();
+    let rows = par_map(a.common.jobs, &omegas, &progress, |&w| sweep_point(&robot, &terrain, &start, w, a.cycles))?;
     let best = best_fixed(&rows);
     let doc = report::sweep_document(robot.params(), &terrain, &start, a.cycles, &rows);
     io::write_atomic(&a.common.out, report::to_json(&doc).as_bytes())?;
@@ -193,17 +170,7 @@ pub fn fixed(a: FixedPointArgs) -> CliResult<()> {
     let robot = a.common.robot()?;
     return_map_point(&robot, ys[0], xs[0], omegas[0])?;
     let progress = Progress::with_unit("fixed-points", omegas.len() as u64, "frequencies");
-    let per_omega = a.common.pool()?.install(|| {
-        omegas
-            .par_iter()
-            .map(|&w| {
-                let r = fixed_points(&robot, w, &starts);
-                progress.tick();
-                r
-            })
-            .collect::<Result<Vec<_>, _>>()
-    })?;
-    progress.finish();
+    let per_omega = par_map(a.common.jobs, &omegas, &progress, |&w| fixed_points(&robot, w, &starts))?;
     let rows: Vec<_> = per_omega.into_iter().flatten().collect();
     let doc = report::fixed_points_document(robot.params(), &starts, &rows);
     io::write_atomic(&a.common.out, report::to_json(&doc).as_bytes())?;

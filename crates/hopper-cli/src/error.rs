@@ -33,5 +33,15 @@ impl From<hopper_core::CoreError> for CliError {
     }
 }
 
+impl From<hopper_host::HostError> for CliError {
+    fn from(e: hopper_host::HostError) -> Self {
+        match e {
+            hopper_host::HostError::Core(e) => e.into(),
+            hopper_host::HostError::Panicked(m) => CliError::runtime(format!("internal error (please report it): {m}")),
+            e => CliError::runtime(e),
+        }
+    }
+}
+
 /// Result of a CLI step.
 pub type CliResult<T> = Result<T, CliError>;

@@ -11,11 +11,12 @@ use hopper_core::generalization::{play_model_predictive, GeneralizationDoc, Meth
 use hopper_core::learn::LearnerConfig;
 use hopper_core::linear::{play_linear, LinearDoc};
 use hopper_core::{report, simulate, CoreError, Robot, SimOptions, Start, Terrain};
+use hopper_host::Progress;
 use rayon::prelude::*;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::runner::{interrupt_flag, run_jobs, Job, Progress};
+use crate::runner::{interrupt_flag, run_jobs, Job};
 
 /// Flags of `hopper study generalization`; the defaults are the protocol.
 #[derive(clap::Args)]

@@ -1,10 +1,10 @@
 //! Files in and out: TOML inputs, atomic output.
 
 use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use hopper_core::{CoreError, RobotParams, Start, Terrain};
+use hopper_host::folder_of;
 
 use crate::error::{CliError, CliResult};
 
@@ -49,12 +49,7 @@ fn load_robot(file: Option<&Path>, preset: Option<&str>) -> CliResult<RobotParam
 
 /// A pool of `--jobs N` threads (`None`: one per core), N checked against the limit.
 pub fn thread_pool(jobs: Option<usize>) -> CliResult<rayon::ThreadPool> {
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = jobs {
-        check_jobs(n)?;
-        b = b.num_threads(n);
-    }
-    b.build().map_err(|e| CliError::runtime(format!("starting threads: {e}")))
+    Ok(hopper_host::thread_pool("--jobs", jobs)?)
 }
 
 /// Checks `--jobs N` against the limit of [`hopper_core::limits::MAX_JOBS`].
@@ -89,30 +84,13 @@ pub fn load_terrain(file: Option<&Path>) -> CliResult<Terrain> {
     }
 }
 
-/// Writes `contents` to `path` atomically: a temporary file in the same folder, flushed to disk,
-/// then renamed over the target, so a reader never sees half a file.
+/// Writes `contents` to `path` atomically ([`hopper_host::write_atomic`]), so a reader never
+/// sees half a file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> CliResult<()> {
-    let dir = folder_of(path);
-    let name = path.file_name().ok_or_else(|| CliError::input(format!("--out {}: not a file name", path.display())))?;
-    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = fs::remove_file(&tmp);
-        CliError::runtime(format!("writing {}: {e}", path.display()))
+    hopper_host::write_atomic(path, contents).map_err(|e| match e.kind() {
+        std::io::ErrorKind::InvalidInput => CliError::input(format!("--out {}: {e}", path.display())),
+        _ => CliError::runtime(format!("writing {}: {e}", path.display())),
     })
-}
-
-/// The folder `path` is written in (`.` for a bare file name).
-fn folder_of(path: &Path) -> PathBuf {
-    match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
 }
 
 /// Checks before a long run that `--out` can be written, so the work is not lost at the end:

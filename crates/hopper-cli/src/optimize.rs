@@ -7,10 +7,11 @@ use std::time::{Duration, Instant};
 use hopper_core::campaign::{CampaignConfig, CampaignDoc, PolicyKind, RunResult};
 use hopper_core::learn::LearnerConfig;
 use hopper_core::report;
+use hopper_host::Progress;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::runner::{interrupt_flag, run_jobs, Job, Progress};
+use crate::runner::{interrupt_flag, run_jobs, Job};
 use crate::terrains::TerrainFlags;
 
 /// Flags shared by the campaign commands.

@@ -1,15 +1,14 @@
-//! The parallel campaign runner: learning runs on a rayon pool, progress on stderr, Ctrl-C.
+//! The campaign runner: learning runs on the shared parallel map ([`hopper_host::par_map`]),
+//! progress on stderr, Ctrl-C.
 
-use std::io::IsTerminal;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use hopper_core::campaign::{CampaignConfig, RunResult, SharedPrefixes};
-use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
+use hopper_host::{HostError, Progress};
 
-use crate::error::{CliError, CliResult};
+use crate::error::CliResult;
+use crate::io;
 
 /// One learning run to do: run `run` of configuration `config`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,86 +28,6 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
     flag
 }
 
-/// Progress over a known number of episodes: a bar on a terminal, plain lines otherwise.
-pub struct Progress {
-    bar: Option<ProgressBar>,
-    done: AtomicU64,
-    total: u64,
-    started: Instant,
-    last_line: Mutex<Instant>,
-    label: String,
-    unit: String,
-}
-
-impl Progress {
-    /// Progress of `label` over `total` episodes.
-    pub fn new(label: &str, total: u64) -> Self {
-        Progress::with_unit(label, total, "episodes")
-    }
-
-    /// Progress of `label` over `total` items counted in `unit`.
-    pub fn with_unit(label: &str, total: u64, unit: &str) -> Self {
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let b = ProgressBar::new(total);
-            b.set_style(
-                ProgressStyle::with_template(&format!(
-                    "{{prefix}} [{{bar:30}}] {{pos}}/{{len}} {unit}, {{per_sec}}, ETA {{eta}}"
-                ))
-                .expect("the template is valid")
-                .progress_chars("=> "),
-            );
-            b.set_prefix(label.to_string());
-            b
-        });
-        Progress {
-            bar,
-            done: AtomicU64::new(0),
-            total,
-            started: Instant::now(),
-            last_line: Mutex::new(Instant::now()),
-            label: label.to_string(),
-            unit: unit.to_string(),
-        }
-    }
-
-    /// One episode finished.
-    pub fn tick(&self) {
-        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        if let Some(b) = &self.bar {
-            b.inc(1);
-            return;
-        }
-        let mut last = self.last_line.lock().expect("no thread panics while holding it");
-        if last.elapsed() >= Duration::from_secs(5) || done == self.total {
-            *last = Instant::now();
-            let secs = self.started.elapsed().as_secs_f64();
-            let eta = if done > 0 { secs / done as f64 * (self.total - done) as f64 } else { 0.0 };
-            eprintln!(
-                "{}: {done}/{} {} ({:.0}%), {secs:.1} s elapsed, ETA {eta:.0} s",
-                self.label,
-                self.total,
-                self.unit,
-                100.0 * done as f64 / self.total as f64
-            );
-        }
-    }
-
-    /// A learning run finished: said on its own line when stderr is not a terminal.
-    pub fn run_done(&self, job: Job) {
-        match &self.bar {
-            Some(b) => b.set_message(format!("run {} done", job.run)),
-            None => eprintln!("{}: run {} done", self.label, job.run),
-        }
-    }
-
-    /// Ends the bar.
-    pub fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
-        }
-    }
-}
-
 /// Runs `jobs` on `threads` threads (all cores if `None`), calling `on_done` as each run
 /// finishes (from the worker that ran it). Returns whether the runner was interrupted.
 pub fn run_jobs(
@@ -119,25 +38,39 @@ pub fn run_jobs(
     interrupted: &AtomicBool,
     on_done: &(dyn Fn(Job, RunResult) + Sync),
 ) -> CliResult<bool> {
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        builder = builder.num_threads(n);
-    }
-    let pool = builder.build().map_err(|e| CliError::runtime(format!("starting {threads:?} threads: {e}")))?;
+    let pool = io::thread_pool(threads)?;
     let tick = || progress.tick();
-    let cancelled = || interrupted.load(Ordering::Relaxed);
     // Runs of one campaign share their cycle-boundary states: same results, less work.
     let shared = configs.iter().map(SharedPrefixes::new).collect::<Result<Vec<_>, _>>()?;
-    let result: Result<(), hopper_core::CoreError> = pool.install(|| {
-        jobs.par_iter().with_max_len(1).try_for_each(|&job| {
-            if let Some(run) = shared[job.config].run_one(job.run, &tick, &cancelled)? {
-                on_done(job, run);
-                progress.run_done(job);
-            }
-            Ok(())
-        })
+    let result = hopper_host::par_map(&pool, jobs, interrupted, &mut || false, |&job, cancelled| {
+        let Some(run) = shared[job.config].run_one(job.run, &tick, cancelled)? else { return Ok(None) };
+        on_done(job, run);
+        progress.run_done(job.run);
+        Ok(Some(()))
     });
     progress.finish();
-    result?;
-    Ok(interrupted.load(Ordering::SeqCst))
+    match result {
+        Ok(_) => Ok(interrupted.load(Ordering::SeqCst)),
+        Err(HostError::Cancelled) => Ok(true),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// `f` over `items` on `--jobs` threads with a tick of `progress` per item, in item order;
+/// the first failure in item order is returned.
+pub fn par_map<T, R, F>(jobs: Option<usize>, items: &[T], progress: &Progress, f: F) -> CliResult<Vec<R>>
+where
+    T: Sync,
+    R: Send,
+    F: Fn(&T) -> Result<R, hopper_core::CoreError> + Sync,
+{
+    let pool = io::thread_pool(jobs)?;
+    let never = AtomicBool::new(false);
+    let out = hopper_host::par_map(&pool, items, &never, &mut || false, |item, _| {
+        let r = f(item);
+        progress.tick();
+        r.map(Some)
+    });
+    progress.finish();
+    Ok(out?)
 }

@@ -6,12 +6,12 @@ use std::time::Instant;
 use hopper_core::report;
 use hopper_core::scorecard::{plan, run_task, score};
 use hopper_core::Robot;
-use rayon::prelude::*;
+use hopper_host::Progress;
 use serde_json::json;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::runner::Progress;
+use crate::runner::par_map;
 
 /// Flags of `hopper scorecard`.
 #[derive(clap::Args)]
@@ -40,19 +40,8 @@ pub fn run(a: Args) -> CliResult<()> {
     let robot = Robot::new(a.robot.load()?)?;
     let tasks = plan(a.random);
     let progress = Progress::with_unit("scorecard", tasks.len() as u64, "simulations");
-    let pool = io::thread_pool(a.jobs)?;
     let t0 = Instant::now();
-    let results = pool.install(|| {
-        tasks
-            .par_iter()
-            .map(|t| {
-                let r = run_task(&robot, t);
-                progress.tick();
-                r
-            })
-            .collect::<Result<Vec<_>, _>>()
-    })?;
-    progress.finish();
+    let results = par_map(a.jobs, &tasks, &progress, |t| run_task(&robot, t))?;
     let card = score(&robot, &tasks, &results);
     for c in &card.claims {
         println!("{} {:<22} {}", if c.met { "met " } else { "NOT " }, c.id, c.ours);

@@ -2,12 +2,12 @@
 
 use std::path::PathBuf;
 
-use hopper_core::campaign::{play_feedback, CampaignConfig, PolicyKind};
+use hopper_core::campaign::{self, play_feedback, CampaignConfig, CampaignDoc, PolicySpec};
 use hopper_core::feedback::FeedbackLearner;
 use hopper_core::linear::{play_linear, LinearDoc, LinearPolicy, LINEAR_SCHEMA};
 use hopper_core::report::{self, sim_document};
 use hopper_core::sim::{check_policy, Until};
-use hopper_core::{simulate, Robot, SimOptions};
+use hopper_core::{simulate, CoreError, Robot, SimOptions};
 
 use crate::error::{CliError, CliResult};
 use crate::{io, ranges};
@@ -70,7 +70,7 @@ fn policy(a: &Args) -> CliResult<Vec<f64>> {
     }
 }
 
-/// A policy read from a campaign file.
+/// A policy read from a policy file.
 enum Replay {
     /// A fixed frequency list, Hz.
     OpenLoop(Vec<f64>),
@@ -80,6 +80,15 @@ enum Replay {
     Linear(Box<LinearPolicy>, usize),
 }
 
+impl From<campaign::Replay> for Replay {
+    fn from(r: campaign::Replay) -> Self {
+        match r {
+            campaign::Replay::OpenLoop(omegas) => Replay::OpenLoop(omegas),
+            campaign::Replay::Feedback(learner) => Replay::Feedback(learner),
+        }
+    }
+}
+
 /// Where a policy file's replay runs unless flags say otherwise.
 struct Recorded {
     robot: hopper_core::RobotParams,
@@ -87,12 +96,12 @@ struct Recorded {
     start: hopper_core::Start,
 }
 
-/// The best policy of `FILE` or `FILE#RUN` (a `hopper.campaign/1` document, or a
-/// `hopper.linear/1` one without `#RUN`), and where it ran.
+/// The policy of `FILE` or `FILE#RUN` (a `hopper.campaign/1` document, by
+/// [`CampaignDoc::replay`], or a `hopper.linear/1` one without `#RUN`), and where it ran.
 fn campaign_policy(spec: &str) -> CliResult<(Replay, Recorded)> {
-    let (file, run) =
-        hopper_core::campaign::split_run_spec(spec).map_err(|e| CliError::input(format!("--policy {spec}: {e}")))?;
-    let text = io::read_text("--policy", std::path::Path::new(file))?;
+    let bad = |e: CoreError| CliError::input(format!("--policy {spec}: {e}"));
+    let PolicySpec { file, run } = PolicySpec::parse(spec).map_err(bad)?;
+    let text = io::read_text("--policy", std::path::Path::new(&file))?;
     let schema =
         serde_json::from_str::<serde_json::Value>(&text).ok().and_then(|v| v["schema"].as_str().map(String::from));
     if schema.as_deref() == Some(LINEAR_SCHEMA) {
@@ -105,15 +114,10 @@ fn campaign_policy(spec: &str) -> CliResult<(Replay, Recorded)> {
         let at = Recorded { robot: doc.robot, terrain: doc.terrain, start: doc.start };
         return Ok((Replay::Linear(Box::new(doc.policy), doc.max_steps), at));
     }
-    let doc = hopper_core::campaign::CampaignDoc::from_json(&text)
-        .map_err(|e| CliError::input(format!("--policy {file}: {e}")))?;
-    let at = |c: CampaignConfig| Recorded { robot: c.robot, terrain: c.terrain, start: c.start };
-    if doc.config.policy == PolicyKind::Feedback {
-        let (_, learner) = doc.feedback_policy(run).map_err(|e| CliError::input(format!("--policy {spec}: {e}")))?;
-        return Ok((Replay::Feedback(Box::new(learner)), at(doc.config)));
-    }
-    let best = doc.best_policy(run).map_err(|e| CliError::input(format!("--policy {spec}: {e}")))?;
-    Ok((Replay::OpenLoop(best.policy.clone()), at(doc.config)))
+    let doc = CampaignDoc::from_json(&text).map_err(|e| CliError::input(format!("--policy {file}: {e}")))?;
+    let replay = doc.replay(run).map_err(bad)?.into();
+    let CampaignConfig { robot, terrain, start, .. } = doc.config;
+    Ok((replay, Recorded { robot, terrain, start }))
 }
 
 /// Runs `hopper simulate`.

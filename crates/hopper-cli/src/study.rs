@@ -7,11 +7,12 @@ use std::sync::Mutex;
 use hopper_core::campaign::{summarize, CampaignConfig, RunResult};
 use hopper_core::report;
 use hopper_core::Terrain;
+use hopper_host::Progress;
 use serde_json::json;
 
 use crate::error::{CliError, CliResult};
 use crate::optimize::CampaignArgs;
-use crate::runner::{interrupt_flag, run_jobs, Job, Progress};
+use crate::runner::{interrupt_flag, run_jobs, Job};
 use crate::{io, ranges};
 
 /// The studies.

@@ -317,6 +317,20 @@ impl CampaignDoc {
         CampaignDoc { schema: CAMPAIGN_SCHEMA.into(), config, partial, runs, summary }
     }
 
+    /// The document for `runs` made elsewhere (another process, an outside executor, a file
+    /// being resumed), in any order: each checked against `config` ([`RunResult::validate`],
+    /// its digest included) and none twice. Errors name `runs[position]`.
+    pub fn from_runs(config: CampaignConfig, runs: Vec<RunResult>) -> Result<Self, CoreError> {
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, run) in runs.iter().enumerate() {
+            run.validate(&config, i)?;
+            if !seen.insert(run.seed) {
+                return Err(CoreError::invalid(&format!("runs[{i}]"), format!("run {}", run.seed), "appears twice"));
+            }
+        }
+        Ok(CampaignDoc::new(config, runs))
+    }
+
     /// Parses a campaign document.
     pub fn from_json(text: &str) -> Result<Self, CoreError> {
         let doc: CampaignDoc = serde_json::from_str(text).map_err(|e| CoreError::parse("campaign", e))?;
@@ -350,43 +364,71 @@ impl CampaignDoc {
     /// one this hopper wrote, unedited, so a resumed campaign can trust it.
     pub fn validate(&self) -> Result<(), CoreError> {
         self.config.validate()?;
-        let mut seen = std::collections::BTreeSet::new();
-        for (i, run) in self.runs.iter().enumerate() {
-            run.validate(&self.config, i)?;
-            if !seen.insert(run.seed) {
-                return Err(CoreError::invalid(&format!("runs[{i}]"), format!("run {}", run.seed), "appears twice"));
-            }
-        }
-        let partial = self.runs.len() < self.config.seeds;
-        if self.partial != partial {
+        let rebuilt = CampaignDoc::from_runs(self.config.clone(), self.runs.clone())?;
+        if self.partial != rebuilt.partial {
             return Err(CoreError::invalid(
                 "partial",
                 self.partial,
                 &format!("does not match {} of {} runs", self.runs.len(), self.config.seeds),
             ));
         }
-        if self.summary != summarize(&self.runs, self.config.episodes) {
+        if self.summary != rebuilt.summary {
             return Err(CoreError::invalid("summary", "as written", "does not match the runs (edited or corrupted)"));
         }
         Ok(())
     }
 
-    /// The best policy of run `index`, or of the campaign's best run ([`select_run`]).
-    pub fn best_policy(&self, index: Option<usize>) -> Result<&BestEpisode, CoreError> {
+    /// The best episode of run `index`, or of the campaign's best run ([`select_run`]), and
+    /// that run's index.
+    pub fn best_policy(&self, index: Option<usize>) -> Result<(usize, &BestEpisode), CoreError> {
         let indices: Vec<usize> = self.runs.iter().map(|r| r.seed).collect();
         let position = select_run(&indices, self.summary.as_ref().map(|s| s.best_run), index)?;
-        Ok(&self.runs[position].best)
+        Ok((indices[position], &self.runs[position].best))
+    }
+
+    /// The policy `hopper simulate --policy FILE[#RUN]` replays: an open-loop campaign's best
+    /// frequency list ([`CampaignDoc::best_policy`]), a feedback campaign's learnt table
+    /// ([`CampaignDoc::feedback_policy`]).
+    pub fn replay(&self, index: Option<usize>) -> Result<Replay, CoreError> {
+        Ok(match self.config.policy {
+            PolicyKind::OpenLoop => Replay::OpenLoop(self.best_policy(index)?.1.policy.clone()),
+            PolicyKind::Feedback => Replay::Feedback(Box::new(self.feedback_policy(index)?.1)),
+        })
     }
 }
 
-/// Splits a `FILE#RUN` selection into the file and the run index; `FILE` alone selects none.
-pub fn split_run_spec(spec: &str) -> Result<(&str, Option<usize>), CoreError> {
-    match spec.rsplit_once('#') {
-        Some((file, run)) => match run.parse::<usize>() {
-            Ok(i) if run.bytes().all(|b| b.is_ascii_digit()) => Ok((file, Some(i))),
-            _ => Err(CoreError::invalid("run", format!("{run:?}"), "after # comes a run index (0, 1, …)")),
-        },
-        None => Ok((spec, None)),
+/// A policy read from a campaign file, to replay.
+#[derive(Debug, Clone)]
+pub enum Replay {
+    /// A fixed frequency list, Hz.
+    OpenLoop(Vec<f64>),
+    /// A feedback table, played greedily.
+    Feedback(Box<FeedbackLearner>),
+}
+
+/// A campaign file and the run picked in it, as every reader of campaigns names them:
+/// `FILE` (the campaign's best run) or `FILE#RUN` (the run with index RUN).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PolicySpec {
+    /// The campaign file's path, as given.
+    pub file: String,
+    /// The run index after `#`, if any.
+    pub run: Option<usize>,
+}
+
+impl PolicySpec {
+    /// Parses `FILE` or `FILE#RUN` (the last `#` splits); a `#` not followed by digits is an
+    /// error naming what follows it.
+    pub fn parse(spec: &str) -> Result<Self, CoreError> {
+        match spec.rsplit_once('#') {
+            Some((file, run)) => match run.parse::<usize>() {
+                Ok(i) if run.bytes().all(|b| b.is_ascii_digit()) => {
+                    Ok(PolicySpec { file: file.to_string(), run: Some(i) })
+                }
+                _ => Err(CoreError::invalid("run", format!("{run:?}"), "after # comes a run index (0, 1, …)")),
+            },
+            None => Ok(PolicySpec { file: spec.to_string(), run: None }),
+        }
     }
 }
 
@@ -680,10 +722,10 @@ mod tests {
         let e = select_run(&[0, 4], None, Some(1)).unwrap_err().to_string();
         assert!(e.contains("run = 1") && e.contains("0, 4"), "{e}");
         assert!(select_run(&[], None, None).is_err());
-        assert_eq!(split_run_spec("a/c.json#12").unwrap(), ("a/c.json", Some(12)));
-        assert_eq!(split_run_spec("c.json").unwrap(), ("c.json", None));
+        assert_eq!(PolicySpec::parse("a/c.json#12").unwrap(), PolicySpec { file: "a/c.json".into(), run: Some(12) });
+        assert_eq!(PolicySpec::parse("c.json").unwrap(), PolicySpec { file: "c.json".into(), run: None });
         for bad in ["c.json#", "c.json#x", "c.json#+1", "c.json#-1"] {
-            assert!(split_run_spec(bad).is_err(), "{bad}");
+            assert!(PolicySpec::parse(bad).is_err(), "{bad}");
         }
     }
 
@@ -772,5 +814,26 @@ mod tests {
         bad.learner.bins[0].edges = vec![0.3, 0.1];
         assert!(bad.validate().unwrap_err().to_string().contains("bins[0].edges[1] = 0.1"));
         assert!(CampaignDoc::new(c, vec![run]).feedback_policy(None).is_err());
+    }
+
+    #[test]
+    fn runs_made_elsewhere_make_the_same_document_and_bad_ones_are_named() {
+        let c = small();
+        let runs: Vec<_> = (0..3).map(|i| run_one(&c, i, &|| {}, &|| false).unwrap().unwrap()).collect();
+        let shuffled = vec![runs[2].clone(), runs[0].clone(), runs[1].clone()];
+        let doc = CampaignDoc::from_runs(c.clone(), shuffled).unwrap();
+        assert_eq!(doc, CampaignDoc::new(c.clone(), runs.clone()));
+        doc.validate().unwrap();
+        let twice = CampaignDoc::from_runs(c.clone(), vec![runs[1].clone(), runs[1].clone()]).unwrap_err();
+        assert!(twice.to_string().contains("runs[1] = run 1: appears twice"), "{twice}");
+        let mut edited = runs[0].clone();
+        edited.distance[0] += 1.0;
+        let e = CampaignDoc::from_runs(c.clone(), vec![runs[1].clone(), edited]).unwrap_err().to_string();
+        assert!(e.contains("runs[1]") && e.contains("digest"), "{e}");
+        // The replayed policy is the best run's best episode, or the one asked for.
+        let best = doc.summary.as_ref().unwrap().best_run;
+        let Replay::OpenLoop(policy) = doc.replay(None).unwrap() else { panic!("an open-loop campaign") };
+        assert_eq!(policy, runs[best].best.policy);
+        assert_eq!(doc.best_policy(Some(2)).unwrap(), (2, &runs[2].best));
     }
 }

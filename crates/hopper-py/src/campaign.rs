@@ -1,7 +1,6 @@
 //! Campaigns (§IV): the configuration, its runs on a rayon pool or one at a time (for an outside
 //! executor), and the `hopper.campaign/1` document, the same bytes `hopper optimize` writes.
 
-use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
@@ -100,18 +99,32 @@ impl Campaign {
     #[staticmethod]
     fn from_runs(py: Python<'_>, config: &Config, runs: Vec<String>) -> Result<Self> {
         let config = config.config.clone();
-        let mut seen = BTreeSet::new();
-        let mut parsed: Vec<RunResult> = Vec::with_capacity(runs.len());
-        for (i, text) in runs.iter().enumerate() {
-            let r: RunResult = serde_json::from_str(text).map_err(|e| Error::value(format!("runs[{i}]: {e}")))?;
-            r.validate(&config, i)?;
-            if !seen.insert(r.seed) {
-                return Err(Error::value(format!("runs[{i}]: run index {} appears twice", r.seed)));
-            }
-            parsed.push(r);
-        }
-        let doc = py.detach(|| guarded(|| Ok::<_, Error>(CampaignDoc::new(config, parsed))))?;
+        let parsed = runs
+            .iter()
+            .enumerate()
+            .map(|(i, text)| serde_json::from_str(text).map_err(|e| Error::value(format!("runs[{i}]: {e}"))))
+            .collect::<Result<Vec<RunResult>>>()?;
+        let doc = py.detach(|| guarded(|| CampaignDoc::from_runs(config, parsed)))?;
         Ok(Campaign { doc })
+    }
+
+    /// The best policy of run `run` (None: the campaign's best run), by the rule of `hopper
+    /// simulate --policy FILE#RUN`: (run index, frequencies Hz, distance m). ValueError if the
+    /// campaign has no such run.
+    #[pyo3(signature = (run = None))]
+    fn best_policy(&self, run: Option<i64>) -> Result<(usize, Vec<f64>, f64)> {
+        let run = run.map(|r| count("run", r)).transpose()?;
+        let (index, best) = self.doc.best_policy(run)?;
+        Ok((index, best.policy.clone(), best.distance))
+    }
+
+    /// What the runs learn: `"open_loop"` or `"feedback"`.
+    #[getter]
+    fn policy(&self) -> &'static str {
+        match self.doc.config.policy {
+            PolicyKind::OpenLoop => "open_loop",
+            PolicyKind::Feedback => "feedback",
+        }
     }
 
     /// The `hopper.campaign/1` document, byte-identical to `hopper optimize`'s file.
@@ -223,8 +236,8 @@ pub fn run_seed(py: Python<'_>, config: &Config, index: i64) -> Result<String> {
 /// every reader of a campaign does. ValueError for a `#` not followed by a run index.
 #[pyfunction]
 pub fn split_run_spec(spec: &str) -> Result<(String, Option<usize>)> {
-    let (file, run) = hopper_core::campaign::split_run_spec(spec)?;
-    Ok((file.to_string(), run))
+    let spec = hopper_core::campaign::PolicySpec::parse(spec)?;
+    Ok((spec.file, spec.run))
 }
 
 /// The list position of run index `run` among `runs` (the run indices in a campaign file's

@@ -1,8 +1,7 @@
 //! Small conversions shared by the bindings: arguments checked and named, files read and
 //! written.
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
@@ -14,26 +13,12 @@ pub fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::io(path, &e))
 }
 
-/// Writes `contents` to `path` atomically, as the CLI does: a temporary file in the same folder,
-/// flushed to disk, then renamed over the target. Failures are `OSError` naming the path.
+/// Writes `contents` to `path` atomically, as the CLI does ([`hopper_host::write_atomic`]).
+/// Failures are `OSError` naming the path (`ValueError` for a path without a file name).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let Some(name) = path.file_name() else {
-        return Err(Error::value(format!("{}: not a file name", path.display())));
-    };
-    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(path, &e)
+    hopper_host::write_atomic(path, contents).map_err(|e| match e.kind() {
+        std::io::ErrorKind::InvalidInput => Error::value(format!("{}: {e}", path.display())),
+        _ => Error::io(path, &e),
     })
 }
 
@@ -42,15 +27,14 @@ pub fn count(name: &str, value: i64) -> Result<usize> {
     usize::try_from(value).map_err(|_| Error::value(format!("{name} = {value}: must not be negative")))
 }
 
-/// The `jobs` argument: worker threads in 1..=[`hopper_core::limits::MAX_JOBS`]; `None` for
-/// every core.
+/// The `jobs` argument: a thread count in 1..=[`hopper_core::limits::MAX_JOBS`] (`None`: one
+/// per core), checked before any work by the check the pool makes.
 pub fn jobs(value: Option<i64>) -> Result<Option<usize>> {
-    let max = hopper_core::limits::MAX_JOBS;
-    match value {
-        None => Ok(None),
-        Some(n) if n >= 1 && n as u64 <= max as u64 => Ok(Some(n as usize)),
-        Some(n) => Err(Error::value(format!("jobs = {n}: must be in 1..={max} (or None for every core)"))),
+    let n = value.map(|n| count("jobs", n)).transpose()?;
+    if let Some(n) = n {
+        hopper_core::limits::check_jobs("jobs", n)?;
     }
+    Ok(n)
 }
 
 /// A 64-bit seed argument: an int in `0..=2^64 - 1`.

@@ -111,16 +111,7 @@ impl Error {
     }
 }
 
-/// The text of a caught panic's payload.
-pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
-    if let Some(s) = payload.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = payload.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "a panic without a message".to_string()
-    }
-}
+pub use hopper_host::parallel::panic_message;
 
 /// Runs a core call, a panic becoming [`Error::internal`], so that neither an error nor a panic
 /// crosses into Python as a `PanicException`. Safe without the GIL.

@@ -75,15 +75,8 @@ impl Episodes {
         if num_envs == 0 || num_envs > 65_536 {
             return Err(Error::value(format!("num_envs = {num_envs}: must be in 1..=65536")));
         }
-        if threads == Some(0) {
-            return Err(Error::value("threads = 0: must be at least 1 (or None for every core)"));
-        }
         let observation = Observation::new(ahead)?;
-        let mut b = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("hopper-gym-{i}"));
-        if let Some(n) = threads {
-            b = b.num_threads(n);
-        }
-        let pool = b.build().map_err(|e| PyRuntimeError::new_err(format!("starting {threads:?} threads: {e}")))?;
+        let pool = crate::parallel::thread_pool("threads", threads)?;
         Ok(Episodes { slots: (0..num_envs).map(|_| None).collect(), observation, pool })
     }
 

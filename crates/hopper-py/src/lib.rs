@@ -6,6 +6,7 @@ mod analysis;
 mod campaign;
 mod convert;
 mod error;
+mod files;
 mod gym;
 mod learner;
 mod parallel;
@@ -28,5 +29,6 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     analysis::register(m)?;
     servo::register(m)?;
     gym::register(m)?;
+    files::register(m)?;
     Ok(())
 }

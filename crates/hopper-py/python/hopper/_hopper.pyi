@@ -169,8 +169,14 @@ class Campaign:
     def save(self, path: _Path) -> None:
         """Atomic write."""
     def config(self) -> CampaignConfig: ...
+    def best_policy(self, run: Optional[int] = None) -> tuple[int, list[float], float]:
+        """(run index, frequencies Hz, distance m) of run ``run``'s best episode (None: the
+        campaign's best run), as ``hopper simulate --policy FILE#RUN`` picks it."""
     @property
     def partial(self) -> bool: ...
+    @property
+    def policy(self) -> str:
+        """What the runs learn: ``"open_loop"`` or ``"feedback"``."""
 
 class CampaignConfig:
     """A campaign's configuration, checked when made; pickles as its JSON (checked again)."""
@@ -209,6 +215,10 @@ def split_run_spec(spec: str) -> tuple[str, Optional[int]]:
 def select_run(runs: Sequence[int], best_run: Optional[int], run: Optional[int] = None) -> int:
     """The list position of run index ``run`` among ``runs`` (a campaign's run indices in file
     order), or of ``best_run`` when ``run`` is None. ValueError if the campaign has no such run."""
+
+def write_atomic(path: _Path, text: str) -> None:
+    """Writes ``text`` to ``path`` atomically (a temporary file beside it, flushed, renamed over
+    it), as every hopper output is written. OSError naming the path."""
 
 # --- the learner -------------------------------------------------------------------------------
 

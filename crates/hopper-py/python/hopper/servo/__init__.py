@@ -223,11 +223,9 @@ class ServoLog:
         )
 
     def save(self, path: PathLike) -> None:
-        """Writes :meth:`to_dict` as JSON to ``path`` (atomically: a temporary file renamed)."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict()) + "\n")
-        os.replace(tmp, path)
+        """Writes :meth:`to_dict` as JSON to ``path`` atomically, as every hopper output is
+        written (:func:`hopper._hopper.write_atomic`)."""
+        _hopper.write_atomic(os.fspath(path), json.dumps(self.to_dict()) + "\n")
 
     @classmethod
     def load(cls, path: PathLike) -> "ServoLog":
@@ -500,8 +498,9 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     """
     path_text, run = _hopper.split_run_spec(os.fspath(spec))
     path = Path(path_text)
+    text = path.read_text()
     try:
-        doc = json.loads(path.read_text())
+        doc = json.loads(text)
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}: not JSON: {e}") from None
     if not isinstance(doc, dict):
@@ -518,32 +517,23 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
             raise ValueError(f"{path}: a hopper.sim/1 file has one policy; drop '#{run}'")
         policy, source, robot = doc.get("policy"), f"{path} (simulation)", doc.get("robot")
     elif schema == "hopper.campaign/1":
-        config = doc.get("config")
-        if isinstance(config, dict) and config.get("policy") == "feedback":
+        try:
+            campaign = _hopper.Campaign.from_json(text)
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}") from None
+        if campaign.policy == "feedback":
             raise ValueError(
                 f"{path}: a feedback policy chooses each cycle's frequency from the robot's sensed state, "
                 "and the servo has no state sensing: it can only play an open-loop frequency list "
                 "(replay the feedback policy in simulation with `hopper simulate --policy`)"
             )
-        runs = doc.get("runs")
-        if not isinstance(runs, list) or not all(isinstance(r, dict) for r in runs):
-            raise ValueError(f"{path}: runs must be a list of runs")
-        indices = [r.get("seed") for r in runs]
-        if not all(isinstance(i, int) and i >= 0 for i in indices):
-            raise ValueError(f"{path}: every run needs its run index (seed)")
-        best_run = (doc.get("summary") or {}).get("best_run") if isinstance(doc.get("summary"), dict) else None
         try:
-            position = _hopper.select_run(indices, best_run, run)
+            index, policy, distance = campaign.best_policy(run)
         except ValueError as e:
             raise ValueError(f"{path}: {e}") from None
-        best = runs[position].get("best")
-        if not isinstance(best, dict):
-            raise ValueError(f"{path}: run {indices[position]} has no best policy")
         how = "best run" if run is None else "run"
-        policy = best.get("policy")
-        source = f"{path} {how} {indices[position]} (distance {best.get('distance')})"
-        config = doc.get("config")
-        robot = config.get("robot") if isinstance(config, dict) else None
+        source = f"{path} {how} {index} (distance {distance})"
+        robot = doc["config"]["robot"]
     else:
         raise ValueError(f"{path}: schema = {schema!r}: expected 'hopper.campaign/1' or 'hopper.sim/1'")
     if not isinstance(policy, list) or not policy or not all(isinstance(w, (int, float)) for w in policy):

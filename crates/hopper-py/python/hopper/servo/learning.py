@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Union
 
-from .. import Learner, Rng, Robot, __version__, run_episode
+from .. import Learner, Rng, Robot, __version__, _hopper, run_episode
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -366,14 +366,8 @@ def warm_start(spec: PathLike) -> tuple[Learner, dict[str, Any]]:
     learner (the campaign's learner settings and that run's final Q) and a dict with the
     campaign's ``robot`` (dict), ``start`` (``y0``, ``xdot0``), ``hip`` (A, B, φ0 in degrees)
     and ``source`` (what was picked)."""
-    text = os.fspath(spec)
-    run: int | None = None
-    base, hash_, run_text = text.rpartition("#")
-    if hash_ and not Path(text).exists():
-        if not run_text.isdigit():
-            raise ValueError(f"{text}: RUN after '#' must be a run index, got {run_text!r}")
-        text, run = base, int(run_text)
-    path = Path(text)
+    path_text, run = _hopper.split_run_spec(os.fspath(spec))
+    path = Path(path_text)
     try:
         doc = json.loads(path.read_text())
     except json.JSONDecodeError as e:
@@ -384,16 +378,13 @@ def warm_start(spec: PathLike) -> tuple[Learner, dict[str, Any]]:
     runs = [r for r in doc.get("runs") or [] if isinstance(r, dict)]
     if not runs:
         raise ValueError(f"{path}: the campaign has no finished runs")
-    if run is None:
+    how = "best run" if run is None else "run"
+    try:
         best = (doc.get("summary") or {}).get("best_run")
-        run = best if isinstance(best, int) else runs[0].get("seed")
-        how = "best run"
-    else:
-        how = "run"
-    chosen = next((r for r in runs if r.get("seed") == run), None)
-    if chosen is None:
-        have = ", ".join(str(r.get("seed")) for r in runs)
-        raise ValueError(f"{path}#{run}: no such run; the campaign holds runs {have}")
+        chosen = runs[_hopper.select_run([r.get("seed") for r in runs], best, run)]
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{path}: {e}") from None
+    run = chosen["seed"]
     try:
         learner = Learner(**config["learner"], q=chosen["q"])
     except (KeyError, TypeError, ValueError) as e:
