@@ -113,7 +113,7 @@ def document(w, terrain, training: dict, y0: float = 0.03, xdot0: float = 0.0) -
     robot = hopper.Robot.preset("calibrated")
     policy = policy_of(w)
     steps, distance, outcome = play(policy, terrain, y0, xdot0, robot=robot)
-    return {"schema": "hopper.linear/1", "version": hopper.__version__, "robot": json.loads(robot.to_json()),
+    return {"schema": _hopper.LINEAR_SCHEMA, "version": hopper.__version__, "robot": json.loads(robot.to_json()),
             "terrain": json.loads(terrain.to_json()), "start": {"y0": y0, "xdot0": xdot0}, "max_steps": STEPS,
             "policy": policy, "training": training,
             "replay": {"distance": distance, "steps": steps, "outcome": outcome}}

@@ -156,3 +156,24 @@ fn bad_generalization_flags_exit_2_naming_the_field() {
         assert!(!dir.path().join("g.json").exists());
     }
 }
+
+/// The study and scorecard files, now typed documents in the core, are the bytes the CLI wrote
+/// when it assembled them itself (`tests/e2e/fixtures/README.md` says how those were made).
+#[test]
+fn study_and_scorecard_files_keep_their_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixtures = root().join("tests/e2e/fixtures");
+    let runs: [(&[&str], &str); 2] = [
+        (
+            &["study", "step-heights", "--heights=-0.02,0.02", "--seeds", "2", "--episodes", "3", "--jobs", "2"],
+            "study.json",
+        ),
+        (&["scorecard", "--random", "2", "--jobs", "2"], "scorecard.json"),
+    ];
+    for (args, name) in runs {
+        let o = hopper(dir.path(), &[args, &["--out", name]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let ours = std::fs::read(dir.path().join(name)).unwrap();
+        assert!(ours == std::fs::read(fixtures.join(name)).unwrap(), "{name} differs from the fixture");
+    }
+}

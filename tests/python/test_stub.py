@@ -56,6 +56,9 @@ def test_the_stub_names_every_member_of_the_module() -> None:
 def test_stub_signatures_match(name: str) -> None:
     node = _stub()[name]
     obj = getattr(_hopper, name)
+    if isinstance(node, ast.AnnAssign):
+        assert ast.unparse(node.annotation) == type(obj).__name__, name
+        return
     if isinstance(node, ast.FunctionDef):
         assert _params(node) == _runtime_params(obj), name
         return
@@ -79,3 +82,27 @@ def test_all_lists_what_exists() -> None:
     for name in hopper.__all__:
         assert hasattr(hopper, name), name
     assert len(set(hopper.__all__)) == len(hopper.__all__)
+
+
+def test_the_exported_schema_tags_are_the_ones_documents_carry() -> None:
+    """Readers compare against ``_hopper.*_SCHEMA``: each is the tag of the document it names,
+    the study and scorecard ones as the CLI wrote them (tests/e2e/fixtures)."""
+    import json
+
+    small = {"max_steps": 4}
+    written = {
+        "SIM_SCHEMA": hopper.simulate([2.7] * 2).to_json(),
+        "CAMPAIGN_SCHEMA": hopper.optimize(seeds=1, episodes=1, config=small, jobs=1).to_json(),
+        "RETURN_MAP_SCHEMA": hopper.return_map([0.03], [0.0], [2.5], jobs=1).to_json(),
+        "SWEEP_SCHEMA": hopper.sweep([2.5], cycles=2, jobs=1).to_json(),
+        "FIXED_POINTS_SCHEMA": hopper.fixed_points([2.5], [0.03], [0.0], jobs=1).to_json(),
+    }
+    fixtures = STUB.parents[4] / "tests" / "e2e" / "fixtures"
+    written["STUDY_SCHEMA"] = (fixtures / "study.json").read_text()
+    written["SCORECARD_SCHEMA"] = (fixtures / "scorecard.json").read_text()
+    tags = {n: getattr(_hopper, n) for n in dir(_hopper) if n.endswith("_SCHEMA")}
+    # The linear-policy and generalization tags are checked where those documents are written
+    # (test_feedback.py, train_linear_cmaes.py's replay test).
+    assert set(tags) == set(written) | {"LINEAR_SCHEMA", "GENERALIZATION_SCHEMA"}
+    for name, text in written.items():
+        assert json.loads(text)["schema"] == tags[name], name

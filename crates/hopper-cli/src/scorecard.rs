@@ -3,11 +3,10 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use hopper_core::report;
+use hopper_core::report::ScorecardDoc;
 use hopper_core::scorecard::{plan, run_task, score};
 use hopper_core::Robot;
 use hopper_host::Progress;
-use serde_json::json;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
@@ -54,14 +53,7 @@ pub fn run(a: Args) -> CliResult<()> {
         t0.elapsed().as_secs_f64()
     );
     if let Some(p) = &a.out {
-        let doc = json!({
-            "schema": "hopper.scorecard/1",
-            "version": env!("CARGO_PKG_VERSION"),
-            "robot": robot.params(),
-            "random": a.random,
-            "scorecard": card,
-        });
-        io::write_atomic(p, report::to_json(&doc).as_bytes())?;
+        io::write_atomic(p, ScorecardDoc::new(robot.params(), a.random, card).to_json().as_bytes())?;
     }
     Ok(())
 }

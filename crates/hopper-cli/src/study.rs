@@ -4,11 +4,10 @@
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use hopper_core::campaign::{summarize, CampaignConfig, RunResult};
-use hopper_core::report;
+use hopper_core::campaign::{CampaignConfig, RunResult};
+use hopper_core::report::StudyDoc;
 use hopper_core::Terrain;
 use hopper_host::Progress;
-use serde_json::json;
 
 use crate::error::{CliError, CliResult};
 use crate::optimize::CampaignArgs;
@@ -37,17 +36,6 @@ pub struct StepArgs {
     /// Output file.
     #[arg(long, default_value = "study.json")]
     out: PathBuf,
-}
-
-/// Mean and max of the distance and steps over runs, at one episode per run.
-fn stats(values: &[(f64, usize)]) -> serde_json::Value {
-    let n = values.len() as f64;
-    json!({
-        "distance_max": values.iter().map(|v| v.0).fold(f64::NEG_INFINITY, f64::max),
-        "distance_mean": values.iter().map(|v| v.0).sum::<f64>() / n,
-        "steps_max": values.iter().map(|v| v.1).max().unwrap_or(0),
-        "steps_mean": values.iter().map(|v| v.1 as f64).sum::<f64>() / n,
-    })
 }
 
 /// Runs a study.
@@ -87,42 +75,23 @@ fn step_heights(a: StepArgs) -> CliResult<()> {
     }
     let mut done = done.into_inner().expect("no thread panicked");
     done.sort_by_key(|(j, _)| (j.config, j.run));
-    let episodes = configs[0].episodes;
-    let mut rows = vec![];
-    for (c, config) in configs.iter().enumerate() {
-        let runs: Vec<RunResult> = done.iter().filter(|(j, _)| j.config == c).map(|(_, r)| r.clone()).collect();
-        let last: Vec<(f64, usize)> = runs.iter().map(|r| (r.distance[episodes - 1], r.steps[episodes - 1])).collect();
-        let best: Vec<(f64, usize)> = runs.iter().map(|r| (r.best.distance, r.best.steps)).collect();
-        let summary = summarize(&runs, episodes).expect("every run finished");
-        rows.push(json!({
-            "height": heights[c],
-            "terrain": config.terrain,
-            "final": stats(&last),
-            "best": stats(&best),
-            "summary": {
-                "distance_mean": summary.distance_mean, "distance_max": summary.distance_max,
-                "steps_mean": summary.steps_mean, "steps_max": summary.steps_max,
-            },
-        }));
+    let mut runs: Vec<Vec<RunResult>> = vec![vec![]; configs.len()];
+    for (job, run) in done {
+        runs[job.config].push(run);
     }
-    let c0 = &configs[0];
-    let doc = json!({
-        "schema": "hopper.study/1",
-        "version": env!("CARGO_PKG_VERSION"),
-        "study": "step-heights",
-        "config": {"robot": c0.robot, "learner": c0.learner, "seeds": c0.seeds, "episodes": c0.episodes, "seed": c0.seed, "start": c0.start},
-        "heights": rows,
-    });
-    io::write_atomic(&a.out, report::to_json(&doc).as_bytes())?;
-    println!("wrote {}: {} heights × {} runs × {} episodes", a.out.display(), heights.len(), seeds, episodes);
-    for r in doc["heights"].as_array().expect("built above") {
+    let doc = StudyDoc::step_heights(&heights, &configs, &runs)?;
+    io::write_atomic(&a.out, doc.to_json().as_bytes())?;
+    println!(
+        "wrote {}: {} heights × {} runs × {} episodes",
+        a.out.display(),
+        heights.len(),
+        seeds,
+        doc.config.episodes
+    );
+    for r in &doc.heights {
         println!(
             "  height {:+.3} m: last episode distance max {:.2} m, mean {:.2} m; steps max {}, mean {:.1}",
-            r["height"].as_f64().unwrap_or(0.0),
-            r["final"]["distance_max"].as_f64().unwrap_or(0.0),
-            r["final"]["distance_mean"].as_f64().unwrap_or(0.0),
-            r["final"]["steps_max"],
-            r["final"]["steps_mean"].as_f64().unwrap_or(0.0)
+            r.height, r.last.distance_max, r.last.distance_mean, r.last.steps_max, r.last.steps_mean
         );
     }
     Ok(())

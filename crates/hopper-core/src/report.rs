@@ -1,12 +1,13 @@
 //! The JSON documents hopper writes, built in one place so that the CLI and the Python module
 //! give the same bytes for the same request.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::analysis::{best_fixed, FixedPoint, ReturnRow, SweepRow};
 use crate::error::CoreError;
 use crate::params::RobotParams;
+use crate::scorecard::Scorecard;
 use crate::sim::{SimResult, Start};
 use crate::terrain::Terrain;
 
@@ -21,6 +22,26 @@ pub const SWEEP_SCHEMA: &str = "hopper.sweep/1";
 
 /// Schema tag of a fixed-point document.
 pub const FIXED_POINTS_SCHEMA: &str = "hopper.fixed_points/1";
+
+/// Schema tag of a study document (`hopper study …`).
+pub const STUDY_SCHEMA: &str = "hopper.study/1";
+
+/// Schema tag of a scorecard document.
+pub const SCORECARD_SCHEMA: &str = "hopper.scorecard/1";
+
+/// Every schema tag hopper writes, by the name the Python module exports it under
+/// (`hopper._hopper.SIM_SCHEMA`, …), so readers compare against these rather than copies.
+pub const SCHEMAS: [(&str, &str); 9] = [
+    ("SIM_SCHEMA", SIM_SCHEMA),
+    ("CAMPAIGN_SCHEMA", crate::campaign::CAMPAIGN_SCHEMA),
+    ("RETURN_MAP_SCHEMA", RETURN_MAP_SCHEMA),
+    ("SWEEP_SCHEMA", SWEEP_SCHEMA),
+    ("FIXED_POINTS_SCHEMA", FIXED_POINTS_SCHEMA),
+    ("STUDY_SCHEMA", STUDY_SCHEMA),
+    ("SCORECARD_SCHEMA", SCORECARD_SCHEMA),
+    ("LINEAR_SCHEMA", crate::linear::LINEAR_SCHEMA),
+    ("GENERALIZATION_SCHEMA", crate::generalization::GENERALIZATION_SCHEMA),
+];
 
 /// Legend of the trajectory's `mode` codes.
 pub const MODE_LEGEND: [&str; 4] = ["flight", "slide_forward", "slide_backward", "stick"];
@@ -128,6 +149,190 @@ pub fn fixed_points_document(robot: &RobotParams, starts: &[[f64; 2]], rows: &[F
         "starts": starts,
         "rows": rows,
     })
+}
+
+/// The `hopper.scorecard/1` document: the robot, the random sequences per claim, the scorecard.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScorecardDoc {
+    /// Always [`SCORECARD_SCHEMA`].
+    pub schema: String,
+    /// The hopper version that wrote it.
+    pub version: String,
+    /// The resolved robot the claims were measured on.
+    pub robot: RobotParams,
+    /// Random sequences per random-sequence claim.
+    pub random: usize,
+    /// The claims and the step-climbing fractions.
+    pub scorecard: Scorecard,
+}
+
+impl ScorecardDoc {
+    /// The document of `card`, measured on `robot` with `random` sequences per claim.
+    pub fn new(robot: &RobotParams, random: usize, card: Scorecard) -> Self {
+        ScorecardDoc {
+            schema: SCORECARD_SCHEMA.into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            robot: robot.clone(),
+            random,
+            scorecard: card,
+        }
+    }
+
+    /// The bytes hopper writes: [`to_sorted_json`].
+    pub fn to_json(&self) -> String {
+        to_sorted_json(self)
+    }
+}
+
+/// Mean and max of the distance (m) and leg steps over the runs of one study point, at one
+/// episode per run (the last, or each run's best).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunStats {
+    /// Largest distance, m.
+    pub distance_max: f64,
+    /// Mean distance, m.
+    pub distance_mean: f64,
+    /// Most leg steps.
+    pub steps_max: usize,
+    /// Mean leg steps.
+    pub steps_mean: f64,
+}
+
+impl RunStats {
+    /// The statistics of `(distance m, steps)` pairs, one per run (at least one).
+    pub fn of(values: &[(f64, usize)]) -> Self {
+        let n = values.len() as f64;
+        RunStats {
+            distance_max: values.iter().map(|v| v.0).fold(f64::NEG_INFINITY, f64::max),
+            distance_mean: values.iter().map(|v| v.0).sum::<f64>() / n,
+            steps_max: values.iter().map(|v| v.1).max().unwrap_or(0),
+            steps_mean: values.iter().map(|v| v.1 as f64).sum::<f64>() / n,
+        }
+    }
+}
+
+/// Per-episode mean and max over a study point's runs: the learning curves of Fig. 8.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Curves {
+    /// Mean distance per episode, m.
+    pub distance_mean: Vec<f64>,
+    /// Largest distance per episode, m.
+    pub distance_max: Vec<f64>,
+    /// Mean leg steps per episode.
+    pub steps_mean: Vec<f64>,
+    /// Most leg steps per episode.
+    pub steps_max: Vec<usize>,
+}
+
+/// One step height of the step-heights study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeightRow {
+    /// Step height, m (negative: down-steps).
+    pub height: f64,
+    /// The three-step course of that height.
+    pub terrain: Terrain,
+    /// The runs' last episode.
+    #[serde(rename = "final")]
+    pub last: RunStats,
+    /// The runs' best episodes.
+    pub best: RunStats,
+    /// Learning curves over the runs.
+    pub summary: Curves,
+}
+
+/// What every campaign of a study shares: the robot, the learner and the run counts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyConfig {
+    /// The robot.
+    pub robot: RobotParams,
+    /// The learner.
+    pub learner: crate::learn::LearnerConfig,
+    /// Learning runs per study point.
+    pub seeds: usize,
+    /// Episodes per run.
+    pub episodes: usize,
+    /// Campaign seed of every study point.
+    pub seed: u64,
+    /// The start apex of every episode.
+    pub start: Start,
+}
+
+/// The `hopper.study/1` document of the step-heights study (Fig. 7/8): one row per height.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyDoc {
+    /// Always [`STUDY_SCHEMA`].
+    pub schema: String,
+    /// The hopper version that wrote it.
+    pub version: String,
+    /// Which study: `step-heights`.
+    pub study: String,
+    /// The campaigns' shared settings.
+    pub config: StudyConfig,
+    /// One row per step height, in the order asked.
+    pub heights: Vec<HeightRow>,
+}
+
+impl StudyDoc {
+    /// The step-heights document of campaigns `configs` (one per height in `heights`, m, all
+    /// sharing the robot, learner and counts of the first) and each one's finished runs.
+    pub fn step_heights(
+        heights: &[f64],
+        configs: &[crate::campaign::CampaignConfig],
+        runs: &[Vec<crate::campaign::RunResult>],
+    ) -> Result<Self, CoreError> {
+        let c0 = configs.first().ok_or_else(|| CoreError::invalid("heights", 0, "needs at least one height"))?;
+        let e = c0.episodes;
+        let mut rows = Vec::with_capacity(configs.len());
+        for ((&height, config), runs) in heights.iter().zip(configs).zip(runs) {
+            let s = crate::campaign::summarize(runs, e)
+                .ok_or_else(|| CoreError::invalid("runs", 0, &format!("height {height}: no finished run")))?;
+            let at = |f: fn(&crate::campaign::RunResult) -> (f64, usize)| runs.iter().map(f).collect::<Vec<_>>();
+            rows.push(HeightRow {
+                height,
+                terrain: config.terrain.clone(),
+                last: RunStats::of(&at(|r| (r.distance[r.distance.len() - 1], r.steps[r.steps.len() - 1]))),
+                best: RunStats::of(&at(|r| (r.best.distance, r.best.steps))),
+                summary: Curves {
+                    distance_mean: s.distance_mean,
+                    distance_max: s.distance_max,
+                    steps_mean: s.steps_mean,
+                    steps_max: s.steps_max,
+                },
+            });
+        }
+        Ok(StudyDoc {
+            schema: STUDY_SCHEMA.into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            study: "step-heights".into(),
+            config: StudyConfig {
+                robot: c0.robot.clone(),
+                learner: c0.learner.clone(),
+                seeds: c0.seeds,
+                episodes: c0.episodes,
+                seed: c0.seed,
+                start: c0.start,
+            },
+            heights: rows,
+        })
+    }
+
+    /// The bytes hopper writes: [`to_sorted_json`].
+    pub fn to_json(&self) -> String {
+        to_sorted_json(self)
+    }
+}
+
+/// Serialises a document as [`to_json`] does but with every object's keys in sorted order, as
+/// the documents built as `serde_json::Value` (sim, return map, sweep, fixed points, study,
+/// scorecard) have always been written.
+pub fn to_sorted_json<T: Serialize + ?Sized>(doc: &T) -> String {
+    to_json(&serde_json::to_value(doc).expect("documents hold only finite numbers and strings"))
 }
 
 /// Serialises a document compactly, with a final newline: the bytes hopper writes.

@@ -20,6 +20,10 @@ use pyo3::prelude::*;
 fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("SimulationError", m.py().get_type::<error::SimulationError>())?;
+    // The schema tags of the documents hopper writes, for readers to compare against.
+    for (name, tag) in hopper_core::report::SCHEMAS {
+        m.add(name, tag)?;
+    }
     m.add_class::<robot::Robot>()?;
     m.add_class::<robot::Terrain>()?;
     m.add_class::<simulate::SimResult>()?;

@@ -9,6 +9,17 @@ import numpy.typing as npt
 
 __version__: str
 
+# The schema tag of every document hopper writes (``doc["schema"]``).
+SIM_SCHEMA: str
+CAMPAIGN_SCHEMA: str
+RETURN_MAP_SCHEMA: str
+SWEEP_SCHEMA: str
+FIXED_POINTS_SCHEMA: str
+STUDY_SCHEMA: str
+SCORECARD_SCHEMA: str
+LINEAR_SCHEMA: str
+GENERALIZATION_SCHEMA: str
+
 _Path = Union[str, os.PathLike[str]]
 _LearnerConfig = Union[Mapping[str, Any], str, os.PathLike[str], None]
 

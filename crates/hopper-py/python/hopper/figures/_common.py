@@ -21,13 +21,13 @@ except ImportError as exc:  # pragma: no cover - exercised by a test that hides 
 from .. import _hopper
 from ..servo import LOG_SCHEMA
 
-SIM = "hopper.sim/1"
-CAMPAIGN = "hopper.campaign/1"
-RETURN_MAP = "hopper.return_map/1"
-SWEEP = "hopper.sweep/1"
-STUDY = "hopper.study/1"
+SIM = _hopper.SIM_SCHEMA
+CAMPAIGN = _hopper.CAMPAIGN_SCHEMA
+RETURN_MAP = _hopper.RETURN_MAP_SCHEMA
+SWEEP = _hopper.SWEEP_SCHEMA
+STUDY = _hopper.STUDY_SCHEMA
 SERVO_LOG = LOG_SCHEMA
-GENERALIZATION = "hopper.generalization/2"
+GENERALIZATION = _hopper.GENERALIZATION_SCHEMA
 
 GAIT_COLOURS = {1: "tab:blue", 2: "tab:red"}
 _SAVE_SUFFIXES = {".png", ".svg", ".pdf", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp"}

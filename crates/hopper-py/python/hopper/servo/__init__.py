@@ -506,17 +506,17 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: expected a JSON object")
     schema = doc.get("schema")
-    if schema == "hopper.linear/1":
+    if schema == _hopper.LINEAR_SCHEMA:
         raise ValueError(
             f"{path}: a linear policy chooses each cycle's frequency from the robot's sensed state, "
             "and the servo has no state sensing: it can only play an open-loop frequency list "
             "(replay the linear policy in simulation with `hopper simulate --policy`)"
         )
-    if schema == "hopper.sim/1":
+    if schema == _hopper.SIM_SCHEMA:
         if run is not None:
             raise ValueError(f"{path}: a hopper.sim/1 file has one policy; drop '#{run}'")
         policy, source, robot = doc.get("policy"), f"{path} (simulation)", doc.get("robot")
-    elif schema == "hopper.campaign/1":
+    elif schema == _hopper.CAMPAIGN_SCHEMA:
         try:
             campaign = _hopper.Campaign.from_json(text)
         except ValueError as e:
@@ -535,7 +535,7 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
         source = f"{path} {how} {index} (distance {distance})"
         robot = doc["config"]["robot"]
     else:
-        raise ValueError(f"{path}: schema = {schema!r}: expected 'hopper.campaign/1' or 'hopper.sim/1'")
+        raise ValueError(f"{path}: schema = {schema!r}: expected {_hopper.CAMPAIGN_SCHEMA!r} or {_hopper.SIM_SCHEMA!r}")
     if not isinstance(policy, list) or not policy or not all(isinstance(w, (int, float)) for w in policy):
         raise ValueError(f"{path}: the policy must be a non-empty list of frequencies in Hz")
     hip = robot.get("hip") if isinstance(robot, dict) else None

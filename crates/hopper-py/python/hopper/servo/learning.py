@@ -372,8 +372,8 @@ def warm_start(spec: PathLike) -> tuple[Learner, dict[str, Any]]:
         doc = json.loads(path.read_text())
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}: not JSON: {e}") from None
-    if not isinstance(doc, dict) or doc.get("schema") != "hopper.campaign/1":
-        raise ValueError(f"{path}: expected a hopper.campaign/1 file (the output of hopper optimize)")
+    if not isinstance(doc, dict) or doc.get("schema") != _hopper.CAMPAIGN_SCHEMA:
+        raise ValueError(f"{path}: expected a {_hopper.CAMPAIGN_SCHEMA} file (the output of hopper optimize)")
     config = doc.get("config") or {}
     runs = [r for r in doc.get("runs") or [] if isinstance(r, dict)]
     if not runs:
