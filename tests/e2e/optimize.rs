@@ -18,11 +18,13 @@ fn results_are_byte_identical_whatever_the_thread_count() {
     let common = ["optimize", "--config", "learn.toml", "--seeds", "3", "--episodes", "4", "--seed", "7"];
     let o1 = hopper(dir.path(), &[&common[..], &["--jobs", "1", "--out", "one.json"]].concat());
     assert!(o1.status.success(), "{}", stderr(&o1));
-    let o2 = hopper(dir.path(), &[&common[..], &["--jobs", "2", "--out", "two.json"]].concat());
+    // `--runs` and its old name `--seeds` are one flag.
+    let renamed: Vec<&str> = common.iter().map(|&f| if f == "--seeds" { "--runs" } else { f }).collect();
+    let o2 = hopper(dir.path(), &[&renamed[..], &["--jobs", "2", "--out", "two.json"]].concat());
     assert!(o2.status.success(), "{}", stderr(&o2));
     let (a, b) =
         (std::fs::read(dir.path().join("one.json")).unwrap(), std::fs::read(dir.path().join("two.json")).unwrap());
-    assert!(a == b, "one and two threads gave different files");
+    assert!(a == b, "one and two threads (and --seeds, --runs) gave different files");
     let doc = read_json(&dir.path().join("one.json"));
     assert_eq!(doc["schema"], "hopper.campaign/1");
     assert_eq!(doc["partial"], false);
@@ -169,7 +171,8 @@ fn bad_campaign_input_is_named() {
     let cases: &[(&[&str], &str)] = &[
         (&["optimize", "--config", "bad.toml", "--out", "o.json"], "alpha = 2"),
         (&["optimize", "--config", "typo.toml", "--out", "o.json"], "alpah"),
-        (&["optimize", "--seeds", "0", "--out", "o.json"], "seeds"),
+        (&["optimize", "--runs", "0", "--out", "o.json"], "--runs = 0"),
+        (&["optimize", "--seeds", "0", "--out", "o.json"], "--runs = 0"),
         (&["optimize", "--jobs", "0", "--out", "o.json"], "--jobs"),
         (&["optimize", "--resume", "missing.json", "--out", "o.json"], "missing.json"),
         (&["optimize", "--y0=-1", "--out", "o.json"], "y0"),

@@ -91,8 +91,12 @@ def test_load_errors(tmp_path: Path) -> None:
 
 
 def test_argument_errors_name_the_parameter(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="seeds = 0"):
-        hopper.optimize(seeds=0)
+    with pytest.raises(ValueError, match="runs = 0"):
+        hopper.optimize(runs=0)
+    with pytest.raises(ValueError, match="runs = 0"):
+        hopper.optimize(seeds=0)  # the old name of runs
+    with pytest.raises(TypeError, match="not both"):
+        hopper.optimize(runs=2, seeds=2)
     with pytest.raises(ValueError, match="episodes = -1"):
         hopper.optimize(episodes=-1)
     with pytest.raises(ValueError, match="jobs = 0"):
@@ -174,3 +178,11 @@ def test_ctrl_c_stops_a_campaign() -> None:
             hopper.optimize(seeds=200, episodes=100, jobs=2)
     finally:
         timer.cancel()
+
+
+def test_runs_and_its_old_name_seeds_make_the_same_campaign() -> None:
+    a = hopper.optimize(runs=2, episodes=2, config=SMALL, seed=5, jobs=1)
+    b = hopper.optimize(seeds=2, episodes=2, config=SMALL, seed=5, jobs=1)
+    assert a.to_json() == b.to_json()
+    assert len(a.runs) == 2 and a.config["seeds"] == 2, "files keep the key seeds"
+    assert len(hopper.optimize(episodes=1, config={"max_steps": 2}, jobs=2).runs) == 100

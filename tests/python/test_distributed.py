@@ -83,8 +83,8 @@ def test_a_failed_task_is_raised_and_config_errors_come_first() -> None:
         hopper.distributed.optimize(seeds=4, episodes=1, config=SMALL, executor=ex)
     ex.inner.shutdown()
     # The configuration is checked before anything is submitted.
-    with pytest.raises(ValueError, match="seeds = 0"):
-        hopper.distributed.optimize(seeds=0, executor=ex)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="runs = 0"):
+        hopper.distributed.optimize(runs=0, executor=ex)
     assert len(ex.futures) == 4
     with pytest.raises(TypeError, match="executor"):
         hopper.distributed.optimize(seeds=1, episodes=1, config=SMALL, executor=object())  # type: ignore[arg-type]
@@ -113,7 +113,7 @@ def test_a_campaign_config_pickles_as_its_checked_json() -> None:
     cfg = _hopper.campaign_config(robot=robot, seeds=2, episodes=3, config=SMALL, seed=9, y0=0.04)
     back = pickle.loads(pickle.dumps(cfg))
     assert back == cfg and back.to_json() == cfg.to_json()
-    assert (back.seeds, back.episodes) == (2, 3)
+    assert (back.runs, back.episodes) == (2, 3)
     doc = json.loads(cfg.to_json())
     assert doc["seed"] == 9 and doc["start"]["y0"] == 0.04 and doc["robot"]["mass"]["mb"] == 0.6
     assert _hopper.campaign_config(seeds=2, episodes=4, config=SMALL) != cfg

@@ -23,9 +23,9 @@ pub struct CampaignArgs {
     /// fail_reward, rule; for --policy feedback also [[bins]] tables of quantity and edges).
     #[arg(long, value_name = "learn.toml")]
     pub config: Option<PathBuf>,
-    /// Independent learning runs (default 100).
-    #[arg(long, value_name = "N")]
-    pub seeds: Option<usize>,
+    /// Independent learning runs (default 100); `--seeds` is its old name.
+    #[arg(long, value_name = "N", visible_alias = "seeds")]
+    pub runs: Option<usize>,
     /// Episodes per run (default 100).
     #[arg(long, value_name = "N")]
     pub episodes: Option<usize>,
@@ -55,7 +55,7 @@ impl CampaignArgs {
             c.learner = hopper_core::error::parse_toml::<LearnerConfig>("learner", &io::read_text("--config", path)?)
                 .map_err(|e| CliError::input(format!("--config {}: {e}", path.display())))?;
         }
-        c.seeds = self.seeds.unwrap_or(c.seeds);
+        c.runs = self.runs.unwrap_or(c.runs);
         c.episodes = self.episodes.unwrap_or(c.episodes);
         c.seed = self.seed.unwrap_or(c.seed);
         c.start = io::start(self.y0.unwrap_or(c.start.y0), self.xdot.unwrap_or(c.start.xdot0))?;
@@ -121,9 +121,9 @@ pub struct Args {
 fn refuse_to_replace(out: &Path) -> CliResult<()> {
     let Ok(text) = std::fs::read_to_string(out) else { return Ok(()) };
     let Ok(doc) = CampaignDoc::from_json(&text) else { return Ok(()) };
-    let (n, seeds, o) = (doc.runs.len(), doc.config.seeds, out.display());
+    let (n, runs, o) = (doc.runs.len(), doc.config.runs, out.display());
     Err(CliError::input(if doc.partial {
-        format!("--out {o} holds a partial campaign ({n} of {seeds} runs): continue it with --resume {o}, or give --force to replace it")
+        format!("--out {o} holds a partial campaign ({n} of {runs} runs): continue it with --resume {o}, or give --force to replace it")
     } else {
         format!("--out {o} holds a complete campaign ({n} runs): give another --out, or --force to replace it")
     }))
@@ -140,7 +140,7 @@ fn flag_of(field: &str) -> &'static str {
         "policy" => "--policy",
         "learner" => "--config",
         "start" => "--y0/--xdot",
-        "seeds" => "--seeds",
+        "seeds" => "--runs/--seeds",
         "episodes" => "--episodes",
         "seed" => "--seed",
         _ => "the hopper version",
@@ -205,7 +205,7 @@ pub fn run(a: Args) -> CliResult<()> {
         refuse_to_replace(&out)?;
     }
     let jobs: Vec<Job> =
-        (0..config.seeds).filter(|i| !done.iter().any(|r| r.seed == *i)).map(|run| Job { config: 0, run }).collect();
+        (0..config.runs).filter(|i| !done.iter().any(|r| r.run == *i)).map(|run| Job { config: 0, run }).collect();
     let interrupted = interrupt_flag();
     let progress = Progress::new("optimize", (jobs.len() * config.episodes) as u64);
     let finished = Mutex::new(done);
@@ -216,7 +216,7 @@ pub fn run(a: Args) -> CliResult<()> {
         let mut runs = finished.lock().expect("no thread panics while holding it");
         runs.push(run);
         let mut last = last_checkpoint.lock().expect("no thread panics while holding it");
-        if last.elapsed() >= CHECKPOINT_EVERY && runs.len() < config.seeds {
+        if last.elapsed() >= CHECKPOINT_EVERY && runs.len() < config.runs {
             *last = Instant::now();
             let doc = CampaignDoc::new(config.clone(), runs.clone());
             // A checkpoint that cannot be written would lose the work on a crash: stop.
@@ -240,7 +240,7 @@ pub fn run(a: Args) -> CliResult<()> {
             message: format!(
                 "interrupted: wrote {} of {} runs to {} (marked partial); continue with --resume {}",
                 doc.runs.len(),
-                doc.config.seeds,
+                doc.config.runs,
                 out.display(),
                 out.display()
             ),
@@ -251,7 +251,7 @@ pub fn run(a: Args) -> CliResult<()> {
     println!(
         "wrote {}: {} runs × {} episodes in {:.1} s; last episode: mean {:.2} m / {:.1} steps, max {:.2} m / {} steps; best policy {:.2} m at {:.3} m/s (run {}, episode {})",
         out.display(),
-        doc.config.seeds,
+        doc.config.runs,
         doc.config.episodes,
         t0.elapsed().as_secs_f64(),
         s.distance_mean[last],
@@ -264,7 +264,7 @@ pub fn run(a: Args) -> CliResult<()> {
         s.best.episode
     );
     if let Ok((run, learner)) = doc.feedback_policy(None) {
-        let g = doc.runs.iter().find(|r| r.seed == run).and_then(|r| r.greedy.as_ref()).expect("feedback runs replay");
+        let g = doc.runs.iter().find(|r| r.run == run).and_then(|r| r.greedy.as_ref()).expect("feedback runs replay");
         println!(
             "feedback policy of run {run} ({} states), played greedily on the first terrain: {} after {} steps, {:.2} m",
             learner.discretiser().n_states(),

@@ -57,11 +57,12 @@ fn step_heights(a: StepArgs) -> CliResult<()> {
             a.campaign.config(t)
         })
         .collect::<CliResult<_>>()?;
-    let seeds = configs[0].seeds;
-    let episodes = configs.len() as f64 * seeds as f64 * configs[0].episodes as f64;
+    let runs_each = configs[0].runs;
+    let episodes = configs.len() as f64 * runs_each as f64 * configs[0].episodes as f64;
     let bytes_each = hopper_core::limits::episode_bytes(configs[0].learner.max_steps);
     hopper_core::limits::check_memory("study", episodes, "episodes", bytes_each)?;
-    let jobs: Vec<Job> = (0..configs.len()).flat_map(|c| (0..seeds).map(move |run| Job { config: c, run })).collect();
+    let jobs: Vec<Job> =
+        (0..configs.len()).flat_map(|c| (0..runs_each).map(move |run| Job { config: c, run })).collect();
     let progress = Progress::new("step-heights", (jobs.len() * configs[0].episodes) as u64);
     let interrupted = interrupt_flag();
     let done: Mutex<Vec<(Job, RunResult)>> = Mutex::new(vec![]);
@@ -85,7 +86,7 @@ fn step_heights(a: StepArgs) -> CliResult<()> {
         "wrote {}: {} heights × {} runs × {} episodes",
         a.out.display(),
         heights.len(),
-        seeds,
+        runs_each,
         doc.config.episodes
     );
     for r in &doc.heights {

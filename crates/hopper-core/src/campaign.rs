@@ -73,7 +73,9 @@ pub struct CampaignConfig {
     /// The start state of every episode.
     pub start: Start,
     /// Number of independent learning runs (the paper: 100 on flat ground, 50 per step height).
-    pub seeds: usize,
+    /// Written as `seeds`, the key campaign files have always had.
+    #[serde(rename = "seeds")]
+    pub runs: usize,
     /// Episodes per run (the paper: 100).
     pub episodes: usize,
     /// Campaign seed: run `i` uses stream `i` of this seed.
@@ -90,14 +92,14 @@ pub struct CampaignConfig {
 }
 
 impl CampaignConfig {
-    /// A campaign of `seeds` runs × `episodes` episodes with campaign seed 0.
-    pub fn new(robot: RobotParams, terrain: Terrain, learner: LearnerConfig, seeds: usize, episodes: usize) -> Self {
+    /// A campaign of `runs` learning runs × `episodes` episodes with campaign seed 0.
+    pub fn new(robot: RobotParams, terrain: Terrain, learner: LearnerConfig, runs: usize, episodes: usize) -> Self {
         CampaignConfig {
             robot,
             terrain,
             learner,
             start: Start::default(),
-            seeds,
+            runs,
             episodes,
             seed: 0,
             hopper_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -124,8 +126,8 @@ impl CampaignConfig {
     /// Checks the counts, the learner, the terrain, the robot and the start state (by one
     /// cycle's simulation), so that a long campaign does not fail at its first episode.
     pub fn validate(&self) -> Result<(), CoreError> {
-        if self.seeds == 0 || self.seeds > 1_000_000 {
-            return Err(CoreError::invalid("seeds", self.seeds, "must be in 1..=1000000"));
+        if self.runs == 0 || self.runs > 1_000_000 {
+            return Err(CoreError::invalid("runs", self.runs, "must be in 1..=1000000"));
         }
         if self.episodes == 0 || self.episodes > 1_000_000 {
             return Err(CoreError::invalid("episodes", self.episodes, "must be in 1..=1000000"));
@@ -144,7 +146,7 @@ impl CampaignConfig {
             }
             PolicyKind::OpenLoop => {}
         }
-        let episodes = self.seeds as f64 * self.episodes as f64;
+        let episodes = self.runs as f64 * self.episodes as f64;
         crate::limits::check_memory(
             "campaign",
             episodes,
@@ -181,8 +183,10 @@ pub struct BestEpisode {
 /// One learning run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
-    /// Run index: the RNG stream of the campaign seed.
-    pub seed: usize,
+    /// Run index: the RNG stream of the campaign seed. Written as `seed`, the key campaign
+    /// files have always had (and the run's digest is over).
+    #[serde(rename = "seed")]
+    pub run: usize,
     /// Distance of every episode, m.
     pub distance: Vec<f64>,
     /// Leg steps completed in every episode.
@@ -222,20 +226,23 @@ impl RunResult {
         })
     }
 
-    /// Checks that the run belongs to `config` and is as written: index below `seeds`, one
+    /// Checks that the run belongs to `config` and is as written: index below `runs`, one
     /// entry per episode, Q of `max_steps` × actions, the best episode among the episodes, and
     /// the digest of its bytes. Errors name `runs[position]`.
     pub fn validate(&self, config: &CampaignConfig, position: usize) -> Result<(), CoreError> {
         let field = format!("runs[{position}]");
         let bad = |value: String, why: &str| Err(CoreError::invalid(&field, value, why));
         let n = config.episodes;
-        if self.seed >= config.seeds {
-            return bad(format!("run {}", self.seed), &format!("is not below seeds = {}", config.seeds));
+        if self.run >= config.runs {
+            return bad(
+                format!("run {}", self.run),
+                &format!("is not below seeds = {} (the number of runs)", config.runs),
+            );
         }
         let lengths = [self.distance.len(), self.steps.len(), self.outcome.len(), self.actions.len()];
         if lengths.iter().any(|&l| l != n) {
             return bad(
-                format!("run {} with {lengths:?} distance/steps/outcome/actions entries", self.seed),
+                format!("run {} with {lengths:?} distance/steps/outcome/actions entries", self.run),
                 &format!("needs episodes = {n} of each"),
             );
         }
@@ -243,7 +250,7 @@ impl RunResult {
         let rows_ok = !config.policy.is_open_loop() || self.q.len() == config.learner.max_steps;
         if !rows_ok || self.q.iter().any(|row| row.len() != actions) {
             return bad(
-                format!("run {}", self.seed),
+                format!("run {}", self.run),
                 &format!(
                     "needs Q rows of {actions} actions (open-loop: max_steps = {} rows)",
                     config.learner.max_steps
@@ -252,13 +259,13 @@ impl RunResult {
         }
         let b = &self.best;
         if b.episode >= n || self.distance[b.episode] != b.distance || self.steps[b.episode] != b.steps {
-            return bad(format!("run {}", self.seed), "its best episode is not one of its episodes");
+            return bad(format!("run {}", self.run), "its best episode is not one of its episodes");
         }
         if self.digest.is_empty() {
-            return bad(format!("run {}", self.seed), "has no digest (written by an older hopper?)");
+            return bad(format!("run {}", self.run), "has no digest (written by an older hopper?)");
         }
         if self.digest != self.compute_digest() {
-            return bad(format!("run {}", self.seed), "its bytes do not match its digest (edited or corrupted)");
+            return bad(format!("run {}", self.run), "its bytes do not match its digest (edited or corrupted)");
         }
         Ok(())
     }
@@ -311,8 +318,8 @@ pub struct CampaignDoc {
 impl CampaignDoc {
     /// The document for the finished `runs` (any order; they are sorted by index).
     pub fn new(config: CampaignConfig, mut runs: Vec<RunResult>) -> Self {
-        runs.sort_by_key(|r| r.seed);
-        let partial = runs.len() < config.seeds;
+        runs.sort_by_key(|r| r.run);
+        let partial = runs.len() < config.runs;
         let summary = summarize(&runs, config.episodes);
         CampaignDoc { schema: CAMPAIGN_SCHEMA.into(), config, partial, runs, summary }
     }
@@ -324,8 +331,8 @@ impl CampaignDoc {
         let mut seen = std::collections::BTreeSet::new();
         for (i, run) in runs.iter().enumerate() {
             run.validate(&config, i)?;
-            if !seen.insert(run.seed) {
-                return Err(CoreError::invalid(&format!("runs[{i}]"), format!("run {}", run.seed), "appears twice"));
+            if !seen.insert(run.run) {
+                return Err(CoreError::invalid(&format!("runs[{i}]"), format!("run {}", run.run), "appears twice"));
             }
         }
         Ok(CampaignDoc::new(config, runs))
@@ -348,7 +355,7 @@ impl CampaignDoc {
         }
         let greedy = |r: &RunResult| r.greedy.as_ref().map_or(f64::NEG_INFINITY, |g| g.distance);
         let run = match index {
-            Some(i) => &self.runs[select_run(&self.runs.iter().map(|r| r.seed).collect::<Vec<_>>(), None, Some(i))?],
+            Some(i) => &self.runs[select_run(&self.runs.iter().map(|r| r.run).collect::<Vec<_>>(), None, Some(i))?],
             None => self
                 .runs
                 .iter()
@@ -356,7 +363,7 @@ impl CampaignDoc {
                 .ok_or_else(|| CoreError::invalid("runs", 0, "no finished run"))?,
         };
         let q = run.q.concat();
-        Ok((run.seed, FeedbackLearner::from_q(self.config.learner.clone(), q)?))
+        Ok((run.run, FeedbackLearner::from_q(self.config.learner.clone(), q)?))
     }
 
     /// Checks the whole document: its configuration, every run ([`RunResult::validate`]),
@@ -369,7 +376,7 @@ impl CampaignDoc {
             return Err(CoreError::invalid(
                 "partial",
                 self.partial,
-                &format!("does not match {} of {} runs", self.runs.len(), self.config.seeds),
+                &format!("does not match {} of {} runs", self.runs.len(), self.config.runs),
             ));
         }
         if self.summary != rebuilt.summary {
@@ -381,7 +388,7 @@ impl CampaignDoc {
     /// The best episode of run `index`, or of the campaign's best run ([`select_run`]), and
     /// that run's index.
     pub fn best_policy(&self, index: Option<usize>) -> Result<(usize, &BestEpisode), CoreError> {
-        let indices: Vec<usize> = self.runs.iter().map(|r| r.seed).collect();
+        let indices: Vec<usize> = self.runs.iter().map(|r| r.run).collect();
         let position = select_run(&indices, self.summary.as_ref().map(|s| s.best_run), index)?;
         Ok((indices[position], &self.runs[position].best))
     }
@@ -454,11 +461,11 @@ pub fn summarize(runs: &[RunResult], episodes: usize) -> Option<Summary> {
     let first = runs.first()?;
     let n = runs.len() as f64;
     let col = |e: usize| runs.iter().map(move |r| (r.distance[e], r.steps[e]));
-    let mut best_run = first.seed;
+    let mut best_run = first.run;
     let mut best = &first.best;
     for r in runs {
         if r.best.distance > best.distance {
-            best_run = r.seed;
+            best_run = r.run;
             best = &r.best;
         }
     }
@@ -611,7 +618,7 @@ impl Records {
 
     fn finish(self, index: usize, q: &[f64], n_actions: usize, draw: TerrainDraw) -> RunResult {
         RunResult {
-            seed: index,
+            run: index,
             distance: self.distance,
             steps: self.steps,
             outcome: self.outcome,
@@ -760,7 +767,7 @@ mod tests {
         let runs: Vec<_> = (0..3).rev().map(|i| run_one(&c, i, &|| {}, &|| false).unwrap().unwrap()).collect();
         let doc = CampaignDoc::new(c.clone(), runs.clone());
         assert!(!doc.partial);
-        assert_eq!(doc.runs.iter().map(|r| r.seed).collect::<Vec<_>>(), vec![0, 1, 2]);
+        assert_eq!(doc.runs.iter().map(|r| r.run).collect::<Vec<_>>(), vec![0, 1, 2]);
         let s = doc.summary.as_ref().unwrap();
         let mean0 = runs.iter().map(|r| r.distance[0]).sum::<f64>() / 3.0;
         assert!((s.distance_mean[0] - mean0).abs() < 1e-12);

@@ -252,8 +252,9 @@ pub struct StudyConfig {
     pub robot: RobotParams,
     /// The learner.
     pub learner: crate::learn::LearnerConfig,
-    /// Learning runs per study point.
-    pub seeds: usize,
+    /// Learning runs per study point (written as `seeds`, the key study files have).
+    #[serde(rename = "seeds")]
+    pub runs: usize,
     /// Episodes per run.
     pub episodes: usize,
     /// Campaign seed of every study point.
@@ -313,7 +314,7 @@ impl StudyDoc {
             config: StudyConfig {
                 robot: c0.robot.clone(),
                 learner: c0.learner.clone(),
-                seeds: c0.seeds,
+                runs: c0.runs,
                 episodes: c0.episodes,
                 seed: c0.seed,
                 start: c0.start,

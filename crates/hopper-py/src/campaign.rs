@@ -41,10 +41,10 @@ impl Config {
         report::to_json(&self.config)
     }
 
-    /// Learning runs in the campaign.
+    /// Learning runs in the campaign (`seeds` in its JSON).
     #[getter]
-    fn seeds(&self) -> usize {
-        self.config.seeds
+    fn runs(&self) -> usize {
+        self.config.runs
     }
 
     /// Episodes in each learning run.
@@ -60,8 +60,8 @@ impl Config {
 
     fn __repr__(&self) -> String {
         format!(
-            "CampaignConfig(seeds={}, episodes={}, seed={})",
-            self.config.seeds, self.config.episodes, self.config.seed
+            "CampaignConfig(runs={}, episodes={}, seed={})",
+            self.config.runs, self.config.episodes, self.config.seed
         )
     }
 }
@@ -153,14 +153,14 @@ impl Campaign {
         format!(
             "Campaign(runs={}/{}, episodes={}{})",
             self.doc.runs.len(),
-            self.doc.config.seeds,
+            self.doc.config.runs,
             self.doc.config.episodes,
             if self.doc.partial { ", partial" } else { "" }
         )
     }
 }
 
-/// The checked configuration of a campaign: `seeds` runs of `episodes` episodes each
+/// The checked configuration of a campaign: `runs` learning runs of `episodes` episodes each
 /// on `robot` (default preset) and `terrain` (flat), learner `config` (None, a dict of learner
 /// fields or a `learn.toml` path), campaign `seed`, every episode from an apex `y0` m above the
 /// ground moving at `xdot0` m/s, learning `policy` (`"open-loop"` or `"feedback"`, whose bins
@@ -169,12 +169,12 @@ impl Campaign {
 // Python keyword arguments, not a Rust API: the count is the user's interface.
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (terrain = None, robot = None, seeds = 100, episodes = 100, config = None, seed = None, y0 = 0.03, xdot0 = 0.0, policy = "open-loop"))]
+#[pyo3(signature = (terrain = None, robot = None, runs = 100, episodes = 100, config = None, seed = None, y0 = 0.03, xdot0 = 0.0, policy = "open-loop"))]
 pub fn campaign_config(
     py: Python<'_>,
     terrain: Option<&Terrain>,
     robot: Option<&Robot>,
-    seeds: i64,
+    runs: i64,
     episodes: i64,
     config: Option<LearnerArg<'_>>,
     seed: Option<&Bound<'_, PyAny>>,
@@ -188,7 +188,7 @@ pub fn campaign_config(
         robot_params(robot)?,
         terrain.map(|t| t.terrain.clone()).unwrap_or_default(),
         learner,
-        count("seeds", seeds)?,
+        count("runs", runs)?,
         count("episodes", episodes)?,
     )
     .with_policy(policy);
@@ -209,7 +209,7 @@ pub fn campaign_config(
 pub fn run_campaign(py: Python<'_>, config: &Config, jobs: Option<i64>) -> Result<Campaign> {
     let config = config.config.clone();
     let jobs = jobs_arg(jobs)?;
-    let indices: Vec<usize> = (0..config.seeds).collect();
+    let indices: Vec<usize> = (0..config.runs).collect();
     // The runs share their cycle-boundary states: same results, less work.
     let shared = SharedPrefixes::new(&config)?;
     let runs = par_map(py, jobs, &indices, |&i, cancelled| shared.run_one(i, &|| {}, cancelled))?;
@@ -224,8 +224,8 @@ pub fn run_campaign(py: Python<'_>, config: &Config, jobs: Option<i64>) -> Resul
 pub fn run_seed(py: Python<'_>, config: &Config, index: i64) -> Result<String> {
     let config = &config.config;
     let index = count("index", index)?;
-    if index >= config.seeds {
-        return Err(Error::value(format!("index = {index}: the campaign has runs 0..{}", config.seeds)));
+    if index >= config.runs {
+        return Err(Error::value(format!("index = {index}: the campaign has runs 0..{}", config.runs)));
     }
     let run = py.detach(|| guarded(|| run_one(config, index, &|| {}, &|| false)))?;
     let run = run.ok_or_else(|| Error::internal("an uncancelled run stopped"))?;

@@ -110,7 +110,8 @@ class Campaign:
     """A ``hopper.campaign/1`` document: configuration, finished runs, summary.
 
     ``config``: dict of everything that determines the result (``robot``, ``terrain``,
-    ``learner``, ``start``, ``seeds``, ``episodes``, ``seed``, ``hopper_version``); ``partial``:
+    ``learner``, ``start``, ``seeds`` (the number of runs), ``episodes``, ``seed``,
+    ``hopper_version``); ``partial``:
     whether runs are missing; ``runs``: :class:`Run` list by index; ``summary``: :class:`Summary`
     (None without runs); ``best``: the campaign's farthest episode (None without runs).
     """
@@ -155,10 +156,20 @@ class Campaign:
         return repr(self._raw)
 
 
+def run_count(runs: Optional[int], seeds: Optional[int]) -> int:
+    """The number of learning runs from ``runs`` or ``seeds`` (its old name, still accepted);
+    100 when neither is given. TypeError when both are."""
+    if runs is not None and seeds is not None:
+        raise TypeError("give runs or seeds (its old name), not both")
+    if runs is not None:
+        return runs
+    return 100 if seeds is None else seeds
+
+
 def optimize(
     terrain: Optional[Terrain] = None,
     robot: Optional[Robot] = None,
-    seeds: int = 100,
+    runs: Optional[int] = None,
     episodes: int = 100,
     jobs: Optional[int] = None,
     config: LearnerConfig = None,
@@ -166,8 +177,11 @@ def optimize(
     y0: float = 0.03,
     xdot0: float = 0.0,
     policy: str = "open-loop",
+    *,
+    seeds: Optional[int] = None,
 ) -> Campaign:
-    """Runs a campaign: ``seeds`` independent learning runs of ``episodes`` episodes each.
+    """Runs a campaign: ``runs`` independent learning runs (default 100; ``seeds=``, the old
+    name, is accepted) of ``episodes`` episodes each.
 
     ``robot``: default preset if None; ``terrain``: flat if None; ``config``: the learner (None
     for the defaults, a dict of learner fields such as ``{"max_steps": 10, "epsilon": 0.5}``, or
@@ -176,14 +190,14 @@ def optimize(
     ``y0`` m above the ground moving at ``xdot0`` m/s. Runs go on a pool of ``jobs`` threads
     (None: one per core) with the GIL released; the result does not depend on ``jobs``.
     Ctrl-C stops the campaign (KeyboardInterrupt). Same inputs, same bytes as
-    ``hopper optimize --seeds … --episodes … --config learn.toml --seed …``.
+    ``hopper optimize --runs … --episodes … --config learn.toml --seed …``.
 
     ``policy="feedback"`` learns a table Q(s, a) over the binned observation instead of one
     frequency per leg step (``hopper optimize --policy feedback``): the bins are the config's
     ``bins`` (a list of ``{"quantity": …, "edges": […]}``, in the dict or the ``learn.toml``) or
     the defaults, and the document holds the table of every run.
     """
-    cfg = _hopper.campaign_config(terrain, robot, seeds, episodes, config, seed, y0, xdot0, policy)
+    cfg = _hopper.campaign_config(terrain, robot, run_count(runs, seeds), episodes, config, seed, y0, xdot0, policy)
     return Campaign._from_raw(_hopper.run_campaign(cfg, jobs))
 
 

@@ -197,14 +197,14 @@ class CampaignConfig:
     def to_json(self) -> str:
         """The ``config`` of the campaign document."""
     @property
-    def seeds(self) -> int: ...
+    def runs(self) -> int: ...
     @property
     def episodes(self) -> int: ...
 
 def campaign_config(
     terrain: Optional[Terrain] = None,
     robot: Optional[Robot] = None,
-    seeds: int = 100,
+    runs: int = 100,
     episodes: int = 100,
     config: _LearnerConfig = None,
     seed: Optional[int] = None,

@@ -16,7 +16,7 @@ Local processes::
     from concurrent.futures import ProcessPoolExecutor
     import multiprocessing
     with ProcessPoolExecutor(4, mp_context=multiprocessing.get_context("spawn")) as ex:
-        campaign = hopper.distributed.optimize(seeds=100, episodes=100, executor=ex)
+        campaign = hopper.distributed.optimize(runs=100, episodes=100, executor=ex)
 
 A Dask cluster: start ``dask scheduler`` on one machine and ``dask worker tcp://scheduler:8786
 --nthreads 1`` on each of the others (one thread per worker process; each run is one core's
@@ -24,7 +24,7 @@ work), then::
 
     from dask.distributed import Client
     with Client("tcp://scheduler:8786") as client:
-        campaign = hopper.distributed.optimize(seeds=100, executor=client.get_executor())
+        campaign = hopper.distributed.optimize(runs=100, executor=client.get_executor())
 
 Ray, through its multiprocessing pool (``ray.util.multiprocessing.Pool``; tested with Ray 2.61, which
 has no ``concurrent.futures`` executor)::
@@ -33,7 +33,7 @@ has no ``concurrent.futures`` executor)::
     from ray.util.multiprocessing import Pool
     ray.init(address="auto")                  # or "ray://head:10001"; ray.init() starts a local Ray
     with Pool() as pool:
-        campaign = hopper.distributed.optimize(seeds=100, executor=pool)
+        campaign = hopper.distributed.optimize(runs=100, executor=pool)
 
 Anything with ``submit(fn, *args)`` returning futures with ``result()`` and ``cancel()`` works, and so
 does a pool with ``apply_async(fn, args)`` (``multiprocessing.Pool`` and the pools that copy it).
@@ -46,7 +46,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any, Optional
 
 from . import _hopper
-from ._campaign import Campaign, LearnerConfig
+from ._campaign import Campaign, LearnerConfig, run_count
 from ._hopper import Robot, Terrain
 
 __all__ = ["optimize"]
@@ -60,32 +60,35 @@ def _run_seed(config: _hopper.CampaignConfig, index: int) -> str:
 def optimize(
     terrain: Optional[Terrain] = None,
     robot: Optional[Robot] = None,
-    seeds: int = 100,
+    runs: Optional[int] = None,
     episodes: int = 100,
     config: LearnerConfig = None,
     seed: int = 0,
     y0: float = 0.03,
     xdot0: float = 0.0,
     executor: Optional[Executor] = None,
+    *,
+    seeds: Optional[int] = None,
 ) -> Campaign:
-    """Runs a campaign as :func:`hopper.optimize` does, one task per seed on ``executor``.
+    """Runs a campaign as :func:`hopper.optimize` does, one task per run on ``executor``.
 
-    The arguments mean what they mean for :func:`hopper.optimize` (robot, terrain, learner
+    The arguments mean what they mean for :func:`hopper.optimize` (``runs``, alias ``seeds``; robot, terrain, learner
     ``config``, campaign ``seed``, start apex ``y0`` m and ``xdot0`` m/s). ``executor``: any
     ``concurrent.futures.Executor`` (see the module's text for Dask and Ray); None makes a
     ``ProcessPoolExecutor`` of one process per core (spawned) for this call. The configuration is
     checked here before anything is submitted. If a task fails the rest are cancelled and its
     exception is raised. The result is byte-identical to the local run's.
     """
-    campaign = _hopper.campaign_config(terrain, robot, seeds, episodes, config, seed, y0, xdot0)
+    count = run_count(runs, seeds)
+    campaign = _hopper.campaign_config(terrain, robot, count, episodes, config, seed, y0, xdot0)
     if executor is None:
         with ProcessPoolExecutor(mp_context=multiprocessing.get_context("spawn")) as own:
-            return _gather(own, campaign, seeds)
+            return _gather(own, campaign, count)
     if not callable(getattr(executor, "submit", None)):
         if not callable(getattr(executor, "apply_async", None)):
             raise TypeError(f"executor: expected a concurrent.futures.Executor, got {type(executor).__name__}")
         executor = _PoolTasks(executor)
-    return _gather(executor, campaign, seeds)
+    return _gather(executor, campaign, count)
 
 
 class _PoolTasks:
@@ -112,9 +115,9 @@ class _Pending:
         return False
 
 
-def _gather(executor: Any, config: _hopper.CampaignConfig, seeds: int) -> Campaign:
+def _gather(executor: Any, config: _hopper.CampaignConfig, runs: int) -> Campaign:
     """Submits every run, waits for them in index order, merges them."""
-    futures = [executor.submit(_run_seed, config, i) for i in range(seeds)]
+    futures = [executor.submit(_run_seed, config, i) for i in range(runs)]
     runs = []
     try:
         for f in futures:
