@@ -93,11 +93,11 @@ def test_a_failed_task_is_raised_and_config_errors_come_first() -> None:
 def test_merging_refuses_runs_of_another_campaign() -> None:
     from hopper import _hopper
 
-    cfg = _hopper.campaign_config(seeds=2, episodes=2, config=SMALL)
+    cfg = _hopper.campaign_config(runs=2, episodes=2, config=SMALL)
     run0 = _hopper.run_seed(cfg, 0)
     with pytest.raises(ValueError, match="twice"):
         _hopper.Campaign.from_runs(cfg, [run0, run0])
-    other = _hopper.campaign_config(seeds=2, episodes=3, config=SMALL)
+    other = _hopper.campaign_config(runs=2, episodes=3, config=SMALL)
     with pytest.raises(ValueError, match="episodes = 3"):
         _hopper.Campaign.from_runs(other, [run0])
     with pytest.raises(ValueError, match="index = 2"):
