@@ -116,7 +116,7 @@ def test_a_campaign_config_pickles_as_its_checked_json() -> None:
     assert (back.runs, back.episodes) == (2, 3)
     doc = json.loads(cfg.to_json())
     assert doc["seed"] == 9 and doc["start"]["y0"] == 0.04 and doc["robot"]["mass"]["mb"] == 0.6
-    assert _hopper.campaign_config(seeds=2, episodes=4, config=SMALL) != cfg
+    assert _hopper.campaign_config(runs=2, episodes=4, config=SMALL) != cfg
     # The campaign keeps the configuration it ran; the runs of either are the same bytes.
     campaign = _hopper.Campaign.from_runs(cfg, [_hopper.run_seed(back, 1)])
     assert campaign.config() == cfg
