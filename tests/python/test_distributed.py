@@ -110,7 +110,7 @@ def test_a_campaign_config_pickles_as_its_checked_json() -> None:
     from hopper import _hopper
 
     robot = hopper.Robot.preset("paper").replace(mb=0.6)
-    cfg = _hopper.campaign_config(robot=robot, seeds=2, episodes=3, config=SMALL, seed=9, y0=0.04)
+    cfg = _hopper.campaign_config(robot=robot, runs=2, episodes=3, config=SMALL, seed=9, y0=0.04)
     back = pickle.loads(pickle.dumps(cfg))
     assert back == cfg and back.to_json() == cfg.to_json()
     assert (back.runs, back.episodes) == (2, 3)
