@@ -161,10 +161,10 @@ pub fn run(a: Args) -> CliResult<()> {
     // The campaigns: flat-trained open loop, feedback over the training terrains, and one
     // open-loop run on each re-trained test terrain.
     let open_loop = LearnerConfig { bins: vec![], ..learner.clone() };
-    let campaign = |terrains: Vec<Terrain>, learner: LearnerConfig, policy, seeds, episodes| {
+    let campaign = |terrains: Vec<Terrain>, learner: LearnerConfig, policy, runs, episodes| {
         let mut terrains = terrains;
         let first = terrains.remove(0);
-        let mut c = CampaignConfig::new(robot_params.clone(), first, learner, seeds, episodes);
+        let mut c = CampaignConfig::new(robot_params.clone(), first, learner, runs, episodes);
         c.extra_terrains = terrains;
         c.seed = protocol.seed;
         c.start = protocol.start;
@@ -185,9 +185,9 @@ pub fn run(a: Args) -> CliResult<()> {
     let jobs: Vec<Job> = configs
         .iter()
         .enumerate()
-        .flat_map(|(c, config)| (0..config.seeds).map(move |run| Job { config: c, run }))
+        .flat_map(|(c, config)| (0..config.runs).map(move |run| Job { config: c, run }))
         .collect();
-    let total: usize = configs.iter().map(|c| c.seeds * c.episodes).sum();
+    let total: usize = configs.iter().map(|c| c.runs * c.episodes).sum();
     let progress = Progress::new("generalization: training", total as u64);
     let interrupted = interrupt_flag();
     let done: Mutex<Vec<(Job, RunResult)>> = Mutex::new(vec![]);
