@@ -14,6 +14,9 @@ use crate::learn::PAPER_ACTIONS_HZ;
 use crate::sim::{simulate, Robot, SimOptions, Start, Status};
 use crate::terrain::Terrain;
 
+mod confidence;
+pub use confidence::{bootstrap, Confidence, Margins};
+
 /// Seed of the scorecard's random sequences.
 const SEED: u64 = 20_070_612;
 
@@ -47,7 +50,31 @@ pub const STEP_HEIGHTS: [f64; 6] = [0.01, 0.02, 0.03, 0.04, 0.05, -0.05];
 /// The scorecard's tasks: 10 fixed frequencies, a return map over the 0.02–0.06 m band and
 /// above it, and random sequences on flat ground and on the Fig. 7 course.
 pub fn plan(random_sequences: usize) -> Vec<Task> {
+    plan_with(random_sequences, 0, true)
+}
+
+/// [`plan`] with the random sequences numbered from `first` (an independent set of the same
+/// size for each `first` a multiple of `random_sequences` apart), and without the return map
+/// (claims 2 and 3 then read as not met) unless `return_map`.
+pub fn plan_with(random_sequences: usize, first: usize, return_map: bool) -> Vec<Task> {
     let mut t: Vec<Task> = PAPER_ACTIONS_HZ.iter().map(|&w| Task::Fixed(w)).collect();
+    if return_map {
+        push_map(&mut t);
+    }
+    for index in first..first + random_sequences {
+        t.push(Task::Random { height: 0.0, steps: 20, index });
+        t.push(Task::Random { height: 0.0, steps: 50, index });
+    }
+    for &h in &STEP_HEIGHTS {
+        for index in first..first + random_sequences / 2 {
+            t.push(Task::Random { height: h, steps: 30, index });
+        }
+    }
+    t
+}
+
+/// The return-map tasks of [`plan`].
+fn push_map(t: &mut Vec<Task>) {
     for i in 0..=16 {
         let y0 = 0.02 + 0.0025 * i as f64;
         for xd in [0.0, 0.2, 0.4] {
@@ -63,16 +90,6 @@ pub fn plan(random_sequences: usize) -> Vec<Task> {
             }
         }
     }
-    for index in 0..random_sequences {
-        t.push(Task::Random { height: 0.0, steps: 20, index });
-        t.push(Task::Random { height: 0.0, steps: 50, index });
-    }
-    for &h in &STEP_HEIGHTS {
-        for index in 0..random_sequences / 2 {
-            t.push(Task::Random { height: h, steps: 30, index });
-        }
-    }
-    t
 }
 
 fn round(v: f64) -> f64 {
