@@ -11,6 +11,7 @@ mod gym;
 mod learner;
 mod parallel;
 mod robot;
+mod scorecard;
 mod servo;
 mod simulate;
 
@@ -31,6 +32,7 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     campaign::register(m)?;
     learner::register(m)?;
     analysis::register(m)?;
+    scorecard::register(m)?;
     servo::register(m)?;
     gym::register(m)?;
     files::register(m)?;

@@ -8,6 +8,8 @@ frequencies in Hz, and robot angles given in degrees where the parameter name en
 - :func:`return_map`, :func:`sweep`, :func:`fixed_points`: the body-dynamics analyses (§III).
 - :func:`optimize`: a campaign of learning runs (§IV) → :class:`Campaign`;
   :func:`hopper.distributed.optimize` spreads one over any ``concurrent.futures`` executor.
+- :func:`scorecard`: the paper's claims measured on a robot, with continuous margins and
+  bootstrap confidence (docs/fidelity.md).
 - :class:`Learner`, :class:`Rng`, :func:`run_episode`: the steps of one learning run, for a loop
   written in Python.
 
@@ -49,6 +51,7 @@ __all__ = [
     "run_episode",
     "EpisodeResult",
     "distributed",
+    "scorecard",
     "__version__",
 ]
 __version__: str = _hopper.__version__
@@ -135,3 +138,30 @@ def simulate(
     rec = json.loads(raw.records_json())
     arrays = {name: raw.array(name) for name in _TRAJECTORY} if sample_rate is not None else {}
     return SimResult(raw, rec["events"], rec["cycles"], rec["outcome"], rec["counters"], **arrays)
+
+
+def scorecard(
+    robot: Robot | None = None,
+    random: int = 1000,
+    first: int = 0,
+    return_map: bool = True,
+    resamples: int = 0,
+    seed: int = 0,
+    jobs: int | None = None,
+) -> dict[str, Any]:
+    """The paper's claims measured on ``robot`` (``hopper scorecard``), as a dict.
+
+    ``random`` random sequences per claim, numbered from ``first`` (the same numbers give the
+    same sequences for every robot; another ``first`` an independent set). ``return_map=False``
+    skips the return map (claims 2 and 3 then read as not met). The dict holds ``scorecard``
+    (as in ``hopper scorecard --out``), ``margins`` (each claim's distance from its threshold,
+    ≥ 0 when met, ``step_limit`` > 0) and ``confidence`` (per claim, the 95% bootstrap interval
+    of its value and the share of ``resamples`` resamples meeting it; empty for 0).
+    """
+    for name, v in (("random", random), ("first", first), ("resamples", resamples), ("seed", seed)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise TypeError(f"{name}: expected an int, got {type(v).__name__}")
+        if v < 0:
+            raise ValueError(f"{name} = {v}: must be >= 0")
+    text = _hopper.scorecard(robot, int(random), int(first), bool(return_map), int(resamples), int(seed), jobs)
+    return json.loads(text)

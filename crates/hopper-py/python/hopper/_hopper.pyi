@@ -133,6 +133,17 @@ class Document:
     def save(self, path: _Path) -> None:
         """Atomic write."""
 
+def scorecard(
+    robot: Optional[Robot] = None,
+    random: int = 1000,
+    first: int = 0,
+    return_map: bool = True,
+    resamples: int = 0,
+    seed: int = 0,
+    jobs: Optional[int] = None,
+) -> str:
+    """The scorecard, its margins and bootstrap confidence as JSON (GIL released)."""
+
 def return_map(
     y0: Sequence[float],
     xdot0: Sequence[float],
