@@ -36,6 +36,26 @@ fn analyses_write_their_documents() {
 }
 
 #[test]
+fn scorecard_resamples_print_intervals_and_leave_the_document_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let plain = hopper(dir.path(), &["scorecard", "--random", "4", "--out", "a.json"]);
+    assert!(plain.status.success(), "{}", stderr(&plain));
+    let boot = hopper(dir.path(), &["scorecard", "--random", "4", "--resamples", "40", "--out", "b.json"]);
+    assert!(boot.status.success(), "{}", stderr(&boot));
+    let read = |f: &str| std::fs::read(dir.path().join(f)).unwrap();
+    assert_eq!(read("a.json"), read("b.json"));
+    let (plain, boot) = (String::from_utf8_lossy(&plain.stdout), String::from_utf8_lossy(&boot.stdout));
+    assert!(!plain.contains("resamples"), "{plain}");
+    // The claim lines are the same (the summary line after them holds the run time).
+    assert_eq!(plain.lines().take(7).collect::<Vec<_>>(), boot.lines().take(7).collect::<Vec<_>>());
+    let lines: Vec<&str> = boot.lines().filter(|l| l.contains("% of resamples")).collect();
+    assert_eq!(lines.len(), 7, "{boot}");
+    // The fixed frequencies are not resampled: claim 1's interval is a point.
+    let stable = lines.iter().find(|l| l.contains("self_stable")).unwrap();
+    let v = stable.split("value ").nth(1).unwrap().split(',').next().unwrap();
+    assert!(stable.contains(&format!("[{v}, {v}]")), "{stable}");
+
+#[test]
 fn analysis_flags_are_checked() {
     let dir = tempfile::tempdir().unwrap();
     let cases: &[(&[&str], &str)] = &[
@@ -45,6 +65,7 @@ fn analysis_flags_are_checked() {
         (&["sweep", "--jobs", "0", "--out", "o.json"], "--jobs"),
         (&["study", "step-heights", "--heights", "0.5", "--out", "o.json"], "height"),
         (&["scorecard", "--random", "0", "--out", "o.json"], "--random"),
+        (&["scorecard", "--resamples", "2000000", "--out", "o.json"], "--resamples 2000000"),
         (&["fixed-points", "--omega=-1", "--out", "o.json"], "omega"),
     ];
     for (args, needle) in cases {
