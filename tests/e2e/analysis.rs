@@ -54,6 +54,7 @@ fn scorecard_resamples_print_intervals_and_leave_the_document_alone() {
     let stable = lines.iter().find(|l| l.contains("self_stable")).unwrap();
     let v = stable.split("value ").nth(1).unwrap().split(',').next().unwrap();
     assert!(stable.contains(&format!("[{v}, {v}]")), "{stable}");
+}
 
 #[test]
 fn analysis_flags_are_checked() {

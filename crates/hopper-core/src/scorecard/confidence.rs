@@ -132,6 +132,7 @@ mod tests {
     use super::super::{plan, plan_with, STEP_HEIGHTS};
     use super::*;
     use crate::params::RobotParams;
+    use crate::sim::{Failure, Status};
 
     fn robot() -> Robot {
         Robot::new(RobotParams::default()).unwrap()
@@ -152,7 +153,7 @@ mod tests {
                     i += 1;
                     let ok = stable(i - 1);
                     TaskResult::Fixed {
-                        status: if ok { "completed".into() } else { "knee_touch".into() },
+                        status: if ok { Status::Completed } else { Status::Failed(Failure::KneeTouch) },
                         cycles: if ok { 30 } else { 4 },
                         distance: 1.0,
                         speed: 0.1 * w,
@@ -168,7 +169,8 @@ mod tests {
     }
 
     fn run(status: &str, cycles: usize, speed: f64, x_end: f64) -> TaskResult {
-        TaskResult::Random { status: status.into(), cycles, distance: x_end, speed, x_end }
+        let status = if status == "completed" { Status::Completed } else { Status::Failed(Failure::KneeTouch) };
+        TaskResult::Random { status, cycles, distance: x_end, speed, x_end }
     }
 
     #[test]
