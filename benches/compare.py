@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent / "peers"))
 import scipy_hopper  # noqa: E402
 
-ACTIONS = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3]
+ACTIONS = hopper._hopper.PAPER_ACTIONS_HZ
 
 
 def best_of(fn, repeat: int) -> tuple[float, object]:

@@ -22,6 +22,8 @@ import json
 import sys
 from pathlib import Path
 
+from hopper import _hopper
+
 
 def pct(v) -> str:
     return "–" if v is None else f"{v:.0%}"
@@ -60,8 +62,8 @@ def main() -> int:
     ap.add_argument("study", type=Path, help="a hopper.generalization/2 file")
     a = ap.parse_args()
     doc = json.loads(a.study.read_text())
-    if doc.get("schema") != "hopper.generalization/2":
-        sys.exit(f"{a.study}: schema = {doc.get('schema')!r}: expected 'hopper.generalization/2'")
+    if doc.get("schema") != _hopper.GENERALIZATION_SCHEMA:
+        sys.exit(f"{a.study}: schema = {doc.get('schema')!r}: expected {_hopper.GENERALIZATION_SCHEMA!r}")
     print(table(doc))
     return 0
 

@@ -25,6 +25,8 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     for (name, tag) in hopper_core::report::SCHEMAS {
         m.add(name, tag)?;
     }
+    // The paper's ten hip frequencies (Hz), one list for the learner, the scorecard and the gym.
+    m.add("PAPER_ACTIONS_HZ", hopper_core::learn::PAPER_ACTIONS_HZ.to_vec())?;
     m.add_class::<robot::Robot>()?;
     m.add_class::<robot::Terrain>()?;
     m.add_class::<simulate::SimResult>()?;

@@ -19,6 +19,7 @@ STUDY_SCHEMA: str
 SCORECARD_SCHEMA: str
 LINEAR_SCHEMA: str
 GENERALIZATION_SCHEMA: str
+PAPER_ACTIONS_HZ: list[float]
 
 _Path = Union[str, os.PathLike[str]]
 _LearnerConfig = Union[Mapping[str, Any], str, os.PathLike[str], None]

@@ -50,7 +50,7 @@ from ._hopper import Robot, Terrain
 
 __all__ = ["DEFAULT_AHEAD_M", "PAPER_ACTIONS_HZ", "HopEnv", "HopVectorEnv"]
 
-PAPER_ACTIONS_HZ: tuple[float, ...] = (1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7, 2.9, 3.1, 3.3)
+PAPER_ACTIONS_HZ: tuple[float, ...] = tuple(_hopper.PAPER_ACTIONS_HZ)
 """The paper's ten hip frequencies, Hz."""
 DEFAULT_AHEAD_M: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5)
 """Where the observation reads the ground ahead of the foot, m."""
