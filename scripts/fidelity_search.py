@@ -2,8 +2,8 @@
 """Search the reconstruction's free choices (MODEL.md §7) with optuna's NSGA-II for robots that
 meet the paper's claims 1, 7 and 5 together (docs/fidelity.md, "The optimiser's search").
 
-    python scripts/fidelity_search.py search --storage sqlite:///fidelity.db --trials 1000 --random 40
-    python scripts/fidelity_search.py export --storage sqlite:///fidelity.db --out docs/calibration/fidelity-search.json
+    python scripts/fidelity_search.py search --trials 1000 --random 40
+    python scripts/fidelity_search.py export --out docs/calibration/fidelity-search.json
     python scripts/fidelity_search.py validate --search docs/calibration/fidelity-search.json --sets 5 --random 200
     python scripts/fidelity_search.py figure --search docs/calibration/fidelity-search.json
     python scripts/fidelity_search.py fixed     # 2.7 Hz for 30 cycles: distance per cycle
@@ -363,14 +363,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("search", help="run (or resume) the study")
-    s.add_argument("--storage", default="sqlite:///fidelity.db", help="optuna storage URL")
+    s.add_argument("--storage", default="sqlite:///docs/calibration/fidelity.db", help="optuna storage URL")
     s.add_argument("--trials", type=int, default=1000, help="stop at this many completed trials")
     s.add_argument("--until", type=float, default=None, help="or after this many seconds")
     s.add_argument("--random", type=int, default=40, help="random sequences per claim (common to all trials)")
     s.add_argument("--population", type=int, default=40, help="NSGA-II population")
     s.add_argument("--seed", type=int, default=16)
     e = sub.add_parser("export", help="the study's trials, frontier and hypervolume as JSON")
-    e.add_argument("--storage", default="sqlite:///fidelity.db")
+    e.add_argument("--storage", default="sqlite:///docs/calibration/fidelity.db")
     e.add_argument("--out", type=Path, default=CALIBRATION / "fidelity-search.json")
     v = sub.add_parser("validate", help="full scorecards of the frontier's best on independent sets")
     v.add_argument("--search", type=Path, default=CALIBRATION / "fidelity-search.json")
