@@ -181,36 +181,59 @@ fn claim(id: &str, paper: &str, ours: String, value: f64, met: bool) -> Claim {
     Claim { id: id.into(), paper: paper.into(), ours, value, met }
 }
 
+/// The results of [`plan`]'s tasks sorted by kind, for the claims to read.
+struct Sorted<'a> {
+    /// (ω Hz, hopped forward for all cycles, speed m/s, knee excursion rad) per fixed frequency.
+    fixed: Vec<(f64, bool, f64, f64)>,
+    /// The return-map rows.
+    map: Vec<&'a ReturnRow>,
+    /// (step height m, steps, result) per random sequence.
+    random: Vec<(f64, usize, &'a TaskResult)>,
+}
+
 /// Scores the results of [`plan`]'s tasks (in the same order).
 pub fn score(robot: &Robot, tasks: &[Task], results: &[TaskResult]) -> Scorecard {
-    let mut fixed = vec![];
-    let mut map: Vec<&ReturnRow> = vec![];
-    let mut random: Vec<(f64, usize, &TaskResult)> = vec![];
-    for (t, r) in tasks.iter().zip(results) {
-        match (t, r) {
+    let mut r = Sorted { fixed: vec![], map: vec![], random: vec![] };
+    for (t, res) in tasks.iter().zip(results) {
+        match (t, res) {
             (Task::Fixed(w), TaskResult::Fixed { status, distance, speed, knee_excursion, .. }) => {
-                fixed.push((*w, *status == Status::Completed && *distance > 0.0, *speed, *knee_excursion))
+                r.fixed.push((*w, *status == Status::Completed && *distance > 0.0, *speed, *knee_excursion))
             }
-            (Task::Map(..), TaskResult::Map(row)) => map.push(row),
-            (Task::Random { height, steps, .. }, r) => random.push((*height, *steps, r)),
+            (Task::Map(..), TaskResult::Map(row)) => r.map.push(row),
+            (Task::Random { height, steps, .. }, res) => r.random.push((*height, *steps, res)),
             _ => {}
         }
     }
-    let mut claims = vec![];
+    let (step_limit, steps) = step_limit(&r);
+    let claims = vec![
+        self_stable(&r),
+        hold_apex(&r),
+        gait_clusters(&r),
+        sequences_beat_fixed(&r),
+        step_limit,
+        knee_spring(robot, &r),
+        learning_needed(&r),
+    ];
+    let met = claims.iter().filter(|c| c.met).count();
+    Scorecard { claims, met, steps }
+}
 
-    // 1. Self-stability of open-loop hopping.
-    let ok = fixed.iter().filter(|f| f.1).count();
-    let frac = ok as f64 / fixed.len().max(1) as f64;
-    claims.push(claim(
+/// Claim 1. Self-stability of open-loop hopping.
+fn self_stable(r: &Sorted) -> Claim {
+    let ok = r.fixed.iter().filter(|f| f.1).count();
+    let frac = ok as f64 / r.fixed.len().max(1) as f64;
+    claim(
         "self_stable",
         "open-loop hopping is self-stable over a broad part of 1.5–3.5 Hz",
-        format!("{ok} of {} action frequencies hop forward for 30 cycles", fixed.len()),
+        format!("{ok} of {} action frequencies hop forward for 30 cycles", r.fixed.len()),
         frac,
         frac >= 0.7,
-    ));
+    )
+}
 
-    // 2. Holding any apex height in 0.02–0.06 m; higher starts map lower.
-    let band: Vec<&&ReturnRow> = map.iter().filter(|r| r.y0 <= 0.06 + 1e-9).collect();
+/// Claim 2. Holding any apex height in 0.02–0.06 m; higher starts map lower.
+fn hold_apex(r: &Sorted) -> Claim {
+    let band: Vec<&&ReturnRow> = r.map.iter().filter(|r| r.y0 <= 0.06 + 1e-9).collect();
     let mut starts: Vec<(f64, f64)> = band.iter().map(|r| (r.y0, r.xdot0)).collect();
     starts.dedup();
     let held = starts
@@ -220,9 +243,9 @@ pub fn score(robot: &Robot, tasks: &[Task], results: &[TaskResult]) -> Scorecard
     let held_frac = held as f64 / starts.len().max(1) as f64;
     let strict = band.iter().filter(|r| r.y1.is_some_and(|y1| (y1 - r.y0).abs() < 0.01)).count() as f64
         / band.len().max(1) as f64;
-    let high: Vec<&&ReturnRow> = map.iter().filter(|r| r.y0 >= 0.07 - 1e-9 && r.y1.is_some()).collect();
+    let high: Vec<&&ReturnRow> = r.map.iter().filter(|r| r.y0 >= 0.07 - 1e-9 && r.y1.is_some()).collect();
     let lower = high.iter().filter(|r| r.y1.unwrap_or(f64::MAX) < r.y0).count() as f64 / high.len().max(1) as f64;
-    claims.push(claim(
+    claim(
         "hold_apex",
         "Fig. 3(a): every apex height 0.02–0.06 m can be held; higher starts map lower",
         format!(
@@ -233,28 +256,33 @@ pub fn score(robot: &Robot, tasks: &[Task], results: &[TaskResult]) -> Scorecard
         ),
         held_frac,
         held_frac >= 0.95 && lower >= 0.8,
-    ));
+    )
+}
 
-    // 3. Gait clusters.
+/// Claim 3. Gait clusters.
+fn gait_clusters(r: &Sorted) -> Claim {
     let mean = |g: u8, f: fn(&ReturnRow) -> f64| {
-        let v: Vec<f64> = map.iter().filter(|r| r.y1.is_some() && r.gait == Some(g)).map(|r| f(r)).collect();
+        let v: Vec<f64> = r.map.iter().filter(|r| r.y1.is_some() && r.gait == Some(g)).map(|r| f(r)).collect();
         (v.iter().sum::<f64>() / v.len().max(1) as f64, v.len())
     };
     let (w1, n1) = mean(1, |r| r.omega);
     let (w2, n2) = mean(2, |r| r.omega);
     let (h1, _) = mean(1, |r| r.y0);
     let (h2, _) = mean(2, |r| r.y0);
-    claims.push(claim(
+    claim(
         "gait_clusters",
         "two clusters: Gait 1 at lower heights and frequencies, Gait 2 at higher",
         format!("Gait 1: {n1} cycles, mean ω {w1:.2} Hz, y0 {h1:.3} m; Gait 2: {n2} cycles, mean ω {w2:.2} Hz, y0 {h2:.3} m"),
         w2 - w1,
         n1 > 0 && n2 > 0 && w1 < w2 && h1 < h2,
-    ));
+    )
+}
 
-    // 4. Per-step sequences beat the best fixed frequency.
-    let best_fixed = fixed.iter().filter(|f| f.1).map(|f| f.2).fold(0.0, f64::max);
-    let best_random = random
+/// Claim 4. Per-step sequences beat the best fixed frequency.
+fn sequences_beat_fixed(r: &Sorted) -> Claim {
+    let best_fixed = r.fixed.iter().filter(|f| f.1).map(|f| f.2).fold(0.0, f64::max);
+    let best_random = r
+        .random
         .iter()
         .filter(|(h, s, _)| *h == 0.0 && *s == 20)
         .filter_map(|(_, _, r)| match r {
@@ -265,18 +293,65 @@ pub fn score(robot: &Robot, tasks: &[Task], results: &[TaskResult]) -> Scorecard
         })
         .fold(0.0, f64::max);
     let ratio = if best_fixed > 0.0 { best_random / best_fixed } else { 0.0 };
-    claims.push(claim(
+    claim(
         "sequences_beat_fixed",
         "optimised per-step sequences 0.48 m/s vs the best fixed frequency 0.18 m/s (2.7×)",
         format!("best random 20-step sequence {best_random:.3} m/s vs best fixed {best_fixed:.3} m/s ({ratio:.2}×)"),
         ratio,
         ratio >= 1.5,
-    ));
+    )
+}
 
-    // 5. Up-steps above ~0.03 m mostly not climbable; large down-steps survivable.
+/// Claim 6. The knee works as a spring.
+fn knee_spring(robot: &Robot, r: &Sorted) -> Claim {
+    let m = robot.model();
+    let range = m.fail_max - m.fail_min;
+    let exc = r.fixed.iter().map(|f| f.3).sum::<f64>() / r.fixed.len().max(1) as f64;
+    claim(
+        "knee_spring",
+        "the passive knee stores and returns energy: its stance excursion is a large part of its range",
+        format!(
+            "mean stance excursion {:.1}° of a {:.0}° failure range ({:.0}%)",
+            exc.to_degrees(),
+            range.to_degrees(),
+            100.0 * exc / range
+        ),
+        exc / range,
+        exc / range >= 0.25,
+    )
+}
+
+/// Claim 7. Learning is needed.
+fn learning_needed(r: &Sorted) -> Claim {
+    let long: Vec<usize> = r
+        .random
+        .iter()
+        .filter(|(h, s, _)| *h == 0.0 && *s == 50)
+        .map(|(_, _, r)| match r {
+            TaskResult::Random { cycles, .. } => *cycles,
+            _ => 0,
+        })
+        .collect();
+    let survive = long.iter().filter(|&&c| c >= 20).count() as f64 / long.len().max(1) as f64;
+    let mean_steps = long.iter().sum::<usize>() as f64 / long.len().max(1) as f64;
+    claim(
+        "learning_needed",
+        "Fig. 5: near-random sequences fail within a few leg steps; learnt ones reach ~26",
+        format!(
+            "{:.0}% of random 50-step sequences survive 20 steps; they complete {mean_steps:.1} steps on average",
+            100.0 * survive
+        ),
+        survive,
+        survive <= 0.2,
+    )
+}
+
+/// Claim 5. Up-steps above ~0.03 m mostly not climbable; large down-steps survivable., and the climbing success per step height.
+fn step_limit(r: &Sorted) -> (Claim, Vec<(f64, f64)>) {
     let mut steps = vec![];
     for &h in &STEP_HEIGHTS {
-        let runs: Vec<bool> = random
+        let runs: Vec<bool> = r
+            .random
             .iter()
             .filter(|(hh, s, _)| *hh == h && *s == 30)
             .map(|(_, _, r)| match r {
@@ -292,7 +367,7 @@ pub fn score(robot: &Robot, tasks: &[Task], results: &[TaskResult]) -> Scorecard
     let rate = |h: f64| steps.iter().find(|s| (s.0 - h).abs() < 1e-12).map_or(0.0, |s| s.1);
     let low = (rate(0.01) + rate(0.02) + rate(0.03)) / 3.0;
     let tall = (rate(0.04) + rate(0.05)) / 2.0;
-    claims.push(claim(
+    let claim = claim(
         "step_limit",
         "up-steps above ~0.03 m are mostly not climbable; large down-steps are survivable",
         format!(
@@ -306,49 +381,8 @@ pub fn score(robot: &Robot, tasks: &[Task], results: &[TaskResult]) -> Scorecard
         ),
         low - tall,
         [0.01, 0.02, 0.03].iter().all(|&h| rate(h) > 0.0) && tall < 0.5 * low && rate(-0.05) > 0.0,
-    ));
-
-    // 6. The knee works as a spring.
-    let m = robot.model();
-    let range = m.fail_max - m.fail_min;
-    let exc = fixed.iter().map(|f| f.3).sum::<f64>() / fixed.len().max(1) as f64;
-    claims.push(claim(
-        "knee_spring",
-        "the passive knee stores and returns energy: its stance excursion is a large part of its range",
-        format!(
-            "mean stance excursion {:.1}° of a {:.0}° failure range ({:.0}%)",
-            exc.to_degrees(),
-            range.to_degrees(),
-            100.0 * exc / range
-        ),
-        exc / range,
-        exc / range >= 0.25,
-    ));
-
-    // 7. Learning is needed.
-    let long: Vec<usize> = random
-        .iter()
-        .filter(|(h, s, _)| *h == 0.0 && *s == 50)
-        .map(|(_, _, r)| match r {
-            TaskResult::Random { cycles, .. } => *cycles,
-            _ => 0,
-        })
-        .collect();
-    let survive = long.iter().filter(|&&c| c >= 20).count() as f64 / long.len().max(1) as f64;
-    let mean_steps = long.iter().sum::<usize>() as f64 / long.len().max(1) as f64;
-    claims.push(claim(
-        "learning_needed",
-        "Fig. 5: near-random sequences fail within a few leg steps; learnt ones reach ~26",
-        format!(
-            "{:.0}% of random 50-step sequences survive 20 steps; they complete {mean_steps:.1} steps on average",
-            100.0 * survive
-        ),
-        survive,
-        survive <= 0.2,
-    ));
-
-    let met = claims.iter().filter(|c| c.met).count();
-    Scorecard { claims, met, steps }
+    );
+    (claim, steps)
 }
 
 #[cfg(test)]
