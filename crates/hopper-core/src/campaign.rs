@@ -19,7 +19,7 @@ use crate::error::CoreError;
 use crate::feedback::{default_bins, run_feedback_episode, FeedbackLearner};
 use crate::learn::{EpisodeResult, Learner, LearnerConfig};
 use crate::params::RobotParams;
-use crate::sim::{simulate, Robot, SimOptions, Start, Status};
+use crate::sim::{simulate, Outcome, Robot, SimOptions, Start, Status};
 use crate::terrain::Terrain;
 
 mod prefix;
@@ -496,15 +496,18 @@ pub fn run_episode(
 ) -> Result<(EpisodeResult, f64, Status), CoreError> {
     let omegas: Vec<f64> = actions.iter().map(|&a| actions_hz[a]).collect();
     let res = simulate(robot, terrain, start, &omegas, &SimOptions::default())?;
-    let o = res.outcome;
-    let failed = o.status != Status::Completed;
+    Ok(episode_result(actions, res.outcome))
+}
+
+/// What the learner is told of an episode that played `actions`, with its duration (s) and status.
+pub(crate) fn episode_result(actions: &[usize], o: Outcome) -> (EpisodeResult, f64, Status) {
     let episode = EpisodeResult {
         actions: actions.to_vec(),
         steps_completed: o.cycles_completed,
-        failed,
+        failed: o.status != Status::Completed,
         distance_m: o.distance,
     };
-    Ok((episode, o.duration, o.status))
+    (episode, o.duration, o.status)
 }
 
 /// The terrain stream of run `index` of a campaign seeded `seed` (see the module).

@@ -15,7 +15,7 @@ use crate::learn::EpisodeResult;
 use crate::sim::{Episode, Robot, SimOptions, Start, Status};
 use crate::terrain::Terrain;
 
-use super::{CampaignConfig, RunResult};
+use super::{episode_result, CampaignConfig, RunResult};
 
 /// Most cycle-boundary states one run's cache keeps, and most the campaign-wide one keeps (each a
 /// few kB); past it, nothing more is stored and episodes still run, only without new entries.
@@ -144,15 +144,7 @@ impl<'s, 'a> PrefixCache<'s, 'a> {
                 self.states.insert(key.clone(), episode.clone());
             }
         }
-        let o = episode.outcome();
-        let failed = o.status != Status::Completed;
-        let result = EpisodeResult {
-            actions: actions.to_vec(),
-            steps_completed: o.cycles_completed,
-            failed,
-            distance_m: o.distance,
-        };
-        Ok((result, o.duration, o.status))
+        Ok(episode_result(actions, episode.outcome()))
     }
 
     /// Cycles read from the caches and cycles simulated so far.
