@@ -57,7 +57,11 @@ def test_stub_signatures_match(name: str) -> None:
     node = _stub()[name]
     obj = getattr(_hopper, name)
     if isinstance(node, ast.AnnAssign):
-        assert ast.unparse(node.annotation) == type(obj).__name__, name
+        # A generic annotation (`list[float]`) names its container type.
+        ann = node.annotation.value if isinstance(node.annotation, ast.Subscript) else node.annotation
+        assert ast.unparse(ann) == type(obj).__name__, name
+        if isinstance(node.annotation, ast.Subscript) and type(obj) is list:
+            assert all(type(v).__name__ == ast.unparse(node.annotation.slice) for v in obj), name
         return
     if isinstance(node, ast.FunctionDef):
         assert _params(node) == _runtime_params(obj), name
