@@ -431,6 +431,8 @@ impl Model {
         }
     }
 
+    /// The right-hand side of eq. 1–5 in one body, over 100 lines on purpose: it is the hot path,
+    /// and the trigonometry computed once at the top is read by every force below.
     #[inline(always)]
     fn eval_impl<const SOLVE: bool>(
         &self,
