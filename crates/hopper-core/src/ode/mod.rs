@@ -21,6 +21,15 @@ pub trait OdeSystem<const N: usize> {
     fn rhs(&self, t: f64, y: &[f64; N], dydt: &mut [f64; N]);
 }
 
+/// A system that is its own event set and evaluates both at one point for less than the two
+/// apart (they share the state's kinematics). [`Dopri5::solve_hybrid`] asks it for the events
+/// at the end of a step together with the step's last stage, which lies at the same point.
+pub trait HybridSystem<const N: usize>: OdeSystem<N> + EventSet<N> {
+    /// Writes `f(t, y)` into `dydt` and every event value at `(t, y)` into `events`: bit for bit
+    /// what [`OdeSystem::rhs`] and [`EventSet::eval`] write.
+    fn rhs_and_events(&self, t: f64, y: &[f64; N], dydt: &mut [f64; N], events: &mut [f64]);
+}
+
 /// Integrator settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options<const N: usize> {
@@ -264,8 +273,21 @@ impl<const N: usize> Dopri5<N> {
     }
 
     /// Takes one accepted step that does not pass `t_max` (s), retrying with smaller steps as
-    /// the error control demands. Counts attempts into `attempts`.
-    fn step<S: OdeSystem<N>>(&mut self, sys: &S, t_max: f64, attempts: &mut u64) -> Result<(), OdeError> {
+    /// the error control demands. Counts attempts into `attempts`. The last stage (at the step's
+    /// end point) is evaluated by `last`, which may also write the event values there into
+    /// `g_end` and then returns true.
+    fn step<S, L>(
+        &mut self,
+        sys: &S,
+        last_stage: &mut L,
+        g_end: &mut [f64],
+        t_max: f64,
+        attempts: &mut u64,
+    ) -> Result<bool, OdeError>
+    where
+        S: OdeSystem<N>,
+        L: FnMut(f64, &[f64; N], &mut [f64; N], &mut [f64]) -> bool,
+    {
         let (t, y, k1) = (self.t, self.y, self.k1);
         // The stages go straight into the dense output (rewritten by a rejected attempt, read
         // only once a step is accepted), so accepting a step copies no stage.
@@ -309,7 +331,7 @@ impl<const N: usize> Dopri5<N> {
             for i in 0..N {
                 d.y1[i] = y[i] + h * (A71 * k1[i] + A73 * d.k3[i] + A74 * d.k4[i] + A75 * d.k5[i] + A76 * d.k6[i]);
             }
-            sys.rhs(t_new, &d.y1, &mut d.k7);
+            let events_done = last_stage(t_new, &d.y1, &mut d.k7, g_end);
             self.stats.rhs_evals += 6;
 
             let (k3, k4, k5, k6, k7, y_new) = (&d.k3, &d.k4, &d.k5, &d.k6, &d.k7, &d.y1);
@@ -344,7 +366,7 @@ impl<const N: usize> Dopri5<N> {
                 (d.t0, d.h, d.y0, d.k1) = (t, h, y, k1);
                 // A step shortened to land on t_max says nothing about the size the error allows.
                 self.h = if last { h_new.max(self.h) } else { h_new };
-                return Ok(());
+                return Ok(events_done);
             }
             self.stats.rejected += 1;
             self.h = h / (fac11 / SAFETY).min(1.0 / FAC_MIN);
@@ -359,6 +381,42 @@ impl<const N: usize> Dopri5<N> {
     pub fn solve<S, E, O>(&mut self, sys: &S, events: &E, t_end: f64, observer: &mut O) -> Result<Stop<N>, OdeError>
     where
         S: OdeSystem<N>,
+        E: EventSet<N> + ?Sized,
+        O: Observer<N> + ?Sized,
+    {
+        let mut last_stage = |t: f64, y: &[f64; N], dydt: &mut [f64; N], _: &mut [f64]| {
+            sys.rhs(t, y, dydt);
+            false
+        };
+        self.solve_with(sys, &mut last_stage, events, t_end, observer)
+    }
+
+    /// [`Dopri5::solve`] for a system that is its own event set: the same steps, events and
+    /// bits, with the events at each step's end read from the step's last stage evaluation
+    /// instead of evaluated again.
+    pub fn solve_hybrid<H, O>(&mut self, sys: &H, t_end: f64, observer: &mut O) -> Result<Stop<N>, OdeError>
+    where
+        H: HybridSystem<N>,
+        O: Observer<N> + ?Sized,
+    {
+        let mut last_stage = |t: f64, y: &[f64; N], dydt: &mut [f64; N], g: &mut [f64]| {
+            sys.rhs_and_events(t, y, dydt, g);
+            true
+        };
+        self.solve_with(sys, &mut last_stage, sys, t_end, observer)
+    }
+
+    fn solve_with<S, L, E, O>(
+        &mut self,
+        sys: &S,
+        last_stage: &mut L,
+        events: &E,
+        t_end: f64,
+        observer: &mut O,
+    ) -> Result<Stop<N>, OdeError>
+    where
+        S: OdeSystem<N>,
+        L: FnMut(f64, &[f64; N], &mut [f64; N], &mut [f64]) -> bool,
         E: EventSet<N> + ?Sized,
         O: Observer<N> + ?Sized,
     {
@@ -378,11 +436,13 @@ impl<const N: usize> Dopri5<N> {
         let mut attempts = 0;
         while self.t < t_end {
             let t_from = self.t;
-            self.step(sys, t_end, &mut attempts)?;
+            let events_done = self.step(sys, last_stage, &mut g_new[..n_ev], t_end, &mut attempts)?;
             if self.y.iter().any(|v| !v.is_finite()) {
                 return Err(OdeError::NonFinite { t: self.t });
             }
-            events.eval(self.t, &self.y, &mut g_new[..n_ev]);
+            if !events_done {
+                events.eval(self.t, &self.y, &mut g_new[..n_ev]);
+            }
             match events::first_crossings(
                 events,
                 &self.dense,

@@ -161,45 +161,81 @@ impl EventSet<2> for Ball {
     }
 }
 
-#[test]
-fn bouncing_ball_events_match_analytic_times() {
+/// The ball as its own event set, evaluated at a step's end in one call.
+impl HybridSystem<2> for Ball {
+    fn rhs_and_events(&self, t: f64, y: &[f64; 2], dydt: &mut [f64; 2], events: &mut [f64]) {
+        self.rhs(t, y, dydt);
+        EventSet::eval(self, t, y, events);
+    }
+}
+
+/// Five bounces with restitution 0.8 from 1 m, through [`Dopri5::solve`] or
+/// [`Dopri5::solve_hybrid`]: the impact times, the apex times and the work done.
+fn bounce(hybrid: bool) -> (Vec<f64>, Vec<f64>, Stats) {
     struct Apexes(Vec<f64>);
     impl Observer<2> for Apexes {
         fn event(&mut self, _i: usize, t: f64, _y: &[f64; 2]) {
             self.0.push(t);
         }
     }
-    let (h0, e) = (1.0, 0.8);
     let mut s = Dopri5::new(Options::uniform(1e-8, 1e-10, 0.05)).unwrap();
-    let mut y = [h0, 0.0];
-    let mut t = 0.0;
-    let mut apexes = Apexes(vec![]);
+    let (mut t, mut y) = (0.0, [1.0, 0.0]);
+    let (mut impacts, mut apexes) = (vec![], Apexes(vec![]));
+    for _ in 0..5 {
+        s.start(&Ball, t, y).unwrap();
+        let stop =
+            if hybrid { s.solve_hybrid(&Ball, 10.0, &mut apexes) } else { s.solve(&Ball, &Ball, 10.0, &mut apexes) };
+        match stop.unwrap() {
+            Stop::Event { index: 0, t: te, y: ye } => {
+                impacts.push(te);
+                t = te;
+                y = [0.0, -0.8 * ye[1]];
+            }
+            other => panic!("expected an impact, got {other:?}"),
+        }
+    }
+    (impacts, apexes.0, s.stats())
+}
+
+#[test]
+fn bouncing_ball_events_match_analytic_times() {
+    let (h0, e) = (1.0, 0.8);
+    let (impacts, apexes, _) = bounce(false);
     // Analytic: first impact at sqrt(2 h0 / g), then flights of 2 e^k v1 / g.
     let v1 = (2.0 * G * h0).sqrt();
     let mut t_impact = v1 / G;
     let mut v = v1;
-    for bounce in 0..5 {
-        s.start(&Ball, t, y).unwrap();
-        match s.solve(&Ball, &Ball, 10.0, &mut apexes).unwrap() {
-            Stop::Event { index: 0, t: te, y: ye } => {
-                assert!((te - t_impact).abs() < 1e-9, "bounce {bounce}: {te} vs {t_impact}");
-                t = te;
-                y = [0.0, -e * ye[1]];
-            }
-            other => panic!("expected an impact, got {other:?}"),
-        }
+    for (bounce, &te) in impacts.iter().enumerate() {
+        assert!((te - t_impact).abs() < 1e-9, "bounce {bounce}: {te} vs {t_impact}");
         v *= e;
         t_impact += 2.0 * v / G;
     }
     // Apexes lie halfway between impacts.
-    assert_eq!(apexes.0.len(), 4);
+    assert_eq!(apexes.len(), 4);
     let mut ti = v1 / G;
     let mut v = v1 * e;
-    for &ta in &apexes.0 {
+    for &ta in &apexes {
         assert!((ta - (ti + v / G)).abs() < 1e-9, "apex {ta} vs {}", ti + v / G);
         ti += 2.0 * v / G;
         v *= e;
     }
+}
+
+#[test]
+fn a_hybrid_system_reading_its_events_from_the_last_stage_takes_the_same_steps() {
+    let (impacts, apexes, stats) = bounce(false);
+    let (impacts_h, apexes_h, stats_h) = bounce(true);
+    // The same bits, not just close: the events at a step's end come from the same values.
+    assert_eq!(
+        impacts.iter().map(|t| t.to_bits()).collect::<Vec<_>>(),
+        impacts_h.iter().map(|t| t.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        apexes.iter().map(|t| t.to_bits()).collect::<Vec<_>>(),
+        apexes_h.iter().map(|t| t.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!(stats, stats_h);
+    assert_eq!((impacts.len(), apexes.len()), (5, 4));
 }
 
 struct BlowUp;

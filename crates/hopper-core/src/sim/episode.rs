@@ -301,7 +301,7 @@ impl State {
             self.segments += 1;
             rec.contact = seg.contact;
             let t_stop = self.servo_behind.front().map_or(self.t_cycle_end, |&(at, _)| at.min(self.t_cycle_end));
-            let stop = self.solver.solve(&*seg, &*seg, t_stop, rec)?;
+            let stop = self.solver.solve_hybrid(&*seg, t_stop, rec)?;
             self.record_passing_apexes(seg, rec);
             self.t_prev = self.t;
             match stop {

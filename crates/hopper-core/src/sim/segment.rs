@@ -3,7 +3,7 @@
 
 use super::guard::{self, Guard, ALWAYS};
 use crate::dynamics::{Contact, Drive, Eval, Model, Regime, DIM};
-use crate::ode::{Direction, EventSet, EventSpec, OdeSystem};
+use crate::ode::{Direction, EventSet, EventSpec, HybridSystem, OdeSystem};
 use crate::terrain::Terrain;
 
 /// The smooth system between two events.
@@ -48,6 +48,19 @@ impl Segment<'_> {
             *o = (g.value)(self, e, y);
         }
     }
+
+    /// Every guard's value from one evaluation.
+    #[inline(always)]
+    fn fill_all(&self, out: &mut [f64], e: &Eval, y: &[f64; DIM]) {
+        // Loops over constant tables, which the compiler unrolls into direct calls.
+        let (always, own) = out.split_at_mut(ALWAYS.len());
+        self.fill(always, &ALWAYS, e, y);
+        match self.contact {
+            Contact::Flight => self.fill(own, &guard::FLIGHT, e, y),
+            Contact::Slide(_) => self.fill(own, &guard::SLIDE, e, y),
+            Contact::Stick => self.fill(own, &guard::STICK, e, y),
+        }
+    }
 }
 
 impl OdeSystem<DIM> for Segment<'_> {
@@ -56,6 +69,19 @@ impl OdeSystem<DIM> for Segment<'_> {
         let e = self.eval(t, y);
         dydt[..4].copy_from_slice(&y[4..]);
         dydt[4..].copy_from_slice(&e.qdd);
+    }
+}
+
+impl HybridSystem<DIM> for Segment<'_> {
+    #[inline]
+    fn rhs_and_events(&self, t: f64, y: &[f64; DIM], dydt: &mut [f64; DIM], events: &mut [f64]) {
+        // The full evaluation holds every field the guards read, with the values
+        // `Model::eval_guards` gives them (the servo torque it computes is read only under a
+        // torque limit, where both compute it).
+        let e = self.eval(t, y);
+        dydt[..4].copy_from_slice(&y[4..]);
+        dydt[4..].copy_from_slice(&e.qdd);
+        self.fill_all(events, &e, y);
     }
 }
 
@@ -71,13 +97,6 @@ impl EventSet<DIM> for Segment<'_> {
 
     fn eval(&self, t: f64, y: &[f64; DIM], out: &mut [f64]) {
         let e = self.model.eval_guards(t, y, self.contact, &self.regime, &self.drive, self.ground);
-        // Loops over constant tables, which the compiler unrolls into direct calls.
-        let (always, own) = out.split_at_mut(ALWAYS.len());
-        self.fill(always, &ALWAYS, &e, y);
-        match self.contact {
-            Contact::Flight => self.fill(own, &guard::FLIGHT, &e, y),
-            Contact::Slide(_) => self.fill(own, &guard::SLIDE, &e, y),
-            Contact::Stick => self.fill(own, &guard::STICK, &e, y),
-        }
+        self.fill_all(out, &e, y);
     }
 }
