@@ -4,7 +4,7 @@ meet the paper's claims 1, 7 and 5 together (docs/fidelity.md, "The optimiser's 
 
     python scripts/fidelity_search.py search --trials 1000 --random 40
     python scripts/fidelity_search.py export --out docs/calibration/fidelity-search.json
-    python scripts/fidelity_search.py validate --search docs/calibration/fidelity-search.json --sets 5 --random 200
+    python scripts/fidelity_search.py validate --top 6 --sets 5 --random 200 --add
     python scripts/fidelity_search.py figure --search docs/calibration/fidelity-search.json
     python scripts/fidelity_search.py fixed     # 2.7 Hz for 30 cycles: distance per cycle
 
@@ -239,10 +239,18 @@ def cmd_validate(a: argparse.Namespace) -> int:
     # their met count, then the sum of the three margins.
     front.sort(key=lambda r: (-(r["met"]["self_stable"] and r["met"]["learning_needed"]),
                               -sum(r["met"].values()), -sum(r["margins"][k] for k in OBJECTIVES)))
+    # NSGA-II proposes some points again; each robot is validated once, under its first number.
+    unique: dict[str, dict[str, Any]] = {}
+    for r in front:
+        unique.setdefault(json.dumps(r["overrides"], sort_keys=True), r)
     cands: list[tuple[str, dict[str, Any] | None]] = [] if a.no_presets else [("paper", {}), ("calibrated", None)]
-    cands += [(f"trial {r['number']}", r["overrides"]) for r in front[: a.top]]
-    out = []
+    cands += [(f"trial {r['number']}", r["overrides"]) for r in list(unique.values())[: a.top]]
+    # With --add, the robots already in the output file keep their sets and only new ones run.
+    out = json.loads(a.out.read_text())["candidates"] if a.add and a.out.exists() else []
+    done = {c["name"] for c in out}
     for name, ov in cands:
+        if name in done:
+            continue
         robot = hopper.Robot.preset("calibrated") if ov is None else hopper.Robot.preset("paper").replace(**ov)
         sets = []
         for s in range(a.sets):
@@ -327,20 +335,23 @@ def cmd_figure(a: argparse.Namespace) -> int:
                edgecolors="black", label="calibrated (1,000 sequences)")
     if a.validation.exists():
         by_number = {r["number"]: i for i, r in enumerate(rows)}
-        labelled = 0
+        # Validated candidates often share a grid point: one label per point, listing each
+        # candidate's number and the claims it meets in every set.
+        at: dict[tuple[float, float], list[str]] = {}
         for c in json.loads(a.validation.read_text())["candidates"]:
             n = int(c["name"].split()[1]) if c["name"].startswith("trial ") else None
             if n in by_number:
                 i = by_number[n]
-                # Staggered, since validated candidates often share a grid point.
-                ax.annotate(f"{n}: {c['claims_met_robustly']} robust", (survive[i], share[i]), fontsize=7,
-                            xytext=(8 + 40 * (labelled % 3), -12 - 9 * (labelled % 2)), textcoords="offset points",
-                            arrowprops={"arrowstyle": "-", "lw": 0.5})
-                labelled += 1
+                at.setdefault((survive[i], share[i]), []).append(f"{n} ({c['claims_met_robustly']})")
+        # In a column right of the green corner, top to bottom, so labels never overlap.
+        for k, ((x, y), names) in enumerate(sorted(at.items(), key=lambda p: (-p[0][1], p[0][0]))):
+            ax.annotate(", ".join(names), (x, y), xytext=(0.45, 0.97 - 0.065 * k), fontsize=7,
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "grey", "lw": 0.4},
+                        arrowprops={"arrowstyle": "-", "lw": 0.5, "color": "grey"})
     ax.axhline(0.7, color="k", lw=0.8, ls="--")
     ax.axvline(0.2, color="k", lw=0.8, ls="--")
     ax.fill_between([0, 0.2], 0.7, 1.02, color="green", alpha=0.08)
-    ax.text(0.01, 0.97, "claims 1 and 7 met", fontsize=8, color="green")
+    ax.text(0.01, 1.03, "claims 1 and 7 met", fontsize=8, color="green")
     ax.set_xlabel("claim 7: share of random 50-step sequences surviving 20 steps")
     ax.set_ylabel("claim 1: share of action frequencies stable for 30 cycles")
     ax.set_xlim(-0.02, 1.02)
@@ -380,6 +391,7 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("--sets", type=int, default=5)
     v.add_argument("--random", type=int, default=200)
     v.add_argument("--resamples", type=int, default=1000)
+    v.add_argument("--add", action="store_true", help="keep the robots already in --out, validate only new ones")
     f = sub.add_parser("figure", help="the frontier figure")
     f.add_argument("--search", type=Path, default=CALIBRATION / "fidelity-search.json")
     f.add_argument("--validation", type=Path, default=CALIBRATION / "fidelity-validation.json")

@@ -1,5 +1,6 @@
 """scripts/fidelity_search.py: its hypervolume and frontier against hand-computed answers, and a
-three-trial study that resumes from its storage (skipped without optuna)."""
+three-trial study that resumes from its storage, and the validation of its frontier (skipped
+without optuna)."""
 
 from __future__ import annotations
 
@@ -70,3 +71,37 @@ def test_a_tiny_study_resumes(tmp_path):
     card = hopper.scorecard(robot, random=2, return_map=False)
     assert cal["margins"] == pytest.approx(card["margins"])
     assert set(doc["pareto"]) <= {t["number"] for t in doc["trials"]}
+
+
+def test_validation_scores_each_robot_once_and_adds_to_its_file(tmp_path):
+    pytest.importorskip("optuna")
+    fs = _script()
+    storage = f"sqlite:///{tmp_path / 's.db'}"
+    assert fs.main(["search", "--storage", storage, "--trials", "2", "--random", "2", "--population", "4"]) == 0
+    search = tmp_path / "s.json"
+    assert fs.main(["export", "--storage", storage, "--out", str(search)]) == 0
+    doc = json.loads(search.read_text())
+    # NSGA-II may propose a point again: the same robot under a second number, on the frontier.
+    first = doc["trials"][0]
+    doc["trials"].append({**first, "number": 99})
+    doc["pareto"] = [t["number"] for t in doc["trials"]]
+    search.write_text(json.dumps(doc))
+    out = tmp_path / "v.json"
+    common = ["validate", "--search", str(search), "--out", str(out), "--no-presets", "--sets", "2", "--random", "2",
+              "--resamples", "0"]
+    assert fs.main([*common, "--top", "1"]) == 0
+    one = json.loads(out.read_text())["candidates"]
+    assert len(one) == 1 and len(one[0]["sets"]) == 2
+    assert fs.main([*common, "--top", "5", "--add"]) == 0
+    both = json.loads(out.read_text())["candidates"]
+    names = [c["name"] for c in both]
+    # The copy is left out, the robot already validated is kept as it was, the other is added.
+    assert "trial 99" not in names and len(names) == 2 == len(set(names))
+    assert both[0] == one[0]
+    # The two sets are independent draws: different sequences, so the claim-7 shares are
+    # measured on different samples, and each set's verdicts are the scorecard's.
+    other = both[1]
+    robot = hopper.Robot.preset("paper").replace(**other["overrides"])
+    card = hopper.scorecard(robot, random=2, first=2, return_map=True, resamples=0, seed=3)
+    assert other["sets"][1]["margins"] == pytest.approx(card["margins"])
+    assert other["claims_met_robustly"] == sum(all(s["met"][k] for s in other["sets"]) for k in other["sets"][0]["met"])
