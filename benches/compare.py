@@ -2,9 +2,9 @@
 """hopper against the plain scipy implementation of MODEL.md (benches/peers/scipy_hopper.py),
 side by side in one process: the same robot, start, policies and tolerances.
 
-    python benches/compare.py [--repeat 3]
+    python benches/compare.py [--repeat 10]
 
-Times are CPU seconds of this process, best of `--repeat` (one run for scipy): every contender runs
+Times are CPU seconds of this process, best of `--repeat` (10; one run for scipy): every contender runs
 on one thread. Prints, for 10 simulated seconds at 2.7 Hz and for a small campaign's worth of episodes (20
 random 20-step policies over the paper's ten actions): the wall-time ratio, the RHS-evaluation
 ratio, and the agreement of the first five cycles' apex heights and touchdown times (largest
@@ -62,7 +62,7 @@ def first_cycles(ours, peer, n: int = 5) -> tuple[float, float]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=10, help="best of this many runs for hopper and MuJoCo")
     a = ap.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}, one thread each")
 
