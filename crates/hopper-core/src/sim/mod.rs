@@ -344,7 +344,9 @@ impl Robot {
     /// The start state of MODEL.md §5 for a first cycle at `omega_hz` (Hz) over `terrain`.
     pub fn start_state(&self, terrain: &Terrain, start: &Start, omega_hz: f64) -> [f64; DIM] {
         let m = &self.model;
-        let thd_dot = 2.0 * std::f64::consts::PI * omega_hz * m.amplitude * m.phase.cos();
+        // The hip starts at the offset B with the servo target's rate at the cycle start (eq. 5 at
+        // t − t_k = 0), so the PD torque does not jerk at t = 0.
+        let (_, thd_dot) = crate::hip::target(m.offset, m.amplitude, m.phase, omega_hz, 0.0);
         [0.0, terrain.height(0.0) + m.l_nom + start.y0, m.offset, m.rest, start.xdot0, 0.0, thd_dot, 0.0]
     }
 }
