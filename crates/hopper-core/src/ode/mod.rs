@@ -274,7 +274,7 @@ impl<const N: usize> Dopri5<N> {
 
     /// Takes one accepted step that does not pass `t_max` (s), retrying with smaller steps as
     /// the error control demands. Counts attempts into `attempts`. The last stage (at the step's
-    /// end point) is evaluated by `last`, which may also write the event values there into
+    /// end point) is evaluated by `last_stage`, which may also write the event values there into
     /// `g_end` and then returns true.
     fn step<S, L>(
         &mut self,
