@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -41,3 +42,23 @@ def wait_for(condition, what: str, limit_s: float = 60.0) -> None:
         if time.monotonic() > deadline:
             raise AssertionError(f"gave up waiting for {what}")
         time.sleep(0.01)
+
+
+@pytest.fixture
+def sigint_raises():
+    """SIGINT raises KeyboardInterrupt in this process for the test, whatever the test runner
+    inherited: a shell starts a background job (``nohup ./scripts/test.sh &``) with SIGINT
+    ignored, and Python then leaves it ignored, so ``_thread.interrupt_main`` does nothing. A test
+    that sends SIGINT sets up what it sends; the runner's disposition is restored after it."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` for a child that a test will send SIGINT: its default disposition back (a
+    background test run hands its children SIGINT ignored), so the child's Python raises
+    KeyboardInterrupt on it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -166,7 +166,7 @@ def test_optimize_releases_the_gil() -> None:
     assert ticks > 0, "the main thread never ran while the campaign was in Rust"
 
 
-def test_ctrl_c_stops_a_campaign() -> None:
+def test_ctrl_c_stops_a_campaign(sigint_raises) -> None:
     """KeyboardInterrupt (here simulated) stops the runs at their next episode and is raised."""
     import _thread
 

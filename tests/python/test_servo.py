@@ -278,7 +278,7 @@ def test_servo_error_bits_raise_and_torque_goes_off():
         assert last_command_is_torque_off(emu)
 
 
-def test_keyboard_interrupt_turns_torque_off():
+def test_keyboard_interrupt_turns_torque_off(sigint_raises):
     with dxl_emulator() as emu:
         with open_dxl(emu) as hip:
             timer = threading.Timer(0.3, _thread.interrupt_main)

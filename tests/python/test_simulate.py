@@ -11,7 +11,7 @@ from pathlib import Path
 import hopper
 import numpy as np
 import pytest
-from conftest import ROOT, run_cli
+from conftest import ROOT, default_sigint, run_cli
 
 
 def test_simulate_returns_numpy_arrays_and_records() -> None:
@@ -175,7 +175,8 @@ def test_a_long_simulation_answers_ctrl_c() -> None:
     import sys
 
     code = "import hopper\nprint('go', flush=True)\nhopper.simulate([2.0] * 200_000, sample_rate=None)\n"
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint)
     try:
         assert proc.stdout.readline().strip() == "go"
         time.sleep(0.5)  # into the call
