@@ -179,7 +179,8 @@ def test_kill_9_mid_episode_then_resume_gives_the_uninterrupted_session(tmp_path
 
 
 @pytest.mark.parametrize("sig, where", [(signal.SIGTERM, "play"), (signal.SIGHUP, "play"), (signal.SIGTERM, "prompt"),
-                                        (signal.SIGHUP, "prompt")])
+                                        (signal.SIGHUP, "prompt"), (signal.SIGQUIT, "play"),
+                                        (signal.SIGUSR1, "prompt")])
 def test_sigterm_and_sighup_turn_torque_off(tmp_path, learn_toml, sig, where):
     journal = tmp_path / "run.jsonl"
     with emulator() as emu:
@@ -240,10 +241,140 @@ def test_a_damaged_or_edited_journal_is_refused(tmp_path, learn_toml):
     edited = tmp_path / "edited.jsonl"
     edited.write_bytes(b"\n".join(lines[:2] + [json.dumps(doc).encode()] + lines[3:]) + b"\n")
     proc = cli("learn", "--resume", edited, "--episodes", 6)
+    assert proc.returncode == 2 and "line 3: distance = " in proc.stderr and "digest" in proc.stderr, proc.stderr
+    # The same edit with the digest made anew: the replay of Q still refuses it.
+    edited.write_bytes(b"\n".join(lines[:2] + [resigned(doc)] + lines[3:]) + b"\n")
+    proc = cli("learn", "--resume", edited, "--episodes", 6)
     assert proc.returncode == 2 and "line 3: its Q is not what its outcome gives" in proc.stderr, proc.stderr
     proc = cli("learn", "--journal", whole, "--episodes", 6, "--simulate-robot", "calibrated", "--no-playback")
     assert proc.returncode == 2 and "exists; continue it with --resume" in proc.stderr
     assert whole.read_bytes() == b"\n".join(lines) + b"\n"
+
+
+def resigned(doc):
+    """A journal line of ``doc`` with its digest made anew, as an editor who knew the format would."""
+    plain = {k: v for k, v in doc.items() if k != "digest"}
+    return learning._line(plain)[:-1]
+
+
+def cold_journal(tmp_path, learn_toml, name="whole.jsonl", episodes=4):
+    path = tmp_path / name
+    proc = cli("learn", "--journal", path, "--episodes", episodes, "--simulate-robot", "calibrated", "--no-playback",
+               "--learner", learn_toml, "--amplitude-deg", "35")
+    assert proc.returncode == 0, proc.stderr
+    return path, journal_lines(path)
+
+
+@pytest.mark.parametrize("key, value", [("seed", 1), ("stream", 3), ("simulate_robot", "paper"), ("y0", 0.05),
+                                        ("hip", {"amplitude_deg": 80.0, "offset_deg": 40.0, "phase_deg": 180.0})])
+def test_an_edited_header_is_refused_naming_the_field(tmp_path, learn_toml, key, value):
+    whole, lines = cold_journal(tmp_path, learn_toml)
+    header = json.loads(lines[0])
+    assert key in header and header[key] != value
+    header[key] = value
+    edited = tmp_path / "edited.jsonl"
+    edited.write_bytes(b"\n".join([json.dumps(header).encode()] + lines[1:]) + b"\n")
+    proc = cli("learn", "--resume", edited, "--episodes", 6)
+    assert proc.returncode == 2 and f"line 1: {key} = " in proc.stderr and "digest" in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr and edited.read_bytes().count(b"\n") == len(lines)
+    if key in ("seed", "stream"):
+        # With the digest made anew: the draws replayed from the new seed or stream differ.
+        edited.write_bytes(b"\n".join([resigned(header)] + lines[1:]) + b"\n")
+        proc = cli("learn", "--resume", edited, "--episodes", 6)
+        assert proc.returncode == 2 and "line 2: actions are not what the header's seed and stream draw" in \
+            proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize("word_pos", ["+1", 2**80, -5, True, "12"])
+def test_an_edited_word_pos_is_refused_in_one_line(tmp_path, learn_toml, word_pos):
+    whole, lines = cold_journal(tmp_path, learn_toml)
+    doc = json.loads(lines[-1])
+    doc["word_pos"] = doc["word_pos"] + 1 if word_pos == "+1" else word_pos
+    edited = tmp_path / "edited.jsonl"
+    for line in (json.dumps(doc).encode(), resigned(doc)):
+        edited.write_bytes(b"\n".join(lines[:-1] + [line]) + b"\n")
+        proc = cli("learn", "--resume", edited, "--episodes", 6)
+        assert proc.returncode == 2, proc.stderr
+        assert f"line {len(lines)}: word_pos = " in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_a_journal_without_digests_is_not_resumed(tmp_path, learn_toml):
+    whole, lines = cold_journal(tmp_path, learn_toml)
+    docs = [json.loads(line) for line in lines]
+    for d in docs:
+        d.pop("digest")
+    docs[0]["schema"] = "hopper.robot-learn/1"
+    old = tmp_path / "old.jsonl"
+    old.write_text("".join(json.dumps(d) + "\n" for d in docs))
+    proc = cli("learn", "--resume", old, "--episodes", 6)
+    assert proc.returncode == 2 and "hopper.robot-learn/1" in proc.stderr and "without digests" in proc.stderr
+
+
+def test_a_second_session_on_a_journal_is_refused_and_a_killed_one_leaves_it_resumable(tmp_path, learn_toml,
+                                                                                        outcome_cmd):
+    # The first session's outcome command waits for a go file: it holds the journal meanwhile.
+    go = tmp_path / "go"
+    waiting = tmp_path / "waiting.py"
+    waiting.write_text(f"import pathlib, runpy, time\nwhile not pathlib.Path({str(go)!r}).exists():\n"
+                       f"    time.sleep(0.01)\nrunpy.run_path({str(tmp_path / 'tracker.py')!r})\n")
+    journal, whole = tmp_path / "run.jsonl", tmp_path / "whole.jsonl"
+    proc = cli("learn", "--journal", whole, "--episodes", 4, "--learner", learn_toml, "--outcome-cmd", outcome_cmd,
+               *DRY)
+    assert proc.returncode == 0, proc.stderr
+    first = spawn("learn", "--journal", journal, "--episodes", 4, "--learner", learn_toml, "--outcome-cmd",
+                  f"{sys.executable} {waiting}", *DRY)
+    try:
+        wait_for(lambda: len(journal_lines(journal)) == 1, "the first session's header")
+        for _ in range(2):  # refused while it waits, whatever it is doing
+            proc = cli("learn", "--resume", journal, "--episodes", 4, "--outcome-cmd", outcome_cmd, *DRY)
+            assert proc.returncode == 2, proc.stderr
+            assert f"in use by another learning session (process {first.pid}" in proc.stderr, proc.stderr
+            assert "Traceback" not in proc.stderr
+        go.touch()
+        wait_for(lambda: len(journal_lines(journal)) == 3, "two episodes in the journal")
+        go.unlink()
+        time.sleep(0.2)  # the third episode waits for its outcome
+        first.kill()
+        first.wait(timeout=30)
+    finally:
+        first.kill()
+    lines = journal_lines(journal)
+    assert len(lines) in (3, 4)
+    proc = cli("learn", "--resume", journal, "--episodes", 4, "--outcome-cmd", outcome_cmd, *DRY)
+    assert proc.returncode == 0, proc.stderr
+    assert journal.read_bytes() == whole.read_bytes()
+
+
+def test_a_journal_is_refused_while_another_process_holds_it_from_python(tmp_path, learn_toml):
+    journal, _ = cold_journal(tmp_path, learn_toml, episodes=2)
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom hopper.servo import learning\n"
+                               f"lock = learning.lock_journal({str(journal)!r})\nprint('held', flush=True)\n"
+                               "sys.stdin.read()\n"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                              env=ENV)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        robot = hopper.Robot.preset("calibrated")
+        with pytest.raises(OSError, match=f"in use by another learning session \\(process {holder.pid}"):
+            learning.learn(4, learning.simulated_outcome(robot), journal=journal, resume=True)
+    finally:
+        holder.communicate("")
+    before = journal.read_bytes()
+    result = learning.learn(3, learning.simulated_outcome(hopper.Robot.preset("calibrated")), journal=journal,
+                            resume=True)
+    assert len(result.episodes) == 3 and journal.read_bytes().startswith(before)
+
+
+def test_a_bad_start_leaves_no_journal_and_the_same_command_can_be_given_again(tmp_path, learn_toml):
+    journal = tmp_path / "run.jsonl"
+    common = ["--journal", journal, "--episodes", 2, "--learner", learn_toml, "--simulate-robot", "calibrated",
+              "--no-playback"]
+    proc = cli("learn", *common, "--y0", "10")
+    assert proc.returncode == 2 and "y0 = 10" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert not journal.exists()
+    proc = cli("learn", *common, "--y0", "0.03")
+    assert proc.returncode == 0, proc.stderr
+    assert len(journal_lines(journal)) == 3
 
 
 # ---------------------------------------------------------------------------------------------
@@ -292,6 +423,43 @@ def test_an_outcome_command_that_keeps_failing_stops_the_session_and_loses_nothi
         proc = cli("learn", "--journal", plain, "--episodes", 3, "--learner", learn_toml, "--outcome-cmd",
                    outcome_cmd, *port_args(emu))
         assert proc.returncode == 0, proc.stderr
+    assert journal.read_bytes() == plain.read_bytes()
+
+
+DRY = ["--protocol", "dynamixel", "--dry-run", os.devnull, "--max-rate-deg-s", "5000", "--min-angle-deg", "-10",
+       "--max-angle-deg", "90"]
+
+
+@pytest.mark.parametrize("printed, words", [
+    # Endless output: read up to the limit, then the command is killed.
+    ("while True:\n    sys.stdout.write('y' * 65536)", "printed more than 1048576 bytes (the limit)"),
+    ("print('{\"steps\": 1, \"distance\": ' + '9' * 400 + '}')", "distance = 999999999999... (400 digits)"),
+    ("print('[' * 100000 + ']' * 100000)", "JSON nested too deeply"),
+])
+def test_an_outcome_command_gone_wrong_is_a_one_line_fault(tmp_path, learn_toml, printed, words):
+    cmd = tmp_path / "cmd.py"
+    cmd.write_text(f"import sys\n{printed}\n")
+    journal = tmp_path / "run.jsonl"
+    proc = cli("learn", "--journal", journal, "--episodes", 2, "--learner", learn_toml, "--outcome-cmd",
+               f"{sys.executable} {cmd}", "--outcome-timeout-s", "60", *DRY)
+    assert proc.returncode == 1, proc.stderr
+    attempts = [ln for ln in proc.stderr.splitlines() if "attempt" in ln]
+    assert len(attempts) == 3 and all(words in ln for ln in attempts), proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
+    assert "fix the command and --resume" in proc.stderr
+    assert len(journal_lines(journal)) == 1 and learning.read_journal(journal).episodes == []
+
+
+def test_a_background_child_of_the_outcome_command_does_not_discard_its_answer(tmp_path, learn_toml, outcome_cmd):
+    # The command answers at once but leaves a child holding its output open for 20 s, longer
+    # than the 5 s allowed: the answer counts when the command itself exits.
+    journal, plain = tmp_path / "run.jsonl", tmp_path / "plain.jsonl"
+    common = ["--episodes", 2, "--learner", learn_toml, "--outcome-timeout-s", "5", *DRY]
+    proc = cli("learn", "--journal", journal, "--outcome-cmd", f"sleep 20 & {outcome_cmd}", *common)
+    assert proc.returncode == 0, proc.stderr
+    assert "outcome command failed" not in proc.stderr, proc.stderr
+    proc = cli("learn", "--journal", plain, "--outcome-cmd", outcome_cmd, *common)
+    assert proc.returncode == 0, proc.stderr
     assert journal.read_bytes() == plain.read_bytes()
 
 

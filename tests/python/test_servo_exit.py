@@ -17,14 +17,15 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from conftest import wait_for
+from conftest import default_sigint, wait_for
 from hopper import servo  # noqa: E402
 from servo_emulator import DynamixelEmulator
 
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT, signal.SIGUSR1, signal.SIGUSR2,
+                                 signal.SIGALRM, signal.SIGTSTP])
 def test_a_signal_during_play_turns_torque_off(tmp_path, sig):
     sim = tmp_path / "sim.json"
     sim.write_text(json.dumps({"schema": "hopper.sim/1", "policy": [0.5] * 4}))  # 8 s if not stopped
@@ -52,6 +53,34 @@ def test_a_signal_during_play_turns_torque_off(tmp_path, sig):
         sent = len(emu.of_kind("goal"))
     log = servo.ServoLog.load(out)  # the samples sent before the signal were saved
     assert 10 <= len(log) <= sent and log.error is not None
+
+
+@pytest.mark.parametrize("sigs", [(signal.SIGTERM, signal.SIGINT, signal.SIGQUIT),
+                                  (signal.SIGUSR1, signal.SIGALRM, signal.SIGUSR2),
+                                  (signal.SIGINT, signal.SIGINT, signal.SIGINT)])
+def test_three_signals_at_once_end_play_once_with_torque_off(tmp_path, sigs):
+    sim = tmp_path / "sim.json"
+    sim.write_text(json.dumps({"schema": "hopper.sim/1", "policy": [0.5] * 4}))
+    with DynamixelEmulator(position=2503) as emu:
+        p = subprocess.Popen(
+            [sys.executable, "-m", "hopper.servo", "play", str(sim), "--protocol", "dynamixel", "--port", emu.port,
+             "--timeout-s", "0.2"],
+            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=ENV, preexec_fn=default_sigint,
+        )
+        try:
+            wait_for(lambda: len(emu.of_kind("goal")) > 10, "streaming")
+            for sig in sigs:
+                p.send_signal(sig)
+            _, err = p.communicate(timeout=30)
+        finally:
+            p.kill()
+        # Python runs the handlers of signals pending together lowest number first: that one ends it.
+        first = min(sigs)
+        assert p.returncode == (130 if first == signal.SIGINT else 128 + first), err
+        assert "Traceback" not in err and "Panic" not in err and "race condition" not in err, err
+        assert len([ln for ln in err.splitlines() if "the servo was made safe" in ln]) == 1, err
+        wait_for(lambda: emu.of_kind("torque")[-1].value == 0, "torque off", 5)
+        assert [r.value for r in emu.of_kind("torque")] == [1, 0]
 
 
 @pytest.mark.parametrize("flag, value, words", [

@@ -11,8 +11,9 @@
 ``--config FILE`` reads a JSON object of :func:`hopper.servo.open` keyword arguments (protocol,
 port, baudrate, servo_id, channel, calibration, limits, timeouts); flags given on the command
 line override it. Exit status: 0 done, 1 servo or port fault, 2 bad arguments or input, 130
-interrupted by Ctrl-C, 128 + N ended by signal N (SIGTERM 143, SIGHUP 129). The servo is made
-safe (torque off, or the neutral pulse) in every case.
+interrupted by Ctrl-C, 128 + N ended by signal N (SIGTERM 143, SIGHUP 129, SIGQUIT 131, SIGUSR1
+138, SIGALRM 142, Ctrl-Z 148: every catchable signal that would end or stop the process). The
+servo is made safe (torque off, or the neutral pulse) in every case.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import argparse
 import json
 import math
 import os
+import selectors
 import signal
 import subprocess
 import sys
@@ -31,13 +33,17 @@ from pathlib import Path
 from typing import Any
 
 from .. import Learner, Robot, _hopper
+from .._args import finite as _finite
+from .._args import int_in as _int_in
 from . import MAX_BAUDRATE, PROTOCOLS, ServoError, ServoLog, load_policy
 from . import open as open_servo
 from .identification import identify
 from .learning import (
     EpisodeOutcome,
+    JournalLock,
     Quit,
     learn,
+    lock_journal,
     outcome_of,
     parse_outcome,
     read_journal,
@@ -47,48 +53,50 @@ from .learning import (
 
 
 class Terminated(BaseException):
-    """SIGTERM or SIGHUP arrived: raised from the signal handler so that whatever runs (the
-    streaming loop included, which checks for signals between samples) unwinds and the servo is
-    made safe on the way out."""
+    """A signal that would end or stop the process arrived (SIGTERM, SIGHUP, SIGQUIT, ...: see
+    :data:`ENDING_SIGNALS`): raised from the signal handler so that whatever runs (the streaming
+    loop included, which checks for signals between samples) unwinds and the servo is made safe
+    on the way out."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
 
 
+#: Every catchable signal whose default action ends the process (or stops it, leaving the servo
+#: powered: Ctrl-Z, a background read or write of the terminal). Each ends the command with the
+#: servo made safe, exit 128 + N. SIGINT is Python's KeyboardInterrupt (exit 130); SIGPIPE is
+#: ignored by Python (a write raises instead); SIGSEGV, SIGBUS, SIGFPE, SIGILL and SIGTRAP are
+#: faults of the process itself, not requests to stop. SIGKILL and SIGSTOP cannot be caught.
+ENDING_SIGNALS = tuple(
+    getattr(signal, name)
+    for name in ("SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGALRM", "SIGVTALRM", "SIGPROF",
+                 "SIGXCPU", "SIGXFSZ", "SIGPOLL", "SIGPWR", "SIGSTKFLT", "SIGSYS", "SIGTSTP", "SIGTTIN", "SIGTTOU")
+    if hasattr(signal, name)
+)
+
+
 def _terminate(signum: int, _frame: Any) -> None:
+    _stop_listening()
     raise Terminated(signum)
 
 
-def _int_in(flag: str, lo: int, hi: int) -> Callable[[str], int]:
-    """An argparse type: an int in lo..=hi, the error naming the flag."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: expected a whole number") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"{flag} = {value}: must be in {lo}..={hi}")
-        return value
-
-    return parse
+def _interrupt(_signum: int, _frame: Any) -> None:
+    _stop_listening()
+    raise KeyboardInterrupt
 
 
-def _finite(flag: str, positive: bool = False) -> Callable[[str], float]:
-    """An argparse type: a finite float (positive if asked), the error naming the flag."""
+def _stop_listening() -> None:
+    """The first signal ends the run; the ones after it, while the servo is being made safe and
+    the exit reported, change nothing: raising again would cut the release short. (A handler
+    that does nothing, not SIG_IGN: a signal already pending would be reported as a race.)"""
+    for sig in (signal.SIGINT, *ENDING_SIGNALS):
+        signal.signal(sig, _ignore)
 
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: expected a number") from None
-        if not math.isfinite(value) or (positive and value <= 0):
-            kind = "finite positive" if positive else "finite"
-            raise argparse.ArgumentTypeError(f"{flag} = {text}: must be a {kind} number")
-        return value
 
-    return parse
+def _ignore(_signum: int, _frame: Any) -> None:
+    """A signal after the first: the servo is already being made safe."""
+
 
 _OPEN_KEYS = (
     "protocol", "port", "dry_run", "baudrate", "servo_id", "channel", "calibration", "min_angle_deg",
@@ -318,6 +326,65 @@ def _operator_outcome(max_steps: int) -> Callable[[int, list[float]], EpisodeOut
 
 #: Attempts at the outcome command before the session stops.
 OUTCOME_ATTEMPTS = 3
+#: Most bytes read from the outcome command's standard output (and, apart, its standard error)
+#: in one attempt: its answer is one short JSON line, so more is a fault, not an answer.
+MAX_OUTCOME_BYTES = 1 << 20
+
+
+class _OutputTooLong(Exception):
+    """The outcome command printed more than :data:`MAX_OUTCOME_BYTES`."""
+
+
+def _run_bounded(cmd: str, env: dict[str, str], timeout_s: float) -> tuple[int, bytes, bytes]:
+    """Runs ``cmd`` in a shell of its own session and returns its exit status, standard output
+    and standard error, each read up to :data:`MAX_OUTCOME_BYTES`. The answer is what was
+    printed when the shell itself exits: a background child it left holding the pipes is not
+    waited for. Past ``timeout_s`` or the byte limit the whole session is killed
+    (``subprocess.TimeoutExpired``, :class:`_OutputTooLong`)."""
+    proc = subprocess.Popen(cmd, shell=True, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    out = {proc.stdout: bytearray(), proc.stderr: bytearray()}
+    deadline = time.monotonic() + timeout_s
+    try:
+        with selectors.DefaultSelector() as sel:
+            for pipe in out:
+                sel.register(pipe, selectors.EVENT_READ)
+            while sel.get_map():
+                exited = proc.poll() is not None
+                left = deadline - time.monotonic()
+                if left <= 0 and not exited:
+                    raise subprocess.TimeoutExpired(cmd, timeout_s)
+                # Once the shell has exited, only what is already in the pipes is read.
+                ready = sel.select(0 if exited else min(left, 0.05))
+                if exited and not ready:
+                    break
+                for key, _ in ready:
+                    chunk = os.read(key.fd, 65536)
+                    if not chunk:
+                        sel.unregister(key.fileobj)
+                        continue
+                    buf = out[key.fileobj]  # type: ignore[index]
+                    buf += chunk
+                    if len(buf) > MAX_OUTCOME_BYTES:
+                        raise _OutputTooLong(f"it printed more than {MAX_OUTCOME_BYTES} bytes (the limit) "
+                                             f"{'to standard error' if key.fileobj is proc.stderr else ''}".strip())
+        return proc.wait(), bytes(out[proc.stdout]), bytes(out[proc.stderr])
+    except BaseException:
+        _kill_session(proc)
+        raise
+    finally:
+        proc.stdout.close()
+        proc.stderr.close()
+
+
+def _kill_session(proc: subprocess.Popen[bytes]) -> None:
+    """Kills the outcome command and every process of its session, and reaps the shell."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except OSError:
+        pass  # already gone
+    proc.wait()
 
 
 def _command_outcome(cmd: str, timeout_s: float, max_steps: int) -> Callable[[int, list[float]], EpisodeOutcome]:
@@ -325,23 +392,28 @@ def _command_outcome(cmd: str, timeout_s: float, max_steps: int) -> Callable[[in
         env = dict(os.environ, HOPPER_EPISODE=str(episode), HOPPER_POLICY=json.dumps(policy))
         why = ""
         for attempt in range(1, OUTCOME_ATTEMPTS + 1):
+            last = ""
             try:
-                proc = subprocess.run(cmd, shell=True, env=env, capture_output=True, text=True, timeout=timeout_s,
-                                      stdin=subprocess.DEVNULL)
-                lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
-                if proc.returncode != 0:
-                    why = f"exit status {proc.returncode}: {proc.stderr.strip()[-200:]}"
+                status, stdout, stderr = _run_bounded(cmd, env, timeout_s)
+                lines = [ln for ln in stdout.decode(errors="replace").splitlines() if ln.strip()]
+                if status != 0:
+                    why = f"exit status {status}: {stderr.decode(errors='replace').strip()[-200:]}"
                 elif not lines:
                     why = "it printed nothing"
                 else:
-                    doc = json.loads(lines[-1])
+                    last = lines[-1]
+                    doc = json.loads(last)
                     if not isinstance(doc, dict) or "steps" not in doc:
                         raise ValueError('expected an object like {"steps": 7, "distance": 1.23}')
                     return outcome_of(doc["steps"], doc.get("distance", 0.0), max_steps)
             except subprocess.TimeoutExpired:
                 why = f"no answer within {timeout_s} s"
+            except _OutputTooLong as e:
+                why = str(e)
+            except RecursionError:
+                why = f"its output {last[:80]!r} is not an outcome: JSON nested too deeply"
             except ValueError as e:
-                why = f"its output {lines[-1][:80]!r} is not an outcome: {e}"
+                why = f"its output {last[:80]!r} is not an outcome: {e}"
             print(f"episode {episode}: outcome command failed ({why}); attempt {attempt} of {OUTCOME_ATTEMPTS}",
                   file=sys.stderr, flush=True)
         raise OutcomeFailed(f"--outcome-cmd failed {OUTCOME_ATTEMPTS} times for episode {episode} ({why}); "
@@ -364,12 +436,21 @@ def _learn(args: argparse.Namespace) -> int:
         for flag in ("init", "learner", "simulate_robot", "y0"):
             if getattr(args, flag) is not None:
                 raise ValueError(f"--{flag.replace('_', '-')}: not with --resume (the journal's is used)")
-        header = read_journal(args.resume).header
+    elif args.journal.exists():
+        raise ValueError(f"--journal {args.journal}: exists; continue it with --resume {args.journal}")
+    # Locked before anything else opens (the servo's port above all): a second session on the
+    # same journal is refused here. A new journal that gets no header is removed on the way out.
+    with lock_journal(args.resume or args.journal, create=args.resume is None) as lock:
+        return _learn_locked(args, lock)
+
+
+def _learn_locked(args: argparse.Namespace, lock: JournalLock) -> int:
+    if args.resume is not None:
+        header = read_journal(lock.path).header
         sim_spec, y0 = header.get("simulate_robot"), header.get("y0", 0.03)
-        learner, hip, init, seed = None, header.get("hip"), header.get("init"), header["seed"]
+        learner = Learner(**header["learner"], q=header["q0"])
+        hip, init, seed = header.get("hip"), header.get("init"), header["seed"]
     else:
-        if args.journal.exists():
-            raise ValueError(f"--journal {args.journal}: exists; continue it with --resume {args.journal}")
         init, found, y0 = None, {}, 0.03
         if args.init is not None:
             learner, info = warm_start(args.init)
@@ -382,7 +463,7 @@ def _learn(args: argparse.Namespace) -> int:
             learner = Learner()
         hip, seed, sim_spec = _hip(args, found), args.seed, args.simulate_robot
         y0 = args.y0 if args.y0 is not None else y0
-    max_steps = (learner or Learner(**read_journal(args.resume).header["learner"])).max_steps
+    max_steps = learner.max_steps
     play_cycles = None
     if sim_spec is not None:
         outcome = simulated_outcome(_robot_arg(sim_spec), y0=y0)
@@ -406,7 +487,7 @@ def _learn(args: argparse.Namespace) -> int:
 
     extra = {"simulate_robot": sim_spec, "y0": y0, "rate_hz": args.rate_hz}
     common = dict(learner=learner, seed=seed, hip=hip, rate_hz=args.rate_hz, header_extra=extra, ready=ready,
-                  play_cycles=play_cycles, on_episode=report, journal=args.resume or args.journal,
+                  play_cycles=play_cycles, on_episode=report, journal=lock,
                   resume=args.resume is not None)
     if init is not None:
         extra["init"] = init
@@ -446,7 +527,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line; returns the exit status."""
     args = _parser().parse_args(argv)
     run = {"play": _play, "read": _read, "release": _release, "learn": _learn, "identify": _identify}[args.command]
-    previous = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    previous = {sig: signal.signal(sig, _terminate) for sig in ENDING_SIGNALS}
+    previous[signal.SIGINT] = signal.signal(signal.SIGINT, _interrupt)
     try:
         return run(args)
     except Terminated as e:

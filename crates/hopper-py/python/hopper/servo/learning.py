@@ -8,18 +8,29 @@ and updates Q (eq. 7–8). The outcome comes from a callable: the operator typin
 command (a camera tracker, a foot switch), or :func:`simulated_outcome` standing in a simulated
 robot for the real one.
 
-The journal (``hopper.robot-learn/1``, JSON lines) makes the session crash-safe: a header with
+The journal (``hopper.robot-learn/2``, JSON lines) makes the session crash-safe: a header with
 everything that determines the session, then one line per episode (the actions, the outcome,
 the random stream's position and Q after the update), each flushed and fsync'd before the next
-episode starts. :func:`read_journal` checks it line by line: a torn last line (a crash or power
-cut during the write) is reported and dropped; anything else wrong is an error naming the line;
-Q is replayed from the header's through every recorded outcome and must match each line's Q, so
-an edited journal is refused. Resuming from it gives, for the same outcomes, the same final Q
+episode starts. Every line carries a ``digest``: the SHA-256 of each of its other fields.
+:func:`read_journal` checks it line by line: a torn last line (a crash or power cut during the
+write) is reported and dropped; anything else wrong is an error naming the line and the field:
+a field whose digest does not match was edited; the draws are replayed from the header's seed
+and stream (each line's actions and ``word_pos`` must be what they give) and Q from the header's
+through every recorded outcome (each line's Q must match), so an edited journal is refused even
+with its digests recomputed. Resuming from it gives, for the same outcomes, the same final Q
 byte for byte as an uninterrupted session.
+
+A session holds an exclusive lock on its journal (:func:`lock_journal`: ``flock`` on the file
+itself, so nothing is left beside it) while it runs: a second session on the same journal is
+refused, naming the process that holds it. The kernel drops the lock when the holder ends, even
+by ``kill -9``, and the journal can then be resumed.
 """
 
 from __future__ import annotations
 
+import errno
+import fcntl
+import hashlib
 import json
 import math
 import os
@@ -35,7 +46,9 @@ from .. import Learner, Rng, Robot, __version__, _hopper, run_episode
 PathLike = Union[str, "os.PathLike[str]"]
 
 #: ``schema`` of a journal's header line.
-JOURNAL_SCHEMA = "hopper.robot-learn/1"
+JOURNAL_SCHEMA = "hopper.robot-learn/2"
+#: The schema of journals written before lines carried digests: refused for resume.
+_UNDIGESTED_SCHEMAS = ("hopper.robot-learn/1",)
 
 
 class Quit(Exception):
@@ -79,6 +92,9 @@ def outcome_of(steps: Any, distance: Any, max_steps: int) -> EpisodeOutcome:
         raise ValueError(f"steps = {steps}: must be in 0..={max_steps} (the policy's length)")
     if isinstance(distance, bool) or not isinstance(distance, (int, float)):
         raise ValueError(f"distance = {distance!r}: expected a number of metres")
+    if isinstance(distance, int) and abs(distance) > 100:
+        shown = str(distance) if len(str(distance)) <= 20 else f"{str(distance)[:12]}... ({len(str(distance))} digits)"
+        raise ValueError(f"distance = {shown}: must be a finite number within ±100 m")
     distance = float(distance)
     if not (math.isfinite(distance) and abs(distance) <= 100.0):
         raise ValueError(f"distance = {distance}: must be a finite number within ±100 m")
@@ -87,7 +103,9 @@ def outcome_of(steps: Any, distance: Any, max_steps: int) -> EpisodeOutcome:
 
 def simulated_outcome(robot: Robot, y0: float = 0.03, xdot0: float = 0.0) -> Callable[..., EpisodeOutcome]:
     """An outcome source that stands a simulated ``robot`` in for the real one: each policy is
-    run by :func:`hopper.run_episode` from an apex ``y0`` m up, moving at ``xdot0`` m/s."""
+    run by :func:`hopper.run_episode` from an apex ``y0`` m up, moving at ``xdot0`` m/s. The
+    start is checked now, as a campaign's is (``ValueError`` naming ``y0`` or ``xdot0``)."""
+    _hopper.campaign_config(robot=robot, runs=1, episodes=1, y0=y0, xdot0=xdot0)
 
     def outcome(episode: int, policy_hz: Sequence[float]) -> EpisodeOutcome:
         steps, failed, distance = run_episode(list(policy_hz), robot=robot, y0=y0, xdot0=xdot0)
@@ -103,12 +121,14 @@ def simulated_outcome(robot: Robot, y0: float = 0.03, xdot0: float = 0.0) -> Cal
 @dataclass
 class Journal:
     """A journal's contents: the ``header`` (dict), the recorded ``episodes`` (dicts) in order,
-    and the ``learner`` with every one of them learnt; ``dropped`` says why a torn last line was
-    dropped (None if none was); ``good_bytes``: the length of the file without it."""
+    the ``learner`` with every one of them learnt and ``rng``, the random stream right after
+    their draws; ``dropped`` says why a torn last line was dropped (None if none was);
+    ``good_bytes``: the length of the file without it."""
 
     path: Path
     header: dict[str, Any]
     learner: Learner
+    rng: Rng
     episodes: list[dict[str, Any]] = field(default_factory=list)
     dropped: str | None = None
     good_bytes: int = 0
@@ -119,7 +139,38 @@ def _q_rows(learner: Learner) -> list[list[float]]:
 
 
 def _line(doc: Mapping[str, Any]) -> bytes:
-    return (json.dumps(doc, separators=(",", ":"), allow_nan=False) + "\n").encode()
+    """A journal line: ``doc`` with its ``digest`` added, compact JSON, newline-terminated."""
+    signed = {**doc, "digest": _digests(doc)}
+    return (json.dumps(signed, separators=(",", ":"), allow_nan=False) + "\n").encode()
+
+
+def _digest(value: Any) -> str:
+    """SHA-256 (lowercase hex) of ``value`` as canonical JSON (sorted keys, compact)."""
+    text = json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _digests(doc: Mapping[str, Any]) -> dict[str, str]:
+    """The ``digest`` of a journal line: each field's :func:`_digest`, by name."""
+    return {key: _digest(value) for key, value in doc.items() if key != "digest"}
+
+
+def _check_digests(doc: Mapping[str, Any], where: str) -> None:
+    """Refuses a line whose fields do not match its ``digest``, naming the first that differs."""
+    digest = doc.get("digest")
+    if not isinstance(digest, dict):
+        raise ValueError(f"{where}: has no digest: the journal was edited or written by another program")
+    fields = [k for k in doc if k != "digest"]
+    for key in fields:
+        if key not in digest:
+            raise ValueError(f"{where}: {key} is not covered by the line's digest: it was added by hand")
+        if _digest(doc[key]) != digest[key]:
+            shown = json.dumps(doc[key], allow_nan=False)
+            shown = shown if len(shown) <= 60 else shown[:57] + "..."
+            raise ValueError(f"{where}: {key} = {shown} does not match the line's digest: it was edited")
+    for key in digest:
+        if key not in doc:
+            raise ValueError(f"{where}: {key} is missing: the line's digest names it (the line was edited)")
 
 
 def read_journal(path: PathLike) -> Journal:
@@ -145,18 +196,38 @@ def read_journal(path: PathLike) -> Journal:
     if not docs:
         raise ValueError(f"{path}: no header line (an empty or torn journal: start a new session)")
     header = docs[0]
+    if header.get("schema") in _UNDIGESTED_SCHEMAS:
+        raise ValueError(f"{path}: line 1: schema = {header['schema']!r}: a journal of an older hopper, without "
+                         "digests, cannot be trusted to resume from; start a new session")
     if header.get("schema") != JOURNAL_SCHEMA:
         raise ValueError(f"{path}: line 1: schema = {header.get('schema')!r}: expected {JOURNAL_SCHEMA!r}")
+    _check_digests(header, f"{path}: line 1")
     for key in ("learner", "q0", "seed", "stream"):
         if key not in header:
             raise ValueError(f"{path}: line 1: the header has no {key!r}")
     learner, _ = _session_learner(header, path)
-    journal = Journal(path, header, learner, [], dropped, good)
+    rng = _session_rng(header, path)
+    header = {k: v for k, v in header.items() if k != "digest"}
+    journal = Journal(path, header, learner, rng, [], dropped, good)
     for n, doc in enumerate(docs[1:]):
         where = f"{path}: line {n + 2}"
-        _check_episode(doc, n, learner, where)
+        _check_digests(doc, where)
+        doc = {k: v for k, v in doc.items() if k != "digest"}
+        _check_episode(doc, n, learner, rng, where)
         journal.episodes.append(doc)
     return journal
+
+
+def _session_rng(header: Mapping[str, Any], where: Any) -> Rng:
+    """The random stream the header names: ``Rng(seed, stream)``."""
+    for key in ("seed", "stream"):
+        value = header[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ValueError(f"{where}: line 1: {key} = {value!r}: expected a whole number ≥ 0")
+    try:
+        return Rng(header["seed"], header["stream"])
+    except (TypeError, ValueError, OverflowError) as e:
+        raise ValueError(f"{where}: line 1: seed or stream: {e}") from None
 
 
 def _session_learner(header: Mapping[str, Any], where: Any) -> tuple[Learner, dict[str, Any]]:
@@ -167,13 +238,24 @@ def _session_learner(header: Mapping[str, Any], where: Any) -> tuple[Learner, di
         raise ValueError(f"{where}: line 1: learner or q0: {e}") from None
 
 
-def _check_episode(doc: Mapping[str, Any], n: int, learner: Learner, where: str) -> None:
-    """Replays episode ``n`` on ``learner`` and checks it against the line's Q."""
-    missing = [k for k in ("episode", "actions", "steps", "distance", "failed", "word_pos", "q") if k not in doc]
+def _check_episode(doc: Mapping[str, Any], n: int, learner: Learner, rng: Rng, where: str) -> None:
+    """Replays episode ``n``: its draws from ``rng`` (the line's actions, policy and
+    ``word_pos`` must be what they give) and its update of ``learner`` (the line's Q must be
+    what its outcome gives)."""
+    missing = [k for k in ("episode", "actions", "policy_hz", "steps", "distance", "failed", "word_pos", "q")
+               if k not in doc]
     if missing:
         raise ValueError(f"{where}: missing {', '.join(missing)}")
     if doc["episode"] != n:
         raise ValueError(f"{where}: episode = {doc['episode']!r}, expected {n} (lines out of order)")
+    actions = [int(a) for a in learner.propose(rng)]
+    if doc["actions"] != actions:
+        raise ValueError(f"{where}: actions are not what the header's seed and stream draw at episode {n}: "
+                         "the journal was edited")
+    pos = doc["word_pos"]
+    if isinstance(pos, bool) or not isinstance(pos, int) or pos != rng.word_pos:
+        raise ValueError(f"{where}: word_pos = {pos!r}: the random stream is at {rng.word_pos} after episode {n}'s "
+                         "draws: the journal was edited")
     try:
         out = outcome_of(doc["steps"], doc["distance"], learner.max_steps)
         if out.failed != doc["failed"]:
@@ -181,8 +263,92 @@ def _check_episode(doc: Mapping[str, Any], n: int, learner: Learner, where: str)
         learner.update(doc["actions"], out.steps, out.failed, out.distance)
     except (TypeError, ValueError, IndexError) as e:
         raise ValueError(f"{where}: {e}") from None
+    played = [float(w) for w in learner.omegas(actions)][: out.steps + int(out.failed)]
+    if doc["policy_hz"] != played:
+        raise ValueError(f"{where}: policy_hz is not what its actions command: the journal was edited")
     if _q_rows(learner) != doc["q"]:
         raise ValueError(f"{where}: its Q is not what its outcome gives: the journal was edited or damaged")
+
+
+class JournalLock:
+    """An exclusive lock on a journal, held by this process until :meth:`close` (a context
+    manager): made by :func:`lock_journal`; give it to :func:`learn` as ``journal``."""
+
+    def __init__(self, path: Path, fd: int, created: bool) -> None:
+        self.path = path
+        self.fd = fd
+        self.created = created
+
+    def __enter__(self) -> "JournalLock":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`close` was called."""
+        return self.fd < 0
+
+    def close(self) -> None:
+        """Releases the lock; a journal this lock created and nothing was written to (the session
+        failed before its header) is removed, so that the same command can be given again."""
+        if self.fd < 0:
+            return
+        try:
+            if self.created and os.fstat(self.fd).st_size == 0:
+                os.unlink(self.path)
+        finally:
+            os.close(self.fd)
+            self.fd = -1
+
+
+def lock_journal(path: PathLike, *, create: bool = False) -> JournalLock:
+    """Locks the journal at ``path`` for this process (``flock``, exclusive, not waiting):
+    ``create=True`` makes a new empty journal (an existing file is refused), else the file must
+    exist. ``OSError`` if another process holds it, naming that process."""
+    path = Path(path)
+    if create:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            raise OSError(f"{path}: exists; continue it with --resume, or choose another journal") from None
+    else:
+        try:
+            fd = os.open(path, os.O_RDWR)
+        except OSError as e:
+            raise OSError(f"{path}: cannot open the journal: {e.strerror or e}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as e:
+        holder = _lock_holder(fd)
+        os.close(fd)
+        if e.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+            raise OSError(f"{path}: cannot lock the journal: {e.strerror or e}") from None
+        raise OSError(f"{path}: in use by another learning session ({holder}); wait for it to end, or stop "
+                      "it, then --resume") from None
+    return JournalLock(path, fd, create)
+
+
+def _lock_holder(fd: int) -> str:
+    """Who holds the flock on the file open as ``fd``: ``process N (COMMAND)`` from Linux's
+    /proc/locks, else "another process"."""
+    try:
+        inode = os.fstat(fd).st_ino
+        with open("/proc/locks") as f:
+            for line in f:
+                parts = line.split()
+                if len(parts) >= 6 and parts[1] == "FLOCK" and parts[5].rsplit(":", 1)[-1] == str(inode):
+                    pid = parts[4]
+                    try:
+                        with open(f"/proc/{pid}/cmdline", "rb") as c:
+                            command = c.read().replace(b"\0", b" ").decode(errors="replace").strip()
+                    except OSError:
+                        command = ""
+                    return f"process {pid}" + (f": {command[:120]}" if command else "")
+    except OSError:
+        pass
+    return "another process"
 
 
 def _append(fd: int, doc: Mapping[str, Any]) -> None:
@@ -257,7 +423,7 @@ def learn(
     stream: int = 0,
     hip: Mapping[str, float] | None = None,
     rate_hz: float = 200.0,
-    journal: PathLike | None = None,
+    journal: PathLike | JournalLock | None = None,
     resume: bool = False,
     header_extra: Mapping[str, Any] | None = None,
     ready: Callable[[int, list[float]], None] | None = None,
@@ -279,38 +445,43 @@ def learn(
       from ``Rng(seed, stream)``.
     - ``journal``: a path; a new journal is created (an existing file is refused unless
       ``resume``), or with ``resume=True`` an existing one is continued: its header replaces
-      ``learner``, ``seed``, ``stream`` and ``hip``, and its episodes are not run again.
+      ``learner``, ``seed``, ``stream`` and ``hip``, and its episodes are not run again. The
+      journal is locked for the session (:func:`lock_journal`); a :class:`JournalLock` the
+      caller already holds may be given instead of the path (it stays the caller's to close).
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or not 1 <= episodes <= 1_000_000:
         raise ValueError(f"episodes = {episodes!r}: must be an int in 1..=1000000")
     done: list[dict[str, Any]] = []
-    fd: int | None = None
-    if resume:
-        if journal is None:
-            raise ValueError("resume: give the journal to resume")
-        j = read_journal(journal)
-        if j.dropped:
-            print(j.dropped, file=sys.stderr, flush=True)
-        learner = j.learner
-        done = list(j.episodes)
-        seed, stream = int(j.header["seed"]), int(j.header["stream"])
-        hip = j.header.get("hip") or hip
-        rng = Rng.at(seed, stream, int(done[-1]["word_pos"])) if done else Rng(seed, stream)
-        fd = os.open(j.path, os.O_WRONLY)
-        os.ftruncate(fd, j.good_bytes)  # drops a torn last line for good
-        os.lseek(fd, 0, os.SEEK_END)
-        os.fsync(fd)
-    else:
-        learner = learner.copy() if learner is not None else Learner()
-        rng = Rng(seed, stream)
-        if journal is not None:
-            path = Path(journal)
-            try:
-                fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-            except FileExistsError:
-                raise OSError(f"{path}: exists; continue it with --resume, or choose another journal") from None
-            _append(fd, new_header(learner, seed=seed, stream=stream, hip=hip, extra=header_extra))
-            _fsync_dir(path)
+    lock: JournalLock | None = None
+    owned = not isinstance(journal, JournalLock)
+    if resume and journal is None:
+        raise ValueError("resume: give the journal to resume")
+    if journal is not None:
+        lock = lock_journal(journal, create=not resume) if owned else journal  # type: ignore[arg-type]
+    try:
+        if resume:
+            assert lock is not None
+            j = read_journal(lock.path)
+            if j.dropped:
+                print(j.dropped, file=sys.stderr, flush=True)
+            learner, rng = j.learner, j.rng
+            done = list(j.episodes)
+            seed, stream = int(j.header["seed"]), int(j.header["stream"])
+            hip = j.header.get("hip") or hip
+            os.ftruncate(lock.fd, j.good_bytes)  # drops a torn last line for good
+            os.lseek(lock.fd, 0, os.SEEK_END)
+            os.fsync(lock.fd)
+        else:
+            learner = learner.copy() if learner is not None else Learner()
+            rng = Rng(seed, stream)
+            if lock is not None:
+                _append(lock.fd, new_header(learner, seed=seed, stream=stream, hip=hip, extra=header_extra))
+                _fsync_dir(lock.path)
+    except BaseException:
+        if lock is not None and owned:
+            lock.close()
+        raise
+    fd = None if lock is None else lock.fd
     hip = dict(hip or {})
     quit_early = False
     try:
@@ -349,10 +520,12 @@ def learn(
             if on_episode is not None:
                 on_episode(doc)
     finally:
-        if fd is not None:
-            os.close(fd)
-        if servo is not None and not servo.closed:
-            servo.release()
+        try:
+            if servo is not None and not servo.closed:
+                servo.release()
+        finally:
+            if lock is not None and owned:
+                lock.close()
     return LearnResult(learner, done, quit_early)
 
 
