@@ -15,9 +15,16 @@ venv="${HOPPER_VENV:-target/test-venv}"
 rm -rf "$venv"
 python3 -m venv "$venv"
 "$venv/bin/pip" install --quiet --upgrade pip
-"$venv/bin/pip" install --quiet "./crates/hopper-py[test,gym]" ruff
+"$venv/bin/pip" install --quiet maturin ruff
 # Python lints (ruff.toml) over the module, tests, benches, scripts and examples.
 "$venv/bin/ruff" check .
-# The suite calls the CLI too: build it once in release.
+# The wheel users install, built once in release (reusing target/): the module and the `hopper`
+# console script. The suite runs on it, and tests/python/test_wheel.py installs it again into a
+# fresh venv with no cargo on PATH.
+venv_bin="$(cd "$venv/bin" && pwd)"
+PATH="$venv_bin:$PATH" scripts/build_wheel.sh dist
+wheel="$(ls "$PWD"/dist/hopper_sim-*.whl)"
+"$venv/bin/pip" install --quiet "$wheel[test,gym]"
+# The suite calls the cargo-built CLI too (the console script must match it): build it once in release.
 cargo build --release --quiet -p hopper-cli
-HOPPER_BIN="$PWD/target/release/hopper" "$venv/bin/python" -m pytest -q tests/python benches/peers
+HOPPER_WHEEL="$wheel" HOPPER_BIN="$PWD/target/release/hopper" "$venv/bin/python" -m pytest -q tests/python benches/peers

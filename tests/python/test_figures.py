@@ -563,4 +563,4 @@ def test_import_without_matplotlib_hints_at_the_extra():
         "    print(exc)\n"
     )
     done = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120)
-    assert "pip install hopper[figures]" in done.stdout, done.stderr
+    assert "pip install hopper-sim[figures]" in done.stdout, done.stderr

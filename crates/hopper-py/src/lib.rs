@@ -4,6 +4,7 @@
 
 mod analysis;
 mod campaign;
+mod cli;
 mod convert;
 mod error;
 mod files;
@@ -38,5 +39,6 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     servo::register(m)?;
     gym::register(m)?;
     files::register(m)?;
+    cli::register(m)?;
     Ok(())
 }

@@ -243,6 +243,11 @@ def write_atomic(path: _Path, text: str) -> None:
     """Writes ``text`` to ``path`` atomically (a temporary file beside it, flushed, renamed over
     it), as every hopper output is written. OSError naming the path."""
 
+def _cli_main(argv: list[str]) -> int:
+    """Runs the ``hopper`` command line on ``argv`` (``argv[0]`` is the program name) and returns
+    its exit status; the wheel's ``hopper`` console script. A campaign installs its own SIGINT
+    handler for the rest of the process (Ctrl-C writes a checkpoint, exit status 130)."""
+
 # --- the learner -------------------------------------------------------------------------------
 
 class Rng:

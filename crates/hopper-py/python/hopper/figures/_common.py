@@ -16,7 +16,9 @@ try:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 except ImportError as exc:  # pragma: no cover - exercised by a test that hides matplotlib
-    raise ImportError("hopper.figures needs matplotlib, an optional dependency: pip install hopper[figures]") from exc
+    raise ImportError(
+        "hopper.figures needs matplotlib, an optional dependency: pip install hopper-sim[figures]"
+    ) from exc
 
 from .. import _hopper
 from ..servo import LOG_SCHEMA

@@ -189,7 +189,7 @@ def identify(log: Any, robot: Robot | None = None) -> Fit:
     try:
         from scipy.optimize import least_squares
     except ImportError:
-        raise ImportError("identify needs scipy: pip install 'hopper[identify]' (or scipy)") from None
+        raise ImportError("identify needs scipy: pip install 'hopper-sim[identify]' (or scipy)") from None
     robot = robot if robot is not None else Robot()
     leg = Leg.of(robot)
     t, measured = _log_arrays(log)

@@ -1,0 +1,19 @@
+//! The `hopper` command line inside the extension, for the wheel's `hopper` console script
+//! (`hopper._cli:main`): the same `hopper_cli::run_from` as the cargo-built binary.
+
+use pyo3::prelude::*;
+
+/// Runs the `hopper` command line on `argv` (argv[0] is the program name) with the GIL
+/// released and returns its exit status. Campaigns install their own SIGINT handler, which
+/// replaces Python's KeyboardInterrupt for the rest of the process: this is for the console
+/// script, not for use inside a Python session.
+#[pyfunction]
+fn _cli_main(py: Python<'_>, argv: Vec<String>) -> i32 {
+    py.detach(|| hopper_cli::run_from(argv))
+}
+
+/// Registers `_cli_main`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(_cli_main, m)?)?;
+    Ok(())
+}
