@@ -1,9 +1,27 @@
 """Gymnasium environments of the hopper: one step is one leg step (one motor cycle).
 
-``import hopper.gym`` registers ``hopper/Hop-v0``; ``gymnasium.make("hopper.gym:hopper/Hop-v0")``
-imports it for you. (Gymnasium 1.x no longer loads ``gymnasium.envs`` entry-point plugins, so
-there is no way to register on install alone.) Needs the ``gym`` extra
-(``pip install "./crates/hopper-py[gym]"``).
+``import hopper.gym`` registers ``hopper/Hop-v0``; write it as Gymnasium 1.x asks, so that no
+linter drops the import as unused::
+
+    import gymnasium
+    import hopper.gym
+
+    gymnasium.register_envs(hopper.gym)
+    env = gymnasium.make("hopper/Hop-v0")
+
+``gymnasium.make("hopper.gym:hopper/Hop-v0")`` imports it for you. (Gymnasium 1.x no longer
+loads ``gymnasium.envs`` entry-point plugins, so there is no way to register on install alone.)
+Needs the ``gym`` extra (``pip install "hopper-sim[gym]"``; from source
+``"./crates/hopper-py[gym]"``).
+
+**Versions.** ``Hop-v0`` is the environment as documented here. A change after which returns of
+an agent trained on it would no longer mean the same makes it ``Hop-v1`` (and ``-v0`` stays
+registered, unchanged, as long as it can be built): the observation's entries, order, units or
+bounds; the action space or how an action maps to Hz; the reward (Δx, ``fail_reward``); the
+termination or truncation rules or their defaults (``max_steps``); the default robot, terrain
+or start; or the dynamics (MODEL.md, the integrator's tolerances) beyond rounding. Extra info
+keys, new keyword arguments whose defaults keep the old behaviour, speed and error messages do
+not change the version.
 
 - **Action**: the next cycle's hip frequency. ``Discrete(n)`` over ``actions_hz`` (default the
   paper's 1.5, 1.7, …, 3.3 Hz); ``continuous=True`` gives ``Box(-1, 1, (1,))`` mapped linearly
