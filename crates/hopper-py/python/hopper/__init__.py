@@ -24,7 +24,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import _hopper, distributed
+from . import _hopper, _notebook, distributed
 from ._analysis import FixedPoints, ReturnMap, Sweep, fixed_points, return_map, sweep
 from ._campaign import BestEpisode, Campaign, EpisodeResult, Run, Summary, optimize, run_episode
 from ._hopper import Learner, Rng, Robot, SimulationError, Terrain
@@ -107,6 +107,16 @@ class SimResult:
     def to_json(self) -> str:
         """The ``hopper.sim/1`` document, byte-identical to ``hopper simulate --out``."""
         return self._raw.to_json()
+
+    def to_pandas(self) -> Any:
+        """The cycle records as a ``pandas.DataFrame``, one row per cycle (a value a cycle
+        lacks, None, reads NaN or None). Needs pandas (the ``notebook`` extra); without it an
+        ImportError says so."""
+        return _notebook.cycles_frame(self)
+
+    def _repr_html_(self) -> str:
+        """Jupyter's view: the outcome, the cycle count and a small SVG of the hip's and foot's paths."""
+        return _notebook.sim_html(self)
 
 
 def simulate(
