@@ -392,25 +392,6 @@ impl CampaignDoc {
         let position = select_run(&indices, self.summary.as_ref().map(|s| s.best_run), index)?;
         Ok((indices[position], &self.runs[position].best))
     }
-
-    /// The policy `hopper simulate --policy FILE[#RUN]` replays: an open-loop campaign's best
-    /// frequency list ([`CampaignDoc::best_policy`]), a feedback campaign's learnt table
-    /// ([`CampaignDoc::feedback_policy`]).
-    pub fn replay(&self, index: Option<usize>) -> Result<Replay, CoreError> {
-        Ok(match self.config.policy {
-            PolicyKind::OpenLoop => Replay::OpenLoop(self.best_policy(index)?.1.policy.clone()),
-            PolicyKind::Feedback => Replay::Feedback(Box::new(self.feedback_policy(index)?.1)),
-        })
-    }
-}
-
-/// A policy read from a campaign file, to replay.
-#[derive(Debug, Clone)]
-pub enum Replay {
-    /// A fixed frequency list, Hz.
-    OpenLoop(Vec<f64>),
-    /// A feedback table, played greedily.
-    Feedback(Box<FeedbackLearner>),
 }
 
 /// A campaign file and the run picked in it, as every reader of campaigns names them:
@@ -694,26 +675,19 @@ fn run_feedback(
         learner.update(&ep)?;
         on_episode();
     }
-    let greedy = play_feedback(&robot, &config.terrain, &config.start, &opts, &learner)?.outcome;
+    let greedy = crate::policy::play(
+        &mut crate::policy::Greedy::new(&learner),
+        &robot,
+        &config.terrain,
+        &config.start,
+        &opts,
+        usize::MAX,
+    )?
+    .outcome;
     let mut run = rec.finish(index, learner.q(), hz.len(), draw);
     run.greedy =
         Some(GreedyResult { distance: greedy.distance, steps: greedy.cycles_completed, outcome: greedy.status });
     Ok(Some(run))
-}
-
-/// Plays a feedback learner's table greedily for `max_steps` cycles (the replay of
-/// `hopper simulate --policy`).
-pub fn play_feedback(
-    robot: &Robot,
-    terrain: &Terrain,
-    start: &Start,
-    opts: &SimOptions,
-    learner: &FeedbackLearner,
-) -> Result<crate::sim::SimResult, CoreError> {
-    let (_, res) = run_feedback_episode(robot, terrain, start, opts, learner.discretiser(), learner.config(), |s| {
-        learner.greedy(s)
-    })?;
-    Ok(res)
 }
 
 #[cfg(test)]
@@ -804,7 +778,9 @@ mod tests {
         let g = runs[run].greedy.clone().unwrap();
         assert!(runs.iter().all(|r| r.greedy.as_ref().unwrap().distance <= g.distance));
         let robot = Robot::new(c.robot.clone()).unwrap();
-        let res = play_feedback(&robot, &c.terrain, &c.start, &SimOptions::default(), &learner).unwrap();
+        let mut greedy = crate::policy::Greedy::new(learner);
+        let res =
+            crate::policy::play(&mut greedy, &robot, &c.terrain, &c.start, &SimOptions::default(), usize::MAX).unwrap();
         assert_eq!((res.outcome.distance, res.outcome.cycles_completed), (g.distance, g.steps));
         assert!(doc.feedback_policy(Some(7)).unwrap_err().to_string().contains("run = 7"));
     }
@@ -842,8 +818,7 @@ mod tests {
         assert!(e.contains("runs[1]") && e.contains("digest"), "{e}");
         // The replayed policy is the best run's best episode, or the one asked for.
         let best = doc.summary.as_ref().unwrap().best_run;
-        let Replay::OpenLoop(policy) = doc.replay(None).unwrap() else { panic!("an open-loop campaign") };
-        assert_eq!(policy, runs[best].best.policy);
+        assert_eq!(doc.best_policy(None).unwrap(), (best, &runs[best].best));
         assert_eq!(doc.best_policy(Some(2)).unwrap(), (2, &runs[2].best));
     }
 }

@@ -24,6 +24,7 @@ pub mod linear;
 pub mod observe;
 pub mod ode;
 pub mod params;
+pub mod policy;
 pub mod report;
 pub mod scorecard;
 pub mod sim;

@@ -6,7 +6,7 @@
 //! with `o` the observation, `s` fixed typical magnitudes (one per entry) and `w`, `b` the
 //! learnt weights. `scripts/train_linear_cmaes.py` trains one with CMA-ES and writes a
 //! `hopper.linear/1` document ([`LinearDoc`]) that holds the policy in full, so
-//! `hopper simulate --policy lin.json` replays it on any terrain and start. The sum runs in
+//! `hopper simulate --policy lin.json` replays it on any terrain and start ([`crate::policy::Linear`]). The sum runs in
 //! entry order and the bias is added last, so another implementation that does the same
 //! floating-point operations in the same order gets the same frequencies bit for bit.
 
@@ -16,7 +16,7 @@ use crate::campaign::GreedyResult;
 use crate::error::{check, CoreError};
 use crate::observe::Observation;
 use crate::params::RobotParams;
-use crate::sim::{Episode, Robot, SimOptions, SimResult, Start};
+use crate::sim::Start;
 use crate::terrain::Terrain;
 
 /// Schema tag of a linear-policy document.
@@ -133,29 +133,6 @@ impl LinearDoc {
     }
 }
 
-/// Plays `policy` for at most `max_steps` cycles on `terrain` from `start`, choosing each
-/// cycle's frequency from the observation at its start.
-pub fn play_linear(
-    robot: &Robot,
-    terrain: &Terrain,
-    start: &Start,
-    opts: &SimOptions,
-    policy: &LinearPolicy,
-    max_steps: usize,
-) -> Result<SimResult, CoreError> {
-    let observation = policy.observation()?;
-    let mut ep = Episode::new(robot, terrain, *start, *opts)?;
-    let mut obs = vec![];
-    for _ in 0..max_steps {
-        observation.observe(robot, terrain, ep.state(), &mut obs);
-        ep.advance(policy.omega(&obs))?;
-        if ep.is_over() {
-            break;
-        }
-    }
-    Ok(ep.finish())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -182,18 +159,6 @@ mod tests {
         // Saturates inside the band.
         let big = policy(vec![1e6; 8], 0.0);
         assert!((big.omega(&obs) - 3.5).abs() < 1e-12);
-    }
-
-    #[test]
-    fn a_constant_policy_replays_the_fixed_frequency_bit_for_bit() {
-        let robot = Robot::new(RobotParams::default()).unwrap();
-        let terrain = Terrain::three_steps(0.01).unwrap();
-        let start = Start { y0: 0.035, xdot0: 0.1 };
-        let res =
-            play_linear(&robot, &terrain, &start, &SimOptions::default(), &policy(vec![0.0; 8], 0.0), 20).unwrap();
-        let open = crate::simulate(&robot, &terrain, &start, &[2.7; 20], &SimOptions::default()).unwrap();
-        assert_eq!(res.outcome, open.outcome);
-        assert_eq!(res.final_state, open.final_state);
     }
 
     #[test]

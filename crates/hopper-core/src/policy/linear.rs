@@ -1,0 +1,96 @@
+//! A linear policy of the observation ([`LinearPolicy`]), played as its
+//! `hopper.linear/1` file records it.
+
+use super::load::{Loaded, Recorded};
+use super::{Policy, View};
+use crate::error::CoreError;
+use crate::linear::{LinearDoc, LinearPolicy, LINEAR_SCHEMA};
+use crate::observe::Observation;
+
+/// A linear policy, each cycle's frequency from the observation at its start.
+#[derive(Debug, Clone)]
+pub struct Linear {
+    policy: LinearPolicy,
+    observation: Observation,
+    max_cycles: Option<usize>,
+    /// The observation vector, reused from cycle to cycle.
+    obs: Vec<f64>,
+}
+
+impl Linear {
+    /// Checks `policy` ([`LinearPolicy::observation`]); it plays at most `max_cycles` cycles
+    /// (`None`: as many as the caller allows).
+    pub fn new(policy: LinearPolicy, max_cycles: Option<usize>) -> Result<Self, CoreError> {
+        let observation = policy.observation()?;
+        Ok(Linear { policy, observation, max_cycles, obs: vec![] })
+    }
+}
+
+impl Policy for Linear {
+    fn decide(&mut self, view: &View<'_>) -> Result<f64, CoreError> {
+        self.observation.observe(view.robot, view.terrain, view.state, &mut self.obs);
+        Ok(self.policy.omega(&self.obs))
+    }
+
+    fn max_cycles(&self) -> Option<usize> {
+        self.max_cycles
+    }
+}
+
+/// A `hopper.linear/1` file: its policy, for its `max_steps` cycles. It holds one policy, so a
+/// run may not be asked for.
+pub(super) fn read(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
+    if let Some(r) = run {
+        return Err(CoreError::invalid("run", r, &format!("a {LINEAR_SCHEMA} file holds one policy; drop '#{r}'")));
+    }
+    let doc = LinearDoc::from_json(text)?;
+    Ok(Loaded {
+        kind: "linear",
+        policy: Box::new(Linear::new(doc.policy, Some(doc.max_steps))?),
+        run: None,
+        recorded: Recorded {
+            robot: doc.robot,
+            terrain: doc.terrain,
+            start: doc.start,
+            distance: Some(doc.replay.distance),
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::RobotParams;
+    use crate::sim::{Robot, SimOptions, Start};
+    use crate::terrain::Terrain;
+
+    fn policy(weights: Vec<f64>) -> LinearPolicy {
+        LinearPolicy {
+            ahead_m: vec![0.3],
+            scale: vec![0.05, 0.5, 1.0, 1.0, 1.0, 50.0, 50.0, 0.05],
+            weights,
+            bias: 0.0,
+            center_hz: 2.7,
+            half_range_hz: 0.8,
+        }
+    }
+
+    #[test]
+    fn a_constant_policy_replays_the_fixed_frequency_bit_for_bit_and_weights_read_the_state() {
+        let robot = Robot::new(RobotParams::default()).unwrap();
+        let terrain = Terrain::three_steps(0.01).unwrap();
+        let start = Start { y0: 0.035, xdot0: 0.1 };
+        let opts = SimOptions::default();
+        let mut constant = Linear::new(policy(vec![0.0; 8]), Some(20)).unwrap();
+        assert!(!constant.is_open_loop());
+        let res = super::super::play(&mut constant, &robot, &terrain, &start, &opts, usize::MAX).unwrap();
+        assert_eq!(res, crate::simulate(&robot, &terrain, &start, &[2.7; 20], &opts).unwrap());
+        // Weights on the speeds: the frequency follows the state, within the band.
+        let mut reading = Linear::new(policy(vec![0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]), None).unwrap();
+        let res = super::super::play(&mut reading, &robot, &terrain, &start, &opts, 8).unwrap();
+        let omegas: Vec<f64> = res.cycles.iter().map(|c| c.omega_hz).collect();
+        assert!(omegas.windows(2).any(|w| w[0] != w[1]), "{omegas:?}");
+        assert!(omegas.iter().all(|w| (1.9..=3.5).contains(w)), "{omegas:?}");
+        assert!(Linear::new(policy(vec![0.0; 7]), None).unwrap_err().to_string().contains("policy.weights"));
+    }
+}
