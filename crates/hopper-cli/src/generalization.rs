@@ -6,11 +6,12 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use hopper_core::campaign::{play_feedback, CampaignConfig, CampaignDoc, PolicyKind, RunResult};
+use hopper_core::campaign::{CampaignConfig, CampaignDoc, PolicyKind, RunResult};
 use hopper_core::generalization::{play_model_predictive, GeneralizationDoc, Method, Protocol, Score, TestTerrain};
 use hopper_core::learn::LearnerConfig;
-use hopper_core::linear::{play_linear, LinearDoc};
-use hopper_core::{report, simulate, CoreError, Robot, SimOptions, Start, Terrain};
+use hopper_core::linear::LinearDoc;
+use hopper_core::policy::{self, Greedy, Linear, OpenLoop, Policy};
+use hopper_core::{report, simulate, CoreError, Robot, SimOptions, SimResult, Start, Terrain};
 use hopper_host::Progress;
 use rayon::prelude::*;
 
@@ -100,13 +101,15 @@ struct Trained {
     retrained: Vec<Score>,
 }
 
-/// What to play in one evaluation episode.
-#[derive(Clone, Copy)]
-enum Play<'a> {
-    OpenLoop(&'a [f64]),
-    Feedback(&'a hopper_core::feedback::FeedbackLearner),
-    Linear(&'a LinearDoc),
-    Bound,
+/// Plays one evaluation episode of a method: on a terrain, from a start.
+type Player<'a> = Box<dyn Fn(&Terrain, &Start) -> Result<SimResult, CoreError> + Sync + 'a>;
+
+/// The player of `policy` on `robot`, at most `max_cycles` cycles (fewer where the policy holds
+/// fewer); each episode plays a fresh copy.
+fn player<'a, P: Policy + Clone + Sync + 'a>(policy: P, robot: &'a Robot, max_cycles: usize) -> Player<'a> {
+    Box::new(move |terrain, start| {
+        policy::play(&mut policy.clone(), robot, terrain, start, &SimOptions::default(), max_cycles)
+    })
 }
 
 /// Runs `hopper study generalization`.
@@ -235,17 +238,18 @@ pub fn run(a: Args) -> CliResult<()> {
     drop(configs);
 
     // Every evaluation episode, on one pool: (method, terrain or start).
-    let fixed_policy = vec![trained.fixed_hz; protocol.max_steps];
-    let mut plays: Vec<(&str, Play)> = vec![
-        ("fixed", Play::OpenLoop(&fixed_policy)),
-        ("open_loop_flat", Play::OpenLoop(&trained.flat_best)),
-        ("feedback", Play::Feedback(&trained.feedback)),
+    let mut plays: Vec<(&str, Player)> = vec![
+        ("fixed", player(OpenLoop::new(vec![trained.fixed_hz; protocol.max_steps])?, &robot, usize::MAX)),
+        ("open_loop_flat", player(OpenLoop::new(trained.flat_best.clone())?, &robot, usize::MAX)),
+        ("feedback", player(Greedy::new(&trained.feedback), &robot, usize::MAX)),
     ];
     if let Some(doc) = &linear {
-        plays.push(("linear", Play::Linear(doc)));
+        plays.push(("linear", player(Linear::new(doc.policy.clone(), None)?, &robot, protocol.max_steps)));
     }
     if !a.no_upper_bound {
-        plays.push(("model_predictive", Play::Bound));
+        let (robot, hz, max_steps) = (&robot, &hz, protocol.max_steps);
+        let bound = move |terrain: &Terrain, start: &Start| play_model_predictive(robot, terrain, start, hz, max_steps);
+        plays.push(("model_predictive", Box::new(bound)));
     }
     let flat = Terrain::flat();
     let starts: Vec<Start> = protocol.starts().iter().map(|&(y0, xdot0)| Start { y0, xdot0 }).collect();
@@ -258,7 +262,6 @@ pub fn run(a: Args) -> CliResult<()> {
         .collect();
     let eval_progress = Progress::new("generalization: evaluation", tasks.len() as u64);
     let t_eval = Instant::now();
-    let opts = SimOptions::default();
     // Err(None): interrupted.
     let scores: Result<Vec<Score>, Option<CoreError>> = pool.install(|| {
         tasks
@@ -268,12 +271,7 @@ pub fn run(a: Args) -> CliResult<()> {
                 if interrupted.load(std::sync::atomic::Ordering::Relaxed) {
                     return Err(None);
                 }
-                let result = match plays[m].1 {
-                    Play::OpenLoop(omegas) => simulate(&robot, terrain, &start, omegas, &opts),
-                    Play::Feedback(l) => play_feedback(&robot, terrain, &start, &opts, l),
-                    Play::Linear(d) => play_linear(&robot, terrain, &start, &opts, &d.policy, protocol.max_steps),
-                    Play::Bound => play_model_predictive(&robot, terrain, &start, &hz, protocol.max_steps),
-                }?;
+                let result = (plays[m].1)(terrain, &start)?;
                 eval_progress.tick();
                 Ok(Score::of(&result))
             })

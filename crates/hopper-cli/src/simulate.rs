@@ -2,12 +2,11 @@
 
 use std::path::PathBuf;
 
-use hopper_core::campaign::{self, play_feedback, CampaignConfig, CampaignDoc, PolicySpec};
-use hopper_core::feedback::FeedbackLearner;
-use hopper_core::linear::{play_linear, LinearDoc, LinearPolicy, LINEAR_SCHEMA};
+use hopper_core::campaign::PolicySpec;
+use hopper_core::policy::{self, OpenLoop, Policy, Recorded};
 use hopper_core::report::{self, sim_document};
 use hopper_core::sim::{check_policy, Until};
-use hopper_core::{simulate, CoreError, Robot, SimOptions};
+use hopper_core::{CoreError, Robot, SimOptions};
 
 use crate::error::{CliError, CliResult};
 use crate::{io, ranges};
@@ -51,8 +50,8 @@ pub struct Args {
     out: Option<PathBuf>,
 }
 
-/// The policy given by --omega/--cycles or --omegas.
-fn policy(a: &Args) -> CliResult<Vec<f64>> {
+/// The frequencies given by --omega/--cycles or --omegas.
+fn frequencies(a: &Args) -> CliResult<Vec<f64>> {
     match (&a.omegas, a.omega, a.cycles) {
         (Some(list), _, _) => {
             let omegas = ranges::parse_values("--omegas", list)?;
@@ -70,75 +69,35 @@ fn policy(a: &Args) -> CliResult<Vec<f64>> {
     }
 }
 
-/// A policy read from a policy file.
-enum Replay {
-    /// A fixed frequency list, Hz.
-    OpenLoop(Vec<f64>),
-    /// A feedback table, played greedily.
-    Feedback(Box<FeedbackLearner>),
-    /// A linear policy of the observation, for this many cycles at most.
-    Linear(Box<LinearPolicy>, usize),
-}
-
-impl From<campaign::Replay> for Replay {
-    fn from(r: campaign::Replay) -> Self {
-        match r {
-            campaign::Replay::OpenLoop(omegas) => Replay::OpenLoop(omegas),
-            campaign::Replay::Feedback(learner) => Replay::Feedback(learner),
-        }
-    }
-}
-
-/// Where a policy file's replay runs unless flags say otherwise.
-struct Recorded {
-    robot: hopper_core::RobotParams,
-    terrain: hopper_core::Terrain,
-    start: hopper_core::Start,
-}
-
-/// The policy of `FILE` or `FILE#RUN` (a `hopper.campaign/1` document, by
-/// [`CampaignDoc::replay`], or a `hopper.linear/1` one without `#RUN`), and where it ran.
-fn campaign_policy(spec: &str) -> CliResult<(Replay, Recorded)> {
+/// The policy of `FILE` or `FILE#RUN` ([`policy::load`]: a `hopper.campaign/1` or
+/// `hopper.linear/1` file), and where it was recorded.
+fn file_policy(spec: &str) -> CliResult<(Box<dyn Policy>, Recorded)> {
     let bad = |e: CoreError| CliError::input(format!("--policy {spec}: {e}"));
     let PolicySpec { file, run } = PolicySpec::parse(spec).map_err(bad)?;
     let text = io::read_text("--policy", std::path::Path::new(&file))?;
-    let schema =
-        serde_json::from_str::<serde_json::Value>(&text).ok().and_then(|v| v["schema"].as_str().map(String::from));
-    if schema.as_deref() == Some(LINEAR_SCHEMA) {
-        if let Some(r) = run {
-            return Err(CliError::input(format!(
-                "--policy {spec}: a {LINEAR_SCHEMA} file holds one policy; drop '#{r}'"
-            )));
-        }
-        let doc = LinearDoc::from_json(&text).map_err(|e| CliError::input(format!("--policy {file}: {e}")))?;
-        let at = Recorded { robot: doc.robot, terrain: doc.terrain, start: doc.start };
-        return Ok((Replay::Linear(Box::new(doc.policy), doc.max_steps), at));
-    }
-    let doc = CampaignDoc::from_json(&text).map_err(|e| CliError::input(format!("--policy {file}: {e}")))?;
-    let replay = doc.replay(run).map_err(bad)?.into();
-    let CampaignConfig { robot, terrain, start, .. } = doc.config;
-    Ok((replay, Recorded { robot, terrain, start }))
+    let loaded = policy::load(&text, run).map_err(bad)?;
+    Ok((loaded.policy, loaded.recorded))
 }
 
 /// Runs `hopper simulate`.
 pub fn run(a: Args) -> CliResult<()> {
-    let (replay, campaign) = match &a.policy {
+    let (mut policy, recorded) = match &a.policy {
         Some(spec) => {
-            let (replay, config) = campaign_policy(spec)?;
-            (replay, Some(config))
+            let (policy, recorded) = file_policy(spec)?;
+            (policy, Some(recorded))
         }
-        None => (Replay::OpenLoop(policy(&a)?), None),
+        None => (Box::new(OpenLoop::new(frequencies(&a)?)?) as Box<dyn Policy>, None),
     };
-    // A replay runs where the campaign ran, unless a flag says otherwise.
-    let params = match &campaign {
+    // A replay runs where the policy was recorded, unless a flag says otherwise.
+    let params = match &recorded {
         Some(c) if !a.robot.given() => c.robot.clone(),
         _ => a.robot.load()?,
     };
-    let terrain = match (&campaign, &a.terrain) {
+    let terrain = match (&recorded, &a.terrain) {
         (Some(c), None) => c.terrain.clone(),
         _ => io::load_terrain(a.terrain.as_deref())?,
     };
-    let base = campaign.as_ref().map(|c| c.start).unwrap_or_default();
+    let base = recorded.as_ref().map(|c| c.start).unwrap_or_default();
     let start = io::start(a.y0.unwrap_or(base.y0), a.xdot.unwrap_or(base.xdot0))?;
     enum Format {
         Json,
@@ -157,23 +116,13 @@ pub fn run(a: Args) -> CliResult<()> {
     };
     let robot = Robot::new(params)?;
     let opts = SimOptions { sample_rate_hz: Some(a.sample_rate), record_events: true, until: Until::AllCycles };
-    let (result, omegas) = match &replay {
-        Replay::OpenLoop(omegas) => {
-            io::flag_check("--sample-rate", opts.validate(omegas))?;
-            (simulate(&robot, &terrain, &start, omegas, &opts)?, omegas.clone())
-        }
-        Replay::Feedback(learner) => {
-            io::flag_check("--sample-rate", opts.validate(&[]))?;
-            let result = play_feedback(&robot, &terrain, &start, &opts, learner)?;
-            let omegas = result.cycles.iter().map(|c| c.omega_hz).collect();
-            (result, omegas)
-        }
-        Replay::Linear(policy, max_steps) => {
-            io::flag_check("--sample-rate", opts.validate(&[]))?;
-            let result = play_linear(&robot, &terrain, &start, &opts, policy, *max_steps)?;
-            let omegas = result.cycles.iter().map(|c| c.omega_hz).collect();
-            (result, omegas)
-        }
+    // An open-loop policy's records are sized up front; one that reads the state plays as
+    // many cycles as it holds (every policy a file holds has its own length).
+    io::flag_check("--sample-rate", opts.validate(policy.frequencies().unwrap_or(&[])))?;
+    let result = policy::play(policy.as_mut(), &robot, &terrain, &start, &opts, usize::MAX)?;
+    let omegas = match policy.frequencies() {
+        Some(omegas) => omegas.to_vec(),
+        None => result.cycles.iter().map(|c| c.omega_hz).collect(),
     };
     let o = &result.outcome;
     match (format, &a.out) {
