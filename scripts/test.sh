@@ -7,6 +7,9 @@ cd "$(dirname "$0")/.."
 
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --quiet -- -D warnings
+# API docs: every public item documented, every intra-doc link resolved (the Python half is
+# tests/python/test_api_docs.py).
+RUSTDOCFLAGS="-D warnings -D missing_docs" cargo doc --no-deps --workspace --quiet
 # cargo-nextest: every test in its own process, under the time limit of .config/nextest.toml.
 cargo nextest --version >/dev/null 2>&1 || cargo install --locked --quiet cargo-nextest
 cargo nextest run --workspace --cargo-quiet --status-level slow

@@ -29,7 +29,14 @@ pub enum Task {
     Map(f64, f64, f64),
     /// A uniformly random sequence of `steps` actions on three steps of `height` m (0: flat);
     /// `index` picks the sequence.
-    Random { height: f64, steps: usize, index: usize },
+    Random {
+        /// Height of the three steps, m (0: flat ground).
+        height: f64,
+        /// Number of actions (leg steps) in the sequence.
+        steps: usize,
+        /// Which random sequence: its stream index.
+        index: usize,
+    },
 }
 
 /// What a task measured.
@@ -37,11 +44,33 @@ pub enum Task {
 pub enum TaskResult {
     /// A fixed-frequency run: status, cycles completed, distance m, speed m/s, and the mean
     /// over stances of the knee's excursion (max − min θ2), rad.
-    Fixed { status: Status, cycles: usize, distance: f64, speed: f64, knee_excursion: f64 },
+    Fixed {
+        /// How the run ended.
+        status: Status,
+        /// Cycles completed.
+        cycles: usize,
+        /// Distance travelled, m.
+        distance: f64,
+        /// Mean forward speed, m/s.
+        speed: f64,
+        /// Mean over stances of the knee's excursion, max − min θ2, rad.
+        knee_excursion: f64,
+    },
     /// A return-map row.
     Map(ReturnRow),
     /// A random sequence: status, cycles completed, distance m, speed m/s, final hip x m.
-    Random { status: Status, cycles: usize, distance: f64, speed: f64, x_end: f64 },
+    Random {
+        /// How the run ended.
+        status: Status,
+        /// Cycles completed.
+        cycles: usize,
+        /// Distance travelled, m.
+        distance: f64,
+        /// Mean forward speed, m/s.
+        speed: f64,
+        /// Final hip x, m.
+        x_end: f64,
+    },
 }
 
 /// Heights of the step-climbing claim, m (negative: the large down-step).

@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 
 use crate::Fault;
 
-/// Longest a single write may block before the port counts as gone, s.
-const WRITE_TIMEOUT: Duration = Duration::from_millis(200);
+/// Longest a single write may block before the port counts as gone.
+pub const WRITE_TIMEOUT: Duration = Duration::from_millis(200);
 
 /// A half-duplex byte pipe with bounded waits: nothing here blocks past a deadline.
 pub trait Link: Send {

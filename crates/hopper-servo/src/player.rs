@@ -17,12 +17,12 @@ use crate::{Fault, Stop};
 /// The loop sleeps until this long before a deadline, then spins (OS sleeps overshoot).
 const SPIN: Duration = Duration::from_micros(300);
 /// Interval between checks for Ctrl-C while time is to spare.
-const CHECK_EVERY: Duration = Duration::from_millis(10);
+pub const CHECK_EVERY: Duration = Duration::from_millis(10);
 /// A check is made only with at least this long left before the next deadline (the Python
 /// binding's takes the GIL, which another Python thread may hold for a few ms)...
 const CHECK_MARGIN: Duration = Duration::from_millis(1);
 /// ...unless the last check is this old: Ctrl-C is always seen within about this long.
-const CHECK_AT_LEAST: Duration = Duration::from_millis(50);
+pub const CHECK_AT_LEAST: Duration = Duration::from_millis(50);
 
 /// What to play.
 pub struct Plan {

@@ -1,8 +1,11 @@
 """Type stub of ``hopper._hopper``, the compiled half of :mod:`hopper` (hand-written; a test
 checks it names what the module holds). Units: m, s, rad, N; frequencies in Hz."""
 
+# pdoc executes the stub to render the API docs: annotations naming later classes stay strings.
+from __future__ import annotations
+
 import os
-from typing import Any, Mapping, Optional, Sequence, Union
+from typing import Any, ClassVar, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -204,6 +207,7 @@ class Campaign:
 class CampaignConfig:
     """A campaign's configuration, checked when made; pickles as its JSON (checked again)."""
 
+    __hash__: ClassVar[None] = None  # type: ignore[assignment]  # compared by value, so unhashable
     def __init__(self, json: str) -> None:
         """Parses and checks :meth:`to_json`'s text (ValueError naming the field)."""
     def to_json(self) -> str:

@@ -56,6 +56,8 @@ __all__ = [
     "MAX_BAUDRATE",
     "LOG_SCHEMA",
     "learn",
+    "EpisodeOutcome",
+    "Quit",
     "identify",
 ]
 
@@ -548,7 +550,7 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
 
 
 from .identification import identify  # noqa: E402  (they use the names above)
-from .learning import learn  # noqa: E402
+from .learning import EpisodeOutcome, Quit, learn  # noqa: E402
 
 for _exc in (ServoError, ServoTimeoutError, ServoProtocolError, ServoFaultError):
     _exc.__module__ = __name__
