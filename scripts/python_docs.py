@@ -41,10 +41,13 @@ def _lookup(dotted: str) -> bool:
     return False
 
 
-def resolves(target: str, module: str, cls: str | None) -> bool:
-    """`target` resolved as Sphinx would: in the class, the module, its parents, or absolute."""
+def resolves(target: str, module: str, cls: str | None, defined_in: str | None = None) -> bool:
+    """`target` resolved as Sphinx would: in the class, the module (and the one the object is
+    defined in, for a re-exported object), their parents, or absolute."""
     name = target.strip().removesuffix("()")
-    scopes = ([cls] if cls else []) + [".".join(module.split(".")[:i]) for i in range(module.count(".") + 1, 0, -1)]
+    scopes = [cls] if cls else []
+    for mod in dict.fromkeys(m for m in (module, defined_in) if m):
+        scopes += [".".join(mod.split(".")[:i]) for i in range(mod.count(".") + 1, 0, -1)]
     return any(_lookup(f"{scope}.{name}") for scope in scopes) or _lookup(name)
 
 
@@ -64,7 +67,7 @@ def broken_references(docs: list) -> list[str]:
         scope = d.fullname if isinstance(d, pdoc.doc.Class) else cls
         for m in ROLE.finditer(d.docstring or ""):
             role, target = m.group(1), (m.group(3) or m.group(2))
-            if not resolves(target, d.modulename, scope):
+            if not resolves(target, d.modulename, scope, d.taken_from[0]):
                 out.append(f"{d.fullname}: :{role}:`{target}`")
         if isinstance(d, pdoc.doc.Class):
             for member in d.own_members:

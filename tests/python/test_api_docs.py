@@ -25,7 +25,8 @@ def test_the_reference_check_tells_a_broken_reference_from_a_good_one() -> None:
     assert python_docs.resolves("SimResult.events", "hopper", None), "a dataclass field"
     assert not python_docs.resolves("simulat", "hopper", None)
     assert not python_docs.resolves("hopper.figures.no_such_figure", "hopper.gym", None)
-    assert not python_docs.resolves("Quit", "hopper", None), "not in hopper, only in hopper.servo"
+    assert not python_docs.resolves("Quit", "hopper.servo", None), "not in hopper.servo's namespace..."
+    assert python_docs.resolves("Quit", "hopper.servo", None, "hopper.servo.learning"), "...but where learn is"
 
 
 def test_the_api_docs_build_with_every_reference_resolved(tmp_path: Path) -> None:

@@ -56,8 +56,6 @@ __all__ = [
     "MAX_BAUDRATE",
     "LOG_SCHEMA",
     "learn",
-    "EpisodeOutcome",
-    "Quit",
     "identify",
 ]
 
@@ -550,7 +548,7 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
 
 
 from .identification import identify  # noqa: E402  (they use the names above)
-from .learning import EpisodeOutcome, Quit, learn  # noqa: E402
+from .learning import learn  # noqa: E402
 
 for _exc in (ServoError, ServoTimeoutError, ServoProtocolError, ServoFaultError):
     _exc.__module__ = __name__
