@@ -7,18 +7,20 @@
 //! spent deciding ([`DecisionWork`]).
 //!
 //! One file per kind: [`OpenLoop`] (a frequency list, the paper's policy), [`Greedy`] (a
-//! feedback learner's table played greedily) and [`Linear`] (a linear policy of the
-//! observation). [`load`] reads any policy file by its schema tag; adding a kind is its file
+//! feedback learner's table played greedily), [`Linear`] (a linear policy of the
+//! observation) and [`ModelPredictive`] (a search of its own model, the benchmark's bound). [`load`] reads any policy file by its schema tag; adding a kind is its file
 //! plus one line in that loader's table (docs/crates.md).
 
 mod feedback;
 mod linear;
 mod load;
+pub mod model_predictive;
 mod open_loop;
 
 pub use feedback::Greedy;
 pub use linear::Linear;
 pub use load::{load, Loaded, Recorded};
+pub use model_predictive::{ModelPredictive, MpcSettings, Noise};
 pub use open_loop::OpenLoop;
 
 use crate::dynamics::DIM;

@@ -21,6 +21,10 @@ use super::{
     SimResult, Start, Trajectory, Until, MAX_RESTARTS_AT_ONE_TIME,
 };
 
+/// How far an observed foot may contradict the model's contact before
+/// [`Episode::set_state`] follows the observation, m.
+pub const REANCHOR_CONTACT_M: f64 = 0.005;
+
 /// One episode in progress over a robot and a terrain it holds (`&Robot` and `&Terrain`, or
 /// owned or shared ones such as `Arc<Robot>`).
 ///
@@ -138,6 +142,55 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
         Ok(self.st.cycles.last().expect("a cycle was begun"))
     }
 
+    /// Moves the episode to state `y` (`[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`, m, rad, m/s, rad/s)
+    /// between two cycles: a model re-anchored to what a robot observed. The contact follows the
+    /// observation where it contradicts the model by more than [`REANCHOR_CONTACT_M`]: a foot
+    /// that far above the ground is in flight, a foot in flight that far below it touches down
+    /// (sliding the way it moves); otherwise the model's contact stands. Refused before the first
+    /// cycle (the start sets the state), once the episode is over, and for a non-finite state.
+    pub fn set_state(&mut self, y: [f64; DIM]) -> Result<(), CoreError> {
+        if !self.st.begun || self.st.over {
+            return Err(CoreError::invalid("episode", self.outcome().status, "takes a state only between two cycles"));
+        }
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(CoreError::invalid(&format!("state[{i}]"), y[i], "must be finite"));
+        }
+        let (robot, terrain) = (self.robot.borrow(), self.terrain.borrow());
+        let m = &robot.model;
+        let (_, foot) = m.knee_and_foot(&y);
+        let level = terrain.segment(foot[0]);
+        let clearance = foot[1] - terrain.level(level);
+        let st = &mut self.st;
+        let mut seg = Segment {
+            model: m,
+            terrain,
+            contact: st.contact,
+            regime: st.regime,
+            drive: st.drive,
+            level,
+            ground: terrain.level(level),
+            apex_terminal: false,
+        };
+        if st.contact != Contact::Flight && clearance > REANCHOR_CONTACT_M {
+            seg.contact = Contact::Flight;
+        } else if st.contact == Contact::Flight && clearance < -REANCHOR_CONTACT_M {
+            seg.contact = Contact::Slide(SlideDir::of(seg.eval(st.t, &y).foot_vel[0]));
+        }
+        st.y = y;
+        st.contact = seg.contact;
+        st.level = level;
+        st.ground = seg.ground;
+        st.regime = regime_of(&seg.eval(st.t, &y), m);
+        Ok(())
+    }
+
+    /// Replaces the terrain between two cycles (a model whose view of the ground grew); the
+    /// level under the foot follows at the next [`Episode::set_state`], which must come before
+    /// the next cycle.
+    pub fn replace_terrain(&mut self, terrain: T) {
+        self.terrain = terrain;
+    }
+
     /// Whether a failure, a terminal apex or an error ended the episode.
     pub fn is_over(&self) -> bool {
         self.st.over
@@ -177,6 +230,11 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
     /// The terrain.
     pub fn terrain(&self) -> &Terrain {
         self.terrain.borrow()
+    }
+
+    /// The terrain as given to [`Episode::new`] (a reference, `Arc` or value).
+    pub fn terrain_source(&self) -> &T {
+        &self.terrain
     }
 
     /// Integrator work so far.

@@ -5,7 +5,7 @@ mod episode;
 mod guard;
 mod segment;
 
-pub use episode::Episode;
+pub use episode::{Episode, REANCHOR_CONTACT_M};
 
 use serde::{Deserialize, Serialize};
 

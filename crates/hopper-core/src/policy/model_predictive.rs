@@ -1,0 +1,601 @@
+//! The model-predictive controller: at every cycle start it simulates its own model of the robot
+//! a few motor cycles ahead, from the state it observes and the ground it sees, and plays the
+//! first frequency of the best branch.
+//!
+//! The search (default: three levels, the benchmark's controller of docs/generalization.md):
+//! every action of `actions_hz` for one cycle; the `expand` surviving branches that got farthest
+//! are expanded by every action at each level but the last two; every branch of the second-last
+//! level is scored by how many actions survive one more cycle after it, then by its distance;
+//! the first action of the best branch is played (ties to the earlier branch: the farther, then
+//! the lower frequencies). Without a scored branch it plays the surviving first action that got
+//! farthest, and without one of those action 0.
+//!
+//! What it knows is a choice, not the plant: the robot it plans with ([`ModelPredictive::new`]),
+//! how far ahead it sees the ground (`preview_m`, flat beyond), and the noise on the state it
+//! observes ([`Noise`]). Its search tree is kept from one decision to the next: when the state
+//! observed is the one its model predicted for the action it played, the branches it already
+//! simulated under that action are reused, so a decision costs only the cycles it had not
+//! simulated yet. With the model equal to the plant and the lookahead at the plant's tolerance,
+//! the prediction is exact to the bit and the choices are those of a search from scratch.
+
+use std::sync::Arc;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::DIM;
+use crate::error::{check, CoreError};
+use crate::learn::PAPER_ACTIONS_HZ;
+use crate::params::RobotParams;
+use crate::sim::{Episode, Robot, SimOptions, Start};
+use crate::terrain::{Step, Terrain};
+
+use super::{DecisionWork, Policy, View};
+
+/// The controller's settings (a `--mpc` TOML file; every key optional).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MpcSettings {
+    /// The frequencies it chooses among, Hz (default: the paper's ten, 1.5–3.3 Hz).
+    pub actions_hz: Vec<f64>,
+    /// Lookahead levels: motor cycles simulated ahead of each decision, 1–6 (default 3).
+    pub depth: usize,
+    /// Branches expanded further at each level before the last two (default 4).
+    pub expand: usize,
+    /// Relative tolerance of the lookahead simulation (default: the model robot's own
+    /// `solver.rtol`); its absolute tolerance scales with it.
+    pub rtol: Option<f64>,
+    /// How far ahead of the hip it sees the ground, m; flat at the last level seen beyond
+    /// (default: the whole terrain).
+    pub preview_m: Option<f64>,
+    /// Noise on the state it observes (default: none).
+    pub noise: Option<Noise>,
+    /// Keeps the search tree from one decision to the next where the model predicted the state
+    /// observed (default true); false searches every decision afresh: the same choices, at more
+    /// cost.
+    pub reuse: bool,
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        MpcSettings {
+            actions_hz: PAPER_ACTIONS_HZ.to_vec(),
+            depth: 3,
+            expand: 4,
+            rtol: None,
+            preview_m: None,
+            noise: None,
+            reuse: true,
+        }
+    }
+}
+
+/// Gaussian noise on the observed state, one standard deviation per kind of quantity.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Noise {
+    /// On the hip's x and y, m.
+    pub position_m: f64,
+    /// On ẋ and ẏ, m/s.
+    pub velocity_mps: f64,
+    /// On θ1 and θ2, rad.
+    pub angle_rad: f64,
+    /// On θ̇1 and θ̇2, rad/s.
+    pub rate_radps: f64,
+    /// Seed of the noise stream.
+    pub seed: u64,
+}
+
+impl MpcSettings {
+    /// Checks the settings; errors name the field (`mpc.depth`).
+    pub fn validate(&self) -> Result<(), CoreError> {
+        crate::sim::check_policy(&self.actions_hz)
+            .map_err(|e| CoreError::invalid("mpc.actions_hz", format!("{:?}", self.actions_hz), &e.to_string()))?;
+        if self.actions_hz.len() > 64 {
+            return Err(CoreError::invalid("mpc.actions_hz", self.actions_hz.len(), "at most 64 actions"));
+        }
+        if !(1..=6).contains(&self.depth) {
+            return Err(CoreError::invalid("mpc.depth", self.depth, "must be in 1..=6 cycles"));
+        }
+        if self.expand == 0 || self.expand > self.actions_hz.len() {
+            return Err(CoreError::invalid("mpc.expand", self.expand, "must be in 1..=the number of actions"));
+        }
+        if let Some(r) = self.rtol {
+            check("mpc.rtol", r, (1e-12..=1e-2).contains(&r), "must be in [1e-12, 1e-2]")?;
+        }
+        if let Some(p) = self.preview_m {
+            check("mpc.preview_m", p, (0.0..=100.0).contains(&p), "must be in [0, 100] m")?;
+        }
+        if let Some(n) = &self.noise {
+            for (field, v) in [
+                ("mpc.noise.position_m", n.position_m),
+                ("mpc.noise.velocity_mps", n.velocity_mps),
+                ("mpc.noise.angle_rad", n.angle_rad),
+                ("mpc.noise.rate_radps", n.rate_radps),
+            ] {
+                check(field, v, v.is_finite() && (0.0..=1.0).contains(&v), "must be in [0, 1]")?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The most cycles one decision may simulate: `n` first actions, then `expand · n` per
+    /// expanded level and `n` per scored branch.
+    pub fn max_cycles_per_decision(&self) -> u64 {
+        let (n, e) = (self.actions_hz.len() as u64, self.expand as u64);
+        // Branches per level: n at the first, n under each of `expand` at the next ones.
+        let mut width = n;
+        let mut total = n;
+        for _ in 2..self.depth {
+            width = e.min(width) * n;
+            total += width;
+        }
+        if self.depth > 1 {
+            total += width * n;
+        }
+        total
+    }
+}
+
+/// How far, in units of the lookahead's error tolerance, an observed state may lie from the
+/// predicted one for the kept tree to be reused.
+pub const REUSE_SCALE: f64 = 100.0;
+
+/// The controller's own episodes: over its model robot and its view of the ground.
+type Model = Episode<Arc<Robot>, Arc<Terrain>>;
+
+/// A branch: the model after its cycle (`None` if the cycle failed), and the branches below it
+/// simulated so far (`None`: not yet).
+struct Node {
+    after: Option<Model>,
+    kids: Vec<Option<Node>>,
+}
+
+impl Node {
+    fn new(after: Option<Model>, actions: usize) -> Self {
+        Node { after, kids: (0..actions).map(|_| None).collect() }
+    }
+
+    /// Distance after this branch, m (−∞ for a failed one).
+    fn distance(&self) -> f64 {
+        self.after.as_ref().map_or(f64::NEG_INFINITY, |e| e.distance())
+    }
+}
+
+/// The model-predictive controller as a policy: decides each cycle's frequency from the
+/// observed state by searching its own model ([`MpcSettings`] says how).
+pub struct ModelPredictive {
+    settings: MpcSettings,
+    model: Arc<Robot>,
+    /// The whole terrain it would see without a preview limit; cropped per decision.
+    terrain: Arc<Terrain>,
+    /// The root of the tree kept from the last decision and the action played from it.
+    kept: Option<(Node, usize)>,
+    noise: Option<(ChaCha8Rng, [Normal<f64>; DIM])>,
+    work: DecisionWork,
+    decisions: u64,
+}
+
+impl ModelPredictive {
+    /// A controller planning with robot `model` (its robot TOML, e.g. `--mpc-robot`) over
+    /// `terrain` (what it will see of it is `settings.preview_m`). The lookahead tolerance
+    /// replaces the model's `solver.rtol` and scales its `solver.atol` alike.
+    pub fn new(settings: MpcSettings, model: RobotParams, terrain: Terrain) -> Result<Self, CoreError> {
+        settings.validate()?;
+        let mut model = model.resolved()?;
+        if let Some(r) = settings.rtol {
+            model.solver.atol *= r / model.solver.rtol;
+            model.solver.rtol = r;
+        }
+        let noise = match &settings.noise {
+            Some(n) => {
+                let normal = |s: f64| Normal::new(0.0, s).expect("a validated, finite sigma");
+                let (p, v, a, r) =
+                    (normal(n.position_m), normal(n.velocity_mps), normal(n.angle_rad), normal(n.rate_radps));
+                Some((ChaCha8Rng::seed_from_u64(n.seed), [p, p, a, a, v, v, r, r]))
+            }
+            None => None,
+        };
+        Ok(ModelPredictive {
+            settings,
+            model: Arc::new(Robot::new(model)?),
+            terrain: Arc::new(terrain),
+            kept: None,
+            noise,
+            work: DecisionWork::default(),
+            decisions: 0,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The robot it plans with.
+    pub fn model(&self) -> &Robot {
+        &self.model
+    }
+
+    /// Decisions taken so far.
+    pub fn decisions(&self) -> u64 {
+        self.decisions
+    }
+
+    /// Forgets the kept tree (a new episode begins).
+    pub fn reset(&mut self) {
+        self.kept = None;
+    }
+
+    /// The index into `actions_hz` of cycle `cycle`'s action, from the observed state `y`
+    /// (`[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`; before the first cycle, the start state with θ̇1 = 0).
+    pub fn decide(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<usize, CoreError> {
+        let mut y = *y;
+        if let Some((rng, normals)) = &mut self.noise {
+            for (v, n) in y.iter_mut().zip(normals.iter()) {
+                *v += n.sample(rng);
+            }
+        }
+        let view = self.view(y[0])?;
+        let mut root = self.root(cycle, &y, view)?;
+        let a = self.search(&mut root)?;
+        self.decisions += 1;
+        self.kept = Some((root, a));
+        Ok(a)
+    }
+
+    /// The frequency of [`ModelPredictive::decide`]'s action, Hz.
+    pub fn decide_hz(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<f64, CoreError> {
+        let a = self.decide(cycle, y)?;
+        Ok(self.settings.actions_hz[a])
+    }
+
+    /// The ground as seen from a hip at `x` m: the whole terrain, or its edges up to
+    /// `preview_m` ahead with the last level seen beyond.
+    fn view(&self, x: f64) -> Result<Arc<Terrain>, CoreError> {
+        let Some(p) = self.settings.preview_m else { return Ok(self.terrain.clone()) };
+        let seen: Vec<Step> = self.terrain.steps.iter().take_while(|s| s.x <= x + p).cloned().collect();
+        if seen.len() == self.terrain.steps.len() {
+            return Ok(self.terrain.clone());
+        }
+        Ok(Arc::new(Terrain::new(&self.terrain.name, seen)?))
+    }
+
+    /// The tree to search from the observed state `y`: the kept branch under the action played
+    /// if it predicted `y` on the same view of the ground, else a fresh root re-anchored to `y`.
+    fn root(&mut self, cycle: usize, y: &[f64; DIM], view: Arc<Terrain>) -> Result<Node, CoreError> {
+        let n = self.settings.actions_hz.len();
+        let kept = self.kept.take();
+        if cycle == 0 || kept.is_none() {
+            return Ok(Node::new(Some(self.start_episode(y, view)?), n));
+        }
+        let (mut parent, a) = kept.expect("checked above");
+        let played = parent.kids[a].take();
+        if let Some(Node { after: Some(ep), kids }) = played {
+            if self.settings.reuse && self.predicted(ep.state(), y) && Arc::ptr_eq(&view, ep.terrain_source()) {
+                return Ok(Node { after: Some(ep), kids });
+            }
+            return Ok(Node::new(Some(reanchor(ep, y, view)?), n));
+        }
+        // The model predicted a failure (or never simulated it): re-anchor the parent's model.
+        let ep = parent.after.take().expect("a searched root has a model");
+        Ok(Node::new(Some(reanchor(ep, y, view)?), n))
+    }
+
+    /// Whether the observed state `y` is the `predicted` one: to the bit at the model's own
+    /// tolerance, else within [`REUSE_SCALE`] times the lookahead's error tolerance per entry.
+    fn predicted(&self, predicted: &[f64; DIM], y: &[f64; DIM]) -> bool {
+        if predicted == y {
+            return true;
+        }
+        let Some(rtol) = self.settings.rtol else { return false };
+        let atol = self.model.params().solver.atol;
+        predicted.iter().zip(y).all(|(p, o)| (p - o).abs() <= REUSE_SCALE * (atol + rtol * p.abs().max(o.abs())))
+    }
+
+    /// The model before the first cycle, from the observed start state.
+    fn start_episode(&self, y: &[f64; DIM], view: Arc<Terrain>) -> Result<Model, CoreError> {
+        // y[1] = (ground + l_nom) + y0 at the start; the difference is exact (Sterbenz), so the
+        // model's start state is the observed one to the bit.
+        let base = view.height(0.0) + self.model.model().l_nom;
+        let start = Start { y0: (y[1] - base).max(1e-6), xdot0: y[4].clamp(-10.0, 10.0) };
+        let opts = SimOptions::default();
+        Episode::new(self.model.clone(), view, start, opts)
+    }
+
+    /// One more cycle of `action` under `node`, simulated unless it was.
+    fn expand(&mut self, node: &mut Node, action: usize) -> Result<(), CoreError> {
+        if node.kids[action].is_some() {
+            return Ok(());
+        }
+        let n = self.settings.actions_hz.len();
+        let kid = match &node.after {
+            Some(ep) => {
+                let mut e = ep.clone();
+                let rhs = e.counters().rhs_evals;
+                let survived = e.advance(self.settings.actions_hz[action]).is_ok() && !e.is_over();
+                self.work.cycles_simulated += 1;
+                self.work.rhs_evals += e.counters().rhs_evals - rhs;
+                Node::new(survived.then_some(e), n)
+            }
+            None => Node::new(None, n),
+        };
+        node.kids[action] = Some(kid);
+        Ok(())
+    }
+
+    /// The search of the module's documentation from `root`; returns the action to play.
+    fn search(&mut self, root: &mut Node) -> Result<usize, CoreError> {
+        let (n, depth, width) = (self.settings.actions_hz.len(), self.settings.depth, self.settings.expand);
+        for a in 0..n {
+            self.expand(root, a)?;
+        }
+        // Surviving first actions, farthest first (the stable sort keeps lower frequencies first).
+        let mut firsts: Vec<usize> = (0..n).filter(|&a| kid(root, a).after.is_some()).collect();
+        firsts.sort_by(|&a, &b| kid(root, b).distance().total_cmp(&kid(root, a).distance()));
+        if depth == 1 || firsts.is_empty() {
+            return Ok(firsts.first().copied().unwrap_or(0));
+        }
+        // The branches to score: paths of actions, farthest first, level by level.
+        let mut scored: Vec<Vec<usize>> = firsts.iter().map(|&a| vec![a]).collect();
+        for _ in 3..=depth {
+            let mut next = vec![];
+            for path in scored.iter().take(width) {
+                for a in 0..n {
+                    self.expand(node_mut(root, path), a)?;
+                    if kid(node_at(root, path), a).after.is_some() {
+                        next.push([path.as_slice(), &[a]].concat());
+                    }
+                }
+            }
+            let dist = |p: &Vec<usize>| node_at(root, p).distance();
+            next.sort_by(|p, q| dist(q).total_cmp(&dist(p)));
+            scored = next;
+        }
+        // The best scored branch has the most surviving next actions, then the farthest
+        // distance, then comes first. Visiting branches farthest first, a later one wins only
+        // with strictly more survivors, so the count stops once it cannot get there.
+        let mut best: Option<(usize, usize)> = None; // (first action, survivors)
+        for path in &scored {
+            let need = best.map_or(0, |(_, s)| s + 1);
+            if need > n {
+                break;
+            }
+            let mut survivors = 0;
+            for a in 0..n {
+                if survivors + (n - a) < need {
+                    break;
+                }
+                self.expand(node_mut(root, path), a)?;
+                survivors += usize::from(kid(node_at(root, path), a).after.is_some());
+            }
+            if survivors >= need {
+                best = Some((path[0], survivors));
+            }
+        }
+        Ok(best.map(|b| b.0).or_else(|| firsts.first().copied()).unwrap_or(0))
+    }
+}
+
+impl Policy for ModelPredictive {
+    /// The frequency of [`ModelPredictive::decide`]'s action from the view's state; the robot and
+    /// terrain of the view are the plant's, which it does not read: it plans on its own model
+    /// and its own view of the terrain given at construction.
+    fn decide(&mut self, view: &View<'_>) -> Result<f64, CoreError> {
+        self.decide_hz(view.cycle, view.state)
+    }
+
+    fn max_cycles(&self) -> Option<usize> {
+        None
+    }
+
+    fn work(&self) -> DecisionWork {
+        self.work
+    }
+}
+
+/// Branch `a` under `node`, once expanded.
+fn kid(node: &Node, a: usize) -> &Node {
+    node.kids[a].as_ref().expect("expanded before it is read")
+}
+
+/// The branch at `path` under `root`, to expand.
+fn node_mut<'n>(root: &'n mut Node, path: &[usize]) -> &'n mut Node {
+    path.iter().fold(root, |node, &a| node.kids[a].as_mut().expect("a path runs through expanded branches"))
+}
+
+/// The branch at `path` under `root`.
+fn node_at<'n>(root: &'n Node, path: &[usize]) -> &'n Node {
+    path.iter().fold(root, |node, &a| node.kids[a].as_ref().expect("a path runs through expanded branches"))
+}
+
+/// `ep` moved to the observed state `y` over the ground `view`.
+fn reanchor(mut ep: Model, y: &[f64; DIM], view: Arc<Terrain>) -> Result<Model, CoreError> {
+    ep.replace_terrain(view);
+    ep.set_state(*y)?;
+    Ok(ep)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::DEFAULT_PRESET;
+    use crate::sim::{simulate, SimResult};
+
+    fn robot() -> Robot {
+        Robot::new(RobotParams::preset(DEFAULT_PRESET).unwrap()).unwrap()
+    }
+
+    /// Plays the controller on `robot` (also its model) for `cycles` cycles; the result and the
+    /// controller.
+    fn play(
+        s: MpcSettings,
+        robot: &Robot,
+        terrain: &Terrain,
+        start: Start,
+        cycles: usize,
+    ) -> (SimResult, ModelPredictive) {
+        let mut mpc = ModelPredictive::new(s, robot.params().clone(), terrain.clone()).unwrap();
+        let mut ep = Episode::new(robot, terrain, start, SimOptions::default()).unwrap();
+        for k in 0..cycles {
+            let w = mpc.decide_hz(k, ep.state()).unwrap();
+            ep.advance(w).unwrap();
+            if ep.is_over() {
+                break;
+            }
+        }
+        (ep.finish(), mpc)
+    }
+
+    /// The whole tree of depth 3 under `ep`, every branch simulated and every survivor counted,
+    /// then the rule of the module's documentation applied to it: the action to play.
+    fn brute_force<'a>(ep: &Episode<&'a Robot, &'a Terrain>, hz: &[f64], expand: usize) -> usize {
+        fn step<'a>(e: &Episode<&'a Robot, &'a Terrain>, w: f64) -> Option<Episode<&'a Robot, &'a Terrain>> {
+            let mut e = e.clone();
+            (e.advance(w).is_ok() && !e.is_over()).then_some(e)
+        }
+        let firsts: Vec<Option<_>> = hz.iter().map(|&w| step(ep, w)).collect();
+        let mut order: Vec<usize> = (0..hz.len()).filter(|&a| firsts[a].is_some()).collect();
+        let d = |a: usize| firsts[a].as_ref().unwrap().distance();
+        order.sort_by(|&a, &b| d(b).total_cmp(&d(a)));
+        // (first action, distance, survivors), in the order the rule breaks ties by.
+        let mut pairs: Vec<(usize, f64, usize)> = vec![];
+        for &a in order.iter().take(expand) {
+            for &w2 in hz {
+                if let Some(p) = step(firsts[a].as_ref().unwrap(), w2) {
+                    let survivors = hz.iter().filter(|&&w3| step(&p, w3).is_some()).count();
+                    pairs.push((a, p.distance(), survivors));
+                }
+            }
+        }
+        pairs.sort_by(|x, y| y.1.total_cmp(&x.1));
+        let best = pairs.iter().enumerate().max_by(|(i, x), (j, y)| x.2.cmp(&y.2).then(j.cmp(i)));
+        best.map(|(_, p)| p.0).or(order.first().copied()).unwrap_or(0)
+    }
+
+    #[test]
+    fn its_choice_is_the_brute_force_enumeration_of_the_same_tree() {
+        let robot = robot();
+        let terrain = Terrain::three_steps(0.02).unwrap();
+        let hz = vec![1.7, 2.3, 2.7, 3.1];
+        let s = MpcSettings { actions_hz: hz.clone(), expand: 2, ..MpcSettings::default() };
+        let mut mpc = ModelPredictive::new(s, robot.params().clone(), terrain.clone()).unwrap();
+        let mut ep = Episode::new(&robot, &terrain, Start { y0: 0.045, xdot0: 0.15 }, SimOptions::default()).unwrap();
+        let mut chosen = vec![];
+        for k in 0..8 {
+            let a = mpc.decide(k, ep.state()).unwrap();
+            assert_eq!(a, brute_force(&ep, &hz, 2), "cycle {k}");
+            chosen.push(a);
+            ep.advance(hz[a]).unwrap();
+            if ep.is_over() {
+                break;
+            }
+        }
+        assert!(chosen.len() == 8 && chosen.iter().any(|&a| a != chosen[0]), "{chosen:?}");
+        // Its search stopped early: fewer cycles than the whole tree (4 + 8 + 32 a decision).
+        assert!(mpc.work().cycles_simulated < 8 * 44, "{:?}", mpc.work());
+    }
+
+    #[test]
+    fn a_kept_tree_gives_the_choices_of_a_search_afresh_for_less_work() {
+        let robot = robot();
+        let terrain = Terrain::flat();
+        let start = Start { y0: 0.045, xdot0: 0.15 };
+        let (kept, a) = play(MpcSettings::default(), &robot, &terrain, start, 12);
+        let (afresh, b) = play(MpcSettings { reuse: false, ..MpcSettings::default() }, &robot, &terrain, start, 12);
+        assert_eq!(kept, afresh);
+        assert_eq!((a.decisions(), b.decisions()), (12, 12));
+        assert!(a.work().cycles_simulated * 5 < b.work().cycles_simulated * 4, "{:?} against {:?}", a.work(), b.work());
+        assert!(a.work().rhs_evals < b.work().rhs_evals);
+    }
+
+    #[test]
+    fn it_survives_a_start_no_fixed_frequency_survives_and_replays_open_loop() {
+        // From y0 = 0.045 m at 0.15 m/s on flat ground no frequency of the action set lasts 20
+        // cycles on its own; choosing among them cycle by cycle does.
+        let robot = robot();
+        let flat = Terrain::flat();
+        let start = Start { y0: 0.045, xdot0: 0.15 };
+        let hz = PAPER_ACTIONS_HZ;
+        let fixed = hz
+            .iter()
+            .filter(|&&w| {
+                simulate(&robot, &flat, &start, &[w; 20], &SimOptions::default()).unwrap().outcome.cycles_completed
+                    == 20
+            })
+            .count();
+        assert_eq!(fixed, 0, "{fixed} fixed frequencies lasted 20 cycles");
+        let (mpc, _) = play(MpcSettings::default(), &robot, &flat, start, 20);
+        assert_eq!((mpc.outcome.status, mpc.outcome.cycles_completed), (crate::sim::Status::Completed, 20));
+        assert!(mpc.outcome.distance > 1.0, "{:?}", mpc.outcome);
+        let omegas: Vec<f64> = mpc.cycles.iter().map(|c| c.omega_hz).collect();
+        let replay = simulate(&robot, &flat, &start, &omegas, &SimOptions::default()).unwrap();
+        assert_eq!(replay.outcome, mpc.outcome);
+    }
+
+    #[test]
+    fn a_short_preview_sees_flat_ground_beyond_it() {
+        let robot = robot();
+        // A 6 cm riser 1.5 m ahead: with 0.5 m of preview the first decisions cannot see it.
+        let far = Terrain::new("far", vec![Step { x: 1.5, height: 0.06 }]).unwrap();
+        let s = MpcSettings { preview_m: Some(0.5), ..MpcSettings::default() };
+        let (seen, _) = play(s.clone(), &robot, &far, Start::default(), 3);
+        let (flat, _) = play(MpcSettings::default(), &robot, &Terrain::flat(), Start::default(), 3);
+        let hz = |r: &SimResult| r.cycles.iter().map(|c| c.omega_hz).collect::<Vec<_>>();
+        assert_eq!(hz(&seen), hz(&flat));
+        let mpc = ModelPredictive::new(s, robot.params().clone(), far.clone()).unwrap();
+        assert!(mpc.view(0.0).unwrap().steps.is_empty());
+        assert_eq!(mpc.view(1.2).unwrap().steps, far.steps);
+    }
+
+    #[test]
+    fn seeded_noise_repeats_and_costs_it_the_kept_tree() {
+        let robot = robot();
+        let noise = |seed| Noise { position_m: 0.002, velocity_mps: 0.02, angle_rad: 0.017, rate_radps: 0.17, seed };
+        let s = |seed| MpcSettings { noise: Some(noise(seed)), ..MpcSettings::default() };
+        let (a, ma) = play(s(1), &robot, &Terrain::flat(), Start::default(), 6);
+        let (b, _) = play(s(1), &robot, &Terrain::flat(), Start::default(), 6);
+        assert_eq!(a, b);
+        let (exact, me) = play(MpcSettings::default(), &robot, &Terrain::flat(), Start::default(), 6);
+        assert!(ma.work().cycles_simulated > me.work().cycles_simulated, "{:?} against {:?}", ma.work(), me.work());
+        assert_eq!(a.outcome.cycles_completed, exact.outcome.cycles_completed);
+    }
+
+    #[test]
+    fn bad_settings_are_named() {
+        let bad = |s: MpcSettings| s.validate().unwrap_err().to_string();
+        assert!(bad(MpcSettings { depth: 0, ..MpcSettings::default() }).contains("mpc.depth = 0"));
+        assert!(bad(MpcSettings { expand: 11, ..MpcSettings::default() }).contains("mpc.expand = 11"));
+        assert!(bad(MpcSettings { actions_hz: vec![], ..MpcSettings::default() }).contains("mpc.actions_hz"));
+        assert!(bad(MpcSettings { rtol: Some(0.5), ..MpcSettings::default() }).contains("mpc.rtol = 0.5"));
+        assert!(bad(MpcSettings { preview_m: Some(-1.0), ..MpcSettings::default() }).contains("mpc.preview_m = -1"));
+        let n = Noise { position_m: f64::NAN, velocity_mps: 0.0, angle_rad: 0.0, rate_radps: 0.0, seed: 0 };
+        assert!(bad(MpcSettings { noise: Some(n), ..MpcSettings::default() }).contains("mpc.noise.position_m = NaN"));
+        assert_eq!(MpcSettings::default().max_cycles_per_decision(), 10 + 40 + 400);
+        assert_eq!(MpcSettings { depth: 1, ..MpcSettings::default() }.max_cycles_per_decision(), 10);
+        assert_eq!(MpcSettings { depth: 2, ..MpcSettings::default() }.max_cycles_per_decision(), 110);
+    }
+
+    #[test]
+    fn a_model_re_anchored_to_its_own_state_runs_on_to_the_bit() {
+        let robot = robot();
+        let terrain = Terrain::three_steps(0.01).unwrap();
+        let mut a = Episode::new(&robot, &terrain, Start::default(), SimOptions::default()).unwrap();
+        for w in [2.7, 2.3] {
+            a.advance(w).unwrap();
+        }
+        let mut b = a.clone();
+        b.set_state(*a.state()).unwrap();
+        a.advance(3.1).unwrap();
+        b.advance(3.1).unwrap();
+        assert_eq!(a.state(), b.state());
+        let fresh = Episode::new(&robot, &terrain, Start::default(), SimOptions::default()).unwrap();
+        let mut fresh = fresh;
+        assert!(fresh.set_state([0.0; DIM]).unwrap_err().to_string().contains("between two cycles"));
+        let mut y = *b.state();
+        y[3] = f64::NAN;
+        assert!(b.set_state(y).unwrap_err().to_string().contains("state[3] = NaN"));
+    }
+}
