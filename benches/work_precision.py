@@ -194,7 +194,10 @@ def cheapest(points: Sequence[dict[str, Any]], td_tol: float, dist_tol: float | 
 
 
 def label(p: dict[str, Any]) -> str:
-    return f"{p['setting']} {p['value']:.4g}"
+    """A point's setting: "rtol 1e-6" or "dt 62.5 µs"."""
+    if p["setting"] == "rtol":
+        return "rtol " + f"{p['value']:.0e}".replace("e-0", "e-")
+    return f"dt {p['value'] * 1e6:g} µs"
 
 
 def fmt(x: float | None, spec: str = ".1e") -> str:
@@ -243,7 +246,7 @@ COLOURS = {"hopper": "tab:blue", "scipy": "tab:orange", "MuJoCo Euler": "tab:gre
 
 def short(p: dict[str, Any]) -> str:
     """A point's label in the figure: its rtol, or its dt in µs, and how it ended if it did not complete."""
-    text = f"{p['value']:.0e}".replace("e-0", "e-") if p["setting"] == "rtol" else f"{p['value'] * 1e6:g}"
+    text = label(p).split(" ")[1]
     return text if p["completed"] else f"{text} ({p['status'].replace('_', ' ')})"
 
 
