@@ -61,6 +61,25 @@ def test_the_servo_refuses_a_feedback_policy(tmp_path: Path) -> None:
     assert len(servo.load_policy(ol)[0]) >= 1
 
 
+def test_policy_info_is_the_loaders_answer_on_real_files(tmp_path: Path) -> None:
+    ol, fb = tmp_path / "ol.json", tmp_path / "fb.json"
+    hopper.optimize(seeds=2, episodes=2, config={"max_steps": 4}).save(ol)
+    hopper.optimize(seeds=2, episodes=2, config=_learn_toml(tmp_path), policy="feedback").save(fb)
+    doc = json.loads(ol.read_text())
+    info = hopper._hopper.policy_info(ol.read_text(), 1)
+    assert (info["kind"], info["open_loop"], info["run"]) == ("open_loop", True, 1)
+    assert info["omegas"] == doc["runs"][1]["best"]["policy"]
+    assert info["distance"] == doc["runs"][1]["best"]["distance"]
+    assert info["start"] == doc["config"]["start"]
+    assert json.loads(info["robot"].to_json()) == doc["config"]["robot"]
+    info = hopper._hopper.policy_info(fb.read_text())
+    assert (info["kind"], info["open_loop"], info["omegas"]) == ("feedback", False, None)
+    with pytest.raises(ValueError, match='schema = "hopper.sweep/1"'):
+        hopper._hopper.policy_info('{"schema": "hopper.sweep/1"}')
+    with pytest.raises(ValueError, match="run = 7"):
+        hopper._hopper.policy_info(ol.read_text(), 7)
+
+
 SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 
 

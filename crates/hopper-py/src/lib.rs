@@ -11,6 +11,7 @@ mod files;
 mod gym;
 mod learner;
 mod parallel;
+mod policy;
 mod robot;
 mod scorecard;
 mod servo;
@@ -38,6 +39,7 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     scorecard::register(m)?;
     servo::register(m)?;
     gym::register(m)?;
+    policy::register(m)?;
     files::register(m)?;
     cli::register(m)?;
     Ok(())

@@ -243,6 +243,14 @@ def select_run(runs: Sequence[int], best_run: Optional[int], run: Optional[int] 
     """The list position of run index ``run`` among ``runs`` (a campaign's run indices in file
     order), or of ``best_run`` when ``run`` is None. ValueError if the campaign has no such run."""
 
+def policy_info(text: str, run: Optional[int] = None) -> dict[str, Any]:
+    """What the policy of a policy file's ``text`` is, as ``hopper simulate --policy`` reads it
+    (run ``run`` of a campaign, None: its best run): ``kind`` (``open_loop``, ``feedback``,
+    ``linear``), ``open_loop`` (the servo plays only those), ``omegas`` (Hz, when open-loop,
+    else None), ``run`` (the campaign run, None for a file of one policy), and where it was
+    recorded: ``robot`` (Robot), ``terrain`` (Terrain), ``start`` (``y0``, ``xdot0``) and
+    ``distance`` (m, or None). ValueError naming the field for a bad file."""
+
 def write_atomic(path: _Path, text: str) -> None:
     """Writes ``text`` to ``path`` atomically (a temporary file beside it, flushed, renamed over
     it), as every hopper output is written. OSError naming the path."""

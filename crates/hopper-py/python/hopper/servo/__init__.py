@@ -505,37 +505,25 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
         raise ValueError(f"{path}: not JSON: {e}") from None
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: expected a JSON object")
-    schema = doc.get("schema")
-    if schema == _hopper.LINEAR_SCHEMA:
-        raise ValueError(
-            f"{path}: a linear policy chooses each cycle's frequency from the robot's sensed state, "
-            "and the servo has no state sensing: it can only play an open-loop frequency list "
-            "(replay the linear policy in simulation with `hopper simulate --policy`)"
-        )
-    if schema == _hopper.SIM_SCHEMA:
+    if doc.get("schema") == _hopper.SIM_SCHEMA:
         if run is not None:
             raise ValueError(f"{path}: a hopper.sim/1 file has one policy; drop '#{run}'")
         policy, source, robot = doc.get("policy"), f"{path} (simulation)", doc.get("robot")
-    elif schema == _hopper.CAMPAIGN_SCHEMA:
-        try:
-            campaign = _hopper.Campaign.from_json(text)
-        except ValueError as e:
-            raise ValueError(f"{path}: {e}") from None
-        if campaign.policy == "feedback":
-            raise ValueError(
-                f"{path}: a feedback policy chooses each cycle's frequency from the robot's sensed state, "
-                "and the servo has no state sensing: it can only play an open-loop frequency list "
-                "(replay the feedback policy in simulation with `hopper simulate --policy`)"
-            )
-        try:
-            index, policy, distance = campaign.best_policy(run)
-        except ValueError as e:
-            raise ValueError(f"{path}: {e}") from None
-        how = "best run" if run is None else "run"
-        source = f"{path} {how} {index} (distance {distance})"
-        robot = doc["config"]["robot"]
     else:
-        raise ValueError(f"{path}: schema = {schema!r}: expected {_hopper.CAMPAIGN_SCHEMA!r} or {_hopper.SIM_SCHEMA!r}")
+        try:
+            found = _hopper.policy_info(text, run)
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}") from None
+        if not found["open_loop"]:
+            kind = found["kind"]
+            raise ValueError(
+                f"{path}: a {kind} policy chooses each cycle's frequency from the robot's sensed state, "
+                "and the servo has no state sensing: it can only play an open-loop frequency list "
+                f"(replay the {kind} policy in simulation with `hopper simulate --policy`)"
+            )
+        how = "best run" if run is None else "run"
+        policy, source = found["omegas"], f"{path} {how} {found['run']} (distance {found['distance']})"
+        robot = json.loads(found["robot"].to_json())
     if not isinstance(policy, list) or not policy or not all(isinstance(w, (int, float)) for w in policy):
         raise ValueError(f"{path}: the policy must be a non-empty list of frequencies in Hz")
     hip = robot.get("hip") if isinstance(robot, dict) else None
