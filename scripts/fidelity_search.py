@@ -289,7 +289,7 @@ _RATES = re.compile(r"m: ([\d/]+)%; a −0\.05 m drop: (\d+)%")
 
 
 def earlier_points() -> list[tuple[str, list[float]]]:
-    """The 89 hand-staged candidates of scripts/calibrate.py, as margins (their scorecards at
+    """The 89 hand-staged candidates of the earlier staged search (docs/fidelity.md), as margins (their scorecards at
     100 random sequences)."""
     out = []
     for f in ("search.json", "search-stage2.json", "search-stage3.json"):
