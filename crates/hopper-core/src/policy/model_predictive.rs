@@ -263,24 +263,33 @@ impl ModelPredictive {
         Ok(Arc::new(Terrain::new(&self.terrain.name, seen)?))
     }
 
-    /// The tree to search from the observed state `y`: the kept branch under the action played
-    /// if it predicted `y` on the same view of the ground, else a fresh root re-anchored to `y`.
+    /// The tree to search from the observed state `y`: the kept branch that predicted `y` on the
+    /// same view of the ground, else a fresh root re-anchored to `y` (or, with nothing kept
+    /// mid-run, resumed at `y`).
     fn root(&mut self, cycle: usize, y: &[f64; DIM], view: Arc<Terrain>) -> Result<Node, CoreError> {
         let n = self.settings.actions_hz.len();
-        let kept = self.kept.take();
-        if cycle == 0 || kept.is_none() {
+        if cycle == 0 {
             return Ok(Node::new(Some(self.start_episode(y, view)?), n));
         }
-        let (mut parent, a) = kept.expect("checked above");
-        let played = parent.kids[a].take();
-        if let Some(Node { after: Some(ep), kids }) = played {
-            if self.settings.reuse && self.predicted(ep.state(), y) && Arc::ptr_eq(&view, ep.terrain_source()) {
-                return Ok(Node { after: Some(ep), kids });
-            }
-            return Ok(Node::new(Some(reanchor(ep, y, view)?), n));
+        let Some((mut parent, played)) = self.kept.take() else {
+            let ep = Episode::resume(self.model.clone(), view, *y, SimOptions::default())?;
+            return Ok(Node::new(Some(ep), n));
+        };
+        // The branch the robot took: the one whose prediction it is (whichever action was
+        // played), else the one the controller chose, re-anchored.
+        let same_view = |ep: &Model| Arc::ptr_eq(&view, ep.terrain_source());
+        let hit = (0..n).find(|&a| match &parent.kids[a] {
+            Some(Node { after: Some(ep), .. }) => self.settings.reuse && same_view(ep) && self.predicted(ep.state(), y),
+            _ => false,
+        });
+        if let Some(a) = hit {
+            return Ok(parent.kids[a].take().expect("found above"));
         }
-        // The model predicted a failure (or never simulated it): re-anchor the parent's model.
-        let ep = parent.after.take().expect("a searched root has a model");
+        let ep = match parent.kids[played].take() {
+            Some(Node { after: Some(ep), .. }) => ep,
+            // It predicted a failure: re-anchor the model it decided from.
+            _ => parent.after.take().expect("a searched root has a model"),
+        };
         Ok(Node::new(Some(reanchor(ep, y, view)?), n))
     }
 
@@ -576,6 +585,28 @@ mod tests {
         assert_eq!(MpcSettings::default().max_cycles_per_decision(), 10 + 40 + 400);
         assert_eq!(MpcSettings { depth: 1, ..MpcSettings::default() }.max_cycles_per_decision(), 10);
         assert_eq!(MpcSettings { depth: 2, ..MpcSettings::default() }.max_cycles_per_decision(), 110);
+    }
+
+    #[test]
+    fn a_model_resumed_from_a_state_mid_run_predicts_the_next_cycle() {
+        let robot = robot();
+        let terrain = Terrain::three_steps(0.01).unwrap();
+        let mut plant = Episode::new(&robot, &terrain, Start::default(), SimOptions::default()).unwrap();
+        for w in [2.7, 2.3, 2.5] {
+            plant.advance(w).unwrap();
+        }
+        let y = *plant.state();
+        let mut model = Episode::resume(&robot, &terrain, y, SimOptions::default()).unwrap();
+        assert_eq!((model.state(), model.distance()), (&y, 0.0));
+        plant.advance(2.7).unwrap();
+        model.advance(2.7).unwrap();
+        let (p, m) = (plant.state(), model.state());
+        assert!((p[0] - m[0]).abs() < 1e-4 && (p[1] - m[1]).abs() < 1e-4, "{p:?} against {m:?}");
+        // A controller asked mid-run with nothing kept resumes its model there.
+        let mut mpc = ModelPredictive::new(MpcSettings::default(), robot.params().clone(), terrain.clone()).unwrap();
+        let a = mpc.decide(4, p).unwrap();
+        assert!(a < PAPER_ACTIONS_HZ.len() && mpc.work().cycles_simulated >= 10);
+        assert!(Episode::resume(&robot, &terrain, [f64::INFINITY; DIM], SimOptions::default()).is_err());
     }
 
     #[test]

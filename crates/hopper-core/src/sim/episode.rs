@@ -142,6 +142,39 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
         Ok(self.st.cycles.last().expect("a cycle was begun"))
     }
 
+    /// An episode between two cycles at state `y` (`[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`), as a
+    /// model built from a state a robot observed mid-run: time 0, distance measured from `y`'s
+    /// x, in flight unless the foot is within [`REANCHOR_CONTACT_M`] of the ground (then sliding
+    /// the way it moves). A servo that lags (`hip.delay_s`) holds the target at the cycle's
+    /// start for its delay, since the command before it is not part of the state.
+    pub fn resume(robot: R, terrain: T, y: [f64; DIM], opts: SimOptions) -> Result<Self, CoreError> {
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(CoreError::invalid(&format!("state[{i}]"), y[i], "must be finite"));
+        }
+        let mut ep = Episode::new(robot, terrain, Start::default(), opts)?;
+        let (m, terrain) = (&ep.robot.borrow().model, ep.terrain.borrow());
+        let (_, foot) = m.knee_and_foot(&y);
+        let level = terrain.segment(foot[0]);
+        let mut seg = Segment {
+            model: m,
+            terrain,
+            contact: Contact::Flight,
+            regime: Regime::default(),
+            drive: Drive { omega_hz: 0.0, t_start: 0.0 },
+            level,
+            ground: terrain.level(level),
+            apex_terminal: false,
+        };
+        if (foot[1] - seg.ground).abs() <= REANCHOR_CONTACT_M {
+            seg.contact = Contact::Slide(SlideDir::of(seg.eval(0.0, &y).foot_vel[0]));
+        }
+        let regime = regime_of(&seg.eval(0.0, &y), m);
+        let st = &mut ep.st;
+        (st.begun, st.y, st.x0) = (true, y, y[0]);
+        (st.contact, st.regime, st.drive, st.level, st.ground) = (seg.contact, regime, seg.drive, level, seg.ground);
+        Ok(ep)
+    }
+
     /// Moves the episode to state `y` (`[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`, m, rad, m/s, rad/s)
     /// between two cycles: a model re-anchored to what a robot observed. The contact follows the
     /// observation where it contradicts the model by more than [`REANCHOR_CONTACT_M`]: a foot
