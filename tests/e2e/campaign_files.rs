@@ -194,27 +194,28 @@ fn a_resume_takes_its_configuration_from_the_file() {
 }
 
 /// Campaign files of the binary from before the run count and run index were named `runs` and
-/// `run` in the code (`tests/e2e/fixtures/README.md`) keep their keys, so they still replay and
-/// resume: a complete one to its own bytes, a partial one to an uninterrupted campaign's.
+/// `run` in the code (`tests/e2e/fixtures/README.md`) keep their keys, so they still replay; they
+/// are `hopper.campaign/1` files, whose config carries no digest, so they are not resumed.
 #[test]
-fn files_of_the_previous_binary_replay_and_resume() {
+fn files_of_the_previous_binary_replay_and_are_not_resumed() {
     let dir = dir_with_learn_config("max_steps = 6\n");
     let d = dir.path();
     let fixtures = root().join("tests/e2e/fixtures");
     for name in ["campaign.json", "partial.json"] {
         std::fs::copy(fixtures.join(name), d.join(name)).unwrap();
     }
-    let o = hopper(d, &["optimize", "--resume", "campaign.json", "--out", "again.json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(std::fs::read(d.join("again.json")).unwrap() == std::fs::read(d.join("campaign.json")).unwrap());
     let o = hopper(d, &["simulate", "--policy", "campaign.json#1", "--out", "replay.json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let run1 = &read_json(&d.join("campaign.json"))["runs"][1]["best"];
     assert_eq!(read_json(&d.join("replay.json"))["outcome"]["distance"], run1["distance"]);
-    let o = hopper(d, &["optimize", "--resume", "partial.json", "--jobs", "2"]);
+    let o = hopper(d, &["simulate", "--policy", "partial.json"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let fresh = ["--runs", "5", "--episodes", "60", "--seed", "4", "--jobs", "2", "--out", "fresh.json"];
-    let o = hopper(d, &[&["optimize", "--config", "learn.toml"][..], &fresh].concat());
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(std::fs::read(d.join("partial.json")).unwrap() == std::fs::read(d.join("fresh.json")).unwrap());
+    for name in ["campaign.json", "partial.json"] {
+        let before = std::fs::read(d.join(name)).unwrap();
+        let o = hopper(d, &["optimize", "--resume", name, "--jobs", "2"]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(name) && err.contains("hopper.campaign/1") && err.contains("not resumed"), "{err}");
+        assert!(std::fs::read(d.join(name)).unwrap() == before, "{name} was touched");
+    }
 }

@@ -8,6 +8,7 @@ mod input;
 mod optimize;
 mod simulate;
 mod terrain;
+mod trust;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -90,6 +90,48 @@ def test_load_errors(tmp_path: Path) -> None:
         hopper.optimize(seeds=1, episodes=1, config=SMALL).save(tmp_path / "no" / "such" / "dir.json")
 
 
+def test_load_refuses_what_the_cli_refuses(tmp_path: Path) -> None:
+    """Campaign.load checks a file as `hopper simulate --policy` does (one core function): the
+    config's digest, each run's, no run twice; an older hopper.campaign/1 file still loads."""
+    path = tmp_path / "c.json"
+    hopper.optimize(seeds=2, episodes=2, config=SMALL).save(path)
+    doc = json.loads(path.read_text())
+    edits = {
+        "config_digest": lambda d: d["config"]["robot"]["mass"].update(mb=5.0),
+        "twice": lambda d: d["runs"].append(d["runs"][0]),
+        "digest": lambda d: d["runs"][1]["q"][0].__setitem__(0, 99.0),
+    }
+    for needle, edit in edits.items():
+        bad = json.loads(json.dumps(doc))
+        edit(bad)
+        (tmp_path / "bad.json").write_text(json.dumps(bad))
+        with pytest.raises(ValueError, match=needle):
+            hopper.Campaign.load(tmp_path / "bad.json")
+        with pytest.raises(ValueError, match=needle):
+            hopper.Campaign.from_json(json.dumps(bad))
+    old = hopper.Campaign.load(ROOT / "tests" / "e2e" / "fixtures" / "campaign.json")
+    assert json.loads(old.to_json())["schema"] == "hopper.campaign/1"
+
+
+def test_save_does_not_replace_another_kind_or_campaign(tmp_path: Path) -> None:
+    """Campaign.save keeps hopper optimize's rule and lock: not over a file of another kind or
+    another campaign unless force; the same campaign is saved again; no lock file is left."""
+    c = hopper.optimize(seeds=2, episodes=2, config=SMALL)
+    notes, other = tmp_path / "notes.json", tmp_path / "other.json"
+    notes.write_text("my notes\n")
+    hopper.optimize(seeds=1, episodes=2, config=SMALL).save(other)
+    before = other.read_bytes()
+    with pytest.raises(FileExistsError, match="notes.json.*hopper did not write"):
+        c.save(notes)
+    with pytest.raises(FileExistsError, match="other.json.*another campaign"):
+        c.save(other)
+    assert notes.read_text() == "my notes\n" and other.read_bytes() == before
+    c.save(other, force=True)
+    c.save(other)
+    assert other.read_text() == c.to_json()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.json", "other.json"]
+
+
 def test_argument_errors_name_the_parameter(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="runs = 0"):
         hopper.optimize(runs=0)

@@ -491,3 +491,22 @@ def test_warm_start_from_a_campaign_and_a_simulated_robot(tmp_path):
     bad = cli("learn", "--init", f"{results}#7", "--journal", tmp_path / "x.jsonl", "--simulate-robot", "paper")
     assert bad.returncode == 2 and "is not among the finished runs (0, 1, 2)" in bad.stderr
     assert not (tmp_path / "x.jsonl").exists()
+
+
+def test_a_warm_start_checks_the_campaigns_digests(tmp_path: Path) -> None:
+    """`learn --init` reads a campaign as every reader does: an edited config or Q is refused,
+    naming the digest; the file as written warm-starts."""
+    path = tmp_path / "c.json"
+    hopper.optimize(runs=2, episodes=2, config={"max_steps": 6}, jobs=1).save(path)
+    learner, info = learning.warm_start(path)
+    assert info["spec"].endswith(f"#{json.loads(path.read_text())['summary']['best_run']}")
+    doc = json.loads(path.read_text())
+    doc["config"]["learner"]["alpha"] = 0.9
+    (tmp_path / "alpha.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="alpha.json.*config_digest"):
+        learning.warm_start(tmp_path / "alpha.json")
+    doc = json.loads(path.read_text())
+    doc["runs"][0]["q"][0][0] = 99.0
+    (tmp_path / "q.json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="q.json.*digest"):
+        learning.warm_start(tmp_path / "q.json")

@@ -25,12 +25,17 @@ pub struct RobotArgs {
     /// Output file (JSON).
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
+    /// Replace an --out file of another kind than this command writes (another document, a
+    /// file hopper did not write).
+    #[arg(long)]
+    force: bool,
 }
 
 impl RobotArgs {
-    fn robot(&self) -> CliResult<Robot> {
-        io::check_out_dir(&self.out)?;
-        Ok(Robot::new(self.robot.load()?)?)
+    /// The robot, and `--out` prepared for a document of schema `tag` ([`io::prepare_out`]).
+    fn robot(&self, tag: &str) -> CliResult<(Robot, hopper_host::OutputLock)> {
+        let lock = io::prepare_out(&self.out, &[hopper_host::FileKind::document(tag)], self.force)?;
+        Ok((Robot::new(self.robot.load()?)?, lock))
     }
 }
 
@@ -74,7 +79,7 @@ pub fn return_map(a: ReturnMapArgs) -> CliResult<()> {
     let (y0s, xds) = starts(&a.y0, &a.xdot)?;
     let omegas = frequencies(&a.omega)?;
     let grid = report::return_map_grid(&y0s, &xds, &omegas)?;
-    let robot = a.common.robot()?;
+    let (robot, _lock) = a.common.robot(report::RETURN_MAP_SCHEMA)?;
     // Check the first point's values before spending time on the rest.
     return_map_point(&robot, grid[0].0, grid[0].1, grid[0].2)?;
     let progress = Progress::with_unit("return-map", grid.len() as u64, "cycles");
@@ -123,7 +128,7 @@ pub fn sweep(a: SweepArgs) -> CliResult<()> {
         return Err(CliError::input(format!("--cycles {}: must be in 1..=100000", a.cycles)));
     }
     hopper_core::limits::check_sweep(omegas.len(), a.cycles)?;
-    let robot = a.common.robot()?;
+    let (robot, _lock) = a.common.robot(report::SWEEP_SCHEMA)?;
     let terrain = io::load_terrain(a.terrain.as_deref())?;
     sweep_point(&robot, &terrain, &start, omegas[0], 1)?;
     let progress = Progress::with_unit("sweep", omegas.len() as u64, "frequencies");
@@ -167,7 +172,7 @@ pub fn fixed(a: FixedPointArgs) -> CliResult<()> {
     let omegas = frequencies(&a.omega)?;
     let (ys, xs) = starts(&a.y0, &a.xdot)?;
     let starts = report::fixed_point_starts(&ys, &xs, omegas.len())?;
-    let robot = a.common.robot()?;
+    let (robot, _lock) = a.common.robot(report::FIXED_POINTS_SCHEMA)?;
     return_map_point(&robot, ys[0], xs[0], omegas[0])?;
     let progress = Progress::with_unit("fixed-points", omegas.len() as u64, "frequencies");
     let per_omega = par_map(a.common.jobs, &omegas, &progress, |&w| fixed_points(&robot, w, &starts))?;

@@ -67,6 +67,10 @@ pub struct Args {
     /// Output file (hopper.generalization/2).
     #[arg(long, default_value = "generalization.json")]
     out: PathBuf,
+    /// Replace an --out file of another kind than this command writes (another document, a
+    /// file hopper did not write).
+    #[arg(long)]
+    force: bool,
 }
 
 /// `A:B` seeds of `flag`.
@@ -132,7 +136,11 @@ pub fn run(a: Args) -> CliResult<()> {
     if let Some(n) = a.jobs {
         io::check_jobs(n)?;
     }
-    io::check_out_dir(&a.out)?;
+    let _lock = io::prepare_out(
+        &a.out,
+        &[hopper_host::FileKind::document(hopper_core::generalization::GENERALIZATION_SCHEMA)],
+        a.force,
+    )?;
     let robot_params = a.robot.load()?;
     let mut learner = match &a.config {
         Some(path) => hopper_core::error::parse_toml::<LearnerConfig>("learner", &io::read_text("--config", path)?)

@@ -4,13 +4,41 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use hopper_core::{CoreError, RobotParams, Start, Terrain};
-use hopper_host::folder_of;
+use hopper_host::{folder_of, FileKind, OutputLock};
 
 use crate::error::{CliError, CliResult};
 
-/// Reads a whole text file; the error names the flag and the path.
+/// Reads a whole text file, the one way every file flag is read: at most
+/// [`hopper_core::limits::MAX_INPUT_BYTES`] (a larger file, or an endless stream such as
+/// `/dev/zero`, is refused naming its size and the limit) and text only (a NUL byte ends the
+/// read at once). Errors name the flag and the path.
 pub fn read_text(flag: &str, path: &Path) -> CliResult<String> {
-    fs::read_to_string(path).map_err(|e| CliError::input(format!("{flag} {}: {e}", path.display())))
+    use std::io::Read;
+    let bad = |why: String| CliError::input(format!("{flag} {}: {why}", path.display()));
+    let limit = hopper_core::limits::MAX_INPUT_BYTES;
+    let too_large = |size: String| bad(format!("{size} is above the limit of {} MiB for an input file", limit >> 20));
+    let mut file = fs::File::open(path).map_err(|e| bad(e.to_string()))?;
+    if let Ok(meta) = file.metadata() {
+        if meta.is_file() && meta.len() > limit {
+            return Err(too_large(format!("{} bytes", meta.len())));
+        }
+    }
+    let mut bytes = Vec::new();
+    let mut chunk = vec![0u8; 1 << 16];
+    loop {
+        let n = file.read(&mut chunk).map_err(|e| bad(e.to_string()))?;
+        if n == 0 {
+            break;
+        }
+        if let Some(at) = chunk[..n].iter().position(|&b| b == 0) {
+            return Err(bad(format!("not a text file (a NUL byte at byte {})", bytes.len() + at)));
+        }
+        bytes.extend_from_slice(&chunk[..n]);
+        if bytes.len() as u64 > limit {
+            return Err(too_large(format!("more than {} bytes", limit)));
+        }
+    }
+    String::from_utf8(bytes).map_err(|e| bad(format!("not UTF-8 text ({e})")))
 }
 
 /// The robot flags every command takes.
@@ -111,30 +139,14 @@ pub fn check_out_dir(path: &Path) -> CliResult<()> {
     Ok(())
 }
 
-/// An exclusive lock on an output file, held until dropped: a second hopper writing the same
-/// file is refused rather than both writing and one result lost.
-pub struct OutputLock {
-    _file: fs::File,
-}
-
-/// Checks `--out` as [`check_out_dir`] does and locks it: the lock is on `.NAME.lock` beside
-/// it, because the output itself is replaced by every atomic write. The lock file stays.
-pub fn lock_output(path: &Path) -> CliResult<OutputLock> {
+/// Prepares `--out` before any work: checked writable ([`check_out_dir`]), locked against a
+/// second writer ([`hopper_host::lock_output`]; the lock goes with the returned guard), and
+/// refused when it holds a file of another kind than `writes` unless `force`
+/// ([`hopper_host::check_replace`]).
+pub fn prepare_out(path: &Path, writes: &[FileKind], force: bool) -> CliResult<OutputLock> {
     check_out_dir(path)?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let lock_path = folder_of(path).join(format!(".{name}.lock"));
-    let file = fs::OpenOptions::new().create(true).truncate(false).write(true).open(&lock_path).map_err(|e| {
-        CliError::input(format!("--out {}: cannot create its lock {}: {e}", path.display(), lock_path.display()))
-    })?;
-    match fs4::FileExt::try_lock(&file) {
-        Ok(()) => Ok(OutputLock { _file: file }),
-        Err(fs4::TryLockError::WouldBlock) => Err(CliError::input(format!(
-            "--out {}: another hopper is writing it (it holds {}); wait for it or give another --out",
-            path.display(),
-            lock_path.display()
-        ))),
-        Err(fs4::TryLockError::Error(e)) => {
-            Err(CliError::input(format!("--out {}: cannot lock {}: {e}", path.display(), lock_path.display())))
-        }
-    }
+    let lock = hopper_host::lock_output(path).map_err(|e| CliError::input(format!("--out {}: {e}", path.display())))?;
+    hopper_host::check_replace(path, writes, force)
+        .map_err(|e| CliError::input(format!("--out {}: {e}", path.display())))?;
+    Ok(lock)
 }

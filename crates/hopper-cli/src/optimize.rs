@@ -4,10 +4,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use hopper_core::campaign::{CampaignConfig, CampaignDoc, PolicyKind, RunResult};
+use hopper_core::campaign::{CampaignConfig, CampaignDoc, CampaignUse, PolicyKind, RunResult, CAMPAIGN_SCHEMAS};
 use hopper_core::learn::LearnerConfig;
 use hopper_core::report;
-use hopper_host::Progress;
+use hopper_host::{FileKind, Progress};
 
 use crate::error::{CliError, CliResult};
 use crate::io;
@@ -112,7 +112,8 @@ pub struct Args {
     /// it holds (flags given with it must agree).
     #[arg(long, value_name = "FILE")]
     resume: Option<PathBuf>,
-    /// Replace an --out file that holds another campaign's results.
+    /// Replace an --out file that holds another campaign's results, or a file of another kind
+    /// (another document, a file hopper did not write).
     #[arg(long)]
     force: bool,
 }
@@ -164,8 +165,7 @@ fn first_difference(a: &serde_json::Value, b: &serde_json::Value, path: &str) ->
 /// any flag given that differs from it refused, naming the field.
 fn resumed(path: &Path, a: &Args, policy: Option<PolicyKind>) -> CliResult<CampaignDoc> {
     let bad = |e: &dyn std::fmt::Display| CliError::input(format!("--resume {}: {e}", path.display()));
-    let doc = CampaignDoc::from_json(&io::read_text("--resume", path)?).map_err(|e| bad(&e))?;
-    doc.validate().map_err(|e| bad(&e))?;
+    let doc = CampaignDoc::read(&io::read_text("--resume", path)?, CampaignUse::Resume).map_err(|e| bad(&e))?;
     let mut asked = a.campaign.over(doc.config.clone())?;
     if a.terrains.given() {
         let mut terrains = a.terrains.load()?;
@@ -200,7 +200,8 @@ pub fn run(a: Args) -> CliResult<()> {
         None => (a.campaign.config_over(a.terrains.load()?, policy.unwrap_or(PolicyKind::OpenLoop))?, vec![]),
     };
     let out = a.out.clone().or_else(|| a.resume.clone()).unwrap_or_else(|| PathBuf::from("results.json"));
-    let _lock = io::lock_output(&out)?;
+    let campaigns: Vec<FileKind> = CAMPAIGN_SCHEMAS.iter().map(|t| FileKind::document(t)).collect();
+    let _lock = io::prepare_out(&out, &campaigns, a.force)?;
     if a.resume.as_deref() != Some(out.as_path()) && !a.force {
         refuse_to_replace(&out)?;
     }

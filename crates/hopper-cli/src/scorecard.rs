@@ -1,16 +1,17 @@
 //! `hopper scorecard`: the paper's claims measured on one robot (docs/fidelity.md).
 
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-use hopper_core::report::ScorecardDoc;
+use hopper_core::report::{ScorecardDoc, SCORECARD_SCHEMA};
 use hopper_core::scorecard::{plan, run_task, score};
 use hopper_core::Robot;
-use hopper_host::Progress;
+use hopper_host::{FileKind, Progress};
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::runner::par_map;
+use crate::runner::{interrupt_flag, par_map};
 
 /// Flags of `hopper scorecard`.
 #[derive(clap::Args)]
@@ -31,6 +32,10 @@ pub struct Args {
     /// Output file (JSON); the table is printed either way.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Replace an --out file of another kind than this command writes (another document, a
+    /// file hopper did not write).
+    #[arg(long)]
+    force: bool,
 }
 
 /// Most bootstrap resamples.
@@ -41,9 +46,10 @@ const BOOTSTRAP_SEED: u64 = 1;
 
 /// Runs `hopper scorecard`.
 pub fn run(a: Args) -> CliResult<()> {
-    if let Some(p) = &a.out {
-        io::check_out_dir(p)?;
-    }
+    let _lock = match &a.out {
+        Some(p) => Some(io::prepare_out(p, &[FileKind::document(SCORECARD_SCHEMA)], a.force)?),
+        None => None,
+    };
     if a.random == 0 || a.random > 100_000 {
         return Err(CliError::input(format!("--random {}: must be in 1..=100000", a.random)));
     }
@@ -67,8 +73,23 @@ pub fn run(a: Args) -> CliResult<()> {
         t0.elapsed().as_secs_f64()
     );
     if a.resamples > 0 {
+        let interrupted = interrupt_flag();
+        let progress = Progress::with_unit("bootstrap", a.resamples as u64, "resamples");
+        let confidence = hopper_core::scorecard::bootstrap_cancellable(
+            &robot,
+            &tasks,
+            &results,
+            a.resamples,
+            BOOTSTRAP_SEED,
+            &|| progress.tick(),
+            &|| interrupted.load(Ordering::SeqCst),
+        );
+        progress.finish();
+        let Some(confidence) = confidence else {
+            return Err(CliError { code: 130, message: "interrupted during the bootstrap: nothing written".into() });
+        };
         println!("bootstrap over the random sequences ({} resamples):", a.resamples);
-        for c in hopper_core::scorecard::bootstrap(&robot, &tasks, &results, a.resamples, BOOTSTRAP_SEED) {
+        for c in confidence {
             println!(
                 "  {:<22} value {:.3}, 95% interval [{:.3}, {:.3}], met in {:.0}% of resamples{}",
                 c.id,

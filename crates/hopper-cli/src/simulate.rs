@@ -8,6 +8,8 @@ use hopper_core::report::{self, sim_document};
 use hopper_core::sim::{check_policy, Until};
 use hopper_core::{CoreError, Robot, SimOptions};
 
+use hopper_host::FileKind;
+
 use crate::error::{CliError, CliResult};
 use crate::{io, ranges};
 
@@ -48,6 +50,10 @@ pub struct Args {
     /// Output file: .json (the hopper.sim/1 document) or .csv (the trajectory).
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Replace an --out file of another kind than this command writes (another document, a
+    /// file hopper did not write).
+    #[arg(long)]
+    force: bool,
 }
 
 /// The frequencies given by --omega/--cycles or --omegas.
@@ -103,15 +109,15 @@ pub fn run(a: Args) -> CliResult<()> {
         Json,
         Csv,
     }
-    let format = match &a.out {
-        None => None,
+    let (format, _lock) = match &a.out {
+        None => (None, None),
         Some(p) => {
-            io::check_out_dir(p)?;
-            match p.extension().and_then(|e| e.to_str()) {
-                Some("json") => Some(Format::Json),
-                Some("csv") => Some(Format::Csv),
+            let (format, kind) = match p.extension().and_then(|e| e.to_str()) {
+                Some("json") => (Format::Json, FileKind::document(report::SIM_SCHEMA)),
+                Some("csv") => (Format::Csv, FileKind::TrajectoryCsv),
                 _ => return Err(CliError::input(format!("--out {}: the name must end in .json or .csv", p.display()))),
-            }
+            };
+            (Some(format), Some(io::prepare_out(p, &[kind], a.force)?))
         }
     };
     let robot = Robot::new(params)?;

@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use hopper_core::campaign::{CampaignConfig, RunResult};
 use hopper_core::report::StudyDoc;
 use hopper_core::Terrain;
-use hopper_host::Progress;
+use hopper_host::{FileKind, Progress};
 
 use crate::error::{CliError, CliResult};
 use crate::optimize::CampaignArgs;
@@ -36,6 +36,10 @@ pub struct StepArgs {
     /// Output file.
     #[arg(long, default_value = "study.json")]
     out: PathBuf,
+    /// Replace an --out file of another kind than this command writes (another document, a
+    /// file hopper did not write).
+    #[arg(long)]
+    force: bool,
 }
 
 /// Runs a study.
@@ -49,7 +53,7 @@ pub fn run(s: Study) -> CliResult<()> {
 /// Runs `hopper study step-heights`.
 fn step_heights(a: StepArgs) -> CliResult<()> {
     let heights = ranges::parse_values("--heights", &a.heights)?;
-    io::check_out_dir(&a.out)?;
+    let _lock = io::prepare_out(&a.out, &[FileKind::document(hopper_core::report::STUDY_SCHEMA)], a.force)?;
     let configs: Vec<CampaignConfig> = heights
         .iter()
         .map(|&h| {

@@ -45,6 +45,10 @@ pub struct RandomArgs {
     /// Output file.
     #[arg(long, default_value = "terrain.toml")]
     out: PathBuf,
+    /// Replace an --out file that is not a terrain (a robot or learner TOML, a document, a
+    /// file hopper did not write).
+    #[arg(long)]
+    force: bool,
 }
 
 /// Runs a terrain tool.
@@ -61,7 +65,7 @@ pub fn run(cmd: TerrainCmd) -> CliResult<()> {
         start: a.start.unwrap_or(d.start),
         height: a.height.unwrap_or(d.height),
     };
-    io::check_out_dir(&a.out)?;
+    let _lock = io::prepare_out(&a.out, &[hopper_host::FileKind::Terrain], a.force)?;
     // Core errors name the setting as the flag spells it, less the dashes and with `_`.
     let terrain =
         spec.generate(a.seed).map_err(|e| CliError::input(format!("--{}", e.to_string().replacen('_', "-", 1))))?;

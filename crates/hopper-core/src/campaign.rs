@@ -26,8 +26,27 @@ mod prefix;
 
 pub use prefix::{PrefixCache, SharedPrefixes};
 
-/// Schema tag of a campaign document.
-pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/1";
+/// Schema tag of a campaign document: its `config` carries a digest (`config_digest`), as each
+/// run does.
+pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/2";
+
+/// Schema tag of the campaign documents of older hoppers, whose `config` has no digest: they
+/// are read to replay a policy, never resumed ([`CampaignUse`]).
+pub const CAMPAIGN_SCHEMA_V1: &str = "hopper.campaign/1";
+
+/// Every campaign schema tag this hopper reads, the newest first.
+pub const CAMPAIGN_SCHEMAS: [&str; 2] = [CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V1];
+
+/// What a campaign file is read for, which decides what its digests must vouch for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CampaignUse {
+    /// Replaying or inspecting its runs (`simulate --policy`, a warm start, `Campaign.load`):
+    /// an older file without a config digest is read, its runs still checked by theirs.
+    Replay,
+    /// Continuing it (`optimize --resume`): the missing runs are made with its `config`, so
+    /// the config must carry its digest.
+    Resume,
+}
 
 /// The stream offset of the terrain draws: run `i` draws its episodes' terrains from stream
 /// `TERRAIN_STREAM + i` (run streams are below 10⁶, so the two never meet).
@@ -116,6 +135,12 @@ impl CampaignConfig {
             self.learner.bins = default_bins();
         }
         self
+    }
+
+    /// SHA-256 of the configuration's compact JSON, in lowercase hex: a campaign file's
+    /// `config_digest`.
+    pub fn compute_digest(&self) -> String {
+        digest_of(self)
     }
 
     /// Every training terrain: `terrain`, then `extra_terrains`.
@@ -213,17 +238,22 @@ pub struct RunResult {
     pub digest: String,
 }
 
+/// SHA-256 of `doc`'s compact JSON ([`crate::report::to_json`]), in lowercase hex: the digest
+/// every digest of a campaign file is.
+fn digest_of<T: Serialize>(doc: &T) -> String {
+    use sha2::{Digest, Sha256};
+    use std::fmt::Write;
+    let hash = Sha256::digest(crate::report::to_json(doc).as_bytes());
+    hash.iter().fold(String::with_capacity(64), |mut s, b| {
+        write!(s, "{b:02x}").expect("writing to a String cannot fail");
+        s
+    })
+}
+
 impl RunResult {
     /// SHA-256 of the run's compact JSON without its digest, in lowercase hex.
     pub fn compute_digest(&self) -> String {
-        use sha2::{Digest, Sha256};
-        use std::fmt::Write;
-        let plain = RunResult { digest: String::new(), ..self.clone() };
-        let hash = Sha256::digest(crate::report::to_json(&plain).as_bytes());
-        hash.iter().fold(String::with_capacity(64), |mut s, b| {
-            write!(s, "{b:02x}").expect("writing to a String cannot fail");
-            s
-        })
+        digest_of(&RunResult { digest: String::new(), ..self.clone() })
     }
 
     /// Checks that the run belongs to `config` and is as written: index below `runs`, one
@@ -303,10 +333,14 @@ pub struct Summary {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CampaignDoc {
-    /// Always [`CAMPAIGN_SCHEMA`].
+    /// [`CAMPAIGN_SCHEMA`] (as written), or [`CAMPAIGN_SCHEMA_V1`] for an older file.
     pub schema: String,
     /// The configuration.
     pub config: CampaignConfig,
+    /// SHA-256 of the configuration's canonical bytes ([`CampaignConfig::compute_digest`]), in
+    /// hex: a file's runs were made with the configuration it claims. Absent in older files.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub config_digest: String,
     /// Whether runs are missing (an interrupted campaign).
     pub partial: bool,
     /// The finished runs, by index.
@@ -321,7 +355,8 @@ impl CampaignDoc {
         runs.sort_by_key(|r| r.run);
         let partial = runs.len() < config.runs;
         let summary = summarize(&runs, config.episodes);
-        CampaignDoc { schema: CAMPAIGN_SCHEMA.into(), config, partial, runs, summary }
+        let config_digest = config.compute_digest();
+        CampaignDoc { schema: CAMPAIGN_SCHEMA.into(), config, config_digest, partial, runs, summary }
     }
 
     /// The document for `runs` made elsewhere (another process, an outside executor, a file
@@ -338,12 +373,38 @@ impl CampaignDoc {
         Ok(CampaignDoc::new(config, runs))
     }
 
-    /// Parses a campaign document.
+    /// Parses a campaign document of any schema this hopper reads ([`CAMPAIGN_SCHEMAS`]),
+    /// without checking it: readers use [`CampaignDoc::read`].
     pub fn from_json(text: &str) -> Result<Self, CoreError> {
         let doc: CampaignDoc = serde_json::from_str(text).map_err(|e| CoreError::parse("campaign", e))?;
-        if doc.schema != CAMPAIGN_SCHEMA {
-            return Err(CoreError::invalid("schema", &doc.schema, &format!("expected {CAMPAIGN_SCHEMA}")));
+        if !CAMPAIGN_SCHEMAS.contains(&doc.schema.as_str()) {
+            return Err(CoreError::invalid(
+                "schema",
+                &doc.schema,
+                &format!("expected {CAMPAIGN_SCHEMA} (or an older {CAMPAIGN_SCHEMA_V1})"),
+            ));
         }
+        Ok(doc)
+    }
+
+    /// The one way every reader of a campaign file reads it (`hopper simulate --policy`,
+    /// `hopper optimize --resume`, `Campaign.load`, a warm start): parsed, then checked in full
+    /// ([`CampaignDoc::validate`]: the config's digest, every run's digest, no run twice, the
+    /// summary). A file of the older [`CAMPAIGN_SCHEMA_V1`], whose config has no digest, is
+    /// refused for [`CampaignUse::Resume`].
+    pub fn read(text: &str, purpose: CampaignUse) -> Result<Self, CoreError> {
+        let doc = CampaignDoc::from_json(text)?;
+        if purpose == CampaignUse::Resume && doc.schema == CAMPAIGN_SCHEMA_V1 {
+            return Err(CoreError::invalid(
+                "schema",
+                CAMPAIGN_SCHEMA_V1,
+                &format!(
+                    "written by an older hopper, without a digest over its config: it can be replayed \
+                     but not resumed (run the campaign again to get a {CAMPAIGN_SCHEMA} file)"
+                ),
+            ));
+        }
+        doc.validate()?;
         Ok(doc)
     }
 
@@ -370,6 +431,18 @@ impl CampaignDoc {
     /// no run twice, and `partial` and `summary` as the runs give them. A file that passes is
     /// one this hopper wrote, unedited, so a resumed campaign can trust it.
     pub fn validate(&self) -> Result<(), CoreError> {
+        if self.schema == CAMPAIGN_SCHEMA || !self.config_digest.is_empty() {
+            if self.config_digest.is_empty() {
+                return Err(CoreError::invalid("config_digest", "missing", "a hopper.campaign/2 file carries one"));
+            }
+            if self.config_digest != self.config.compute_digest() {
+                return Err(CoreError::invalid(
+                    "config",
+                    "as written",
+                    "its bytes do not match config_digest (edited or corrupted)",
+                ));
+            }
+        }
         self.config.validate()?;
         let rebuilt = CampaignDoc::from_runs(self.config.clone(), self.runs.clone())?;
         if self.partial != rebuilt.partial {
@@ -800,6 +873,30 @@ mod tests {
         bad.learner.bins[0].edges = vec![0.3, 0.1];
         assert!(bad.validate().unwrap_err().to_string().contains("bins[0].edges[1] = 0.1"));
         assert!(CampaignDoc::new(c, vec![run]).feedback_policy(None).is_err());
+    }
+
+    #[test]
+    fn a_file_is_read_only_as_far_as_its_digests_vouch() {
+        let c = small();
+        let runs: Vec<_> = (0..2).map(|i| run_one(&c, i, &|| {}, &|| false).unwrap().unwrap()).collect();
+        let text = crate::report::to_json(&CampaignDoc::new(c.clone(), runs));
+        let doc = CampaignDoc::read(&text, CampaignUse::Resume).unwrap();
+        assert_eq!(doc.config_digest, c.compute_digest());
+        // An edited config, with its runs untouched, is refused for every use.
+        let edited = text.replacen("\"seed\":0", "\"seed\":5", 1);
+        assert_ne!(edited, text);
+        for purpose in [CampaignUse::Replay, CampaignUse::Resume] {
+            let e = CampaignDoc::read(&edited, purpose).unwrap_err().to_string();
+            assert!(e.contains("config_digest"), "{e}");
+        }
+        // The older tag without a config digest: replayed, never resumed.
+        let mut old: serde_json::Value = serde_json::from_str(&text).unwrap();
+        old["schema"] = CAMPAIGN_SCHEMA_V1.into();
+        old.as_object_mut().unwrap().remove("config_digest");
+        let old = old.to_string();
+        assert!(CampaignDoc::read(&old, CampaignUse::Replay).is_ok());
+        let e = CampaignDoc::read(&old, CampaignUse::Resume).unwrap_err().to_string();
+        assert!(e.contains(CAMPAIGN_SCHEMA_V1) && e.contains("not resumed"), "{e}");
     }
 
     #[test]

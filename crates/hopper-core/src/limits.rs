@@ -9,6 +9,10 @@ pub const MAX_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
 /// Most motor cycles one fixed-frequency sweep may simulate (about a day on one core).
 pub const MAX_SWEEP_CYCLES: f64 = 1e8;
 
+/// Largest input file (a robot, terrain, learner, policy or campaign file) a command reads,
+/// bytes (256 MiB).
+pub const MAX_INPUT_BYTES: u64 = 256 << 20;
+
 /// Most worker threads a command or a call may start.
 pub const MAX_JOBS: usize = 256;
 

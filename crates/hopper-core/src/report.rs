@@ -43,6 +43,9 @@ pub const SCHEMAS: [(&str, &str); 9] = [
     ("GENERALIZATION_SCHEMA", crate::generalization::GENERALIZATION_SCHEMA),
 ];
 
+/// The header line of a trajectory CSV ([`trajectory_csv`]).
+pub const TRAJECTORY_CSV_HEADER: &str = "t,x,y,theta1,theta2,xdot,ydot,theta1dot,theta2dot,foot_x,foot_y,mode";
+
 /// Legend of the trajectory's `mode` codes.
 pub const MODE_LEGEND: [&str; 4] = ["flight", "slide_forward", "slide_backward", "stick"];
 
@@ -347,7 +350,7 @@ pub fn to_json<T: Serialize + ?Sized>(doc: &T) -> String {
 pub fn trajectory_csv(result: &SimResult) -> Option<String> {
     use std::fmt::Write;
     let t = result.trajectory.as_ref()?;
-    let mut out = String::from("t,x,y,theta1,theta2,xdot,ydot,theta1dot,theta2dot,foot_x,foot_y,mode\n");
+    let mut out = format!("{TRAJECTORY_CSV_HEADER}\n");
     for i in 0..t.t.len() {
         writeln!(
             out,

@@ -15,7 +15,7 @@ use crate::sim::{simulate, Robot, SimOptions, Start, Status};
 use crate::terrain::Terrain;
 
 mod confidence;
-pub use confidence::{bootstrap, Confidence, Margins};
+pub use confidence::{bootstrap, bootstrap_cancellable, Confidence, Margins};
 
 /// Seed of the scorecard's random sequences.
 const SEED: u64 = 20_070_612;

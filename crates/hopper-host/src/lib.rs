@@ -11,7 +11,7 @@ pub mod files;
 pub mod parallel;
 pub mod progress;
 
-pub use files::{folder_of, write_atomic};
+pub use files::{check_replace, folder_of, kind_of, lock_output, write_atomic, FileKind, LockError, OutputLock};
 pub use parallel::{par_map, thread_pool};
 pub use progress::Progress;
 

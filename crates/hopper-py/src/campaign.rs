@@ -1,13 +1,16 @@
 //! Campaigns (§IV): the configuration, its runs on a rayon pool or one at a time (for an outside
-//! executor), and the `hopper.campaign/1` document, the same bytes `hopper optimize` writes.
+//! executor), and the `hopper.campaign/2` document, the same bytes `hopper optimize` writes.
 
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use pyo3::types::PyType;
 
-use hopper_core::campaign::{run_one, CampaignConfig, CampaignDoc, PolicyKind, RunResult, SharedPrefixes};
+use hopper_core::campaign::{
+    run_one, CampaignConfig, CampaignDoc, CampaignUse, PolicyKind, RunResult, SharedPrefixes, CAMPAIGN_SCHEMAS,
+};
 use hopper_core::{report, Start};
+use hopper_host::FileKind;
 
 use crate::convert::{count, jobs as jobs_arg, read_text, seed_value, write_atomic};
 use crate::error::{guarded, Error, Result};
@@ -66,7 +69,7 @@ impl Config {
     }
 }
 
-/// A `hopper.campaign/1` document: configuration, finished runs and their summary.
+/// A `hopper.campaign/2` document (or an older `/1` one, to replay): configuration, finished runs and their summary.
 #[pyclass(module = "hopper._hopper", frozen)]
 pub struct Campaign {
     doc: CampaignDoc,
@@ -74,20 +77,22 @@ pub struct Campaign {
 
 #[pymethods]
 impl Campaign {
-    /// Parses a campaign document.
+    /// Parses a campaign document and checks it as every reader does ([`CampaignDoc::read`]:
+    /// the config's digest, each run's, no run twice, the summary). ValueError naming the field.
     #[staticmethod]
     fn from_json(py: Python<'_>, text: &str) -> Result<Self> {
-        let doc = py.detach(|| guarded(|| CampaignDoc::from_json(text)))?;
+        let doc = py.detach(|| guarded(|| CampaignDoc::read(text, CampaignUse::Replay)))?;
         Ok(Campaign { doc })
     }
 
-    /// Reads a campaign file (`hopper optimize`'s `results.json`). OSError if it cannot be
-    /// read, ValueError naming the path if it is not a campaign.
+    /// Reads a campaign file (`hopper optimize`'s `results.json`), checked as
+    /// [`Campaign::from_json`] checks it. OSError if it cannot be read, ValueError naming the
+    /// path if it is not a campaign or not as hopper wrote it.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> Result<Self> {
         let doc = py.detach(|| {
             let text = read_text(&path)?;
-            CampaignDoc::from_json(&text).map_err(|e| Error::from(e).within(path.display()))
+            CampaignDoc::read(&text, CampaignUse::Replay).map_err(|e| Error::from(e).within(path.display()))
         })?;
         Ok(Campaign { doc })
     }
@@ -127,15 +132,35 @@ impl Campaign {
         }
     }
 
-    /// The `hopper.campaign/1` document, byte-identical to `hopper optimize`'s file.
+    /// The `hopper.campaign/2` document, byte-identical to `hopper optimize`'s file.
     fn to_json(&self, py: Python<'_>) -> String {
         py.detach(|| report::to_json(&self.doc))
     }
 
-    /// Writes the document to `path` atomically (a temporary file renamed over it).
-    fn save(&self, py: Python<'_>, path: PathBuf) -> Result<()> {
+    /// Writes the document to `path` atomically (a temporary file renamed over it), under the
+    /// lock every hopper writer takes, as `hopper optimize --out` does: FileExistsError naming
+    /// the path and what it holds when it holds a file of another kind or another campaign's
+    /// results (a campaign of another configuration) unless `force`; OSError while another
+    /// writer holds it.
+    #[pyo3(signature = (path, force = false))]
+    fn save(&self, py: Python<'_>, path: PathBuf, force: bool) -> Result<()> {
         let text = self.to_json(py);
-        py.detach(|| write_atomic(&path, text.as_bytes()))
+        py.detach(|| {
+            let refused = |why: String| Error::io(&path, &std::io::Error::new(std::io::ErrorKind::AlreadyExists, why));
+            let _lock = hopper_host::lock_output(&path).map_err(|e| match e {
+                hopper_host::LockError::Io(lock, e) => Error::io(&lock, &e),
+                held => Error::io(&path, &std::io::Error::other(held.to_string())),
+            })?;
+            let kinds: Vec<FileKind> = CAMPAIGN_SCHEMAS.iter().map(|t| FileKind::document(t)).collect();
+            hopper_host::check_replace(&path, &kinds, force).map_err(refused)?;
+            if !force {
+                let held = std::fs::read_to_string(&path).ok().and_then(|t| CampaignDoc::from_json(&t).ok());
+                if held.is_some_and(|d| d.config != self.doc.config) {
+                    return Err(refused("holds another campaign's results: give another path, or force=True".into()));
+                }
+            }
+            write_atomic(&path, text.as_bytes())
+        })
     }
 
     /// The configuration (the input of `run_seed` and `from_runs`).

@@ -27,6 +27,8 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     for (name, tag) in hopper_core::report::SCHEMAS {
         m.add(name, tag)?;
     }
+    // Every campaign tag read back (the newest first): older files are still replayed.
+    m.add("CAMPAIGN_SCHEMAS", hopper_core::campaign::CAMPAIGN_SCHEMAS.to_vec())?;
     // The paper's ten hip frequencies (Hz), one list for the learner, the scorecard and the gym.
     m.add("PAPER_ACTIONS_HZ", hopper_core::learn::PAPER_ACTIONS_HZ.to_vec())?;
     m.add_class::<robot::Robot>()?;

@@ -4,7 +4,7 @@
 use serde::Deserialize;
 
 use super::Policy;
-use crate::campaign::{CampaignDoc, PolicyKind, CAMPAIGN_SCHEMA};
+use crate::campaign::{CampaignDoc, CampaignUse, PolicyKind, CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V1};
 use crate::error::CoreError;
 use crate::linear::LINEAR_SCHEMA;
 use crate::params::RobotParams;
@@ -55,10 +55,11 @@ impl Loaded {
 type Reader = fn(&str, Option<usize>) -> Result<Loaded, CoreError>;
 
 /// Every policy file, by schema tag. A new kind of file adds its line here.
-const READERS: &[(&str, Reader)] = &[(CAMPAIGN_SCHEMA, campaign), (LINEAR_SCHEMA, super::linear::read)];
+const READERS: &[(&str, Reader)] =
+    &[(CAMPAIGN_SCHEMA, campaign), (CAMPAIGN_SCHEMA_V1, campaign), (LINEAR_SCHEMA, super::linear::read)];
 
 /// Reads the policy of a policy file's `text`, run `run` of a campaign (`None`: its best run),
-/// by the file's `schema` tag: a `hopper.campaign/1` file (open-loop or feedback, as its
+/// by the file's `schema` tag: a `hopper.campaign/2` (or older `/1`) file (open-loop or feedback, as its
 /// `config.policy` says) or a `hopper.linear/1` one. Errors name the field and its value
 /// (`schema = "hopper.sweep/1"`, `run = 7`).
 pub fn load(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
@@ -82,9 +83,10 @@ pub fn load(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
     }
 }
 
-/// A `hopper.campaign/1` file: its best open-loop episode or its learnt feedback table.
+/// A campaign file, checked as every reader checks one ([`CampaignDoc::read`]: its config's and
+/// runs' digests): its best open-loop episode or its learnt feedback table.
 fn campaign(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
-    let doc = CampaignDoc::from_json(text)?;
+    let doc = CampaignDoc::read(text, CampaignUse::Replay)?;
     match doc.config.policy {
         PolicyKind::OpenLoop => super::open_loop::from_campaign(doc, run),
         PolicyKind::Feedback => super::feedback::from_campaign(doc, run),
@@ -169,7 +171,8 @@ mod tests {
     fn a_file_of_another_schema_is_refused_by_name() {
         let e = load(r#"{"schema": "hopper.sweep/1", "rows": []}"#, None).err().unwrap().to_string();
         assert!(
-            e.contains(r#"schema = "hopper.sweep/1""#) && e.contains("hopper.campaign/1 or hopper.linear/1"),
+            e.contains(r#"schema = "hopper.sweep/1""#)
+                && e.contains("hopper.campaign/2 or hopper.campaign/1 or hopper.linear/1"),
             "{e}"
         );
         let e = load(r#"{"rows": []}"#, None).err().unwrap().to_string();

@@ -77,6 +77,21 @@ pub fn bootstrap(
     resamples: usize,
     seed: u64,
 ) -> Vec<Confidence> {
+    bootstrap_cancellable(robot, tasks, results, resamples, seed, &|| {}, &|| false)
+        .expect("a bootstrap that is never cancelled runs to its end")
+}
+
+/// [`bootstrap`], telling `on_resample` after every resample and asking `cancelled` before
+/// each: `None` as soon as it says true, for callers that show progress and answer Ctrl-C.
+pub fn bootstrap_cancellable(
+    robot: &Robot,
+    tasks: &[Task],
+    results: &[TaskResult],
+    resamples: usize,
+    seed: u64,
+    on_resample: &dyn Fn(),
+    cancelled: &dyn Fn() -> bool,
+) -> Option<Vec<Confidence>> {
     let card = score(robot, tasks, results);
     // Positions of each group's tasks, in task order.
     let mut groups: Vec<((u64, usize), Vec<usize>)> = vec![];
@@ -94,6 +109,9 @@ pub fn bootstrap(
     let mut met = vec![0usize; card.claims.len()];
     let mut drawn = results.to_vec();
     for _ in 0..resamples {
+        if cancelled() {
+            return None;
+        }
         for (_, pos) in &groups {
             for &p in pos {
                 drawn[p] = results[pos[rng.random_range(0..pos.len())]].clone();
@@ -104,8 +122,10 @@ pub fn bootstrap(
             values[k].push(claim.value);
             met[k] += usize::from(claim.met);
         }
+        on_resample();
     }
-    card.claims
+    let confidence = card
+        .claims
         .iter()
         .enumerate()
         .map(|(k, claim)| {
@@ -124,7 +144,8 @@ pub fn bootstrap(
                 },
             }
         })
-        .collect()
+        .collect();
+    Some(confidence)
 }
 
 #[cfg(test)]

@@ -107,7 +107,7 @@ class Summary:
 
 @dataclass(frozen=True, eq=False)
 class Campaign:
-    """A ``hopper.campaign/1`` document: configuration, finished runs, summary.
+    """A ``hopper.campaign/2`` document: configuration, finished runs, summary.
 
     ``config``: dict of everything that determines the result (``robot``, ``terrain``,
     ``learner``, ``start``, ``seeds`` (the number of runs), ``episodes``, ``seed``,
@@ -148,9 +148,11 @@ class Campaign:
         """The document, byte-identical to ``hopper optimize``'s file for the same inputs."""
         return self._raw.to_json()
 
-    def save(self, path: Union[str, "os.PathLike[str]"]) -> None:
-        """Writes :meth:`to_json` to ``path`` atomically (a temporary file renamed over it)."""
-        self._raw.save(path)
+    def save(self, path: Union[str, "os.PathLike[str]"], force: bool = False) -> None:
+        """Writes :meth:`to_json` to ``path`` atomically (a temporary file renamed over it), under
+        the lock every hopper writer takes. ``FileExistsError`` if ``path`` holds a file of
+        another kind or another campaign's results, unless ``force``."""
+        self._raw.save(path, force)
 
     def __repr__(self) -> str:
         return repr(self._raw)

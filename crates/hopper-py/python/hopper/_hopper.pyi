@@ -15,6 +15,7 @@ __version__: str
 # The schema tag of every document hopper writes (``doc["schema"]``).
 SIM_SCHEMA: str
 CAMPAIGN_SCHEMA: str
+CAMPAIGN_SCHEMAS: list[str]
 RETURN_MAP_SCHEMA: str
 SWEEP_SCHEMA: str
 FIXED_POINTS_SCHEMA: str
@@ -180,20 +181,21 @@ def fixed_points(
 # --- campaigns ---------------------------------------------------------------------------------
 
 class Campaign:
-    """A ``hopper.campaign/1`` document; :class:`hopper.Campaign` wraps it."""
+    """A ``hopper.campaign/2`` document (or an older ``/1`` one); :class:`hopper.Campaign` wraps it."""
 
     @staticmethod
-    def from_json(text: str) -> Campaign: ...
+    def from_json(text: str) -> Campaign:
+        """ValueError naming the field if not a campaign or not as hopper wrote it (digests)."""
     @staticmethod
     def load(path: _Path) -> Campaign:
-        """OSError if unreadable, ValueError naming the path if not a campaign."""
+        """OSError if unreadable, ValueError naming the path if not a campaign as hopper wrote it."""
     @staticmethod
     def from_runs(config: CampaignConfig, runs: Sequence[str]) -> Campaign:
         """Merges runs (JSON from :func:`run_seed`, any order) into the campaign of ``config``."""
     def to_json(self) -> str:
         """Byte-identical to ``hopper optimize``'s file for the same inputs."""
-    def save(self, path: _Path) -> None:
-        """Atomic write."""
+    def save(self, path: _Path, force: bool = False) -> None:
+        """Atomic write under the writers' lock; FileExistsError over another kind or campaign."""
     def config(self) -> CampaignConfig: ...
     def best_policy(self, run: Optional[int] = None) -> tuple[int, list[float], float]:
         """(run index, frequencies Hz, distance m) of run ``run``'s best episode (None: the

@@ -14,8 +14,8 @@ function                    document                 paper
 ==========================  =======================  ======================================
 :func:`return_map`          ``hopper.return_map/1``  Fig. 3: y1 and ω against y0, by gait
 :func:`stick_figure`        ``hopper.sim/1``         Fig. 4: stick figures over the terrain
-:func:`learning_curves`     ``hopper.campaign/1``    Fig. 5: distance and leg steps per episode
-:func:`learning_process`    ``hopper.campaign/1``    Fig. 6: ω of every leg step and episode
+:func:`learning_curves`     ``hopper.campaign/2``    Fig. 5: distance and leg steps per episode
+:func:`learning_process`    ``hopper.campaign/2``    Fig. 6: ω of every leg step and episode
 :func:`step_heights`        ``hopper.study/1``       Fig. 8: distance and steps against height
 :func:`sweep`               ``hopper.sweep/1``       speed and cycles against a fixed ω
 :func:`servo_log`           ``hopper.servo-log/1``   servo target and measured angle

@@ -25,6 +25,7 @@ from ..servo import LOG_SCHEMA
 
 SIM = _hopper.SIM_SCHEMA
 CAMPAIGN = _hopper.CAMPAIGN_SCHEMA
+CAMPAIGNS = tuple(_hopper.CAMPAIGN_SCHEMAS)  # the older campaign files draw too
 RETURN_MAP = _hopper.RETURN_MAP_SCHEMA
 SWEEP = _hopper.SWEEP_SCHEMA
 STUDY = _hopper.STUDY_SCHEMA
@@ -62,7 +63,7 @@ def load(doc: Any) -> dict[str, Any]:
 def _doc(doc: Any, schema: str) -> dict[str, Any]:
     d = load(doc)
     found = d.get("schema")
-    if found != schema:
+    if found != schema and not (schema == CAMPAIGN and found in CAMPAIGNS):
         raise FigureError(f"expected a {schema!r} document, got schema {found!r}")
     return d
 

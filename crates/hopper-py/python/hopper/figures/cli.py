@@ -13,7 +13,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from ._common import CAMPAIGN, GENERALIZATION, RETURN_MAP, SERVO_LOG, SIM, STUDY, SWEEP, FigureError, _doc, load
+from ._common import CAMPAIGNS, GENERALIZATION, RETURN_MAP, SERVO_LOG, SIM, STUDY, SWEEP, FigureError, _doc, load
 from .animation import animate
 from .curves import learning_curves
 from .heights import step_heights
@@ -27,7 +27,7 @@ from .sweeps import sweep
 SCHEMAS: dict[str, list[tuple[str, Callable[..., Figure]]]] = {
     RETURN_MAP: [("return_map", return_map)],
     SIM: [("stick_figure", stick_figure)],
-    CAMPAIGN: [("learning_curves", learning_curves), ("learning_process", learning_process)],
+    **{tag: [("learning_curves", learning_curves), ("learning_process", learning_process)] for tag in CAMPAIGNS},
     STUDY: [("step_heights", step_heights)],
     SWEEP: [("sweep", sweep)],
     SERVO_LOG: [("servo_log", servo_log)],

@@ -488,7 +488,7 @@ def compare_with_simulation(log: ServoLog, sim_result: Any) -> Comparison:
 def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     """Frequencies (Hz) of the policy in a results file, and the hip settings found with it.
 
-    ``spec`` is a path to a ``hopper.campaign/1`` file (its best run, the summary's
+    ``spec`` is a path to a ``hopper.campaign/2`` (or older ``/1``) file (its best run, the summary's
     ``best_run``), ``PATH#RUN`` for the run with index ``RUN`` (0-based, as ``hopper simulate
     --policy PATH#RUN`` reads it: in a partial campaign holding runs 0 and 4, ``#4`` is the
     second entry), or a ``hopper.sim/1`` file (its ``policy``). The dict holds the hip

@@ -541,12 +541,18 @@ def warm_start(spec: PathLike) -> tuple[Learner, dict[str, Any]]:
     and ``source`` (what was picked)."""
     path_text, run = _hopper.split_run_spec(os.fspath(spec))
     path = Path(path_text)
+    text = path.read_text()
     try:
-        doc = json.loads(path.read_text())
+        doc = json.loads(text)
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}: not JSON: {e}") from None
-    if not isinstance(doc, dict) or doc.get("schema") != _hopper.CAMPAIGN_SCHEMA:
+    if not isinstance(doc, dict) or doc.get("schema") not in _hopper.CAMPAIGN_SCHEMAS:
         raise ValueError(f"{path}: expected a {_hopper.CAMPAIGN_SCHEMA} file (the output of hopper optimize)")
+    # The check every reader of a campaign makes: the digests of its config and runs.
+    try:
+        _hopper.Campaign.from_json(text)
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from None
     config = doc.get("config") or {}
     runs = [r for r in doc.get("runs") or [] if isinstance(r, dict)]
     if not runs:

@@ -1,0 +1,197 @@
+//! Files the user may have edited are checked before they are trusted, finished results of
+//! another kind are not replaced, and inputs are read within a bound (issue 27).
+
+use super::*;
+
+/// A folder with `learn.toml` and a campaign `c.json` of 3 runs × 3 episodes by `hopper optimize`.
+fn campaign() -> tempfile::TempDir {
+    let dir = dir_with_learn_config("max_steps = 6\n");
+    let args =
+        ["optimize", "--config", "learn.toml", "--runs", "3", "--episodes", "3", "--jobs", "1", "--out", "c.json"];
+    let o = hopper(dir.path(), &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    dir
+}
+
+/// `c.json` with `edit` applied, written to `name`.
+fn edited(dir: &Path, name: &str, edit: impl FnOnce(&mut serde_json::Value)) {
+    let mut doc = read_json(&dir.join("c.json"));
+    edit(&mut doc);
+    std::fs::write(dir.join(name), serde_json::to_string(&doc).unwrap()).unwrap();
+}
+
+#[test]
+fn an_edited_config_is_neither_resumed_nor_replayed() {
+    let dir = campaign();
+    let d = dir.path();
+    // A partial file (3 of 4 runs), its runs and summary untouched, whose config claims
+    // settings its runs never used: a resume would make run 3 with them.
+    let partial = |doc: &mut serde_json::Value| {
+        doc["config"]["seeds"] = 4.into();
+        doc["partial"] = true.into();
+    };
+    edited(d, "mass.json", |doc| {
+        partial(doc);
+        doc["config"]["robot"]["mass"]["mb"] = 5.0.into();
+    });
+    edited(d, "seed.json", |doc| {
+        partial(doc);
+        doc["config"]["seed"] = 9.into();
+    });
+    edited(d, "alpha.json", |doc| {
+        partial(doc);
+        doc["config"]["learner"]["alpha"] = 0.9.into();
+    });
+    edited(d, "start.json", |doc| {
+        partial(doc);
+        doc["config"]["start"]["y0"] = 0.05.into();
+    });
+    edited(d, "nodigest.json", |doc| {
+        doc.as_object_mut().unwrap().remove("config_digest");
+    });
+    for file in ["mass.json", "seed.json", "alpha.json", "start.json", "nodigest.json"] {
+        let o = hopper(d, &["optimize", "--resume", file, "--jobs", "1"]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{file}: {err}");
+        assert!(err.contains(file) && err.contains("config_digest"), "{file}: {err}");
+        let o = hopper(d, &["simulate", "--policy", file]);
+        assert_eq!(o.status.code(), Some(2), "{file}: {}", stderr(&o));
+        assert!(stderr(&o).contains("config_digest"), "{file}: {}", stderr(&o));
+    }
+    // The file as written resumes (nothing to do) to its own bytes, and replays.
+    let o = hopper(d, &["optimize", "--resume", "c.json", "--out", "again.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read(d.join("again.json")).unwrap() == std::fs::read(d.join("c.json")).unwrap());
+    assert!(hopper(d, &["simulate", "--policy", "c.json"]).status.success());
+}
+
+#[test]
+fn a_file_of_another_kind_is_not_replaced_without_force() {
+    let dir = campaign();
+    let d = dir.path();
+    std::fs::write(d.join("notes.txt"), "my notes\n").unwrap();
+    let before = |name: &str| std::fs::read(d.join(name)).unwrap();
+    let (campaign, learn, notes) = (before("c.json"), before("learn.toml"), before("notes.txt"));
+    let o = hopper(d, &["simulate", "--omega", "2.7", "--cycles", "3", "--out", "s.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let sim = before("s.json");
+    let cases: &[(&[&str], &str, &str)] = &[
+        (&["simulate", "--policy", "c.json", "--out", "c.json"], "c.json", "hopper.campaign/2"),
+        (&["terrain", "random", "--out", "learn.toml"], "learn.toml", "hopper did not write"),
+        (&["simulate", "--omega", "2.7", "--cycles", "3", "--out", "notes.json"], "notes.json", ""),
+        (
+            &["optimize", "--config", "learn.toml", "--runs", "1", "--episodes", "1", "--out", "s.json"],
+            "s.json",
+            "hopper.sim/1",
+        ),
+        (&["sweep", "--omega", "2.5", "--cycles", "2", "--out", "c.json"], "c.json", "hopper.campaign/2"),
+    ];
+    std::fs::copy(d.join("notes.txt"), d.join("notes.json")).unwrap();
+    for (args, file, holds) in cases {
+        let o = hopper(d, args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(file) && err.contains(holds) && err.contains("--force"), "{args:?}: {err}");
+    }
+    assert!(before("c.json") == campaign && before("learn.toml") == learn && before("s.json") == sim);
+    assert!(before("notes.json") == notes);
+    // An output of the command's own kind is rewritten; --force replaces another kind.
+    let o = hopper(d, &["simulate", "--omega", "2.5", "--cycles", "3", "--out", "s.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(before("s.json") != sim);
+    let o = hopper(d, &["terrain", "random", "--out", "learn.toml", "--force"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(before("learn.toml") != learn);
+}
+
+#[test]
+fn no_lock_file_outlives_its_writer() {
+    let dir = campaign();
+    let o = hopper(dir.path(), &["simulate", "--omega", "2.7", "--cycles", "2", "--out", "s.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut names: Vec<String> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names, ["c.json", "learn.toml", "s.json"]);
+}
+
+#[test]
+fn file_flags_are_read_within_a_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A sparse file above the limit: refused by its size, before it is read.
+    let big = std::fs::File::create(d.join("big.toml")).unwrap();
+    big.set_len(300 << 20).unwrap();
+    let o = hopper(d, &["simulate", "--robot", "big.toml", "--omega", "2.7", "--cycles", "2"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--robot big.toml") && err.contains("314572800 bytes") && err.contains("256 MiB"), "{err}");
+    // An endless stream is refused, not read into memory.
+    let cases: &[&[&str]] = &[
+        &["simulate", "--terrain", "/dev/zero", "--omega", "2.7", "--cycles", "2"],
+        &["simulate", "--policy", "/dev/zero"],
+        &["optimize", "--resume", "/dev/zero", "--out", "o.json"],
+        &["optimize", "--config", "/dev/zero", "--runs", "1", "--out", "o.json"],
+    ];
+    for args in cases {
+        let o = hopper(d, args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(args[1]) && err.contains("/dev/zero") && err.contains("not a text file"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// `hopper ARGS` in `dir`, its stderr piped, signalled with `signal` once a stderr line
+/// containing `wait_for` is out; returns its exit code and its stderr.
+fn signalled(dir: &Path, args: &[&str], wait_for: &str, signal: &str) -> (Option<i32>, String) {
+    use std::io::BufRead;
+    let mut child = std::process::Command::new(hopper_bin())
+        .args(args)
+        .current_dir(dir)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
+    let mut seen = vec![];
+    for line in lines.by_ref() {
+        let line = line.unwrap();
+        let found = line.contains(wait_for);
+        seen.push(line);
+        if found {
+            break;
+        }
+    }
+    let status = std::process::Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    seen.extend(lines.map_while(Result::ok));
+    (child.wait().unwrap().code(), seen.join("\n"))
+}
+
+#[test]
+fn sigterm_writes_the_final_checkpoint_as_sigint_does() {
+    let dir = dir_with_learn_config("max_steps = 12\n");
+    let d = dir.path();
+    let args =
+        ["optimize", "--config", "learn.toml", "--runs", "200", "--episodes", "20", "--jobs", "1", "--out", "c.json"];
+    let (code, err) = signalled(d, &args, "run 0 done", "-TERM");
+    assert_eq!(code, Some(130), "{err}");
+    assert!(err.contains("interrupted") && err.contains("--resume c.json"), "{err}");
+    let doc = read_json(&d.join("c.json"));
+    assert_eq!(doc["partial"], true);
+    assert!(!doc["runs"].as_array().unwrap().is_empty(), "run 0 was done before the signal");
+    assert!(!d.join(".c.json.lock").exists(), "the lock file outlived the writer");
+}
+
+#[test]
+fn the_scorecard_bootstrap_shows_progress_and_answers_ctrl_c() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["scorecard", "--random", "2", "--resamples", "1000000", "--jobs", "1", "--out", "card.json"];
+    let (code, err) = signalled(dir.path(), &args, "bootstrap:", "-INT");
+    assert_eq!(code, Some(130), "{err}");
+    assert!(err.contains("resamples") && err.contains("interrupted during the bootstrap"), "{err}");
+    assert!(!dir.path().join("card.json").exists());
+}
