@@ -280,8 +280,8 @@ mod tests {
         assert_eq!(kind_of(&dir.path().join("none.json")).unwrap(), None);
         assert!(matches!(kind_of(&at("learn.toml", "alpha = 0.3\n")).unwrap(), Some(FileKind::Other(_))));
         assert!(matches!(kind_of(&at("x.json", "{\"schema\": \"other/1\"}")).unwrap(), Some(FileKind::Other(_))));
-        assert!(check_replace(&dir.path().join("late.json"), &[sim.clone()], false).is_ok());
-        let e = check_replace(&dir.path().join("learn.toml"), &[sim.clone()], false).unwrap_err();
+        assert!(check_replace(&dir.path().join("late.json"), std::slice::from_ref(&sim), false).is_ok());
+        let e = check_replace(&dir.path().join("learn.toml"), std::slice::from_ref(&sim), false).unwrap_err();
         assert!(e.contains("hopper did not write") && e.contains("hopper.sim/1") && e.contains("--force"), "{e}");
         assert!(check_replace(&dir.path().join("learn.toml"), &[sim], true).is_ok());
     }
