@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Runs every test: formatting and lints (rustfmt, clippy, ruff), the Rust unit and end-to-end
-# tests, then the Python module built from source into a fresh virtual environment and its
-# pytest suite.
+# Runs every test: formatting and lints (rustfmt, clippy, ruff), the API docs (cargo doc), the
+# Rust unit and end-to-end tests, then the wheel (module and `hopper` command) built from source
+# into a fresh virtual environment and its pytest suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
