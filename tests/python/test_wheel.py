@@ -48,7 +48,9 @@ def fresh(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     assert shutil.which("cargo", path=path) is None, "cargo is on the fresh venv's PATH"
     env = {"PATH": path, "HOME": str(root), "LANG": "C.UTF-8", "MPLBACKEND": "Agg"}
     pip = [str(bin_dir / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
-    done = subprocess.run([*pip, f"{WHEEL}[gym,figures]"], env={**os.environ, **env}, capture_output=True, text=True)
+    # pip keeps the user's HOME, so its download cache serves the dependencies.
+    pip_env = {**os.environ, "PATH": path}
+    done = subprocess.run([*pip, f"{WHEEL}[gym,figures]"], env=pip_env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     return env
 
