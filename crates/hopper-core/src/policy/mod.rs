@@ -8,18 +8,20 @@
 //!
 //! One file per kind: [`OpenLoop`] (a frequency list, the paper's policy), [`Greedy`] (a
 //! feedback learner's table played greedily), [`Linear`] (a linear policy of the
-//! observation) and [`ModelPredictive`] (a search of its own model, the benchmark's bound). [`load`] reads any policy file by its schema tag; adding a kind is its file
+//! observation), [`MlpStudent`] (a small neural network of the observation) and [`ModelPredictive`] (a search of its own model, the benchmark's bound). [`load`] reads any policy file by its schema tag; adding a kind is its file
 //! plus one line in that loader's table (docs/crates.md).
 
 mod feedback;
 mod linear;
 mod load;
+pub mod mlp;
 pub mod model_predictive;
 mod open_loop;
 
 pub use feedback::Greedy;
 pub use linear::Linear;
 pub use load::{load, Loaded, Recorded};
+pub use mlp::{MlpDoc, MlpStudent, MLP_SCHEMA};
 pub use model_predictive::{ModelPredictive, MpcSettings, Noise};
 pub use open_loop::OpenLoop;
 
