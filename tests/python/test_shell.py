@@ -45,6 +45,10 @@ def test_the_man_page_is_roff_naming_the_subcommands(hopper_bin: Path, tmp_path:
     written = run_cli(hopper_bin, "man", "--out", "hopper.1", cwd=tmp_path)
     assert written.returncode == 0 and written.stdout == ""
     assert (tmp_path / "hopper.1").read_text() == page.stdout
+    again = run_cli(hopper_bin, "man", "--out", "hopper.1", cwd=tmp_path)
+    assert again.returncode == 2 and "--out" in again.stderr and "--force" in again.stderr, again.stderr
+    forced = run_cli(hopper_bin, "man", "--out", "hopper.1", "--force", cwd=tmp_path)
+    assert forced.returncode == 0 and (tmp_path / "hopper.1").read_text() == page.stdout
     groff = shutil.which("groff")
     if groff is None:
         pytest.skip("no groff to render the page")

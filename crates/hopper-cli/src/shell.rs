@@ -21,6 +21,9 @@ pub struct ManArgs {
     /// Write the page to this file (atomically) instead of stdout: `hopper.1`.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Replace `--out` even when it already holds a file.
+    #[arg(long)]
+    force: bool,
 }
 
 /// Prints the completion script of `cmd` for the shell asked for.
@@ -36,7 +39,8 @@ pub fn man(a: ManArgs, cmd: clap::Command) -> CliResult<()> {
     clap_mangen::Man::new(cmd).render(&mut page).map_err(|e| CliError::runtime(format!("man page: {e}")))?;
     match a.out {
         Some(path) => {
-            io::check_out_dir(&path)?;
+            // A page is no kind of file hopper knows, so any file already there needs --force.
+            let _lock = io::prepare_out(&path, &[], a.force)?;
             io::write_atomic(&path, &page)
         }
         None => print_bytes(&page),
