@@ -195,3 +195,109 @@ fn the_scorecard_bootstrap_shows_progress_and_answers_ctrl_c() {
     assert!(err.contains("resamples") && err.contains("interrupted during the bootstrap"), "{err}");
     assert!(!dir.path().join("card.json").exists());
 }
+
+#[test]
+fn an_episode_s_simulated_time_and_q_tables_are_bounded_up_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("slow.toml"), "actions_hz = [1e-300]\n").unwrap();
+    let edges: Vec<String> = (0..99_999).map(|i| format!("{}", i as f64 * 1e-5)).collect();
+    let bins = format!("[[bins]]\nquantity = \"xdot\"\nedges = [{}]\n", edges.join(", "));
+    std::fs::write(d.join("big.toml"), bins).unwrap();
+    let cases: &[(&[&str], &str, &str)] = &[
+        (
+            &["optimize", "--config", "slow.toml", "--runs", "1", "--episodes", "1", "--out", "o.json"],
+            "simulated time",
+            "100000 s per episode",
+        ),
+        (
+            &["optimize", "--policy", "feedback", "--config", "slow.toml", "--runs", "1", "--out", "o.json"],
+            "simulated time",
+            "100000 s per episode",
+        ),
+        (&["simulate", "--omega", "0.001", "--cycles", "200"], "simulated time", "100000 s per episode"),
+        (
+            &["optimize", "--policy", "feedback", "--config", "big.toml", "--runs", "1000", "--out", "o.json"],
+            "feedback Q tables",
+            "4 GiB",
+        ),
+    ];
+    for (args, what, limit) in cases {
+        let o = hopper(d, args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(what) && err.contains(limit), "{args:?}: {err}");
+        assert!(!d.join("o.json").exists(), "{args:?}");
+    }
+    // A linear file whose band reaches down to 1 µHz, and one over an unsorted terrain.
+    let lin = |center: f64, half: f64, steps: serde_json::Value| {
+        serde_json::json!({
+            "schema": "hopper.linear/1", "version": "test", "robot": {}, "terrain": {"name": "t", "step": steps},
+            "start": {"y0": 0.03, "xdot0": 0.0}, "max_steps": 13,
+            "policy": {"ahead_m": [], "scale": vec![0.5; 7], "weights": vec![0.0; 7], "bias": 0.0,
+                       "center_hz": center, "half_range_hz": half},
+            "training": {"optimiser": "none", "episodes": 0, "settings": {}},
+            "replay": {"distance": 0.0, "steps": 0, "outcome": "completed"},
+        })
+        .to_string()
+    };
+    std::fs::write(d.join("slow.json"), lin(2.0, 2.0 - 1e-6, serde_json::json!([]))).unwrap();
+    let unsorted = serde_json::json!([{"x": 0.8, "height": 0.01}, {"x": 0.4, "height": 0.0}]);
+    std::fs::write(d.join("unsorted.json"), lin(2.7, 0.8, unsorted)).unwrap();
+    for (file, needle) in [("slow.json", "simulated time"), ("unsorted.json", "step 2")] {
+        let o = hopper(d, &["simulate", "--policy", file]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{file}: {err}");
+        assert!(err.contains(file) && err.contains(needle), "{file}: {err}");
+    }
+}
+
+#[test]
+fn flags_a_command_would_ignore_are_refused_and_replays_say_their_limit() {
+    let dir = campaign();
+    let d = dir.path();
+    std::fs::write(d.join("nobins.toml"), "max_steps = 6\nbins = []\n").unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["simulate", "--policy", "c.json", "--cycles", "5"], "--cycles"),
+        (&["terrain", "random", "--kind", "mixed", "--height", "5", "--out", "t.toml"], "--height = 5"),
+        (
+            &["optimize", "--policy", "feedback", "--config", "nobins.toml", "--runs", "1", "--out", "o.json"],
+            "bins = []",
+        ),
+        (
+            &[
+                "optimize",
+                "--terrain-random",
+                "paper-steps",
+                "--terrain-seeds",
+                "0:3",
+                "--runs",
+                "1",
+                "--out",
+                "o.json",
+            ],
+            "paper-steps",
+        ),
+    ];
+    for (args, needle) in cases {
+        let o = hopper(d, args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!d.join("o.json").exists() && !d.join("t.toml").exists(), "{args:?}");
+    }
+    // A linear policy allowed 30 cycles says so, however many it completed.
+    let lin = serde_json::json!({
+        "schema": "hopper.linear/1", "version": "test", "robot": {}, "terrain": {"name": "flat", "step": []},
+        "start": {"y0": 0.03, "xdot0": 0.0}, "max_steps": 30,
+        "policy": {"ahead_m": [], "scale": vec![0.5; 7], "weights": vec![0.0; 7], "bias": 0.0,
+                   "center_hz": 2.7, "half_range_hz": 0.8},
+        "training": {"optimiser": "none", "episodes": 0, "settings": {}},
+        "replay": {"distance": 0.0, "steps": 0, "outcome": "completed"},
+    });
+    std::fs::write(d.join("lin.json"), lin.to_string()).unwrap();
+    let o = hopper(d, &["simulate", "--policy", "lin.json"]);
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.contains(" of 30 cycles"), "{out}");
+}

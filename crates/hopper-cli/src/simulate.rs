@@ -26,7 +26,7 @@ pub struct Args {
     #[arg(long, value_name = "HZ", conflicts_with = "omegas", requires = "cycles", allow_negative_numbers = true)]
     omega: Option<f64>,
     /// Number of motor cycles at --omega.
-    #[arg(long, value_name = "N", requires = "omega")]
+    #[arg(long, value_name = "N", requires = "omega", conflicts_with = "policy")]
     cycles: Option<usize>,
     /// One frequency per cycle, Hz: a comma list or start:stop:step.
     #[arg(long, value_name = "LIST", conflicts_with = "policy", allow_hyphen_values = true)]
@@ -124,7 +124,11 @@ pub fn run(a: Args) -> CliResult<()> {
     let opts = SimOptions { sample_rate_hz: Some(a.sample_rate), record_events: true, until: Until::AllCycles };
     // An open-loop policy's records are sized up front; one that reads the state plays as
     // many cycles as it holds (every policy a file holds has its own length).
-    io::flag_check("--sample-rate", opts.validate(policy.frequencies().unwrap_or(&[])))?;
+    // A request too long or too large is refused naming its size; a bad rate names the flag.
+    opts.validate(policy.frequencies().unwrap_or(&[])).map_err(|e| match e {
+        CoreError::TooLarge { .. } => CliError::input(e),
+        e => CliError::input(format!("--sample-rate: {e}")),
+    })?;
     let result = policy::play(policy.as_mut(), &robot, &terrain, &start, &opts, usize::MAX)?;
     let omegas = match policy.frequencies() {
         Some(omegas) => omegas.to_vec(),
@@ -146,7 +150,8 @@ pub fn run(a: Args) -> CliResult<()> {
         "{}: {} of {} cycles, distance {:.3} m in {:.3} s ({:.3} m/s); {} RHS evaluations, {} steps ({} rejected){}",
         o.status,
         o.cycles_completed,
-        omegas.len(),
+        // The cycles the policy allowed: its frequencies, or the most a file's policy plays.
+        policy.frequencies().map(<[f64]>::len).or(policy.max_cycles()).unwrap_or(omegas.len()),
         o.distance,
         o.duration,
         o.speed,

@@ -58,6 +58,12 @@ impl TerrainFlags {
 
     fn generated(&self, kind: &str) -> CliResult<Vec<Terrain>> {
         let kind = RandomKind::parse(kind).map_err(|e| CliError::input(format!("--terrain-random: {e}")))?;
+        if kind == RandomKind::PaperSteps {
+            return Err(CliError::input(
+                "--terrain-random paper-steps: the paper's course is one terrain, with no seeds or max height; \
+                 write it with `hopper terrain random --kind paper-steps --height H` and give it to --terrain",
+            ));
+        }
         let spec_text = self.terrain_seeds.as_deref().unwrap_or_default();
         let bad = |why: &str| CliError::input(format!("--terrain-seeds {spec_text:?}: {why}"));
         let (a, b) = spec_text.split_once(':').ok_or_else(|| bad("expected A:B"))?;

@@ -166,10 +166,18 @@ impl CampaignConfig {
                     requirement: "none for an open-loop policy (bins are read by the feedback policy only)",
                 }));
             }
-            PolicyKind::Feedback => {
-                FeedbackLearner::new(self.learner.clone())?;
-            }
-            PolicyKind::OpenLoop => {}
+            PolicyKind::Feedback | PolicyKind::OpenLoop => {}
+        }
+        let slowest = self.learner.actions_hz.iter().copied().fold(f64::INFINITY, f64::min);
+        crate::limits::check_episode_time(
+            "episode",
+            self.learner.max_steps as f64 / slowest,
+            &format!("max_steps = {} at the slowest action, {} Hz", self.learner.max_steps, crate::error::num(slowest)),
+        )?;
+        if self.policy == PolicyKind::Feedback {
+            let states = crate::feedback::Discretiser::new(&self.learner.bins)?.n_states() as f64;
+            let values = states * self.learner.actions_hz.len() as f64 * self.runs as f64;
+            crate::limits::check_memory("feedback Q tables", values, "Q values", crate::limits::Q_VALUE_BYTES)?;
         }
         let episodes = self.runs as f64 * self.episodes as f64;
         crate::limits::check_memory(

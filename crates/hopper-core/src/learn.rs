@@ -78,8 +78,20 @@ pub struct LearnerConfig {
     pub rule: RouletteRule,
     /// Feedback policies only: the observation quantities Q's rows are binned by, and their
     /// edges (see [`crate::feedback`]); empty for the open-loop learner, and then not written.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(skip_serializing_if = "Vec::is_empty", deserialize_with = "given_bins")]
     pub bins: Vec<crate::feedback::BinSpec>,
+}
+
+/// `bins` as a file gives it: a list that is there holds at least one bin (leaving `bins` out
+/// is how a feedback campaign asks for the defaults, so `bins = []` would silently mean them).
+fn given_bins<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<crate::feedback::BinSpec>, D::Error> {
+    let bins = <Vec<crate::feedback::BinSpec> as Deserialize>::deserialize(d)?;
+    if bins.is_empty() {
+        return Err(serde::de::Error::custom(
+            "bins = []: give at least one [[bins]] table, or leave bins out for the default bins",
+        ));
+    }
+    Ok(bins)
 }
 
 impl Default for LearnerConfig {

@@ -13,6 +13,28 @@ pub const MAX_SWEEP_CYCLES: f64 = 1e8;
 /// bytes (256 MiB).
 pub const MAX_INPUT_BYTES: u64 = 256 << 20;
 
+/// Most simulated time one episode may ask for, s (about 28 hours of hopping: 100000 cycles
+/// at 1 Hz). Every path checks it: a policy's frequencies, a learner's slowest action over
+/// `max_steps`, a linear policy's lowest frequency, and each cycle as an episode begins it.
+pub const MAX_EPISODE_S: f64 = 1e5;
+
+/// Bytes of one Q value of a feedback table: 8 in memory and about 24 in a checkpoint's text.
+pub const Q_VALUE_BYTES: f64 = 32.0;
+
+/// Refuses an episode of `seconds` of simulated time above [`MAX_EPISODE_S`]; `what` names
+/// the request and `how` says where the time comes from (`50 cycles at 1e-300 Hz`).
+pub fn check_episode_time(what: &str, seconds: f64, how: &str) -> Result<(), CoreError> {
+    // A NaN time is refused too.
+    if seconds.is_nan() || seconds > MAX_EPISODE_S {
+        return Err(CoreError::TooLarge {
+            what: what.into(),
+            size: format!("{} s of simulated time ({how})", approx(seconds)),
+            limit: format!("{} s per episode", approx(MAX_EPISODE_S)),
+        });
+    }
+    Ok(())
+}
+
 /// Most worker threads a command or a call may start.
 pub const MAX_JOBS: usize = 256;
 
@@ -91,5 +113,8 @@ mod tests {
         assert!(msg.contains("1.00e9 points") && msg.contains("4 GiB"), "{msg}");
         assert!(check_jobs("--jobs", 10_000).unwrap_err().to_string().contains("10000"));
         assert!(check_jobs("--jobs", 0).is_err() && check_jobs("--jobs", 2).is_ok());
+        assert!(check_episode_time("episode", 37_037.0, "100000 cycles at 2.7 Hz").is_ok());
+        let msg = check_episode_time("episode", 5e301, "50 cycles at 1e-300 Hz").unwrap_err().to_string();
+        assert!(msg.contains("5.00e301 s") && msg.contains("1e-300 Hz") && msg.contains("100000 s"), "{msg}");
     }
 }

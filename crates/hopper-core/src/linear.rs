@@ -129,6 +129,13 @@ impl LinearDoc {
         if doc.max_steps == 0 || doc.max_steps > 100_000 {
             return Err(CoreError::invalid("max_steps", doc.max_steps, "must be in 1..=100000"));
         }
+        let lowest = doc.policy.center_hz - doc.policy.half_range_hz;
+        crate::limits::check_episode_time(
+            "linear policy",
+            doc.max_steps as f64 / lowest,
+            &format!("max_steps = {} at its lowest frequency, {} Hz", doc.max_steps, crate::error::num(lowest)),
+        )?;
+        doc.terrain.validate()?;
         Ok(doc)
     }
 }

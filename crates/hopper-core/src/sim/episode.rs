@@ -126,6 +126,12 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
     /// once the episode is over ([`Episode::is_over`]); after an error the episode is over too.
     pub fn advance(&mut self, omega_hz: f64) -> Result<&CycleRecord, CoreError> {
         check("omega", omega_hz, omega_hz > 0.0 && omega_hz <= 100.0, "must be in (0, 100] Hz")?;
+        let end = self.time() + 1.0 / omega_hz;
+        crate::limits::check_episode_time(
+            "episode",
+            end,
+            &format!("a cycle at {} Hz from t = {:.3} s", crate::error::num(omega_hz), self.time()),
+        )?;
         if self.st.over {
             return Err(CoreError::invalid(
                 "episode",

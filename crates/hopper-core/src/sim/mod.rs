@@ -302,6 +302,8 @@ impl SimOptions {
         use crate::limits::{check_memory, CYCLE_BYTES, CYCLE_EVENTS_BYTES};
         let per_cycle = CYCLE_BYTES + if self.record_events { CYCLE_EVENTS_BYTES } else { 0.0 };
         check_memory("simulation", omegas.len() as f64, "motor cycles", per_cycle)?;
+        let seconds: f64 = omegas.iter().map(|w| 1.0 / w).sum();
+        crate::limits::check_episode_time("simulation", seconds, &format!("{} cycles", omegas.len()))?;
         let Some(r) = self.sample_rate_hz else { return Ok(()) };
         check("sample_rate", r, r > 0.0 && r <= 1e5, "must be in (0, 1e5] Hz")?;
         // The longest run: every cycle, and for the return map one more at the last frequency.

@@ -447,3 +447,18 @@ fn statuses_are_written_by_name_and_read_back() {
     let err = serde_json::from_str::<Status>("\"ok\"").unwrap_err().to_string();
     assert!(err.contains("`ok`") && err.contains("`completed`") && err.contains("`tripped`"), "{err}");
 }
+
+#[test]
+fn an_episode_refuses_a_cycle_past_its_simulated_time_budget() {
+    let r = robot();
+    let flat = Terrain::flat();
+    let mut ep = Episode::new(&r, &flat, Start::default(), SimOptions::default()).unwrap();
+    let e = ep.advance(0.5 / crate::limits::MAX_EPISODE_S).unwrap_err();
+    assert!(matches!(e, CoreError::TooLarge { .. }), "{e}");
+    let msg = e.to_string();
+    assert!(msg.contains("s of simulated time") && msg.contains("100000 s per episode"), "{msg}");
+    // The same episode still runs a cycle within the budget.
+    assert!(ep.advance(2.7).is_ok());
+    let e = simulate(&r, &Terrain::flat(), &Start::default(), &[1e-300], &SimOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("1 cycles"), "{e}");
+}

@@ -120,8 +120,10 @@ fn round_to(v: f64, per_unit: f64) -> f64 {
 impl RandomTerrain {
     /// Checks every setting; errors name the setting as the CLI flag does.
     pub fn validate(&self) -> Result<(), CoreError> {
+        // Checked for every kind, though only paper-steps reads it: a bad value is never silent.
+        check("height", self.height, self.height.abs() <= 0.2, "must be within ±0.2 m")?;
         if self.kind == RandomKind::PaperSteps {
-            return check("height", self.height, self.height.abs() <= 0.2, "must be within ±0.2 m");
+            return Ok(());
         }
         if !(1..=1000).contains(&self.count) {
             return Err(CoreError::invalid("count", self.count, "must be in 1..=1000"));
