@@ -80,6 +80,15 @@ impl Episodes {
         Ok(Episodes { slots: (0..num_envs).map(|_| None).collect(), observation, pool })
     }
 
+    /// Slot `i`'s cycles run so far and its state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` (m, rad,
+    /// m/s, rad/s): what the next cycle starts from.
+    fn state<'py>(&self, py: Python<'py>, i: usize) -> Result<(usize, Bound<'py, PyArray1<f64>>)> {
+        let n = self.slots.len();
+        let slot = self.slots.get(i).ok_or_else(|| PyIndexError::new_err(format!("slot {i} of {n}")))?;
+        let ep = slot.as_ref().ok_or_else(|| PyRuntimeError::new_err(format!("slot {i} was never reset")))?;
+        Ok((ep.cycles().len(), ep.state().to_vec().into_pyarray(py)))
+    }
+
     /// Names of the observation's entries, in order.
     fn observation_names(&self) -> Vec<String> {
         self.observation.names()

@@ -7,6 +7,7 @@ mod campaign;
 mod cli;
 mod convert;
 mod error;
+mod expert;
 mod files;
 mod gym;
 mod learner;
@@ -42,6 +43,7 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     servo::register(m)?;
     gym::register(m)?;
     policy::register(m)?;
+    expert::register(m)?;
     files::register(m)?;
     cli::register(m)?;
     Ok(())

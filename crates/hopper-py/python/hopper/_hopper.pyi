@@ -104,6 +104,32 @@ class Episodes:
         """Starts slot ``i`` afresh; returns the observation before its first cycle."""
     def step(self, omegas: npt.NDArray[np.float64], active: npt.NDArray[np.bool_]) -> dict[str, Any]:
         """One cycle in every active slot at its frequency (Hz); arrays over the active slots."""
+    def state(self, i: int) -> tuple[int, npt.NDArray[np.float64]]:
+        """Slot ``i``'s cycles run so far and its state ``[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]``."""
+
+class ModelPredictive:
+    """The model-predictive controller planning with ``robot`` over ``terrain``; ``settings``
+    is the TOML text of ``hopper simulate --mpc`` (None: the defaults)."""
+
+    def __init__(self, robot: Robot, terrain: Terrain, settings: Optional[str] = None) -> None: ...
+    def decide(self, cycle: int, state: Sequence[float]) -> int:
+        """The index into ``actions_hz`` of cycle ``cycle``'s action from the observed state."""
+    @property
+    def actions_hz(self) -> list[float]: ...
+    def reset(self) -> None:
+        """Forgets the kept tree (a new episode begins)."""
+    def work(self) -> dict[str, int]:
+        """``decisions``, ``cycles_simulated``, ``rhs_evals`` so far."""
+
+def label_states(
+    robot: Robot,
+    terrains: Sequence[Terrain],
+    episodes: Sequence[tuple[int, int, Sequence[Sequence[float]]]],
+    settings: Optional[str] = None,
+    jobs: Optional[int] = None,
+) -> tuple[list[npt.NDArray[np.int64]], dict[str, int]]:
+    """The controller's action for each cycle-start state of each ``(terrain_index,
+    first_cycle, states)`` episode, one controller per episode, on ``jobs`` threads."""
 
 class SimResult:
     """One simulation; :func:`hopper.simulate` wraps it."""

@@ -261,7 +261,24 @@ class HopEnv(gymnasium.Env):
         ep = self._cfg.resolve(options, self.np_random)
         obs = self._episodes.reset(0, ep["robot"], ep["terrain"], ep["y0"], ep["xdot0"])
         self._episode, self._omegas, self._steps, self._over = ep, [], 0, False
+        self._expert: _hopper.ModelPredictive | None = None
         return obs, {}
+
+    def expert_action(self) -> int:
+        """The model-predictive controller's action from the current state (an index into
+        ``actions_hz``), for imitation learning: it plans with the episode's robot over its
+        whole terrain among the env's ``actions_hz``, and one controller is kept through the
+        episode so its search tree is reused from step to step. Discrete envs only."""
+        if self._episode is None:
+            raise RuntimeError("HopEnv.expert_action: call reset() first")
+        if self._cfg.continuous:
+            raise TypeError("HopEnv.expert_action: the controller chooses among actions_hz; use a discrete env")
+        if self._expert is None:
+            actions = ", ".join(repr(float(a)) for a in self._cfg.actions_hz)
+            ep = self._episode
+            self._expert = _hopper.ModelPredictive(ep["robot"], ep["terrain"], f"actions_hz = [{actions}]\n")
+        cycle, state = self._episodes.state(0)
+        return int(self._expert.decide(cycle, state.tolist()))
 
     def step(self, action: Any):
         if self._episode is None:
