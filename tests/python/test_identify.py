@@ -7,6 +7,7 @@ scipy's DOP853 on the exact eq. 5 input); the fit must recover the delay within 
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import subprocess
@@ -118,3 +119,50 @@ def test_the_command_writes_an_overlay_the_simulator_reads(log, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "hopper.servo", "identify", str(src), "--out", str(out)],
                           capture_output=True, text=True, timeout=600, env=env)
     assert proc.returncode == 2 and "read-back on" in proc.stderr and not out.exists()
+
+
+def _edited(log, edit):
+    doc = log.to_dict()
+    edit(doc)
+    return doc
+
+
+def _measured(log, values):
+    out = servo.ServoLog.from_dict(log.to_dict())
+    out.measured = np.asarray(values, float)
+    return out.to_dict()
+
+
+BAD_LOGS = {
+    # The leg never moved: every fit would sit at the search bounds.
+    "constant": (lambda log: _measured(log, np.full(len(log.t), B)), "the measured angle is constant"),
+    # Perfect tracking needs infinite stiffness: Kp runs into its bound.
+    "stuck": (lambda log: _measured(log, log.target), "the fit is stuck at its search bounds ("),
+    "negative frequency": (lambda log: _edited(log, lambda d: d["settings"]["frequencies_hz"].__setitem__(1, -3.0)),
+                           "settings.frequencies_hz[1] = -3.0"),
+    "no frequencies": (lambda log: _edited(log, lambda d: d["settings"].__setitem__("frequencies_hz", [])),
+                       "settings.frequencies_hz = []"),
+    "min > max": (lambda log: _edited(log, lambda d: d["settings"].__setitem__("min_angle_rad", 2.0)),
+                  "settings.min_angle_rad = 2.0 is not below settings.max_angle_rad"),
+    # One send a million seconds late: the integration would need 10^9 stages (GiBs).
+    "garbage time": (lambda log: _edited(synthetic(log, hopper.Robot(), 15.0, 0.01, 0.01, seed=3),
+                                         lambda d: d["samples"]["late"].__setitem__(-1, 1e6)),
+                     "integration stages at the stiffest gains searched: the limit is 4000000"),
+    "a list": (lambda log: [1, 2, 3], "a list, not a JSON object"),
+    "no late": (lambda log: _edited(log, lambda d: d["samples"].pop("late")), "samples.late: expected a list"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_LOGS))
+def test_a_log_that_cannot_be_fitted_is_a_one_line_error_and_nothing_is_written(log, tmp_path, case):
+    make, words = BAD_LOGS[case]
+    src, out = tmp_path / "hip-log.json", tmp_path / "fit.toml"
+    doc = make(servo.ServoLog.from_dict(log.to_dict()))
+    src.write_text(json.dumps(doc))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.run([sys.executable, "-m", "hopper.servo", "identify", str(src), "--out", str(out)],
+                          capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 2, proc.stderr
+    assert words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not out.exists()

@@ -198,29 +198,47 @@ class ServoLog:
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> "ServoLog":
-        """The inverse of :meth:`to_dict`."""
+        """The inverse of :meth:`to_dict`. ``ValueError`` naming the field for anything that is
+        not a log: another JSON value, a missing or ragged sample array, a non-number in one."""
+        if not isinstance(doc, Mapping):
+            raise ValueError(f"a {type(doc).__name__}, not a JSON object: expected a {LOG_SCHEMA} log")
         if doc.get("schema") != LOG_SCHEMA:
             raise ValueError(f"schema = {doc.get('schema')!r}: expected {LOG_SCHEMA!r}")
-        samples = doc["samples"]
+        samples = doc.get("samples")
+        if not isinstance(samples, Mapping):
+            raise ValueError("samples: expected an object of sample arrays")
         arrays = {}
         for name in _ARRAYS:
-            values = samples[name]
+            values = samples.get(name)
+            if not isinstance(values, list):
+                raise ValueError(f"samples.{name}: expected a list, found {type(values).__name__}")
             dtype = _DTYPES.get(name, float)
             if dtype is float:
                 values = [math.nan if v is None else v for v in values]
-            arrays[name] = np.asarray(values, dtype=dtype)
-        start = doc.get("start_rad")
-        return cls(
-            **arrays,
-            settings=dict(doc.get("settings", {})),
-            clipped_count=int(doc.get("clipped_count", 0)),
-            skipped=int(doc.get("skipped", 0)),
-            retries=int(doc.get("retries", 0)),
-            start_rad=math.nan if start is None else float(start),
-            start_from=str(doc.get("start_from", "")),
-            error=doc.get("error"),
-            release_error=doc.get("release_error"),
-        )
+            try:
+                arrays[name] = np.asarray(values, dtype=dtype)
+            except (TypeError, ValueError, OverflowError) as e:
+                raise ValueError(f"samples.{name}: {e}") from None
+            if arrays[name].ndim != 1 or len(arrays[name]) != len(samples["t"]):
+                raise ValueError(f"samples.{name}: expected {len(samples['t'])} numbers, one per sample (as samples.t)")
+        settings = doc.get("settings", {})
+        if not isinstance(settings, Mapping):
+            raise ValueError("settings: expected an object")
+        try:
+            start = doc.get("start_rad")
+            return cls(
+                **arrays,
+                settings=dict(settings),
+                clipped_count=int(doc.get("clipped_count", 0)),
+                skipped=int(doc.get("skipped", 0)),
+                retries=int(doc.get("retries", 0)),
+                start_rad=math.nan if start is None else float(start),
+                start_from=str(doc.get("start_from", "")),
+                error=doc.get("error"),
+                release_error=doc.get("release_error"),
+            )
+        except (TypeError, ValueError, OverflowError) as e:
+            raise ValueError(f"a count or start_rad of the log: {e}") from None
 
     def save(self, path: PathLike) -> None:
         """Writes :meth:`to_dict` as JSON to ``path`` atomically, as every hopper output is
@@ -229,8 +247,11 @@ class ServoLog:
 
     @classmethod
     def load(cls, path: PathLike) -> "ServoLog":
-        """Reads a log written by :meth:`save`."""
-        return cls.from_dict(json.loads(Path(path).read_text()))
+        """Reads a log written by :meth:`save`; ``ValueError`` naming the file if it is not one."""
+        try:
+            return cls.from_dict(json.loads(Path(path).read_text()))
+        except (ValueError, RecursionError) as e:
+            raise ValueError(f"{path}: {e}") from None
 
 
 def _read_json_arg(name: str, value: Any) -> Any:

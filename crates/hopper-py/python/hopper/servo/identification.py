@@ -17,7 +17,7 @@ before the run began, and the leg starts at rest where it was first measured.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,6 +27,13 @@ from .. import Robot
 
 #: Largest delay searched, s.
 MAX_DELAY_S = 0.2
+#: The search box of the fit: Kp (N·m/rad), Kd (N·m·s/rad), delay (s), lowest and highest.
+KP_RANGE = (1e-3, 1e4)
+KD_RANGE = (1e-6, 1e2)
+DELAY_RANGE = (0.0, MAX_DELAY_S)
+#: Most RK4 stage points one simulation of a log may take (each a float in a handful of arrays):
+#: a log whose sample times would need more is refused up front, naming both numbers.
+MAX_STAGES = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -103,9 +110,10 @@ def hip_response(
     step); the step is at most half the sample spacing and small against the servo's own time
     constants, so the integration error stays far below a position unit."""
     t = np.asarray(t, float)
-    fastest = max(math.sqrt(max(kp, 0.0) / leg.j), max(kd, 0.0) / leg.j, 1e-9)
-    h_max = min(0.5 * float(np.min(np.diff(t))), 0.3 / fastest)
-    subs = np.maximum(1, np.ceil(np.diff(t) / h_max).astype(int))
+    subs = _sub_steps(leg, t, kp, kd)
+    if 2 * int(subs.sum()) + 1 > MAX_STAGES:
+        raise ValueError(f"the log's sample times need {2 * int(subs.sum()) + 1} integration stages: the limit "
+                         f"is {MAX_STAGES} (a log of at most a few minutes at a steady rate)")
     # Every RK4 stage time (the sub-steps' midpoints and ends) and the delayed input there.
     ts = np.concatenate([t[:1]] + [np.linspace(t[i], t[i + 1], 2 * n + 1)[1:] for i, n in enumerate(subs)])
     u, ud = target(ts - delay_s)
@@ -135,6 +143,17 @@ def hip_response(
     return out
 
 
+def _sub_steps(leg: Leg, t: np.ndarray, kp: float, kd: float) -> np.ndarray:
+    """RK4 sub-steps between consecutive times ``t`` (s): each at most half the smallest
+    spacing and small against the servo's time constants at gains ``kp`` and ``kd``."""
+    fastest = max(math.sqrt(max(kp, 0.0) / leg.j), max(kd, 0.0) / leg.j, 1e-9)
+    dt = np.diff(t)
+    h_max = min(0.5 * float(np.min(dt)), 0.3 / fastest)
+    # In floats first: a wild spacing must not overflow the int conversion.
+    subs = np.maximum(1.0, np.ceil(dt / h_max))
+    return subs.astype(np.int64) if float(subs.sum()) <= MAX_STAGES else np.full(len(dt), MAX_STAGES, np.int64)
+
+
 @dataclass(frozen=True)
 class Fit:
     """The fitted ``kp`` (N·m/rad), ``kd`` (N·m·s/rad) and ``delay_s`` (s); the RMS error to the
@@ -160,18 +179,48 @@ def _log_arrays(log: Any) -> tuple[np.ndarray, np.ndarray]:
     # Each angle was read right after its set-point was sent: at t + late.
     t = np.asarray(log.t, float) + np.asarray(log.late, float)
     measured = np.asarray(log.measured, float)
-    missing = [k for k in _SETTINGS if k not in log.settings]
-    if missing:
-        raise ValueError(f"the log's settings lack {', '.join(missing)}: not a log of python -m hopper.servo play")
+    if t.ndim != 1 or measured.shape != t.shape:
+        raise ValueError(f"the log's t, late and measured differ in length ({len(log.t)}, {len(log.late)}, "
+                         f"{len(log.measured)})")
+    _check_settings(log.settings)
     if len(t) < 20:
         raise ValueError(f"the log has {len(t)} samples: at least 20 are needed to fit three values")
+    if not np.all(np.isfinite(t)):
+        raise ValueError(f"the log's send times (t + late) are not all finite: sample {int(np.argmin(np.isfinite(t)))}")
     if not np.all(np.diff(t) > 0):
         raise ValueError("the log's send times are not increasing")
     if np.count_nonzero(np.isfinite(measured)) < 20:
         raise ValueError("the log has fewer than 20 measured angles: record it with read-back on")
     if not math.isfinite(measured[0]):
         raise ValueError("the log's first sample has no measured angle: the fit starts there")
+    known = measured[np.isfinite(measured)]
+    if float(np.ptp(known)) < 1e-6:
+        raise ValueError(f"the measured angle is constant ({math.degrees(float(known[0])):.3f}° throughout): the leg "
+                         "did not move (torque off? the wrong servo?), so nothing can be fitted")
     return t, measured
+
+
+def _check_settings(st: Any) -> None:
+    """The run's settings that define the target: present, finite, frequencies positive, the
+    angle limits in order. ``ValueError`` naming the setting."""
+    if not isinstance(st, Mapping):
+        raise ValueError("the log has no settings object: not a log of python -m hopper.servo play")
+    missing = [k for k in _SETTINGS if k not in st]
+    if missing:
+        raise ValueError(f"the log's settings lack {', '.join(missing)}: not a log of python -m hopper.servo play")
+    for key in _SETTINGS[1:]:
+        value = st[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"settings.{key} = {value!r}: expected a finite number")
+    freqs = st["frequencies_hz"]
+    if not isinstance(freqs, (list, tuple)) or not freqs:
+        raise ValueError(f"settings.frequencies_hz = {freqs!r:.60}: expected a non-empty list of frequencies, Hz")
+    for i, w in enumerate(freqs):
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w > 0):
+            raise ValueError(f"settings.frequencies_hz[{i}] = {w!r}: expected a finite positive frequency, Hz")
+    if not st["min_angle_rad"] < st["max_angle_rad"]:
+        raise ValueError(f"settings.min_angle_rad = {st['min_angle_rad']} is not below settings.max_angle_rad = "
+                         f"{st['max_angle_rad']}")
 
 
 _SETTINGS = ("frequencies_hz", "amplitude_rad", "offset_rad", "phase_rad", "min_angle_rad", "max_angle_rad")
@@ -199,6 +248,12 @@ def identify(log: Any, robot: Robot | None = None) -> Fit:
     kp0, kd0 = float(hip["kp"]), max(float(hip["kd"]), 1e-4)
     delay0 = float(hip.get("delay_s", 0.0))
 
+    # Bounded memory up front: the simulation at the stiffest gains searched must fit.
+    stages = 2 * int(_sub_steps(leg, t, KP_RANGE[1], KD_RANGE[1]).sum()) + 1
+    if stages > MAX_STAGES:
+        raise ValueError(f"the log's sample times need {stages} integration stages at the stiffest gains searched: "
+                         f"the limit is {MAX_STAGES} (a log of at most a few minutes at a steady rate)")
+
     def residual(kp: float, kd: float, delay: float) -> np.ndarray:
         sim = hip_response(leg, t, target, kp, kd, delay, measured[0])
         return (sim - measured)[known]
@@ -210,12 +265,32 @@ def identify(log: Any, robot: Robot | None = None) -> Fit:
     # A coarse scan of the delay at the robot's gains keeps the fit out of a wrong period.
     scan = np.arange(0.0, MAX_DELAY_S + 1e-9, 0.01)
     start = min(scan, key=lambda d: rms(residual(kp0, kd0, d)))
+    lo = [math.log(KP_RANGE[0]), math.log(KD_RANGE[0]), DELAY_RANGE[0]]
+    hi = [math.log(KP_RANGE[1]), math.log(KD_RANGE[1]), DELAY_RANGE[1]]
     sol = least_squares(
         lambda x: residual(math.exp(x[0]), math.exp(x[1]), x[2]),
-        x0=[math.log(kp0), math.log(kd0), start],
-        bounds=([math.log(1e-3), math.log(1e-6), 0.0], [math.log(1e4), math.log(1e2), MAX_DELAY_S]),
+        x0=np.clip([math.log(kp0), math.log(kd0), start], lo, hi),
+        bounds=(lo, hi),
         x_scale=[0.1, 0.1, 0.002],
         diff_step=[1e-4, 1e-4, 1e-3],
     )
     kp, kd, delay = math.exp(sol.x[0]), math.exp(sol.x[1]), float(sol.x[2])
+    stuck = _at_bounds(sol.x, lo, hi)
+    if stuck:
+        raise ValueError(f"the fit is stuck at its search bounds ({'; '.join(stuck)}): the log does not determine "
+                         "the servo (too short, too little motion, or not a leg swinging freely); nothing written")
     return Fit(kp, kd, delay, before, rms(residual(kp, kd, delay)), int(known.sum()))
+
+
+def _at_bounds(x: Sequence[float], lo: Sequence[float], hi: Sequence[float]) -> list[str]:
+    """The fitted values at (within 0.1% of the range of) a bound of the search box: Kp and Kd at
+    either bound, the delay at its largest (a delay of 0 is a fast servo, not a failed fit)."""
+    names = [("Kp", "N·m/rad", math.exp), ("Kd", "N·m·s/rad", math.exp), ("delay", "s", float)]
+    out = []
+    for i, (name, unit, value) in enumerate(names):
+        margin = 1e-3 * (hi[i] - lo[i])
+        ends = ((lo[i], x[i] - lo[i] <= margin, "lowest"), (hi[i], hi[i] - x[i] <= margin, "highest"))
+        for bound, near, which in ends:
+            if near and not (name == "delay" and which == "lowest"):
+                out.append(f"{name} = {value(x[i]):.6g} {unit}, the {which} searched is {value(bound):.6g}")
+    return out
