@@ -320,3 +320,21 @@ def test_vector_env_bad_actions_and_partial_reset() -> None:
     np.testing.assert_array_equal(again[[0, 2]], moved[[0, 2]])
     with pytest.raises(ValueError, match="reset_mask"):
         env.reset(options={"reset_mask": [True, True, True]})
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_an_env_mid_episode_pickles_and_copies_to_the_same_next_step(how):
+    import copy
+    import pickle
+
+    env = hopper.gym.HopEnv(terrain="random", terrain_random={"max_height": 0.01}, robot="paper")
+    env.reset(seed=3)
+    for a in (6, 6, 6):
+        assert not env.step(a)[2]
+    twin = pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
+    assert twin.frequencies == env.frequencies
+    mine, theirs = env.step(5), twin.step(5)
+    assert np.array_equal(mine[0], theirs[0]) and mine[1:] == theirs[1:]
+    # The env's own RNG came along: the next random terrain and start are the same too.
+    assert np.array_equal(env.reset()[0], twin.reset()[0])
+    assert env.step(2)[1:] == twin.step(2)[1:]

@@ -187,3 +187,28 @@ def test_a_long_simulation_answers_ctrl_c() -> None:
         proc.communicate()
         pytest.fail("Ctrl-C was ignored by a long simulate()")
     assert proc.returncode != 0 and "KeyboardInterrupt" in err, err
+
+
+@pytest.mark.parametrize("kwargs, error, words", [
+    ({"seed": -1}, ValueError, "seed = -1: must be an int in 0..="),
+    ({"seed": 2**64}, ValueError, "seed = 18446744073709551616"),
+    ({"seed": 1.5}, TypeError, "seed: expected an int"),
+    ({"count": -1}, ValueError, "count = -1: must not be negative"),
+])
+def test_a_bad_random_terrain_setting_is_named(kwargs, error, words) -> None:
+    with pytest.raises(error, match=words):
+        hopper.Terrain.random(**kwargs)
+
+
+def test_robots_and_terrains_pickle_and_copy() -> None:
+    import copy
+    import pickle
+
+    robot = hopper.Robot.preset("paper").replace(mb=0.6)
+    terrain = hopper.Terrain.random(seed=5, kind="mixed")
+    for twin in (pickle.loads(pickle.dumps(robot)), copy.deepcopy(robot)):
+        assert twin.to_json() == robot.to_json()
+    for twin in (pickle.loads(pickle.dumps(terrain)), copy.deepcopy(terrain)):
+        assert twin.to_toml() == terrain.to_toml()
+    with pytest.raises(ValueError, match="mass.mb = -1"):
+        hopper.Robot._from_json('{"mass": {"mb": -1}}')

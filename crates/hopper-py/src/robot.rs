@@ -65,6 +65,19 @@ impl Robot {
     fn __repr__(&self) -> String {
         format!("Robot(name={:?})", self.params.name)
     }
+
+    /// Pickling and `copy.deepcopy`: the robot is rebuilt from its JSON (`to_json`).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        Ok((py.get_type::<Robot>().getattr("_from_json")?, (self.to_json(),)))
+    }
+
+    /// The inverse of `to_json`, checked as a robot file is (`ValueError` naming the fault).
+    #[staticmethod]
+    fn _from_json(text: &str) -> Result<Self> {
+        let params: RobotParams = serde_json::from_str(text).map_err(|e| Error::value(format!("robot JSON: {e}")))?;
+        params.validate()?;
+        Ok(Robot { params })
+    }
 }
 
 /// The robot's parameters, or the default preset's.
@@ -106,15 +119,16 @@ impl Terrain {
 
     /// A terrain from the seeded generator, the same as `hopper terrain random` with the same
     /// settings: `kind` steps, stairs, pits, mixed or paper-steps; unset settings take the
-    /// generator's defaults (docs/terrains in `hopper_core::terrain::RandomTerrain`).
+    /// generator's defaults (docs/terrains in `hopper_core::terrain::RandomTerrain`). `seed` is
+    /// an int in 0..=2^64 − 1 (default 0), `count` ≥ 0: else `ValueError` naming them.
     // Python keyword arguments, not a Rust API: the count is the user's interface.
     #[allow(clippy::too_many_arguments)]
     #[staticmethod]
-    #[pyo3(signature = (seed = 0, kind = "mixed", count = None, max_height = None, min_gap = None, max_gap = None, start = None, height = None))]
+    #[pyo3(signature = (seed = None, kind = "mixed", count = None, max_height = None, min_gap = None, max_gap = None, start = None, height = None))]
     fn random(
-        seed: u64,
+        seed: Option<&Bound<'_, PyAny>>,
         kind: &str,
-        count: Option<usize>,
+        count: Option<i64>,
         max_height: Option<f64>,
         min_gap: Option<f64>,
         max_gap: Option<f64>,
@@ -125,14 +139,28 @@ impl Terrain {
         let d = RandomTerrain::default();
         let spec = RandomTerrain {
             kind: RandomKind::parse(kind)?,
-            count: count.unwrap_or(d.count),
+            count: count.map(|n| crate::convert::count("count", n)).transpose()?.unwrap_or(d.count),
             max_height: max_height.unwrap_or(d.max_height),
             min_gap: min_gap.unwrap_or(d.min_gap),
             max_gap: max_gap.unwrap_or(d.max_gap),
             start: start.unwrap_or(d.start),
             height: height.unwrap_or(d.height),
         };
-        Ok(Terrain { terrain: spec.generate(seed)? })
+        Ok(Terrain { terrain: spec.generate(seed.map(crate::convert::seed_value).transpose()?.unwrap_or(0))? })
+    }
+
+    /// Pickling and `copy.deepcopy`: the terrain is rebuilt from its JSON.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        Ok((py.get_type::<Terrain>().getattr("_from_json")?, (report::to_json(&self.terrain),)))
+    }
+
+    /// The inverse of `to_json`, checked as a terrain file is (`ValueError` naming the fault).
+    #[staticmethod]
+    fn _from_json(text: &str) -> Result<Self> {
+        let terrain: hopper_core::Terrain =
+            serde_json::from_str(text).map_err(|e| Error::value(format!("terrain JSON: {e}")))?;
+        terrain.validate()?;
+        Ok(Terrain { terrain })
     }
 
     /// The terrain as `terrain.toml` text (what `hopper terrain random --out` writes).

@@ -299,6 +299,21 @@ class HopEnv(gymnasium.Env):
         """The frequencies (Hz) of the cycles run since the last reset."""
         return list(self._omegas)
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickling and ``copy.deepcopy``: everything but the Rust stepper, which
+        :meth:`__setstate__` rebuilds by replaying the episode's cycles (the simulation is
+        deterministic, so the copy's next step is the original's)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_episodes"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._episodes = _hopper.Episodes(1, self._cfg.ahead, threads=1)
+        ep = self._episode
+        if ep is not None:
+            self._episodes.reset(0, ep["robot"], ep["terrain"], ep["y0"], ep["xdot0"])
+            for omega in self._omegas:
+                self._episodes.step(np.array([omega]), np.array([True]))
+
     def render(self) -> np.ndarray | None:
         """``rgb_array``: the stick figure of the last cycle over the terrain (an H × W × 3 uint8
         array), drawn by :func:`hopper.figures.stick_figure` from a rerun of the episode."""
