@@ -28,9 +28,15 @@ from pathlib import Path
 from typing import Any
 
 import hopper
+from hopper import _args as args
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The repository's calibration records: read (the hand-staged candidates, the calibrated
+#: preset's scorecard), never written.
 CALIBRATION = ROOT / "docs" / "calibration"
+#: Where the outputs go by default: docs/calibration under the current folder (the repository's
+#: own when run from its root, as above), never the repository's from anywhere else.
+OUT = Path("docs") / "calibration"
 STUDY = "fidelity"
 REST_DEG = 120.0  # Table I
 TOTAL_MASS = 0.80  # kg, Table I
@@ -133,9 +139,20 @@ def objective_values(ev: dict[str, Any]) -> list[float]:
     return [ev["margins"][k] for k in OBJECTIVES]
 
 
+def check_storage(url: str) -> None:
+    """Refuses an SQLite storage whose folder does not exist (the default is relative to the
+    current folder: run from the repository's root, or give --storage), naming it."""
+    if url.startswith("sqlite:///"):
+        folder = Path(url[len("sqlite:///"):]).parent
+        if str(folder) and not folder.is_dir():
+            raise OSError(f"--storage {url}: folder {folder} does not exist here (run from the repository's root, "
+                          "or give --storage)")
+
+
 def cmd_search(a: argparse.Namespace) -> int:
     import optuna
 
+    check_storage(a.storage)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.NSGAIISampler(population_size=a.population, seed=a.seed)
     study = optuna.create_study(study_name=STUDY, storage=a.storage, sampler=sampler, load_if_exists=True,
@@ -202,6 +219,7 @@ def pareto(points: list[list[float]]) -> list[int]:
 def cmd_export(a: argparse.Namespace) -> int:
     import optuna
 
+    check_storage(a.storage)
     study = optuna.load_study(study_name=STUDY, storage=a.storage)
     rows = []
     for t in study.trials:
@@ -375,31 +393,34 @@ def main(argv: list[str] | None = None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("search", help="run (or resume) the study")
     s.add_argument("--storage", default="sqlite:///docs/calibration/fidelity.db", help="optuna storage URL")
-    s.add_argument("--trials", type=int, default=1000, help="stop at this many completed trials")
-    s.add_argument("--until", type=float, default=None, help="or after this many seconds")
-    s.add_argument("--random", type=int, default=40, help="random sequences per claim (common to all trials)")
-    s.add_argument("--population", type=int, default=40, help="NSGA-II population")
-    s.add_argument("--seed", type=int, default=16)
+    s.add_argument("--trials", type=args.int_in("--trials", 1, 10_000_000), default=1000,
+                   help="stop at this many completed trials")
+    s.add_argument("--until", type=args.finite("--until", positive=True), default=None,
+                   help="or after this many seconds")
+    s.add_argument("--random", type=args.int_in("--random", 1, 100_000), default=40,
+                   help="random sequences per claim (common to all trials)")
+    s.add_argument("--population", type=args.int_in("--population", 2, 100_000), default=40, help="NSGA-II population")
+    s.add_argument("--seed", type=args.int_in("--seed", 0, 2**32 - 1), default=16)
     e = sub.add_parser("export", help="the study's trials, frontier and hypervolume as JSON")
     e.add_argument("--storage", default="sqlite:///docs/calibration/fidelity.db")
-    e.add_argument("--out", type=Path, default=CALIBRATION / "fidelity-search.json")
+    e.add_argument("--out", type=Path, default=OUT / "fidelity-search.json")
     v = sub.add_parser("validate", help="full scorecards of the frontier's best on independent sets")
-    v.add_argument("--search", type=Path, default=CALIBRATION / "fidelity-search.json")
-    v.add_argument("--out", type=Path, default=CALIBRATION / "fidelity-validation.json")
-    v.add_argument("--top", type=int, default=4, help="frontier candidates to validate")
+    v.add_argument("--search", type=Path, default=OUT / "fidelity-search.json")
+    v.add_argument("--out", type=Path, default=OUT / "fidelity-validation.json")
+    v.add_argument("--top", type=args.int_in("--top", 1, 100_000), default=4, help="frontier candidates to validate")
     v.add_argument("--no-presets", action="store_true", help="leave out paper and calibrated")
-    v.add_argument("--sets", type=int, default=5)
-    v.add_argument("--random", type=int, default=200)
-    v.add_argument("--resamples", type=int, default=1000)
+    v.add_argument("--sets", type=args.int_in("--sets", 1, 10_000), default=5)
+    v.add_argument("--random", type=args.int_in("--random", 1, 100_000), default=200)
+    v.add_argument("--resamples", type=args.int_in("--resamples", 0, 1_000_000), default=1000)
     v.add_argument("--add", action="store_true", help="keep the robots already in --out, validate only new ones")
     f = sub.add_parser("figure", help="the frontier figure")
-    f.add_argument("--search", type=Path, default=CALIBRATION / "fidelity-search.json")
-    f.add_argument("--validation", type=Path, default=CALIBRATION / "fidelity-validation.json")
-    f.add_argument("--out", type=Path, default=ROOT / "docs" / "figures" / "fidelity_frontier.png")
+    f.add_argument("--search", type=Path, default=OUT / "fidelity-search.json")
+    f.add_argument("--validation", type=Path, default=OUT / "fidelity-validation.json")
+    f.add_argument("--out", type=Path, default=Path("docs") / "figures" / "fidelity_frontier.png")
     x = sub.add_parser("fixed", help="distance per cycle at a fixed frequency, per preset and validated candidate")
-    x.add_argument("--validation", type=Path, default=CALIBRATION / "fidelity-validation.json")
-    x.add_argument("--omega", type=float, default=2.7)
-    x.add_argument("--cycles", type=int, default=30)
+    x.add_argument("--validation", type=Path, default=OUT / "fidelity-validation.json")
+    x.add_argument("--omega", type=args.finite("--omega", positive=True), default=2.7)
+    x.add_argument("--cycles", type=args.int_in("--cycles", 1, 1_000_000), default=30)
     a = ap.parse_args(argv)
     cmds = {"search": cmd_search, "export": cmd_export, "validate": cmd_validate, "figure": cmd_figure,
             "fixed": cmd_fixed}
@@ -407,4 +428,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(args.run(main))

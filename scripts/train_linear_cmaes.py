@@ -22,12 +22,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
 
 import hopper
 import numpy as np
+from hopper import _args as args
 from hopper import _hopper
 
 AHEAD = (0.1, 0.2, 0.3, 0.4, 0.5)
@@ -119,22 +121,37 @@ def document(w, terrain, training: dict, y0: float = 0.03, xdot0: float = 0.0) -
             "replay": {"distance": distance, "steps": steps, "outcome": outcome}}
 
 
-def main() -> int:
+def check_out(path: Path) -> None:
+    """Refuses, before any training, an ``--out`` that could not be written: a folder, a missing
+    folder, a folder without write permission (``OSError`` naming it)."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise OSError(f"--out {path}: is a folder; give a file name")
+    if not folder.is_dir():
+        raise OSError(f"--out {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise OSError(f"--out {path}: cannot write in folder {folder}")
+
+
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--train-seeds", default="0:99")
-    ap.add_argument("--max-height", type=float, default=0.05)
-    ap.add_argument("--batch", type=int, default=16, help="training terrains per generation")
-    ap.add_argument("--generations", type=int, default=30)
-    ap.add_argument("--sigma", type=float, default=0.5)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--train-seeds", type=args.seed_range("--train-seeds"), default="0:99")
+    ap.add_argument("--max-height", type=args.finite("--max-height", positive=True), default=0.05)
+    ap.add_argument("--batch", type=args.int_in("--batch", 1, 100_000), default=16,
+                    help="training terrains per generation")
+    ap.add_argument("--generations", type=args.int_in("--generations", 1, 1_000_000), default=30)
+    ap.add_argument("--sigma", type=args.finite("--sigma", positive=True), default=0.5)
+    ap.add_argument("--seed", type=args.int_in("--seed", 0, 2**32 - 1), default=0)
+    ap.add_argument("--threads", type=args.int_in("--threads", 1, 1024), default=2)
     ap.add_argument("--out", type=Path, default=Path("linear.json"))
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
+    if len(a.train_seeds) < a.batch:
+        ap.error(f"--batch = {a.batch}: more than the {len(a.train_seeds)} terrains of --train-seeds")
+    check_out(a.out)
     from cmaes import CMA
 
-    lo, hi = (int(s) for s in a.train_seeds.split(":"))
     train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=a.max_height * (s % 5 + 1) / 5)
-             for s in range(lo, hi + 1)]
+             for s in a.train_seeds]
     rng = np.random.default_rng(a.seed)
     # Start from the best fixed frequency of the action set on training terrains, 2.7 Hz:
     # tanh(b) = 0.2.
@@ -152,6 +169,7 @@ def main() -> int:
         print(f"generation {g}: best {fitness.max():.2f}, mean {fitness.mean():.2f} "
               f"({episodes} episodes, {time.time() - t0:.0f} s)", file=sys.stderr)
     settings = {k: str(v) if isinstance(v, Path) else v for k, v in vars(a).items()}
+    settings["train_seeds"] = f"{a.train_seeds.start}:{a.train_seeds.stop - 1}"
     training = {"optimiser": "CMA-ES (cmaes package)", "episodes": int(episodes), "settings": settings}
     doc = document(opt.mean, train[0], training)
     tmp = a.out.with_name(a.out.name + ".tmp")
@@ -162,4 +180,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(args.run(main))

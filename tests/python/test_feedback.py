@@ -158,3 +158,18 @@ def test_bins_given_as_a_dict_equal_the_toml_file(tmp_path: Path) -> None:
                         policy="feedback")
     with pytest.raises(ValueError, match="quantity"):
         hopper.optimize(seeds=1, episodes=1, config={"bins": [{"edges": [0.2]}]}, policy="feedback")
+
+
+@pytest.mark.parametrize("flags, words", [
+    (["--out", "no-such-folder/linear.json"], "--out no-such-folder/linear.json: folder no-such-folder does not exist"),
+    (["--train-seeds", "0-99"], "--train-seeds = '0-99': expected FIRST:LAST"),
+    (["--train-seeds", "0:1", "--batch", "3"], "--batch = 3: more than the 2 terrains of --train-seeds"),
+    (["--generations", "0"], "--generations = 0: must be in 1..="),
+    (["--max-height", "-1"], "--max-height = -1: must be a finite positive number"),
+])
+def test_train_linear_cmaes_refuses_bad_flags_before_training(tmp_path: Path, flags, words) -> None:
+    # Refused before the optimiser is even imported: no cmaes needed.
+    proc = subprocess.run([sys.executable, str(SCRIPTS / "train_linear_cmaes.py"), "--generations", "1", "--batch",
+                           "2", *flags], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 2, proc.stderr
+    assert words in proc.stderr and "Traceback" not in proc.stderr and "generation 0" not in proc.stderr, proc.stderr

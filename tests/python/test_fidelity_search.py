@@ -105,3 +105,37 @@ def test_validation_scores_each_robot_once_and_adds_to_its_file(tmp_path):
     card = hopper.scorecard(robot, random=2, first=2, return_map=True, resamples=0, seed=3)
     assert other["sets"][1]["margins"] == pytest.approx(card["margins"])
     assert other["claims_met_robustly"] == sum(all(s["met"][k] for s in other["sets"]) for k in other["sets"][0]["met"])
+
+
+def test_the_defaults_write_under_the_current_folder_never_into_the_repository(tmp_path, monkeypatch):
+    pytest.importorskip("optuna")
+    import subprocess
+    import sys
+
+    # Without docs/calibration here, the default storage is refused in one line.
+    proc = subprocess.run([sys.executable, str(SCRIPT), "export"], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "folder docs/calibration does not exist here" in proc.stderr and "Traceback" not in proc.stderr
+    fs = _script()
+    repo_file = SCRIPT.parents[1] / "docs" / "calibration" / "fidelity-search.json"
+    before = repo_file.read_bytes() if repo_file.exists() else None
+    (tmp_path / "docs" / "calibration").mkdir(parents=True)
+    monkeypatch.chdir(tmp_path)
+    storage = "sqlite:///docs/calibration/fidelity.db"
+    assert fs.main(["search", "--storage", storage, "--trials", "2", "--random", "2", "--population", "4"]) == 0
+    assert fs.main(["export"]) == 0
+    assert len(json.loads((tmp_path / "docs" / "calibration" / "fidelity-search.json").read_text())["trials"]) == 2
+    assert (repo_file.read_bytes() if repo_file.exists() else None) == before
+
+
+@pytest.mark.parametrize("flag, value, words", [("--trials", "0", "--trials = 0: must be in 1..="),
+                                                ("--random", "x", "--random = 'x': expected a whole number"),
+                                                ("--until", "nan", "--until = nan: must be a finite positive")])
+def test_bad_flags_are_named(tmp_path, flag, value, words):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, str(SCRIPT), "search", f"{flag}={value}"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
