@@ -20,6 +20,7 @@ import statistics
 import sys
 
 import hopper
+from hopper import _args as args
 from hopper import servo
 from hopper.servo import learning
 
@@ -62,31 +63,31 @@ def episodes_to(
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", type=int, default=5)
-    ap.add_argument("--cap", type=int, default=100)
-    ap.add_argument("--target", type=int, default=20)
-    ap.add_argument("--campaign-seeds", type=int, default=20)
-    args = ap.parse_args()
+    ap.add_argument("--seeds", type=args.int_in("--seeds", 1, 100_000), default=5)
+    ap.add_argument("--cap", type=args.int_in("--cap", 1, 1_000_000), default=100)
+    ap.add_argument("--target", type=args.int_in("--target", 1, 100_000), default=20)
+    ap.add_argument("--campaign-seeds", type=args.int_in("--campaign-seeds", 1, 100_000), default=20)
+    a = ap.parse_args()
 
-    campaign = hopper.optimize(seeds=args.campaign_seeds, episodes=100, seed=0)
+    campaign = hopper.optimize(seeds=a.campaign_seeds, episodes=100, seed=0)
     best = next(r for r in campaign.runs if r.index == campaign.summary.best_run)
     warm = hopper.Learner(**campaign.config["learner"], q=best.q)
-    print(f"warm start: run {best.index} of a {args.campaign_seeds}-run × 100-episode campaign on calibrated "
+    print(f"warm start: run {best.index} of a {a.campaign_seeds}-run × 100-episode campaign on calibrated "
           f"(its best episode: {best.best.steps} steps, {best.best.distance:.2f} m)", file=sys.stderr)
     cold = hopper.Learner(**campaign.config["learner"])
-    print(f"| robot | warm start: episodes to {args.target} steps | cold start |", flush=True)
+    print(f"| robot | warm start: episodes to {a.target} steps | cold start |", flush=True)
     print("|---|---|---|")
     for name, robot, y0 in robots():
         cells = []
         for learner in (warm, cold):
-            counts = [episodes_to(args.target, args.cap, robot, y0, learner, seed) for seed in range(args.seeds)]
-            shown = ", ".join(str(c) if c is not None else f">{args.cap}" for c in counts)
+            counts = [episodes_to(a.target, a.cap, robot, y0, learner, seed) for seed in range(a.seeds)]
+            shown = ", ".join(str(c) if c is not None else f">{a.cap}" for c in counts)
             # Not reached within the cap counts as more than any that were.
             median = statistics.median(math.inf if c is None else c for c in counts)
-            cells.append(f"{shown} (median {median:g})" if median < math.inf else f"{shown} (median >{args.cap})")
+            cells.append(f"{shown} (median {median:g})" if median < math.inf else f"{shown} (median >{a.cap})")
         print(f"| {name} | {cells[0]} | {cells[1]} |", flush=True)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(args.run(main))

@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 import hopper
+from hopper import _args as args
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTS = [(y0, v) for y0 in (0.02, 0.03, 0.04, 0.05) for v in (0.0, 0.1, 0.2)]
@@ -51,11 +52,6 @@ CANDIDATES: list[tuple[str, list[tuple[str, list[float]]]]] = [
 ]
 
 
-def seeds(text: str) -> list[int]:
-    a, b = (int(s) for s in text.split(":"))
-    return list(range(a, b + 1))
-
-
 def terrain(seed: int, max_height: float) -> hopper.Terrain:
     return hopper.Terrain.random(seed=seed, kind="mixed", max_height=max_height * (seed % 5 + 1) / 5)
 
@@ -71,24 +67,29 @@ def toml_of(bins: list[tuple[str, list[float]]]) -> str:
     return "".join(f'[[bins]]\nquantity = "{q}"\nedges = {json.dumps(e)}\n' for q, e in bins)
 
 
+def shown(value: object) -> str:
+    """A setting as the file records it: a seed range as its flag's ``FIRST:LAST``."""
+    return f"{value.start}:{value.stop - 1}" if isinstance(value, range) else str(value)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--hopper", type=Path, default=ROOT / "target" / "release" / "hopper")
-    ap.add_argument("--train-seeds", default="0:99")
-    ap.add_argument("--val-seeds", default="500:539")
-    ap.add_argument("--max-height", type=float, default=0.05)
-    ap.add_argument("--runs", type=int, default=4)
-    ap.add_argument("--episodes", type=int, default=1000)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--train-seeds", type=args.seed_range("--train-seeds", 100_000), default="0:99")
+    ap.add_argument("--val-seeds", type=args.seed_range("--val-seeds", 100_000), default="500:539")
+    ap.add_argument("--max-height", type=args.finite("--max-height", positive=True), default=0.05)
+    ap.add_argument("--runs", type=args.int_in("--runs", 1, 100_000), default=4)
+    ap.add_argument("--episodes", type=args.int_in("--episodes", 1, 10_000_000), default=1000)
+    ap.add_argument("--seed", type=args.int_in("--seed", 0, 2**64 - 1), default=0)
+    ap.add_argument("--jobs", type=args.int_in("--jobs", 1, 1024), default=2)
     ap.add_argument("--out", type=Path, default=Path("bins.json"))
     a = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="hopper-bins-"))
     (work / "train").mkdir()
-    for s in seeds(a.train_seeds):
+    for s in a.train_seeds:
         (work / "train" / f"train-{s:05d}.toml").write_text(terrain(s, a.max_height).to_toml())
     val = []
-    for s in seeds(a.val_seeds):
+    for s in a.val_seeds:
         f = work / f"val-{s}.toml"
         f.write_text(terrain(s, a.max_height).to_toml())
         val.append(f)
@@ -120,7 +121,7 @@ def main() -> int:
         print(f"{name}: {states} states, mean {row['score']:.2f} steps (validation median {row['val_median']:g}, "
               f"starts median {row['start_median']:g}), {row['seconds']:.0f} s", file=sys.stderr, flush=True)
     best = max(results, key=lambda r: (r["score"], -r["states"]))
-    a.out.write_text(json.dumps({"settings": {k: str(v) for k, v in vars(a).items()}, "candidates": results,
+    a.out.write_text(json.dumps({"settings": {k: shown(v) for k, v in vars(a).items()}, "candidates": results,
                                  "best": best["name"]}, indent=1))
     print("| bins | states | mean leg steps (all) | validation median | perturbed-start median |")
     print("|---|---|---|---|---|")
@@ -132,4 +133,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(args.run(main))

@@ -22,6 +22,7 @@ import json
 import sys
 from pathlib import Path
 
+from hopper import _args as args
 from hopper import _hopper
 
 
@@ -61,7 +62,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("study", type=Path, help="a hopper.generalization/2 file")
     a = ap.parse_args()
-    doc = json.loads(a.study.read_text())
+    try:
+        doc = json.loads(a.study.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{a.study}: not JSON: {e}") from None
     if doc.get("schema") != _hopper.GENERALIZATION_SCHEMA:
         sys.exit(f"{a.study}: schema = {doc.get('schema')!r}: expected {_hopper.GENERALIZATION_SCHEMA!r}")
     print(table(doc))
@@ -69,4 +73,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(args.run(main))

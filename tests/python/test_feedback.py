@@ -173,3 +173,19 @@ def test_train_linear_cmaes_refuses_bad_flags_before_training(tmp_path: Path, fl
                            "2", *flags], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 2, proc.stderr
     assert words in proc.stderr and "Traceback" not in proc.stderr and "generation 0" not in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize("script, flags, words", [
+    ("robot_learning_study.py", ["--campaign-seeds", "0"], "--campaign-seeds = 0: must be in 1..="),
+    ("search_bins.py", ["--train-seeds", "x"], "--train-seeds = 'x': expected FIRST:LAST"),
+    ("search_bins.py", ["--val-seeds", "5:1"], "--val-seeds = 5:1: needs 0 <= FIRST <= LAST"),
+    ("study_generalization.py", ["study.json"], "study.json: not JSON"),
+    ("study_generalization.py", ["missing.json"], "No such file or directory"),
+])
+def test_the_scripts_bad_flags_are_one_line_errors(tmp_path: Path, script, flags, words) -> None:
+    (tmp_path / "study.json").write_text("{not json")
+    proc = subprocess.run([sys.executable, str(SCRIPTS / script), *flags], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    # One error line (after argparse's usage, for a flag).
+    assert words in proc.stderr.strip().splitlines()[-1] and "Traceback" not in proc.stderr, proc.stderr

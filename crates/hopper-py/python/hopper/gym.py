@@ -301,7 +301,7 @@ class HopEnv(gymnasium.Env):
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickling and ``copy.deepcopy``: everything but the Rust stepper, which
-        :meth:`__setstate__` rebuilds by replaying the episode's cycles (the simulation is
+        ``__setstate__`` rebuilds by replaying the episode's cycles (the simulation is
         deterministic, so the copy's next step is the original's)."""
         return {k: v for k, v in self.__dict__.items() if k != "_episodes"}
 

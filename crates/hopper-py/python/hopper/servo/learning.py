@@ -446,8 +446,9 @@ def learn(
     - ``journal``: a path; a new journal is created (an existing file is refused unless
       ``resume``), or with ``resume=True`` an existing one is continued: its header replaces
       ``learner``, ``seed``, ``stream`` and ``hip``, and its episodes are not run again. The
-      journal is locked for the session (:func:`lock_journal`); a :class:`JournalLock` the
-      caller already holds may be given instead of the path (it stays the caller's to close).
+      journal is locked for the session (:func:`hopper.servo.learning.lock_journal`); a
+      :class:`hopper.servo.learning.JournalLock` the caller already holds may be given instead
+      of the path (it stays the caller's to close).
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or not 1 <= episodes <= 1_000_000:
         raise ValueError(f"episodes = {episodes!r}: must be an int in 1..=1000000")
