@@ -122,7 +122,7 @@ def test_the_command_writes_an_overlay_the_simulator_reads(log, tmp_path):
 
 
 def _edited(log, edit):
-    doc = log.to_dict()
+    doc = json.loads(json.dumps(log.to_dict()))  # a deep copy: the settings' lists are the log's own
     edit(doc)
     return doc
 
@@ -157,7 +157,7 @@ BAD_LOGS = {
 def test_a_log_that_cannot_be_fitted_is_a_one_line_error_and_nothing_is_written(log, tmp_path, case):
     make, words = BAD_LOGS[case]
     src, out = tmp_path / "hip-log.json", tmp_path / "fit.toml"
-    doc = make(servo.ServoLog.from_dict(log.to_dict()))
+    doc = make(servo.ServoLog.from_dict(json.loads(json.dumps(log.to_dict()))))
     src.write_text(json.dumps(doc))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     proc = subprocess.run([sys.executable, "-m", "hopper.servo", "identify", str(src), "--out", str(out)],
