@@ -302,11 +302,13 @@ class HopEnv(gymnasium.Env):
     def __getstate__(self) -> dict[str, Any]:
         """Pickling and ``copy.deepcopy``: everything but the Rust stepper, which
         ``__setstate__`` rebuilds by replaying the episode's cycles (the simulation is
-        deterministic, so the copy's next step is the original's)."""
-        return {k: v for k, v in self.__dict__.items() if k != "_episodes"}
+        deterministic, so the copy's next step is the original's), and the expert's controller,
+        which the copy makes anew when asked (its kept search tree saves work, not choices)."""
+        return {k: v for k, v in self.__dict__.items() if k not in ("_episodes", "_expert")}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        self._expert = None
         self._episodes = _hopper.Episodes(1, self._cfg.ahead, threads=1)
         ep = self._episode
         if ep is not None:
