@@ -26,6 +26,7 @@ pub mod ode;
 pub mod params;
 pub mod policy;
 pub mod report;
+pub mod robustness;
 pub mod scorecard;
 pub mod sim;
 pub mod terrain;
