@@ -224,6 +224,14 @@ impl ModelPredictive {
         self.decisions
     }
 
+    /// The state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` its model predicted for the end of the cycle it
+    /// last decided, under the action it chose (`None` before its first decision, or where its
+    /// model predicted that cycle to fail).
+    pub fn prediction(&self) -> Option<&[f64; DIM]> {
+        let (root, played) = self.kept.as_ref()?;
+        root.kids[*played].as_ref()?.after.as_ref().map(|ep| ep.state())
+    }
+
     /// Forgets the kept tree (a new episode begins).
     pub fn reset(&mut self) {
         self.kept = None;
@@ -570,6 +578,31 @@ mod tests {
         let (exact, me) = play(MpcSettings::default(), &robot, &Terrain::flat(), Start::default(), 6);
         assert!(ma.work().cycles_simulated > me.work().cycles_simulated, "{:?} against {:?}", ma.work(), me.work());
         assert_eq!(a.outcome.cycles_completed, exact.outcome.cycles_completed);
+    }
+
+    #[test]
+    fn its_prediction_is_the_plant_state_when_its_model_is_the_plant() {
+        let robot = robot();
+        let terrain = Terrain::three_steps(0.01).unwrap();
+        let mut mpc = ModelPredictive::new(MpcSettings::default(), robot.params().clone(), terrain.clone()).unwrap();
+        assert!(mpc.prediction().is_none());
+        let mut ep = Episode::new(&robot, &terrain, Start::default(), SimOptions::default()).unwrap();
+        let mut other = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        other.hip.kp *= 0.7;
+        other.hip.kd *= 0.7;
+        let other = Robot::new(other).unwrap();
+        let mut off = Episode::new(&other, &terrain, Start::default(), SimOptions::default()).unwrap();
+        let mut gap = 0.0f64;
+        for k in 0..4 {
+            let w = mpc.decide_hz(k, ep.state()).unwrap();
+            let predicted = *mpc.prediction().expect("a surviving choice");
+            ep.advance(w).unwrap();
+            assert_eq!(&predicted, ep.state(), "cycle {k}");
+            off.advance(w).unwrap();
+            gap = gap.max((off.state()[0] - predicted[0]).abs());
+        }
+        // A robot other than the model, played the same frequencies, does not end there.
+        assert!(gap > 1e-4, "{gap}");
     }
 
     #[test]
