@@ -218,7 +218,8 @@ mod tests {
         assert!(one("[variant.scale]\nground.mu_stick = -1.0\n").contains("scale.ground.mu_stick = -1"));
         assert!(one("[variant.robot]\nhip.delay_s = 0.9\n").contains("hip.delay_s"));
         assert!(one("[variant.robot]\nhip.kp = 1.0\n[variant.scale]\nhip.kp = 0.5\n").contains("also set"));
-        let noise = "[variant.noise]\nposition_m = 2.0\nvelocity_mps = 0.0\nangle_rad = 0.0\nrate_radps = 0.0\nseed = 1\n";
+        let noise =
+            "[variant.noise]\nposition_m = 2.0\nvelocity_mps = 0.0\nangle_rad = 0.0\nrate_radps = 0.0\nseed = 1\n";
         assert!(one(noise).contains("noise.position_m = 2"));
         assert!(one("colour = 1\n").contains("colour"));
         let twice = "[[variant]]\nname = \"a\"\n[[variant]]\nname = \"a\"\n";
