@@ -6,6 +6,7 @@ mod campaign_files;
 mod feedback;
 mod input;
 mod optimize;
+mod robustness;
 mod simulate;
 mod terrain;
 mod trust;

@@ -74,7 +74,7 @@ pub struct Args {
 }
 
 /// `A:B` seeds of `flag`.
-fn seed_range(flag: &str, text: &str) -> CliResult<[u64; 2]> {
+pub(crate) fn seed_range(flag: &str, text: &str) -> CliResult<[u64; 2]> {
     let bad = |why: &str| CliError::input(format!("{flag} {text:?}: {why}"));
     let (a, b) = text.split_once(':').ok_or_else(|| bad("expected A:B"))?;
     let seed = |s: &str| s.trim().parse::<u64>().map_err(|_| bad(&format!("{s:?} is not a seed")));
@@ -82,7 +82,7 @@ fn seed_range(flag: &str, text: &str) -> CliResult<[u64; 2]> {
 }
 
 /// A protocol or learner error as the flag that set it: `runs = 0: …` → `--runs 0: …`.
-fn as_flag(e: CoreError) -> CliError {
+pub(crate) fn as_flag(e: CoreError) -> CliError {
     let text = e.to_string();
     match text.split_once(" = ") {
         Some((field, rest)) if !field.contains(' ') => {

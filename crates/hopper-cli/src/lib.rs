@@ -10,6 +10,7 @@ mod generalization;
 mod io;
 mod optimize;
 mod ranges;
+mod robustness;
 mod runner;
 mod scorecard;
 mod shell;

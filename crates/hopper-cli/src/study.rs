@@ -23,6 +23,11 @@ pub enum Study {
     /// fixed-frequency policies and a model-predictive upper bound, trained on generated
     /// terrains and run on held-out ones and perturbed starts.
     Generalization(crate::generalization::Args),
+    /// Policies on robots that differ from their model (docs/robustness.md): the given policy
+    /// files, the fixed 2.7 Hz floor and the model-predictive controller planning on the
+    /// nominal robot, on every robot variant, the benchmark's held-out terrains and perturbed
+    /// starts.
+    Robustness(crate::robustness::Args),
 }
 
 /// Flags of `hopper study step-heights`.
@@ -47,6 +52,7 @@ pub fn run(s: Study) -> CliResult<()> {
     match s {
         Study::StepHeights(a) => step_heights(a),
         Study::Generalization(a) => crate::generalization::run(a),
+        Study::Robustness(a) => crate::robustness::run(a),
     }
 }
 

@@ -31,7 +31,7 @@ pub const SCORECARD_SCHEMA: &str = "hopper.scorecard/1";
 
 /// Every schema tag hopper writes, by the name the Python module exports it under
 /// (`hopper._hopper.SIM_SCHEMA`, …), so readers compare against these rather than copies.
-pub const SCHEMAS: [(&str, &str); 9] = [
+pub const SCHEMAS: [(&str, &str); 10] = [
     ("SIM_SCHEMA", SIM_SCHEMA),
     ("CAMPAIGN_SCHEMA", crate::campaign::CAMPAIGN_SCHEMA),
     ("RETURN_MAP_SCHEMA", RETURN_MAP_SCHEMA),
@@ -41,6 +41,7 @@ pub const SCHEMAS: [(&str, &str); 9] = [
     ("SCORECARD_SCHEMA", SCORECARD_SCHEMA),
     ("LINEAR_SCHEMA", crate::linear::LINEAR_SCHEMA),
     ("GENERALIZATION_SCHEMA", crate::generalization::GENERALIZATION_SCHEMA),
+    ("ROBUSTNESS_SCHEMA", crate::robustness::ROBUSTNESS_SCHEMA),
 ];
 
 /// The header line of a trajectory CSV ([`trajectory_csv`]).

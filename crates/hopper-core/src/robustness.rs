@@ -29,9 +29,17 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::dynamics::DIM;
 use crate::error::{check, parse_toml, CoreError};
+use crate::generalization::{Protocol, Score, TestTerrain};
 use crate::params::RobotParams;
-use crate::policy::Noise;
+use crate::policy::{self, load, ModelPredictive, MpcSettings, Noise, OpenLoop, Policy, View};
+use crate::sim::{Episode, Robot, SimOptions, SimResult, Start};
+use crate::terrain::Terrain;
 
 /// The default variants file: the nominal robot, masses ±10 % (inertias too), knee spring
 /// −20 %, friction −30 %, hip gains −30 %, a 20 ms hip delay, observation noise (2 mm, 2 cm/s,
@@ -155,6 +163,395 @@ impl Variant {
     }
 }
 
+/// Schema tag of a robustness-study document.
+pub const ROBUSTNESS_SCHEMA: &str = "hopper.robustness/1";
+
+/// Frequency of the study's fixed floor, Hz (the paper's gait).
+pub const FLOOR_HZ: f64 = 2.7;
+
+/// A policy of the study.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Contender {
+    /// A policy file ([`crate::policy::load`]: any kind it knows), by its label and text.
+    File {
+        /// Its label in the tables (the file's name).
+        name: String,
+        /// The file's text.
+        text: String,
+    },
+    /// One frequency every cycle, Hz.
+    Fixed(f64),
+    /// The model-predictive controller planning on the nominal robot (its noise is the
+    /// variant's).
+    ModelPredictive(MpcSettings),
+}
+
+impl Contender {
+    /// Its label in the tables.
+    pub fn name(&self) -> String {
+        match self {
+            Contender::File { name, .. } => name.clone(),
+            Contender::Fixed(hz) => format!("fixed {hz} Hz"),
+            Contender::ModelPredictive(s) => format!("model-predictive (depth {}, on the nominal robot)", s.depth),
+        }
+    }
+}
+
+/// What the study runs: every contender on every variant, on the held-out terrains and the
+/// perturbed starts of `protocol` (its `test_seeds`, `max_height`, `max_steps`, `start`,
+/// `start_y0` and `start_xdot0`; its training fields are not used).
+#[derive(Debug, Clone)]
+pub struct Study {
+    /// The nominal robot: the variants' base and the controller's model.
+    pub nominal: RobotParams,
+    /// The robot variants.
+    pub variants: Variants,
+    /// The policies, in table order.
+    pub contenders: Vec<Contender>,
+    /// The benchmark's terrains, starts and episode length.
+    pub protocol: Protocol,
+}
+
+/// One episode of the study: a contender on a variant, episode `episode` (the test terrains in
+/// seed order, then the perturbed starts on flat ground).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Task {
+    /// Index into the variants.
+    pub variant: usize,
+    /// Index into the contenders.
+    pub contender: usize,
+    /// Index of the episode.
+    pub episode: usize,
+}
+
+/// A study made ready: its robots, terrains and tasks.
+pub struct Plan {
+    study: Study,
+    robots: Vec<Robot>,
+    variant_params: Vec<RobotParams>,
+    terrains: Vec<Terrain>,
+    starts: Vec<Start>,
+    tasks: Vec<Task>,
+}
+
+/// How one episode went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Played {
+    /// Its score.
+    pub score: Score,
+    /// For the controller: the distance between the hip position its model predicted for each
+    /// cycle it played and the one observed after it, m (cycles it predicted to fail left out).
+    pub prediction_errors_m: Vec<f64>,
+}
+
+impl Plan {
+    /// Checks `study` and builds its robots and terrains. Errors name the field.
+    pub fn new(study: Study) -> Result<Self, CoreError> {
+        study.protocol.validate()?;
+        if study.contenders.is_empty() {
+            return Err(CoreError::invalid("policies", "[]", "the study needs at least one policy"));
+        }
+        for c in &study.contenders {
+            match c {
+                Contender::File { name, text } => {
+                    load(text, None).map_err(|e| CoreError::parse(&format!("policy {name}"), e))?;
+                }
+                Contender::Fixed(hz) => crate::sim::check_policy(&[*hz])?,
+                Contender::ModelPredictive(s) => s.validate()?,
+            }
+        }
+        let variant_params = study.variants.robots(&study.nominal)?;
+        let robots = variant_params.iter().map(|p| Robot::new(p.clone())).collect::<Result<Vec<_>, _>>()?;
+        let terrains = study.protocol.test_terrains()?;
+        let starts: Vec<Start> = study.protocol.starts().iter().map(|&(y0, xdot0)| Start { y0, xdot0 }).collect();
+        let episodes = terrains.len() + starts.len();
+        let tasks = (0..variant_params.len())
+            .flat_map(|v| {
+                (0..study.contenders.len())
+                    .flat_map(move |c| (0..episodes).map(move |e| Task { variant: v, contender: c, episode: e }))
+            })
+            .collect();
+        Ok(Plan { study, robots, variant_params, terrains, starts, tasks })
+    }
+
+    /// Every episode of the study, variants outermost, then contenders, then episodes.
+    pub fn tasks(&self) -> &[Task] {
+        &self.tasks
+    }
+
+    /// Decisions of the model-predictive controller the study takes at most (a size to warn of).
+    pub fn controller_cycles(&self) -> usize {
+        let mpc = self.study.contenders.iter().filter(|c| matches!(c, Contender::ModelPredictive(_))).count();
+        mpc * self.robots.len() * (self.terrains.len() + self.starts.len()) * self.study.protocol.max_steps
+    }
+
+    /// The terrain and start of episode `e`.
+    fn episode(&self, e: usize) -> (Terrain, Start) {
+        match self.terrains.get(e) {
+            Some(t) => (t.clone(), self.study.protocol.start),
+            None => (Terrain::flat(), self.starts[e - self.terrains.len()]),
+        }
+    }
+
+    /// Plays one task. Noise, where the variant has one, is seeded by its seed plus the
+    /// episode's index, and applies to the policies that read the state.
+    pub fn run_task(&self, task: &Task) -> Result<Played, CoreError> {
+        let variant = &self.study.variants.variant[task.variant];
+        let robot = &self.robots[task.variant];
+        let (terrain, start) = self.episode(task.episode);
+        let max_steps = self.study.protocol.max_steps;
+        let noise = variant.noise.clone().map(|n| Noise { seed: n.seed.wrapping_add(task.episode as u64), ..n });
+        let opts = SimOptions::default();
+        let played = |r: SimResult| Played { score: Score::of(&r), prediction_errors_m: vec![] };
+        match &self.study.contenders[task.contender] {
+            Contender::File { text, .. } => {
+                let policy = load(text, None)?.policy;
+                let mut policy: Box<dyn Policy> = match noise {
+                    Some(n) if !policy.is_open_loop() => Box::new(Noisy::new(policy, &n)),
+                    _ => policy,
+                };
+                Ok(played(policy::play(policy.as_mut(), robot, &terrain, &start, &opts, max_steps)?))
+            }
+            Contender::Fixed(hz) => {
+                let mut fixed = OpenLoop::new(vec![*hz; max_steps])?;
+                Ok(played(policy::play(&mut fixed, robot, &terrain, &start, &opts, max_steps)?))
+            }
+            Contender::ModelPredictive(s) => {
+                let settings = MpcSettings { noise, ..s.clone() };
+                let mut mpc = ModelPredictive::new(settings, self.study.nominal.clone(), terrain.clone())?;
+                let mut ep = Episode::new(robot, &terrain, start, opts)?;
+                let mut errors = vec![];
+                for cycle in 0..max_steps {
+                    let omega_hz = mpc.decide_hz(cycle, ep.state())?;
+                    let predicted = mpc.prediction().copied();
+                    ep.advance(omega_hz)?;
+                    if let Some(p) = predicted {
+                        let y = ep.state();
+                        errors.push((p[0] - y[0]).hypot(p[1] - y[1]));
+                    }
+                    if ep.is_over() {
+                        break;
+                    }
+                }
+                Ok(Played { score: Score::of(&ep.finish()), prediction_errors_m: errors })
+            }
+        }
+    }
+
+    /// The document of the study from every task's result, in [`Plan::tasks`]'s order.
+    pub fn assemble(&self, results: &[Played]) -> RobustnessDoc {
+        let per = self.terrains.len() + self.starts.len();
+        let n_c = self.study.contenders.len();
+        let variants = self
+            .study
+            .variants
+            .variant
+            .iter()
+            .enumerate()
+            .map(|(v, variant)| {
+                let rows = (0..n_c)
+                    .map(|c| {
+                        let first = (v * n_c + c) * per;
+                        let mine = &results[first..first + per];
+                        let scores: Vec<Score> = mine.iter().map(|p| p.score.clone()).collect();
+                        let is_mpc = matches!(self.study.contenders[c], Contender::ModelPredictive(_));
+                        let errors: Vec<f64> =
+                            mine.iter().flat_map(|p| p.prediction_errors_m.iter().copied()).collect();
+                        Row {
+                            policy: self.study.contenders[c].name(),
+                            all: Summary::of(&scores),
+                            terrains: Summary::of(&scores[..self.terrains.len()]),
+                            starts: Summary::of(&scores[self.terrains.len()..]),
+                            prediction_error_m: is_mpc.then(|| ErrorStats::of(&errors)).flatten(),
+                            scores,
+                        }
+                    })
+                    .collect();
+                VariantRows { variant: variant.clone(), robot: self.variant_params[v].clone(), rows }
+            })
+            .collect();
+        let p = &self.study.protocol;
+        RobustnessDoc {
+            schema: ROBUSTNESS_SCHEMA.into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            test_terrains: self.terrains.iter().zip(p.test_seeds[0]..).map(|(t, s)| TestTerrain::of(s, t)).collect(),
+            protocol: p.clone(),
+            nominal: self.study.nominal.clone(),
+            variants,
+        }
+    }
+}
+
+/// A state-reading policy fed a noisy observation: Gaussian noise of [`Noise`]'s deviations on
+/// every entry of the state, seeded.
+struct Noisy {
+    inner: Box<dyn Policy>,
+    rng: ChaCha8Rng,
+    sigma: [f64; DIM],
+}
+
+impl Noisy {
+    fn new(inner: Box<dyn Policy>, n: &Noise) -> Self {
+        let (p, v, a, r) = (n.position_m, n.velocity_mps, n.angle_rad, n.rate_radps);
+        Noisy { inner, rng: ChaCha8Rng::seed_from_u64(n.seed), sigma: [p, p, a, a, v, v, r, r] }
+    }
+}
+
+impl Policy for Noisy {
+    fn decide(&mut self, view: &View<'_>) -> Result<f64, CoreError> {
+        let mut y = *view.state;
+        for (x, s) in y.iter_mut().zip(self.sigma) {
+            let z: f64 = StandardNormal.sample(&mut self.rng);
+            *x += s * z;
+        }
+        self.inner.decide(&View { state: &y, ..*view })
+    }
+
+    fn max_cycles(&self) -> Option<usize> {
+        self.inner.max_cycles()
+    }
+}
+
+/// Statistics of episodes: leg steps and distance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Episodes.
+    pub n: usize,
+    /// Median leg steps (the mean of the middle two for an even count).
+    pub median_steps: f64,
+    /// Mean leg steps.
+    pub mean_steps: f64,
+    /// Fewest leg steps.
+    pub min_steps: usize,
+    /// Median distance, m.
+    pub median_distance_m: f64,
+    /// Mean distance, m.
+    pub mean_distance_m: f64,
+    /// Least distance, m.
+    pub min_distance_m: f64,
+}
+
+/// The median of sorted values (the mean of the middle two for an even count).
+fn median(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0
+    }
+}
+
+impl Summary {
+    /// The statistics of `scores` (`None` for none).
+    pub fn of(scores: &[Score]) -> Option<Self> {
+        if scores.is_empty() {
+            return None;
+        }
+        let n = scores.len();
+        let mut steps: Vec<f64> = scores.iter().map(|s| s.steps as f64).collect();
+        let mut dist: Vec<f64> = scores.iter().map(|s| s.distance).collect();
+        steps.sort_by(f64::total_cmp);
+        dist.sort_by(f64::total_cmp);
+        Some(Summary {
+            n,
+            median_steps: median(&steps),
+            mean_steps: steps.iter().sum::<f64>() / n as f64,
+            min_steps: scores.iter().map(|s| s.steps).min().unwrap_or(0),
+            median_distance_m: median(&dist),
+            mean_distance_m: dist.iter().sum::<f64>() / n as f64,
+            min_distance_m: dist[0],
+        })
+    }
+}
+
+/// Statistics of the controller's one-cycle prediction errors of the hip position.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ErrorStats {
+    /// Cycles with a prediction.
+    pub cycles: usize,
+    /// Median error, m.
+    pub median_m: f64,
+    /// Mean error, m.
+    pub mean_m: f64,
+    /// 90th percentile (nearest rank), m.
+    pub p90_m: f64,
+    /// Largest error, m.
+    pub max_m: f64,
+}
+
+impl ErrorStats {
+    /// The statistics of `errors` (m; `None` for none).
+    pub fn of(errors: &[f64]) -> Option<Self> {
+        if errors.is_empty() {
+            return None;
+        }
+        let mut e = errors.to_vec();
+        e.sort_by(f64::total_cmp);
+        let n = e.len();
+        Some(ErrorStats {
+            cycles: n,
+            median_m: median(&e),
+            mean_m: e.iter().sum::<f64>() / n as f64,
+            p90_m: e[(9 * n).div_ceil(10) - 1],
+            max_m: e[n - 1],
+        })
+    }
+}
+
+/// One policy on one variant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// The policy's label.
+    pub policy: String,
+    /// Over every episode.
+    pub all: Option<Summary>,
+    /// Over the test terrains.
+    pub terrains: Option<Summary>,
+    /// Over the perturbed starts.
+    pub starts: Option<Summary>,
+    /// The controller's one-cycle prediction error of the hip position (absent for the
+    /// other policies).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction_error_m: Option<ErrorStats>,
+    /// Every episode's score: the test terrains in seed order, then the starts.
+    pub scores: Vec<Score>,
+}
+
+/// The table of one variant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VariantRows {
+    /// The variant as given.
+    pub variant: Variant,
+    /// The robot it resolves to.
+    pub robot: RobotParams,
+    /// One row per policy, in the study's order.
+    pub rows: Vec<Row>,
+}
+
+/// A `hopper.robustness/1` document.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobustnessDoc {
+    /// [`ROBUSTNESS_SCHEMA`].
+    pub schema: String,
+    /// The hopper version that wrote it.
+    pub version: String,
+    /// The benchmark's protocol (its test seeds, starts and episode length are used).
+    pub protocol: Protocol,
+    /// The nominal robot.
+    pub nominal: RobotParams,
+    /// The test terrains.
+    pub test_terrains: Vec<TestTerrain>,
+    /// One table per variant, in the variants file's order.
+    pub variants: Vec<VariantRows>,
+}
+
+impl RobustnessDoc {
+    /// The document as JSON, keys sorted.
+    pub fn to_json(&self) -> String {
+        crate::report::to_sorted_json(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -205,6 +602,89 @@ mod tests {
         assert!((heavy.mass.i1.unwrap() / nominal.mass.i1.unwrap() - 1.1).abs() < 1e-12);
         assert_eq!(set.variant[6].robot(&nominal).unwrap().hip.delay_s, 0.02);
         assert!(set.variant[7].noise.is_some() && set.variant[0].noise.is_none());
+    }
+
+    /// A toy study: the nominal robot and hip gains −30 %, the floor and a depth-1 controller,
+    /// one test terrain and one start, 3 cycles.
+    fn toy() -> Plan {
+        let variants = Variants::from_toml_str(
+            "[[variant]]\nname = \"nominal\"\n[[variant]]\nname = \"weak hip\"\n[variant.scale]\nhip.kp = 0.7\nhip.kd = 0.7\n",
+        )
+        .unwrap();
+        let protocol = Protocol {
+            test_seeds: [1000, 1000],
+            max_steps: 3,
+            start_y0: vec![0.03],
+            start_xdot0: vec![0.1],
+            ..Protocol::default()
+        };
+        let mpc = MpcSettings { depth: 1, ..MpcSettings::default() };
+        let contenders = vec![Contender::Fixed(FLOOR_HZ), Contender::ModelPredictive(mpc)];
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        Plan::new(Study { nominal, variants, contenders, protocol }).unwrap()
+    }
+
+    #[test]
+    fn the_controller_predicts_the_nominal_robot_exactly_and_not_a_weaker_hip() {
+        let plan = toy();
+        assert_eq!(plan.tasks().len(), 2 * 2 * 2);
+        let results: Vec<Played> = plan.tasks().iter().map(|t| plan.run_task(t).unwrap()).collect();
+        let doc = plan.assemble(&results);
+        assert_eq!(doc.schema, ROBUSTNESS_SCHEMA);
+        let (nominal, weak) = (&doc.variants[0].rows[1], &doc.variants[1].rows[1]);
+        let e0 = nominal.prediction_error_m.as_ref().unwrap();
+        assert_eq!((e0.max_m, e0.cycles), (0.0, 6), "{e0:?}");
+        assert!(weak.prediction_error_m.as_ref().unwrap().median_m > 1e-4, "{:?}", weak.prediction_error_m);
+        assert!(doc.variants[0].rows[0].prediction_error_m.is_none());
+        // The floor's row is what simulate gives for 2.7 Hz on each robot.
+        let fixed = crate::simulate(
+            &plan.robots[1],
+            &plan.terrains[0],
+            &Start::default(),
+            &[FLOOR_HZ; 3],
+            &SimOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(doc.variants[1].rows[0].scores[0], Score::of(&fixed));
+        let all = doc.variants[1].rows[0].all.as_ref().unwrap();
+        let s = &doc.variants[1].rows[0].scores;
+        assert_eq!(all.min_distance_m, s[0].distance.min(s[1].distance));
+        // Tasks in any order give the same document.
+        let mut shuffled: Vec<(usize, Played)> =
+            plan.tasks().iter().enumerate().rev().map(|(i, t)| (i, plan.run_task(t).unwrap())).collect();
+        shuffled.sort_by_key(|p| p.0);
+        let again: Vec<Played> = shuffled.into_iter().map(|p| p.1).collect();
+        assert_eq!(plan.assemble(&again).to_json(), doc.to_json());
+    }
+
+    #[test]
+    fn noise_reaches_a_state_reading_policy_and_repeats() {
+        let noise = Noise { position_m: 0.002, velocity_mps: 0.2, angle_rad: 0.1, rate_radps: 1.0, seed: 3 };
+        let mut seen = vec![];
+        for seed in [3, 3, 4] {
+            let echoed = std::rc::Rc::new(std::cell::Cell::new(0.0));
+            let mut p = Noisy::new(Box::new(Echo(echoed.clone())), &Noise { seed, ..noise.clone() });
+            let robot = Robot::new(RobotParams::default()).unwrap();
+            let y = [0.0; DIM];
+            p.decide(&View { cycle: 0, state: &y, robot: &robot, terrain: &Terrain::flat() }).unwrap();
+            seen.push(echoed.get());
+        }
+        assert_eq!(seen[0], seen[1]);
+        assert_ne!(seen[0], seen[2]);
+        assert!(seen[0] != 0.0 && seen[0].abs() < 10.0 * 0.2, "{seen:?}");
+    }
+
+    /// Records the ẋ it observes.
+    struct Echo(std::rc::Rc<std::cell::Cell<f64>>);
+
+    impl Policy for Echo {
+        fn decide(&mut self, view: &View<'_>) -> Result<f64, CoreError> {
+            self.0.set(view.state[4]);
+            Ok(FLOOR_HZ)
+        }
+        fn max_cycles(&self) -> Option<usize> {
+            None
+        }
     }
 
     #[test]

@@ -1,0 +1,128 @@
+//! `hopper study robustness`: policies on robots that differ from their model
+//! (docs/robustness.md). The plan, the episodes and the document are
+//! `hopper_core::robustness`'s; this maps the episodes over the pool.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use hopper_core::generalization::Protocol;
+use hopper_core::policy::MpcSettings;
+use hopper_core::robustness::{Contender, Plan, Study, Variants, FLOOR_HZ};
+use hopper_core::Start;
+use hopper_host::Progress;
+
+use crate::error::{CliError, CliResult};
+use crate::generalization::{as_flag, seed_range};
+use crate::io;
+use crate::runner::par_map;
+
+/// Flags of `hopper study robustness`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The nominal robot: the variants' base and the controller's model.
+    #[command(flatten)]
+    robot: io::RobotFlags,
+    /// Robot variants (TOML, `[[variant]]` tables; default: the embedded set of docs/robustness.md).
+    #[arg(long, value_name = "variants.toml")]
+    variants: Option<PathBuf>,
+    /// A policy file to judge (any kind `hopper simulate --policy` reads); repeatable.
+    #[arg(long, value_name = "FILE")]
+    policy: Vec<PathBuf>,
+    /// The model-predictive controller's settings (TOML, as MpcSettings; default: depth 3, expand 4).
+    #[arg(long, value_name = "mpc.toml")]
+    mpc: Option<PathBuf>,
+    /// Leave out the model-predictive controller (the slowest policy: ~40 lookahead cycles a cycle).
+    #[arg(long)]
+    no_mpc: bool,
+    /// Test terrains: the benchmark's generator seeds A:B, both included.
+    #[arg(long, value_name = "A:B", default_value = "1000:1099")]
+    test_seeds: String,
+    /// Largest obstacle, m, as for `study generalization`.
+    #[arg(long, value_name = "M", default_value_t = 0.05, allow_negative_numbers = true)]
+    max_height: f64,
+    /// Motor cycles per episode.
+    #[arg(long, value_name = "N", default_value_t = 50)]
+    max_steps: usize,
+    /// Worker threads (default: all cores). The result does not depend on it.
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
+    /// Output file (hopper.robustness/1).
+    #[arg(long, default_value = "robustness.json")]
+    out: PathBuf,
+}
+
+/// Runs `hopper study robustness`.
+pub fn run(a: Args) -> CliResult<()> {
+    let t0 = Instant::now();
+    if let Some(n) = a.jobs {
+        io::check_jobs(n)?;
+    }
+    io::check_out_dir(&a.out)?;
+    let protocol = Protocol {
+        test_seeds: seed_range("--test-seeds", &a.test_seeds)?,
+        max_height: a.max_height,
+        max_steps: a.max_steps,
+        start: Start::default(),
+        ..Protocol::default()
+    };
+    protocol.validate().map_err(as_flag)?;
+    let variants = match &a.variants {
+        Some(path) => Variants::from_toml_str(&io::read_text("--variants", path)?)
+            .map_err(|e| CliError::input(format!("--variants {}: {e}", path.display())))?,
+        None => Variants::default_set(),
+    };
+    let mut contenders = vec![];
+    for path in &a.policy {
+        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        contenders.push(Contender::File { name, text: io::read_text("--policy", path)? });
+    }
+    contenders.push(Contender::Fixed(FLOOR_HZ));
+    if !a.no_mpc {
+        let settings = match &a.mpc {
+            Some(path) => {
+                let text = io::read_text("--mpc", path)?;
+                let s: MpcSettings = hopper_core::error::parse_toml("mpc", &text)
+                    .map_err(|e| CliError::input(format!("--mpc {}: {e}", path.display())))?;
+                s.validate().map_err(|e| CliError::input(format!("--mpc {}: {e}", path.display())))?;
+                s
+            }
+            None => MpcSettings::default(),
+        };
+        contenders.push(Contender::ModelPredictive(settings));
+    }
+    let study = Study { nominal: a.robot.load()?, variants, contenders, protocol };
+    let plan = Plan::new(study).map_err(|e| CliError::input(e.to_string()))?;
+    let progress = Progress::with_unit("robustness", plan.tasks().len() as u64, "episodes");
+    let results = par_map(a.jobs, plan.tasks(), &progress, |t| plan.run_task(t))?;
+    let doc = plan.assemble(&results);
+    io::write_atomic(&a.out, doc.to_json().as_bytes())?;
+    println!(
+        "wrote {}: {} policies on {} variants, {} test terrains and {} starts in {:.1} s",
+        a.out.display(),
+        doc.variants[0].rows.len(),
+        doc.variants.len(),
+        doc.test_terrains.len(),
+        doc.protocol.starts().len(),
+        t0.elapsed().as_secs_f64()
+    );
+    for v in &doc.variants {
+        println!("{}", v.variant.name);
+        for r in &v.rows {
+            let Some(s) = &r.all else { continue };
+            let err = r.prediction_error_m.as_ref().map_or(String::new(), |e| {
+                format!("; prediction error median {:.1} / p90 {:.1} mm", 1e3 * e.median_m, 1e3 * e.p90_m)
+            });
+            println!(
+                "  {:<48} steps {} / {:.1} / {}, distance {:.2} / {:.2} / {:.2} m{err}",
+                r.policy,
+                s.median_steps,
+                s.mean_steps,
+                s.min_steps,
+                s.median_distance_m,
+                s.mean_distance_m,
+                s.min_distance_m
+            );
+        }
+    }
+    Ok(())
+}
