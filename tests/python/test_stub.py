@@ -107,6 +107,7 @@ def test_the_exported_schema_tags_are_the_ones_documents_carry() -> None:
     tags = {n: getattr(_hopper, n) for n in dir(_hopper) if n.endswith("_SCHEMA")}
     # The linear-policy and generalization tags are checked where those documents are written
     # (test_feedback.py, train_linear_cmaes.py's replay test).
-    assert set(tags) == set(written) | {"LINEAR_SCHEMA", "GENERALIZATION_SCHEMA"}
+    # The robustness tag is checked where that document is written (test_robustness.py).
+    assert set(tags) == set(written) | {"LINEAR_SCHEMA", "GENERALIZATION_SCHEMA", "ROBUSTNESS_SCHEMA"}
     for name, text in written.items():
         assert json.loads(text)["schema"] == tags[name], name

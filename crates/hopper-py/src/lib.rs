@@ -14,6 +14,7 @@ mod learner;
 mod parallel;
 mod policy;
 mod robot;
+mod robustness;
 mod scorecard;
 mod servo;
 mod simulate;
@@ -40,6 +41,7 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     learner::register(m)?;
     analysis::register(m)?;
     scorecard::register(m)?;
+    robustness::register(m)?;
     servo::register(m)?;
     gym::register(m)?;
     policy::register(m)?;

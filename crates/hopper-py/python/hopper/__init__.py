@@ -10,6 +10,7 @@ frequencies in Hz, and robot angles given in degrees where the parameter name en
   :func:`hopper.distributed.optimize` spreads one over any ``concurrent.futures`` executor.
 - :func:`scorecard`: the paper's claims measured on a robot, with continuous margins and
   bootstrap confidence (docs/fidelity.md).
+- :func:`study_robustness`: policies on robots that differ from their model (docs/robustness.md).
 - :class:`Learner`, :class:`Rng`, :func:`run_episode`: the steps of one learning run, for a loop
   written in Python.
 
@@ -19,7 +20,9 @@ Every document's ``to_json()`` is byte-identical to the matching CLI command's o
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -52,6 +55,7 @@ __all__ = [
     "EpisodeResult",
     "distributed",
     "scorecard",
+    "study_robustness",
     "__version__",
 ]
 __version__: str = _hopper.__version__
@@ -175,3 +179,50 @@ def scorecard(
             raise ValueError(f"{name} = {v}: must be >= 0")
     text = _hopper.scorecard(robot, int(random), int(first), bool(return_map), int(resamples), int(seed), jobs)
     return json.loads(text)
+
+
+def study_robustness(
+    robot: Robot | None = None,
+    variants: str | os.PathLike[str] | None = None,
+    policies: Sequence[str | os.PathLike[str]] = (),
+    mpc: bool = True,
+    mpc_settings: str | os.PathLike[str] | None = None,
+    test_seeds: tuple[int, int] = (1000, 1099),
+    max_height: float = 0.05,
+    max_steps: int = 50,
+    jobs: int | None = None,
+) -> dict[str, Any]:
+    """``hopper study robustness`` (docs/robustness.md): the ``hopper.robustness/1`` document as a dict.
+
+    The policy files ``policies`` (any kind ``hopper simulate --policy`` reads, labelled by
+    their file names), the fixed 2.7 Hz floor and, with ``mpc``, the model-predictive
+    controller (settings from the TOML file ``mpc_settings``) planning on ``robot``, each on
+    every variant of the TOML file ``variants`` (default: the embedded set), on the test
+    terrains of seeds ``test_seeds`` (both included) and the benchmark's perturbed starts,
+    ``max_steps`` cycles each. The same inputs give the CLI's ``--out`` file.
+    """
+    def text(p: str | os.PathLike[str]) -> str:
+        return Path(p).read_text(encoding="utf-8")
+
+    if isinstance(policies, (str, os.PathLike)):
+        raise TypeError("policies: expected a sequence of paths, got one path")
+    files = [(Path(p).name, text(p)) for p in policies]
+    a, b = test_seeds
+    for name, v in (("test_seeds", a), ("test_seeds", b), ("max_steps", max_steps)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise TypeError(f"{name}: expected an int, got {type(v).__name__}")
+        if v < 0:
+            raise ValueError(f"{name} = {v}: must be >= 0")
+    raw = _hopper.study_robustness(
+        robot,
+        None if variants is None else text(variants),
+        files,
+        bool(mpc),
+        None if mpc_settings is None else text(mpc_settings),
+        (int(a), int(b)),
+        float(max_height),
+        int(max_steps),
+        jobs,
+    )
+    d: dict[str, Any] = json.loads(raw)
+    return d

@@ -175,6 +175,19 @@ def scorecard(
 ) -> str:
     """The scorecard, its margins and bootstrap confidence as JSON (GIL released)."""
 
+def study_robustness(
+    robot: Optional[Robot] = None,
+    variants_toml: Optional[str] = None,
+    policies: Sequence[tuple[str, str]] = ...,
+    mpc: bool = True,
+    mpc_toml: Optional[str] = None,
+    test_seeds: tuple[int, int] = (1000, 1099),
+    max_height: float = 0.05,
+    max_steps: int = 50,
+    jobs: Optional[int] = None,
+) -> str:
+    """The ``hopper.robustness/1`` document as JSON (GIL released)."""
+
 def return_map(
     y0: Sequence[float],
     xdot0: Sequence[float],

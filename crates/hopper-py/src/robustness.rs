@@ -1,0 +1,64 @@
+//! The robustness study (docs/robustness.md) from Python: the same plan, episodes and document
+//! as `hopper study robustness`, its episodes in parallel with the GIL released.
+
+use pyo3::prelude::*;
+
+use hopper_core::generalization::Protocol;
+use hopper_core::policy::MpcSettings;
+use hopper_core::robustness::{Contender, Plan, Study, Variants, FLOOR_HZ};
+
+use crate::convert::jobs as jobs_arg;
+use crate::error::{guarded, Error, Result};
+use crate::parallel::par_map;
+use crate::robot::{robot_params, Robot};
+
+/// The `hopper.robustness/1` document, as JSON, of the policy files `policies` (label, text),
+/// the fixed 2.7 Hz floor and, with `mpc`, the model-predictive controller of settings
+/// `mpc_toml` (TOML; `None`: the defaults) on every variant of `variants_toml` (TOML; `None`:
+/// the default set) over `robot` (default: the default preset), on test terrains
+/// `test_seeds` and the benchmark's perturbed starts, `max_steps` cycles each.
+#[pyfunction]
+#[pyo3(signature = (robot = None, variants_toml = None, policies = vec![], mpc = true, mpc_toml = None, test_seeds = (1000, 1099), max_height = 0.05, max_steps = 50, jobs = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn study_robustness(
+    py: Python<'_>,
+    robot: Option<&Robot>,
+    variants_toml: Option<String>,
+    policies: Vec<(String, String)>,
+    mpc: bool,
+    mpc_toml: Option<String>,
+    test_seeds: (u64, u64),
+    max_height: f64,
+    max_steps: usize,
+    jobs: Option<i64>,
+) -> Result<String> {
+    let jobs = jobs_arg(jobs)?;
+    let nominal = robot_params(robot)?;
+    let variants = match &variants_toml {
+        Some(text) => Variants::from_toml_str(text)?,
+        None => Variants::default_set(),
+    };
+    let mut contenders: Vec<Contender> =
+        policies.into_iter().map(|(name, text)| Contender::File { name, text }).collect();
+    contenders.push(Contender::Fixed(FLOOR_HZ));
+    if mpc {
+        let settings: MpcSettings = match &mpc_toml {
+            Some(text) => hopper_core::error::parse_toml("mpc", text)?,
+            None => MpcSettings::default(),
+        };
+        contenders.push(Contender::ModelPredictive(settings));
+    }
+    let protocol = Protocol { test_seeds: [test_seeds.0, test_seeds.1], max_height, max_steps, ..Protocol::default() };
+    let plan = guarded(|| Plan::new(Study { nominal, variants, contenders, protocol }))?;
+    if plan.tasks().is_empty() {
+        return Err(Error::value("the study has no episodes"));
+    }
+    let results = par_map(py, jobs, plan.tasks(), |t, _| plan.run_task(t).map(Some))?;
+    Ok(py.detach(|| plan.assemble(&results).to_json()))
+}
+
+/// Adds the study to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> Result<()> {
+    m.add_function(wrap_pyfunction!(study_robustness, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,44 @@
+"""hopper.study_robustness: the CLI's document from Python, at a toy size."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import hopper
+import pytest
+from conftest import run_cli
+
+VARIANTS = """[[variant]]
+name = "nominal"
+
+[[variant]]
+name = "weak hip"
+[variant.scale]
+hip.kp = 0.7
+hip.kd = 0.7
+"""
+
+
+def test_the_python_study_is_the_cli_document(tmp_path: Path, hopper_bin: Path) -> None:
+    (tmp_path / "v.toml").write_text(VARIANTS)
+    (tmp_path / "mpc.toml").write_text("depth = 1\n")
+    p = run_cli(hopper_bin, "study", "robustness", "--variants", "v.toml", "--mpc", "mpc.toml",
+                "--test-seeds", "1000:1000", "--max-steps", "2", "--out", "r.json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    cli = json.loads((tmp_path / "r.json").read_text())
+    py = hopper.study_robustness(variants=tmp_path / "v.toml", mpc_settings=tmp_path / "mpc.toml",
+                                 test_seeds=(1000, 1000), max_steps=2, jobs=1)
+    assert py == cli
+    assert py["schema"] == hopper._hopper.ROBUSTNESS_SCHEMA
+    weak = py["variants"][1]["rows"][1]["prediction_error_m"]
+    assert weak["median_m"] > 0.0 and py["variants"][0]["rows"][1]["prediction_error_m"]["max_m"] == 0.0
+
+
+def test_bad_arguments_are_named() -> None:
+    with pytest.raises(ValueError, match="test_seeds"):
+        hopper.study_robustness(test_seeds=(5, 1), mpc=False)
+    with pytest.raises(TypeError, match="policies"):
+        hopper.study_robustness(policies="c.json", mpc=False)
+    with pytest.raises(ValueError, match="max_steps"):
+        hopper.study_robustness(max_steps=0, mpc=False, test_seeds=(1000, 1000))
