@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use hopper_core::generalization::Protocol;
 use hopper_core::policy::MpcSettings;
-use hopper_core::robustness::{Contender, Plan, Study, Variants, FLOOR_HZ};
+use hopper_core::robustness::{Contender, Plan, Study, Variants, FLOOR_HZ, ROBUSTNESS_SCHEMA};
 use hopper_core::Start;
 use hopper_host::Progress;
 
@@ -49,6 +49,10 @@ pub struct Args {
     /// Output file (hopper.robustness/1).
     #[arg(long, default_value = "robustness.json")]
     out: PathBuf,
+    /// Replace an --out file of another kind than this command writes (another document, a
+    /// file hopper did not write).
+    #[arg(long)]
+    force: bool,
 }
 
 /// Runs `hopper study robustness`.
@@ -57,7 +61,7 @@ pub fn run(a: Args) -> CliResult<()> {
     if let Some(n) = a.jobs {
         io::check_jobs(n)?;
     }
-    io::check_out_dir(&a.out)?;
+    let _lock = io::prepare_out(&a.out, &[hopper_host::FileKind::document(ROBUSTNESS_SCHEMA)], a.force)?;
     let protocol = Protocol {
         test_seeds: seed_range("--test-seeds", &a.test_seeds)?,
         max_height: a.max_height,
