@@ -31,7 +31,7 @@ def pct(v) -> str:
 
 
 def table(doc: dict) -> str:
-    """The markdown tables of a `hopper.generalization/2` document: per method and height bin,
+    """The markdown tables of a `hopper.generalization/3` document: per method and height bin,
     the perturbed starts, and each method as a share of the model-predictive bound."""
     lines = ["| method | training episodes | largest obstacle (cm) | terrains | median / mean leg steps "
              "| all crossed | mean distance (m) |", "|---|---|---|---|---|---|---|"]
@@ -60,7 +60,7 @@ def table(doc: dict) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("study", type=Path, help="a hopper.generalization/2 file")
+    ap.add_argument("study", type=Path, help="a hopper.generalization/3 file")
     a = ap.parse_args()
     try:
         doc = json.loads(a.study.read_text())

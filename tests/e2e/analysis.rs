@@ -109,7 +109,7 @@ fn the_generalization_study_is_the_same_bytes_for_any_jobs_and_bounds_the_method
     let one = std::fs::read(dir.path().join("one.json")).unwrap();
     assert!(one == std::fs::read(dir.path().join("two.json")).unwrap(), "one and two threads differ");
     let doc = read_json(&dir.path().join("one.json"));
-    assert_eq!(doc["schema"], "hopper.generalization/2");
+    assert_eq!(doc["schema"], "hopper.generalization/3");
     let keys: Vec<&str> = doc["methods"].as_array().unwrap().iter().map(|m| m["key"].as_str().unwrap()).collect();
     assert_eq!(keys, ["fixed", "open_loop_flat", "open_loop_retrained", "feedback", "model_predictive"]);
     let m = |k: &str| doc["methods"].as_array().unwrap().iter().find(|m| m["key"] == k).unwrap().clone();

@@ -118,3 +118,56 @@ fn bad_input_exits_2_with_one_line_and_writes_nothing() {
     // Nothing but the inputs is left behind (no temporary files either).
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
 }
+
+/// `simulate --mpc`: the controller's record is in the file, its choices replay open-loop to the
+/// same outcome, a model that is not the plant plans differently, and bad settings are named.
+#[test]
+fn the_controller_plays_records_its_work_and_plans_on_the_robot_it_is_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let o = hopper(dir.path(), args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let start = ["--terrain", "examples/terrains/steps.toml", "--y0", "0.04", "--xdot", "0.1"];
+    let steps = root().join("examples/terrains/steps.toml");
+    let steps = steps.to_str().unwrap();
+    let with = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = ["simulate", "--cycles", "6"].iter().map(|s| s.to_string()).collect();
+        v.extend(start.iter().map(|s| if *s == start[1] { steps.to_string() } else { s.to_string() }));
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let args = with(&["--mpc", "--out", "m.json"]);
+    run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let doc = read_json(&dir.path().join("m.json"));
+    let c = &doc["controller"];
+    assert_eq!((c["decisions"].as_u64(), c["settings"]["depth"].as_u64()), (Some(6), Some(3)));
+    let per: Vec<u64> =
+        c["per_decision"].as_array().unwrap().iter().map(|w| w["cycles_simulated"].as_u64().unwrap()).collect();
+    assert_eq!(per.iter().sum::<u64>(), c["work"]["cycles_simulated"].as_u64().unwrap());
+    assert!(per.iter().all(|&n| (1..=450).contains(&n)), "{per:?}");
+    // Its frequencies, replayed open-loop, give the same run.
+    let omegas: Vec<String> = doc["policy"].as_array().unwrap().iter().map(|w| w.to_string()).collect();
+    let list = omegas.join(",");
+    let args = with(&["--omegas", &list, "--out", "o.json"]);
+    let args: Vec<String> = args.into_iter().filter(|s| s != "--cycles" && s != "6").collect();
+    run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let open = read_json(&dir.path().join("o.json"));
+    assert_eq!(open["outcome"], doc["outcome"]);
+    // A model with a heavier body plans on itself, not on the plant.
+    std::fs::write(dir.path().join("heavy.toml"), "[mass]\nmb = 0.9\n").unwrap();
+    let args = with(&["--mpc", "--mpc-robot", "heavy.toml", "--out", "h.json"]);
+    run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let heavy = read_json(&dir.path().join("h.json"));
+    assert_eq!(heavy["controller"]["model"]["mass"]["mb"], 0.9);
+    assert_eq!(heavy["robot"], doc["robot"]);
+    // Bad settings and flags are named.
+    std::fs::write(dir.path().join("bad.toml"), "expand = 0\n").unwrap();
+    let o = hopper(dir.path(), &["simulate", "--mpc", "bad.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("mpc.expand = 0"), "{}", stderr(&o));
+    let o = hopper(dir.path(), &["simulate", "--mpc", "--omega", "2.7"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = hopper(dir.path(), &["simulate", "--cycles", "3"]);
+    assert!(stderr(&o).contains("--cycles"), "{}", stderr(&o));
+}

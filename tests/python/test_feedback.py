@@ -124,7 +124,7 @@ def test_the_generalization_study_document_tabulates_and_draws(tmp_path: Path, h
     assert p.returncode == 0, p.stderr
     out = tmp_path / "gen.json"
     doc = json.loads(out.read_text())
-    assert doc["schema"] == "hopper.generalization/2" == hopper._hopper.GENERALIZATION_SCHEMA
+    assert doc["schema"] == "hopper.generalization/3" == hopper._hopper.GENERALIZATION_SCHEMA
     assert len(doc["methods"]) == 5
     # The floor is the action-set frequency with the most steps on the training terrains (the
     # first of equals), and its test scores are plain replays.

@@ -7,10 +7,10 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use hopper_core::campaign::{CampaignConfig, CampaignDoc, PolicyKind, RunResult};
-use hopper_core::generalization::{play_model_predictive, GeneralizationDoc, Method, Protocol, Score, TestTerrain};
+use hopper_core::generalization::{GeneralizationDoc, Method, MethodWork, Protocol, Score, TestTerrain};
 use hopper_core::learn::LearnerConfig;
 use hopper_core::linear::LinearDoc;
-use hopper_core::policy::{self, Greedy, Linear, OpenLoop, Policy};
+use hopper_core::policy::{self, DecisionWork, Greedy, Linear, ModelPredictive, MpcSettings, OpenLoop, Policy};
 use hopper_core::{report, simulate, CoreError, Robot, SimOptions, SimResult, Start, Terrain};
 use hopper_host::Progress;
 use rayon::prelude::*;
@@ -64,7 +64,7 @@ pub struct Args {
     /// Worker threads (default: all cores). The result does not depend on it.
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
-    /// Output file (hopper.generalization/2).
+    /// Output file (hopper.generalization/3).
     #[arg(long, default_value = "generalization.json")]
     out: PathBuf,
     /// Replace an --out file of another kind than this command writes (another document, a
@@ -105,14 +105,27 @@ struct Trained {
     retrained: Vec<Score>,
 }
 
-/// Plays one evaluation episode of a method: on a terrain, from a start.
-type Player<'a> = Box<dyn Fn(&Terrain, &Start) -> Result<SimResult, CoreError> + Sync + 'a>;
+/// Plays one evaluation episode of a method, on a terrain from a start: the result, and the
+/// work its decisions took.
+type Player<'a> = Box<dyn Fn(&Terrain, &Start) -> Result<(SimResult, DecisionWork), CoreError> + Sync + 'a>;
 
 /// The player of `policy` on `robot`, at most `max_cycles` cycles (fewer where the policy holds
 /// fewer); each episode plays a fresh copy.
 fn player<'a, P: Policy + Clone + Sync + 'a>(policy: P, robot: &'a Robot, max_cycles: usize) -> Player<'a> {
     Box::new(move |terrain, start| {
-        policy::play(&mut policy.clone(), robot, terrain, start, &SimOptions::default(), max_cycles)
+        let mut p = policy.clone();
+        let result = policy::play(&mut p, robot, terrain, start, &SimOptions::default(), max_cycles)?;
+        Ok((result, p.work()))
+    })
+}
+
+/// The player of the model-predictive controller of `settings`, planning on `robot` itself with
+/// the whole terrain in view.
+fn controller<'a>(settings: &'a MpcSettings, robot: &'a Robot, max_cycles: usize) -> Player<'a> {
+    Box::new(move |terrain, start| {
+        let mut mpc = ModelPredictive::new(settings.clone(), robot.params().clone(), terrain.clone())?;
+        let result = policy::play(&mut mpc, robot, terrain, start, &SimOptions::default(), max_cycles)?;
+        Ok((result, mpc.work()))
     })
 }
 
@@ -245,6 +258,7 @@ pub fn run(a: Args) -> CliResult<()> {
     };
     drop(configs);
 
+    let settings = MpcSettings { actions_hz: hz.clone(), ..MpcSettings::default() };
     // Every evaluation episode, on one pool: (method, terrain or start).
     let mut plays: Vec<(&str, Player)> = vec![
         ("fixed", player(OpenLoop::new(vec![trained.fixed_hz; protocol.max_steps])?, &robot, usize::MAX)),
@@ -255,9 +269,7 @@ pub fn run(a: Args) -> CliResult<()> {
         plays.push(("linear", player(Linear::new(doc.policy.clone(), None)?, &robot, protocol.max_steps)));
     }
     if !a.no_upper_bound {
-        let (robot, hz, max_steps) = (&robot, &hz, protocol.max_steps);
-        let bound = move |terrain: &Terrain, start: &Start| play_model_predictive(robot, terrain, start, hz, max_steps);
-        plays.push(("model_predictive", Box::new(bound)));
+        plays.push(("model_predictive", controller(&settings, &robot, protocol.max_steps)));
     }
     let flat = Terrain::flat();
     let starts: Vec<Start> = protocol.starts().iter().map(|&(y0, xdot0)| Start { y0, xdot0 }).collect();
@@ -271,7 +283,7 @@ pub fn run(a: Args) -> CliResult<()> {
     let eval_progress = Progress::new("generalization: evaluation", tasks.len() as u64);
     let t_eval = Instant::now();
     // Err(None): interrupted.
-    let scores: Result<Vec<Score>, Option<CoreError>> = pool.install(|| {
+    let scores: Result<Vec<(Score, u64, DecisionWork)>, Option<CoreError>> = pool.install(|| {
         tasks
             .par_iter()
             .with_max_len(1)
@@ -279,9 +291,9 @@ pub fn run(a: Args) -> CliResult<()> {
                 if interrupted.load(std::sync::atomic::Ordering::Relaxed) {
                     return Err(None);
                 }
-                let result = (plays[m].1)(terrain, &start)?;
+                let (result, work) = (plays[m].1)(terrain, &start)?;
                 eval_progress.tick();
-                Ok(Score::of(&result))
+                Ok((Score::of(&result), result.cycles.len() as u64, work))
             })
             .collect()
     });
@@ -297,8 +309,18 @@ pub fn run(a: Args) -> CliResult<()> {
     let per = test.len() + starts.len();
     let mut methods = vec![];
     let method = |m: usize, name: String, cost: u64| {
-        let s = &scores[m * per..(m + 1) * per];
+        let s: Vec<Score> = scores[m * per..(m + 1) * per].iter().map(|r| r.0.clone()).collect();
         Method::new(plays[m].0, name, cost, s[..test.len()].to_vec(), Some(s[test.len()..].to_vec()), &test_records)
+    };
+    // The work of a method's decisions over all its episodes (zero but for the controller).
+    let work = |m: usize| {
+        let (mut decisions, mut total) = (0, DecisionWork::default());
+        for (_, n, w) in &scores[m * per..(m + 1) * per] {
+            decisions += n;
+            total.cycles_simulated += w.cycles_simulated;
+            total.rhs_evals += w.rhs_evals;
+        }
+        MethodWork::new(decisions, total)
     };
     let index = |key: &str| plays.iter().position(|p| p.0 == key);
     methods.push(method(0, format!("fixed {} Hz (floor)", trained.fixed_hz), trained.fixed_cost));
@@ -316,9 +338,19 @@ pub fn run(a: Args) -> CliResult<()> {
         methods.push(method(m, format!("4. linear ({})", doc.training.optimiser), doc.training.episodes));
     }
     if let Some(m) = index("model_predictive") {
-        methods.push(method(m, "upper bound: model-predictive".into(), 0));
+        let mut bound = method(m, "upper bound: model-predictive".into(), 0);
+        bound.decision_work = Some(work(m));
+        methods.push(bound);
     }
-    let doc = GeneralizationDoc::new(protocol, robot_params, fb_doc.config.learner.clone(), test_records, methods);
+    let controller = (!a.no_upper_bound).then_some(settings.clone());
+    let doc = GeneralizationDoc::new(
+        protocol,
+        robot_params,
+        fb_doc.config.learner.clone(),
+        controller,
+        test_records,
+        methods,
+    );
     io::write_atomic(&a.out, report::to_json(&doc).as_bytes())?;
     println!(
         "wrote {}: {} methods on {} test terrains and {} starts in {:.1} s (floor {:.1} s, training {:.1} s, evaluation {:.1} s)",

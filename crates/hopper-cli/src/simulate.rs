@@ -1,12 +1,13 @@
 //! `hopper simulate`: one run of a frequency policy.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use hopper_core::campaign::PolicySpec;
-use hopper_core::policy::{self, OpenLoop, Policy, Recorded};
+use hopper_core::error::parse_toml;
+use hopper_core::policy::{self, ModelPredictive, MpcSettings, OpenLoop, Policy, Recorded};
 use hopper_core::report::{self, sim_document};
 use hopper_core::sim::{check_policy, Until};
-use hopper_core::{CoreError, Robot, SimOptions};
+use hopper_core::{CoreError, Robot, RobotParams, SimOptions, SimResult, Terrain};
 
 use hopper_host::FileKind;
 
@@ -25,8 +26,8 @@ pub struct Args {
     /// One hip frequency for every cycle, Hz (with --cycles).
     #[arg(long, value_name = "HZ", conflicts_with = "omegas", requires = "cycles", allow_negative_numbers = true)]
     omega: Option<f64>,
-    /// Number of motor cycles at --omega.
-    #[arg(long, value_name = "N", requires = "omega", conflicts_with = "policy")]
+    /// Number of motor cycles at --omega, or of the controller's (--mpc; default 50).
+    #[arg(long, value_name = "N", conflicts_with = "policy")]
     cycles: Option<usize>,
     /// One frequency per cycle, Hz: a comma list or start:stop:step.
     #[arg(long, value_name = "LIST", conflicts_with = "policy", allow_hyphen_values = true)]
@@ -38,6 +39,21 @@ pub struct Args {
     /// file (a linear policy of the observation, scripts/train_linear_cmaes.py).
     #[arg(long, value_name = "FILE[#RUN]", conflicts_with_all = ["omega", "omegas"])]
     policy: Option<String>,
+    /// Play the model-predictive controller (docs/generalization.md): each cycle it simulates
+    /// its own model a few cycles ahead from the state it observes. Settings from MPC.toml
+    /// (actions_hz, depth, expand, rtol, preview_m, reuse, [noise]); the defaults without one.
+    #[arg(
+        long,
+        value_name = "MPC.toml",
+        num_args = 0..=1,
+        default_missing_value = "",
+        conflicts_with_all = ["omega", "omegas", "policy"]
+    )]
+    mpc: Option<String>,
+    /// The robot the controller plans with (robot TOML over the default preset, or its own
+    /// `preset`); default: the simulated robot.
+    #[arg(long, value_name = "R.toml", requires = "mpc")]
+    mpc_robot: Option<PathBuf>,
     /// Foot clearance above the ground at the start apex, m (default 0.03).
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     y0: Option<f64>,
@@ -71,8 +87,31 @@ fn frequencies(a: &Args) -> CliResult<Vec<f64>> {
             io::flag_check("--omega", check_policy(&[w]))?;
             Ok(vec![w; n])
         }
-        _ => Err(CliError::input("give --omega HZ --cycles N, --omegas LIST or --policy FILE")),
+        _ => Err(CliError::input("give --omega HZ --cycles N, --omegas LIST, --policy FILE or --mpc")),
     }
+}
+
+/// The controller of `--mpc [MPC.toml]` planning with `--mpc-robot` (else `plant`) over
+/// `terrain`, and its cycle count (`--cycles`, default 50).
+fn controller(a: &Args, plant: &RobotParams, terrain: &Terrain) -> CliResult<(ModelPredictive, usize)> {
+    let file = a.mpc.as_deref().filter(|f| !f.is_empty());
+    let settings = match file {
+        Some(f) => parse_toml::<MpcSettings>("mpc", &io::read_text("--mpc", Path::new(f))?)
+            .map_err(|e| CliError::input(format!("--mpc {f}: {e}")))?,
+        None => MpcSettings::default(),
+    };
+    let model = match &a.mpc_robot {
+        Some(p) => RobotParams::from_toml_over(None, &io::read_text("--mpc-robot", p)?)
+            .map_err(|e| CliError::input(format!("--mpc-robot {}: {e}", p.display())))?,
+        None => plant.clone(),
+    };
+    let mpc = ModelPredictive::new(settings, model, terrain.clone())
+        .map_err(|e| CliError::input(format!("--mpc {}: {e}", file.unwrap_or("(defaults)"))))?;
+    let cycles = a.cycles.unwrap_or(50);
+    if cycles == 0 || cycles > 100_000 {
+        return Err(CliError::input(format!("--cycles {cycles}: must be in 1..=100000")));
+    }
+    Ok((mpc, cycles))
 }
 
 /// The policy of `FILE` or `FILE#RUN` ([`policy::load`]: a `hopper.campaign/1` or
@@ -87,6 +126,12 @@ fn file_policy(spec: &str) -> CliResult<(Box<dyn Policy>, Recorded)> {
 
 /// Runs `hopper simulate`.
 pub fn run(a: Args) -> CliResult<()> {
+    if a.cycles.is_some() && a.omega.is_none() && a.mpc.is_none() {
+        return Err(CliError::input("--cycles: counts the cycles of --omega or --mpc; give one of them"));
+    }
+    if a.mpc.is_some() {
+        return run_controller(a);
+    }
     let (mut policy, recorded) = match &a.policy {
         Some(spec) => {
             let (policy, recorded) = file_policy(spec)?;
@@ -105,21 +150,7 @@ pub fn run(a: Args) -> CliResult<()> {
     };
     let base = recorded.as_ref().map(|c| c.start).unwrap_or_default();
     let start = io::start(a.y0.unwrap_or(base.y0), a.xdot.unwrap_or(base.xdot0))?;
-    enum Format {
-        Json,
-        Csv,
-    }
-    let (format, _lock) = match &a.out {
-        None => (None, None),
-        Some(p) => {
-            let (format, kind) = match p.extension().and_then(|e| e.to_str()) {
-                Some("json") => (Format::Json, FileKind::document(report::SIM_SCHEMA)),
-                Some("csv") => (Format::Csv, FileKind::TrajectoryCsv),
-                _ => return Err(CliError::input(format!("--out {}: the name must end in .json or .csv", p.display()))),
-            };
-            (Some(format), Some(io::prepare_out(p, &[kind], a.force)?))
-        }
-    };
+    let (format, _lock) = out_format(&a)?;
     let robot = Robot::new(params)?;
     let opts = SimOptions { sample_rate_hz: Some(a.sample_rate), record_events: true, until: Until::AllCycles };
     // An open-loop policy's records are sized up front; one that reads the state plays as
@@ -134,14 +165,72 @@ pub fn run(a: Args) -> CliResult<()> {
         Some(omegas) => omegas.to_vec(),
         None => result.cycles.iter().map(|c| c.omega_hz).collect(),
     };
+    // The cycles the policy allowed: its frequencies, or the most a file's policy plays.
+    let allowed = policy.frequencies().map(<[f64]>::len).or(policy.max_cycles()).unwrap_or(omegas.len());
+    let doc = || sim_document(robot.params(), &terrain, &start, &omegas, &result);
+    write_and_report(&a, format, doc, &result, allowed)
+}
+
+/// Runs `hopper simulate --mpc`: the controller played on the simulated robot.
+fn run_controller(a: Args) -> CliResult<()> {
+    let robot = Robot::new(a.robot.load()?)?;
+    let terrain = io::load_terrain(a.terrain.as_deref())?;
+    let start = io::start(a.y0.unwrap_or(0.03), a.xdot.unwrap_or(0.0))?;
+    let (format, _lock) = out_format(&a)?;
+    let (mut mpc, cycles) = controller(&a, robot.params(), &terrain)?;
+    let opts = SimOptions { sample_rate_hz: Some(a.sample_rate), record_events: true, until: Until::AllCycles };
+    io::flag_check("--sample-rate", opts.validate(&vec![1.0; cycles]))?;
+    let result = policy::play(&mut mpc, &robot, &terrain, &start, &opts, cycles)?;
+    let omegas: Vec<f64> = result.cycles.iter().map(|c| c.omega_hz).collect();
+    let record = mpc.record();
+    let per = |x: u64| x as f64 / record.decisions.max(1) as f64;
+    println!(
+        "controller: {} decisions, {:.1} cycles and {:.0} RHS evaluations of lookahead a decision",
+        record.decisions,
+        per(record.work.cycles_simulated),
+        per(record.work.rhs_evals)
+    );
+    let doc = || {
+        let mut doc = sim_document(robot.params(), &terrain, &start, &omegas, &result);
+        doc["controller"] = serde_json::to_value(&record).expect("a controller record is plain data");
+        doc
+    };
+    write_and_report(&a, format, doc, &result, cycles)
+}
+
+/// How `--out` is written: JSON (the document) or CSV (the trajectory); `None` without one.
+#[derive(Clone, Copy)]
+enum Format {
+    Json,
+    Csv,
+}
+
+/// The format of `--out`, checked writable before any work and locked for this writer (the
+/// lock goes with the guard; a file of another kind is replaced only with `--force`).
+fn out_format(a: &Args) -> CliResult<(Option<Format>, Option<hopper_host::OutputLock>)> {
+    let Some(p) = &a.out else { return Ok((None, None)) };
+    let (format, kind) = match p.extension().and_then(|e| e.to_str()) {
+        Some("json") => (Format::Json, FileKind::document(report::SIM_SCHEMA)),
+        Some("csv") => (Format::Csv, FileKind::TrajectoryCsv),
+        _ => return Err(CliError::input(format!("--out {}: the name must end in .json or .csv", p.display()))),
+    };
+    Ok((Some(format), Some(io::prepare_out(p, &[kind], a.force)?)))
+}
+
+/// Writes `--out` and prints the one-line summary of `result` (of `allowed` cycles).
+/// The document is built only for a JSON `--out`.
+fn write_and_report(
+    a: &Args,
+    format: Option<Format>,
+    doc: impl FnOnce() -> serde_json::Value,
+    result: &SimResult,
+    allowed: usize,
+) -> CliResult<()> {
     let o = &result.outcome;
     match (format, &a.out) {
-        (Some(Format::Json), Some(path)) => {
-            let doc = sim_document(robot.params(), &terrain, &start, &omegas, &result);
-            io::write_atomic(path, report::to_json(&doc).as_bytes())?;
-        }
+        (Some(Format::Json), Some(path)) => io::write_atomic(path, report::to_json(&doc()).as_bytes())?,
         (Some(Format::Csv), Some(path)) => {
-            let csv = report::trajectory_csv(&result).expect("a sample rate was given");
+            let csv = report::trajectory_csv(result).expect("a sample rate was given");
             io::write_atomic(path, csv.as_bytes())?;
         }
         _ => {}
@@ -150,8 +239,7 @@ pub fn run(a: Args) -> CliResult<()> {
         "{}: {} of {} cycles, distance {:.3} m in {:.3} s ({:.3} m/s); {} RHS evaluations, {} steps ({} rejected){}",
         o.status,
         o.cycles_completed,
-        // The cycles the policy allowed: its frequencies, or the most a file's policy plays.
-        policy.frequencies().map(<[f64]>::len).or(policy.max_cycles()).unwrap_or(omegas.len()),
+        allowed,
         o.distance,
         o.duration,
         o.speed,

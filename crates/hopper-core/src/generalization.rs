@@ -2,18 +2,18 @@
 //! policies trained once and run on terrains and starts they never saw.
 //!
 //! This module holds the protocol's pieces — its terrains, the scoring of one episode, the
-//! statistics per obstacle-height bin, the model-predictive upper bound — and the
-//! `hopper.generalization/2` document. The caller schedules the episodes (the CLI on a rayon
+//! statistics per obstacle-height bin — and the `hopper.generalization/3` document; the
+//! model-predictive upper bound is the policy [`crate::policy::ModelPredictive`]. The caller schedules the episodes (the CLI on a rayon
 //! pool); every piece is a pure function of its inputs, so the document does not depend on how.
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::CoreError;
-use crate::sim::{Episode, Robot, SimOptions, SimResult, Start};
+use crate::sim::{SimResult, Start};
 use crate::terrain::{RandomKind, RandomTerrain, Terrain};
 
 /// Schema tag of a generalisation-benchmark document.
-pub const GENERALIZATION_SCHEMA: &str = "hopper.generalization/2";
+pub const GENERALIZATION_SCHEMA: &str = "hopper.generalization/3";
 
 /// The fixed protocol; the defaults are the issue's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -272,6 +272,39 @@ pub struct Method {
     pub start_stats: Option<Stats>,
     /// Share of the model-predictive upper bound (absent for the bound and without it).
     pub share_of_bound: Option<BoundShare>,
+    /// What its decisions cost, for a policy that simulates to decide (the controller).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decision_work: Option<MethodWork>,
+}
+
+/// The work a method spent deciding over all its episodes, in work units (they do not depend
+/// on the machine or `--jobs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodWork {
+    /// Decisions taken (one per cycle played).
+    pub decisions: u64,
+    /// Motor cycles simulated in lookahead.
+    pub cycles_simulated: u64,
+    /// RHS evaluations of those cycles.
+    pub rhs_evals: u64,
+    /// Cycles simulated a decision.
+    pub cycles_per_decision: f64,
+    /// RHS evaluations a decision.
+    pub rhs_evals_per_decision: f64,
+}
+
+impl MethodWork {
+    /// The work of `decisions` decisions that cost `work` in all.
+    pub fn new(decisions: u64, work: crate::policy::DecisionWork) -> Self {
+        let per = |x: u64| if decisions > 0 { x as f64 / decisions as f64 } else { 0.0 };
+        MethodWork {
+            decisions,
+            cycles_simulated: work.cycles_simulated,
+            rhs_evals: work.rhs_evals,
+            cycles_per_decision: per(work.cycles_simulated),
+            rhs_evals_per_decision: per(work.rhs_evals),
+        }
+    }
 }
 
 impl Method {
@@ -298,7 +331,17 @@ impl Method {
             })
             .collect();
         let start_stats = starts.as_ref().and_then(|s| Stats::of(&s.iter().collect::<Vec<_>>(), None));
-        Method { key: key.into(), name, training_episodes, test, starts, bins, start_stats, share_of_bound: None }
+        Method {
+            key: key.into(),
+            name,
+            training_episodes,
+            test,
+            starts,
+            bins,
+            start_stats,
+            share_of_bound: None,
+            decision_work: None,
+        }
     }
 
     /// The statistics of bin `cm`.
@@ -307,7 +350,7 @@ impl Method {
     }
 }
 
-/// The `hopper.generalization/2` document.
+/// The `hopper.generalization/3` document.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeneralizationDoc {
@@ -321,6 +364,9 @@ pub struct GeneralizationDoc {
     pub robot: crate::params::RobotParams,
     /// The feedback learner's configuration (its bins included).
     pub feedback_learner: crate::learn::LearnerConfig,
+    /// The model-predictive controller's settings (absent without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<crate::policy::MpcSettings>,
     /// The test terrains, in seed order.
     pub test_terrains: Vec<TestTerrain>,
     /// The methods, in the order run.
@@ -334,6 +380,7 @@ impl GeneralizationDoc {
         protocol: Protocol,
         robot: crate::params::RobotParams,
         feedback_learner: crate::learn::LearnerConfig,
+        controller: Option<crate::policy::MpcSettings>,
         test_terrains: Vec<TestTerrain>,
         mut methods: Vec<Method>,
     ) -> Self {
@@ -356,83 +403,11 @@ impl GeneralizationDoc {
             protocol,
             robot,
             feedback_learner,
+            controller,
             test_terrains,
             methods,
         }
     }
-}
-
-/// How many first actions the model-predictive controller looks further ahead from.
-pub const LOOKAHEAD_EXPAND: usize = 4;
-
-/// Whether one more cycle at `omega_hz` from `ep` survives, and the episode after it.
-fn try_cycle<R, T>(ep: &Episode<R, T>, omega_hz: f64) -> Option<Episode<R, T>>
-where
-    R: std::borrow::Borrow<Robot> + Clone,
-    T: std::borrow::Borrow<Terrain> + Clone,
-{
-    let mut e = ep.clone();
-    (e.advance(omega_hz).is_ok() && !e.is_over()).then_some(e)
-}
-
-/// The model-predictive upper bound (/work/shared/NOTES.md): at every cycle start, simulate
-/// each action of `actions_hz` for one cycle with the exact model; expand the
-/// [`LOOKAHEAD_EXPAND`] surviving ones that got farthest by every second action; score each
-/// surviving pair by how many third actions survive after it, then by the distance after the
-/// pair; play the first action of the best pair (ties to the earlier pair: the farther first
-/// cycle, then the lower frequencies). Without a surviving pair it plays the surviving first
-/// action that got farthest, and without one of those, action 0. It runs the simulator at run
-/// time, so no real robot could run it; it bounds what a policy that sees the state could reach.
-pub fn play_model_predictive(
-    robot: &Robot,
-    terrain: &Terrain,
-    start: &Start,
-    actions_hz: &[f64],
-    max_steps: usize,
-) -> Result<SimResult, CoreError> {
-    let opts = SimOptions { sample_rate_hz: None, record_events: false, ..SimOptions::default() };
-    let mut ep = Episode::new(robot, terrain, *start, opts)?;
-    for _ in 0..max_steps {
-        let firsts: Vec<Option<_>> = actions_hz.iter().map(|&w| try_cycle(&ep, w)).collect();
-        let mut order: Vec<usize> = (0..actions_hz.len()).filter(|&a| firsts[a].is_some()).collect();
-        let progress = |a: usize| firsts[a].as_ref().map_or(f64::NEG_INFINITY, |e| e.distance());
-        // Farthest first; the stable sort keeps the lower frequency first among equals.
-        order.sort_by(|&a, &b| progress(b).total_cmp(&progress(a)));
-        // Every surviving pair, in the order (farther first action, lower second frequency).
-        let mut pairs = vec![];
-        for &a in order.iter().take(LOOKAHEAD_EXPAND) {
-            let after = firsts[a].as_ref().expect("only surviving first actions are ordered");
-            pairs.extend(actions_hz.iter().filter_map(|&w2| try_cycle(after, w2)).map(|p| (a, p.distance(), p)));
-        }
-        // The best pair has the most surviving third actions, then the farthest distance, then
-        // comes first. Visiting pairs farthest first (a stable sort keeps that order among
-        // equals), a later pair wins only with strictly more survivors, so the count of each
-        // stops once it cannot get there: the same choice as counting everything.
-        pairs.sort_by(|x, y| y.1.total_cmp(&x.1));
-        let mut best: Option<(usize, usize)> = None; // (first action, survivors)
-        for (a, _, pair) in &pairs {
-            let need = best.map_or(0, |(_, s)| s + 1);
-            if need > actions_hz.len() {
-                break;
-            }
-            let mut survivors = 0;
-            for (k, &w3) in actions_hz.iter().enumerate() {
-                if survivors + (actions_hz.len() - k) < need {
-                    break;
-                }
-                survivors += usize::from(try_cycle(pair, w3).is_some());
-            }
-            if survivors >= need {
-                best = Some((*a, survivors));
-            }
-        }
-        let a = best.map(|b| b.0).or_else(|| order.first().copied()).unwrap_or(0);
-        ep.advance(actions_hz[a])?;
-        if ep.is_over() {
-            break;
-        }
-    }
-    Ok(ep.finish())
 }
 
 #[cfg(test)]
@@ -489,6 +464,7 @@ mod tests {
             Protocol::default(),
             RobotParams::default(),
             crate::learn::LearnerConfig::default(),
+            None,
             terrains.to_vec(),
             vec![method("fixed", 10, 1.0), method("model_predictive", 40, 8.0)],
         );
@@ -511,29 +487,5 @@ mod tests {
             let rec = TestTerrain::of(s, &p.terrain(s).unwrap());
             assert!(rec.largest_obstacle_m <= 0.01 * (s % 5 + 1) as f64 + 1e-4, "{rec:?}");
         }
-    }
-
-    #[test]
-    fn the_model_predictive_bound_survives_a_perturbed_start_and_replays_open_loop() {
-        // From y0 = 0.045 m at 0.15 m/s on flat ground (the default robot) no frequency of the
-        // action set lasts 20 cycles on its own; choosing among them cycle by cycle does.
-        let robot = Robot::new(RobotParams::preset(crate::params::DEFAULT_PRESET).unwrap()).unwrap();
-        let flat = Terrain::flat();
-        let start = Start { y0: 0.045, xdot0: 0.15 };
-        let hz = crate::learn::LearnerConfig::default().actions_hz;
-        let fixed = hz
-            .iter()
-            .map(|&w| crate::simulate(&robot, &flat, &start, &[w; 20], &SimOptions::default()).unwrap())
-            .filter(|r| r.outcome.cycles_completed == 20)
-            .count();
-        assert_eq!(fixed, 0, "{fixed} fixed frequencies lasted 20 cycles");
-        let mpc = play_model_predictive(&robot, &flat, &start, &hz, 20).unwrap();
-        assert_eq!((mpc.outcome.status, mpc.outcome.cycles_completed), (crate::sim::Status::Completed, 20));
-        assert!(mpc.outcome.distance > 1.0, "{:?}", mpc.outcome);
-        // Its choices replay open-loop to the same outcome: it only picks frequencies.
-        let omegas: Vec<f64> = mpc.cycles.iter().map(|c| c.omega_hz).collect();
-        assert!(omegas.iter().all(|w| hz.contains(w)));
-        let replay = crate::simulate(&robot, &flat, &start, &omegas, &SimOptions::default()).unwrap();
-        assert_eq!(replay.outcome, mpc.outcome);
     }
 }

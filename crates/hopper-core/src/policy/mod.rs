@@ -22,7 +22,7 @@ pub use feedback::Greedy;
 pub use linear::Linear;
 pub use load::{load, Loaded, Recorded};
 pub use mlp::{MlpDoc, MlpStudent, MLP_SCHEMA};
-pub use model_predictive::{ModelPredictive, MpcSettings, Noise};
+pub use model_predictive::{ControllerRecord, ModelPredictive, MpcSettings, Noise};
 pub use open_loop::OpenLoop;
 
 use crate::dynamics::DIM;
@@ -45,7 +45,7 @@ pub struct View<'a> {
 }
 
 /// Work a policy spent deciding, in work units (zero for table and linear policies).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct DecisionWork {
     /// Motor cycles it simulated on its own model.
     pub cycles_simulated: u64,

@@ -175,7 +175,25 @@ pub struct ModelPredictive {
     kept: Option<(Node, usize)>,
     noise: Option<(ChaCha8Rng, [Normal<f64>; DIM])>,
     work: DecisionWork,
-    decisions: u64,
+    /// Each decision's own work, in order.
+    per_decision: Vec<DecisionWork>,
+}
+
+/// What a controller was and what its decisions cost: the `controller` of a simulation
+/// document it played.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerRecord {
+    /// Its settings.
+    pub settings: MpcSettings,
+    /// The robot it planned with (the lookahead tolerance applied).
+    pub model: RobotParams,
+    /// Decisions taken.
+    pub decisions: u64,
+    /// Work of all of them.
+    pub work: DecisionWork,
+    /// Work of each, in order.
+    pub per_decision: Vec<DecisionWork>,
 }
 
 impl ModelPredictive {
@@ -205,7 +223,7 @@ impl ModelPredictive {
             kept: None,
             noise,
             work: DecisionWork::default(),
-            decisions: 0,
+            per_decision: vec![],
         })
     }
 
@@ -221,7 +239,18 @@ impl ModelPredictive {
 
     /// Decisions taken so far.
     pub fn decisions(&self) -> u64 {
-        self.decisions
+        self.per_decision.len() as u64
+    }
+
+    /// Its settings, model and the work of every decision so far.
+    pub fn record(&self) -> ControllerRecord {
+        ControllerRecord {
+            settings: self.settings.clone(),
+            model: self.model.params().clone(),
+            decisions: self.decisions(),
+            work: self.work,
+            per_decision: self.per_decision.clone(),
+        }
     }
 
     /// The state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` its model predicted for the end of the cycle it
@@ -248,8 +277,12 @@ impl ModelPredictive {
         }
         let view = self.view(y[0])?;
         let mut root = self.root(cycle, &y, view)?;
+        let before = self.work;
         let a = self.search(&mut root)?;
-        self.decisions += 1;
+        self.per_decision.push(DecisionWork {
+            cycles_simulated: self.work.cycles_simulated - before.cycles_simulated,
+            rhs_evals: self.work.rhs_evals - before.rhs_evals,
+        });
         self.kept = Some((root, a));
         Ok(a)
     }

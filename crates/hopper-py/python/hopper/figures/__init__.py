@@ -22,7 +22,7 @@ function                    document                 paper
 :func:`animate`             ``hopper.sim/1``         GIF (or MP4) of a run
 ==========================  =======================  ======================================
 
-:func:`generalization` draws a ``hopper.generalization/2`` file of
+:func:`generalization` draws a ``hopper.generalization/3`` file of
 ``hopper study generalization`` in the manner of Fig. 8, one line per method.
 
 Units: lengths m, times s, speeds m/s, frequencies Hz; angles are stored in rad and plotted in
