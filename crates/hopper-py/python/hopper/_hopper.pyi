@@ -23,6 +23,7 @@ STUDY_SCHEMA: str
 SCORECARD_SCHEMA: str
 LINEAR_SCHEMA: str
 GENERALIZATION_SCHEMA: str
+ROBUSTNESS_SCHEMA: str
 PAPER_ACTIONS_HZ: list[float]
 
 _Path = Union[str, os.PathLike[str]]
