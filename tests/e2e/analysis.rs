@@ -118,6 +118,17 @@ fn the_generalization_study_is_the_same_bytes_for_any_jobs_and_bounds_the_method
     assert_eq!(costs, [20, 4, 4, 6, 0]);
     assert_eq!(m("open_loop_retrained")["test"].as_array().unwrap().len(), 2);
     assert!(m("open_loop_retrained")["starts"].is_null());
+    // Asked to re-train on more terrains than the test set holds, it re-trains on every one and
+    // records that many, not the number asked for.
+    let mut more: Vec<&str> = GEN_SMALL.to_vec();
+    let at = more.iter().position(|f| *f == "--retrain-terrains").unwrap();
+    more[at + 1] = "9";
+    let o = hopper(dir.path(), &[&more[..], &["--no-upper-bound", "--out", "more.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let more = read_json(&dir.path().join("more.json"));
+    assert_eq!(more["protocol"]["retrain_terrains"], 3);
+    let retrained = more["methods"].as_array().unwrap().iter().find(|m| m["key"] == "open_loop_retrained").unwrap();
+    assert_eq!(retrained["test"].as_array().unwrap().len(), 3);
     assert_eq!(m("feedback")["starts"].as_array().unwrap().len(), 12);
     // The bound survives all 3 cycles everywhere; every other method is a share of it.
     for s in m("model_predictive")["test"].as_array().unwrap() {

@@ -180,7 +180,9 @@ pub fn run(a: Args) -> CliResult<()> {
     let test = protocol.test_terrains().map_err(gen)?;
     let test_records: Vec<TestTerrain> =
         test.iter().zip(protocol.test_seeds[0]..).map(|(t, s)| TestTerrain::of(s, t)).collect();
+    // More re-trained terrains than test terrains runs (and records) every test terrain.
     let n_retrain = protocol.retrain_terrains.min(test.len());
+    let protocol = Protocol { retrain_terrains: n_retrain, ..protocol };
 
     // The campaigns: flat-trained open loop, feedback over the training terrains, and one
     // open-loop run on each re-trained test terrain.
