@@ -22,13 +22,6 @@ fn campaign() -> tempfile::TempDir {
     dir
 }
 
-/// `c.json` with `edit` applied, written to `name`.
-fn edited(dir: &Path, name: &str, edit: impl FnOnce(&mut serde_json::Value)) {
-    let mut doc = read_json(&dir.join("c.json"));
-    edit(&mut doc);
-    std::fs::write(dir.join(name), serde_json::to_string(&doc).unwrap()).unwrap();
-}
-
 /// A long campaign in `dir` writing `out`, started once its first progress line is out.
 fn long_campaign(dir: &Path, out: &str) -> (Child, std::io::Lines<std::io::BufReader<std::process::ChildStderr>>) {
     let mut child = std::process::Command::new(hopper_bin())

@@ -49,6 +49,13 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `c.json` in `dir` with `edit` applied, written to `name` (a campaign file tampered with).
+pub fn edited(dir: &Path, name: &str, edit: impl FnOnce(&mut serde_json::Value)) {
+    let mut doc = read_json(&dir.join("c.json"));
+    edit(&mut doc);
+    std::fs::write(dir.join(name), serde_json::to_string(&doc).unwrap()).unwrap();
+}
+
 /// Reads a JSON file.
 pub fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()

@@ -13,13 +13,6 @@ fn campaign() -> tempfile::TempDir {
     dir
 }
 
-/// `c.json` with `edit` applied, written to `name`.
-fn edited(dir: &Path, name: &str, edit: impl FnOnce(&mut serde_json::Value)) {
-    let mut doc = read_json(&dir.join("c.json"));
-    edit(&mut doc);
-    std::fs::write(dir.join(name), serde_json::to_string(&doc).unwrap()).unwrap();
-}
-
 #[test]
 fn an_edited_config_is_neither_resumed_nor_replayed() {
     let dir = campaign();
