@@ -1,4 +1,4 @@
-"""MuJoCo peer of the hopper model (shared/MODEL.md, the `paper` robot): an MJCF as close as MuJoCo allows.
+"""MuJoCo peer of the hopper model (docs/MODEL.md, the `paper` robot): an MJCF as close as MuJoCo allows.
 
 What carries over exactly: the geometry, the three masses, centres of mass and inertias, the translating
 (non-rotating) body, the hip servo of eq. 5 as an affine actuator (torque = Kp*(thd - th1) + Kd*(thd' - th1'),

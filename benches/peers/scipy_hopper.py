@@ -1,4 +1,4 @@
-"""Plain-Python peer of the hopper model (shared/MODEL.md) on scipy's solve_ivp.
+"""Plain-Python peer of the hopper model (docs/MODEL.md) on scipy's solve_ivp.
 
 What a careful user would write without the Rust crate: the equations of MODEL.md in scalar `math`,
 RK45 (Dormand-Prince 5(4)) with rtol 1e-6, atol 1e-9, max_step 0.01 s, and every mode switch, failure

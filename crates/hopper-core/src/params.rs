@@ -1,5 +1,5 @@
 //! Robot parameters: every value of the paper's Table I and Appendix, and every choice of the
-//! reconstruction (`../shared/MODEL.md` §7), each a named field with its default.
+//! reconstruction (docs/MODEL.md §7), each a named field with its default.
 //!
 //! The struct is what `robot.toml` holds, in its units: lengths in m, masses in kg, angles in
 //! degrees (fields ending in `_deg`), frequencies in Hz. [`crate::dynamics::Model`] compiles it
