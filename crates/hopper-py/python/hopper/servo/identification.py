@@ -1,5 +1,5 @@
 """Servo identification: the hip's PD gains and pure delay, fitted to a log of the leg swinging
-in the air (the README's rehearsal with the robot lifted off the ground).
+in the air (the rehearsal of docs/servo.md, with the robot lifted off the ground).
 
 The simulator assumes (MODEL.md §3, eq. 5) that the hip torque is
 ``Kp·(θd(t − τ) − θ1) + Kd·(θ̇d(t − τ) − θ̇1)``, with τ the servo's delay (``hip.delay_s``). With
