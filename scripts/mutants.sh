@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Mutation testing (cargo-mutants) of hopper-core's integrator, dynamics, simulator and learner:
+# Mutation testing (cargo-mutants) of hopper-core's integrator, dynamics, eq. 5's hip target,
+# simulator and learners (the Q-matrix and the feedback one):
 # each mutant is one small deliberate bug; a mutant the tests do not catch is a gap in the tests.
 #
 # The full set is about 1500 mutants, several hours on 2 cores, so by default this runs one
@@ -23,4 +24,5 @@ exec cargo mutants -p hopper-core --test-tool nextest --jobs 1 --sharding round-
   --timeout 30 --build-timeout 300 \
   -f 'crates/hopper-core/src/ode/*.rs' -f crates/hopper-core/src/dynamics.rs \
   -f 'crates/hopper-core/src/sim/*.rs' -f crates/hopper-core/src/learn.rs \
+  -f crates/hopper-core/src/hip.rs -f crates/hopper-core/src/feedback.rs \
   "${args[@]}"

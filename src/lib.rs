@@ -1,1 +1,1 @@
-//! Workspace-level tests and benchmarks live in `tests/` and `benches/`.
+//! The workspace-level benchmarks live in `benches/`; the Python tests in `tests/python/`.

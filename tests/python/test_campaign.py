@@ -109,7 +109,7 @@ def test_load_refuses_what_the_cli_refuses(tmp_path: Path) -> None:
             hopper.Campaign.load(tmp_path / "bad.json")
         with pytest.raises(ValueError, match=needle):
             hopper.Campaign.from_json(json.dumps(bad))
-    old = hopper.Campaign.load(ROOT / "tests" / "e2e" / "fixtures" / "campaign.json")
+    old = hopper.Campaign.load(ROOT / "crates" / "hopper-cli" / "tests" / "e2e" / "fixtures" / "campaign.json")
     assert json.loads(old.to_json())["schema"] == "hopper.campaign/1"
 
 

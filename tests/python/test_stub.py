@@ -90,7 +90,7 @@ def test_all_lists_what_exists() -> None:
 
 def test_the_exported_schema_tags_are_the_ones_documents_carry() -> None:
     """Readers compare against ``_hopper.*_SCHEMA``: each is the tag of the document it names,
-    the study and scorecard ones as the CLI wrote them (tests/e2e/fixtures)."""
+    the study and scorecard ones as the CLI wrote them (crates/hopper-cli/tests/e2e/fixtures)."""
     import json
 
     small = {"max_steps": 4}
@@ -101,7 +101,7 @@ def test_the_exported_schema_tags_are_the_ones_documents_carry() -> None:
         "SWEEP_SCHEMA": hopper.sweep([2.5], cycles=2, jobs=1).to_json(),
         "FIXED_POINTS_SCHEMA": hopper.fixed_points([2.5], [0.03], [0.0], jobs=1).to_json(),
     }
-    fixtures = STUB.parents[4] / "tests" / "e2e" / "fixtures"
+    fixtures = STUB.parents[4] / "crates" / "hopper-cli" / "tests" / "e2e" / "fixtures"
     written["STUDY_SCHEMA"] = (fixtures / "study.json").read_text()
     written["SCORECARD_SCHEMA"] = (fixtures / "scorecard.json").read_text()
     tags = {n: getattr(_hopper, n) for n in dir(_hopper) if n.endswith("_SCHEMA")}

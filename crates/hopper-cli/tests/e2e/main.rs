@@ -13,30 +13,23 @@ mod trust;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::OnceLock;
 
-/// The `hopper` binary, built once for this test run in the same profile as the tests.
+/// The `hopper` binary Cargo built for these tests.
 pub fn hopper_bin() -> &'static Path {
-    static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        let mut cmd = Command::new(env!("CARGO"));
-        cmd.args(["build", "--quiet", "-p", "hopper-cli", "--bin", "hopper"]);
-        if !cfg!(debug_assertions) {
-            cmd.arg("--release");
-        }
-        let status = cmd.current_dir(root()).status().expect("cargo runs");
-        assert!(status.success(), "building hopper failed");
-        // This test executable lives in target/<profile>/deps/.
-        let exe = std::env::current_exe().unwrap();
-        let bin = exe.parent().unwrap().parent().unwrap().join(format!("hopper{}", std::env::consts::EXE_SUFFIX));
-        assert!(bin.exists(), "no binary at {}", bin.display());
-        bin
-    })
+    Path::new(env!("CARGO_BIN_EXE_hopper"))
 }
 
-/// The workspace root.
+/// The workspace root (this crate is `crates/hopper-cli`).
 pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .and_then(Path::parent)
+        .expect("crates/hopper-cli is two levels below the root")
+}
+
+/// This harness's folder of files written by an earlier hopper (`fixtures/README.md`).
+pub fn fixtures() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/e2e/fixtures")
 }
 
 /// Runs `hopper ARGS` in `dir`.

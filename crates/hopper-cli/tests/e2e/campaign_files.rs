@@ -187,13 +187,13 @@ fn a_resume_takes_its_configuration_from_the_file() {
 }
 
 /// Campaign files of the binary from before the run count and run index were named `runs` and
-/// `run` in the code (`tests/e2e/fixtures/README.md`) keep their keys, so they still replay; they
+/// `run` in the code (`fixtures/README.md`) keep their keys, so they still replay; they
 /// are `hopper.campaign/1` files, whose config carries no digest, so they are not resumed.
 #[test]
 fn files_of_the_previous_binary_replay_and_are_not_resumed() {
     let dir = dir_with_learn_config("max_steps = 6\n");
     let d = dir.path();
-    let fixtures = root().join("tests/e2e/fixtures");
+    let fixtures = fixtures();
     for name in ["campaign.json", "partial.json"] {
         std::fs::copy(fixtures.join(name), d.join(name)).unwrap();
     }

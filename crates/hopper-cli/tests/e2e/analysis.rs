@@ -191,11 +191,11 @@ fn bad_generalization_flags_exit_2_naming_the_field() {
 }
 
 /// The study and scorecard files, now typed documents in the core, are the bytes the CLI wrote
-/// when it assembled them itself (`tests/e2e/fixtures/README.md` says how those were made).
+/// when it assembled them itself (`fixtures/README.md` says how those were made).
 #[test]
 fn study_and_scorecard_files_keep_their_bytes() {
     let dir = tempfile::tempdir().unwrap();
-    let fixtures = root().join("tests/e2e/fixtures");
+    let fixtures = fixtures();
     let runs: [(&[&str], &str); 2] = [
         (
             &["study", "step-heights", "--heights=-0.02,0.02", "--seeds", "2", "--episodes", "3", "--jobs", "2"],
