@@ -9,8 +9,7 @@ use std::time::Instant;
 use hopper_core::campaign::{CampaignConfig, CampaignDoc, PolicyKind, RunResult};
 use hopper_core::generalization::{GeneralizationDoc, Method, MethodWork, Protocol, Score, TestTerrain};
 use hopper_core::learn::LearnerConfig;
-use hopper_core::linear::LinearDoc;
-use hopper_core::policy::{self, DecisionWork, Greedy, Linear, ModelPredictive, MpcSettings, OpenLoop, Policy};
+use hopper_core::policy::{self, DecisionWork, Greedy, ModelPredictive, MpcSettings, OpenLoop, Policy};
 use hopper_core::{report, simulate, CoreError, Robot, SimOptions, SimResult, Start, Terrain};
 use hopper_host::Progress;
 use rayon::prelude::*;
@@ -52,9 +51,11 @@ pub struct Args {
     /// How many test terrains (the first ones) the open-loop learner is re-trained on.
     #[arg(long, value_name = "N", default_value_t = 100)]
     retrain_terrains: usize,
-    /// A hopper.linear/1 policy (scripts/train_linear_cmaes.py) to add as the bin-free method.
-    #[arg(long, value_name = "lin.json")]
-    linear: Option<PathBuf>,
+    /// A policy file to add as a row, [NAME=]FILE (any kind `hopper simulate --policy` reads:
+    /// linear, campaign, hopper.mlp/1); the row is NAME, or the file's stem. Repeatable;
+    /// `--linear` is the same flag.
+    #[arg(long, alias = "linear", value_name = "[NAME=]FILE")]
+    policy: Vec<String>,
     /// Leave out the model-predictive upper bound (the slowest method).
     #[arg(long)]
     no_upper_bound: bool,
@@ -129,6 +130,50 @@ fn controller<'a>(settings: &'a MpcSettings, robot: &'a Robot, max_cycles: usize
     })
 }
 
+/// A policy file of the study: its row's name, its text and the training it records.
+struct PolicyFile {
+    name: String,
+    text: String,
+    training_episodes: u64,
+}
+
+/// The `--policy [NAME=]FILE` flags' files, read and checked: each loads, was recorded on the
+/// study's robot, and names a row of its own.
+fn policy_files(flags: &[String], robot: &hopper_core::RobotParams) -> CliResult<Vec<PolicyFile>> {
+    const BUILT_IN: [&str; 5] = ["fixed", "open_loop_flat", "open_loop_retrained", "feedback", "model_predictive"];
+    let mut files: Vec<PolicyFile> = vec![];
+    for flag in flags {
+        let (name, path) = match flag.split_once('=') {
+            Some((name, path)) => (name.to_string(), PathBuf::from(path)),
+            None => {
+                let path = PathBuf::from(flag);
+                let stem = path.file_stem().map_or_else(|| flag.clone(), |s| s.to_string_lossy().into_owned());
+                (stem, path)
+            }
+        };
+        let bad = |why: String| CliError::input(format!("--policy {flag}: {why}"));
+        let text = io::read_text("--policy", &path)?;
+        let loaded = policy::load(&text, None).map_err(|e| bad(e.to_string()))?;
+        if &loaded.recorded.robot != robot {
+            return Err(bad("its robot differs from the study's (give the same --robot/--preset)".into()));
+        }
+        if name.is_empty() || BUILT_IN.contains(&name.as_str()) || files.iter().any(|f| f.name == name) {
+            return Err(bad(format!("row name {name:?} is taken or empty (give NAME=FILE)")));
+        }
+        files.push(PolicyFile { name, text, training_episodes: loaded.recorded.training_episodes.unwrap_or(0) });
+    }
+    Ok(files)
+}
+
+/// The player of the policy file `text` (each episode plays a fresh load of it).
+fn file_player<'a>(text: &'a str, robot: &'a Robot, max_cycles: usize) -> Player<'a> {
+    Box::new(move |terrain, start| {
+        let mut p = policy::load(text, None)?.policy;
+        let result = policy::play(p.as_mut(), robot, terrain, start, &SimOptions::default(), max_cycles)?;
+        Ok((result, p.work()))
+    })
+}
+
 /// Runs `hopper study generalization`.
 pub fn run(a: Args) -> CliResult<()> {
     let t0 = Instant::now();
@@ -161,20 +206,7 @@ pub fn run(a: Args) -> CliResult<()> {
         None => LearnerConfig::default(),
     };
     learner.max_steps = protocol.max_steps;
-    let linear = match &a.linear {
-        Some(path) => {
-            let doc = LinearDoc::from_json(&io::read_text("--linear", path)?)
-                .map_err(|e| CliError::input(format!("--linear {}: {e}", path.display())))?;
-            if doc.robot != robot_params {
-                return Err(CliError::input(format!(
-                    "--linear {}: its robot differs from the study's (give the same --robot/--preset)",
-                    path.display()
-                )));
-            }
-            Some(doc)
-        }
-        None => None,
-    };
+    let files = policy_files(&a.policy, &robot_params)?;
     let gen = |e: CoreError| CliError::input(format!("--max-height: {e}"));
     let train = protocol.train_terrains().map_err(gen)?;
     let test = protocol.test_terrains().map_err(gen)?;
@@ -267,8 +299,8 @@ pub fn run(a: Args) -> CliResult<()> {
         ("open_loop_flat", player(OpenLoop::new(trained.flat_best.clone())?, &robot, usize::MAX)),
         ("feedback", player(Greedy::new(&trained.feedback), &robot, usize::MAX)),
     ];
-    if let Some(doc) = &linear {
-        plays.push(("linear", player(Linear::new(doc.policy.clone(), None)?, &robot, protocol.max_steps)));
+    for f in &files {
+        plays.push((&f.name, file_player(&f.text, &robot, protocol.max_steps)));
     }
     if !a.no_upper_bound {
         plays.push(("model_predictive", controller(&settings, &robot, protocol.max_steps)));
@@ -336,8 +368,9 @@ pub fn run(a: Args) -> CliResult<()> {
         &test_records,
     ));
     methods.push(method(2, "3. feedback (binned Q)".into(), (protocol.runs * protocol.feedback_episodes) as u64));
-    if let (Some(m), Some(doc)) = (index("linear"), &linear) {
-        methods.push(method(m, format!("4. linear ({})", doc.training.optimiser), doc.training.episodes));
+    for f in &files {
+        let m = index(&f.name).expect("every file has its player");
+        methods.push(method(m, f.name.clone(), f.training_episodes));
     }
     if let Some(m) = index("model_predictive") {
         let mut bound = method(m, "upper bound: model-predictive".into(), 0);

@@ -153,6 +153,60 @@ fn the_generalization_study_is_the_same_bytes_for_any_jobs_and_bounds_the_method
     assert_eq!(m("fixed")["test"][1]["distance"], s["outcome"]["distance"]);
 }
 
+/// A `--policy` row is the file played as `hopper simulate --policy` plays it: a feedback
+/// campaign written by `hopper optimize`, on a test terrain and from a perturbed start.
+#[test]
+fn a_policy_file_row_is_the_file_replayed() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("learn.toml"), "max_steps = 3\n").unwrap();
+    let o = hopper(
+        dir.path(),
+        &[
+            "optimize",
+            "--policy",
+            "feedback",
+            "--config",
+            "learn.toml",
+            "--runs",
+            "2",
+            "--episodes",
+            "3",
+            "--out",
+            "campaign.json",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let study = [&GEN_SMALL[..], &["--no-upper-bound", "--policy", "campaign.json", "--linear", "mine=campaign.json"]];
+    let o = hopper(dir.path(), &[&study.concat()[..], &["--out", "g.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc = read_json(&dir.path().join("g.json"));
+    let rows: Vec<&serde_json::Value> = doc["methods"].as_array().unwrap().iter().collect();
+    let names: Vec<&str> = rows.iter().map(|m| m["name"].as_str().unwrap()).collect();
+    assert_eq!(&names[names.len() - 2..], ["campaign", "mine"]);
+    let (row, named) = (rows[rows.len() - 2], rows[rows.len() - 1]);
+    assert_eq!(row["test"], named["test"]);
+    assert_eq!(row["training_episodes"], 6);
+    let o = hopper(
+        dir.path(),
+        &["terrain", "random", "--seed", "1002", "--kind", "mixed", "--max-height", "0.03", "--out", "t.toml"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (flags, score) in
+        [(&["--terrain", "t.toml"][..], &row["test"][2]), (&["--y0", "0.05", "--xdot", "0.2"][..], &row["starts"][11])]
+    {
+        let o =
+            hopper(dir.path(), &[&["simulate", "--policy", "campaign.json"][..], flags, &["--out", "s.json"]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let s = read_json(&dir.path().join("s.json"));
+        assert_eq!(score["distance"], s["outcome"]["distance"], "{flags:?}");
+        assert_eq!(score["steps"], s["outcome"]["cycles_completed"], "{flags:?}");
+    }
+    // A name taken by another row is refused.
+    let o = hopper(dir.path(), &[&GEN_TINY[..], &["--policy", "feedback=campaign.json", "--out", "h.json"]].concat());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--policy feedback=campaign.json: row name \"feedback\" is taken"), "{}", stderr(&o));
+}
+
 /// A small study (every flag here is refused before any work); the flags under test add the rest.
 const GEN_TINY: [&str; 11] = [
     "study",
@@ -180,7 +234,7 @@ fn bad_generalization_flags_exit_2_naming_the_field() {
         (&["--fb-episodes", "0"][..], "--fb-episodes 0"),
         (&["--max-height", "0.5"][..], "--max-height 0.5"),
         (&["--config", "bad.toml"][..], "bins[0].quantity = \"xdoot\""),
-        (&["--linear", "lin.json"][..], "--linear lin.json"),
+        (&["--linear", "lin.json"][..], "--policy lin.json: "),
         (&["--jobs", "100000"][..], "--jobs"),
     ] {
         let o = hopper(dir.path(), &[&GEN_TINY[..], flags, &["--out", "g.json"]].concat());

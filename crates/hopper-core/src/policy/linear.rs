@@ -53,6 +53,7 @@ pub(super) fn read(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> 
             terrain: doc.terrain,
             start: doc.start,
             distance: Some(doc.replay.distance),
+            training_episodes: Some(doc.training.episodes),
         },
     })
 }

@@ -23,13 +23,17 @@ pub struct Recorded {
     pub start: Start,
     /// The distance the file records for it there, m (`None` where the file records none).
     pub distance: Option<f64>,
+    /// What training it cost, in simulated episodes, as the file records it (`None` where the
+    /// file records none).
+    pub training_episodes: Option<u64>,
 }
 
 impl Recorded {
     /// A campaign's robot, (first) terrain and start, with the distance the picked policy went.
     pub(super) fn of_campaign(doc: CampaignDoc, distance: Option<f64>) -> Self {
         let c = doc.config;
-        Recorded { robot: c.robot, terrain: c.terrain, start: c.start, distance }
+        let training_episodes = Some((c.runs * c.episodes) as u64);
+        Recorded { robot: c.robot, terrain: c.terrain, start: c.start, distance, training_episodes }
     }
 }
 

@@ -306,6 +306,7 @@ pub(super) fn read(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> 
             terrain: doc.terrain,
             start: doc.start,
             distance: doc.replay.map(|r| r.distance),
+            training_episodes: None,
         },
     })
 }
