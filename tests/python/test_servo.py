@@ -316,6 +316,34 @@ def test_open_rejects_bad_settings():
         hip.play([2.0])
 
 
+def test_the_protocols_are_hopper_servos_registry(tmp_path):
+    from hopper import _hopper
+
+    registry = _hopper.SERVO_PROTOCOLS
+    assert servo.PROTOCOLS == tuple(p["name"] for p in registry) == ("dynamixel", "maestro")
+    assert servo.DEFAULT_BAUDRATE == {p["name"]: p["default_baudrate"] for p in registry}
+    assert servo.DEFAULT_BAUDRATE == {"dynamixel": 1_000_000, "maestro": 115_200}
+    assert {p["name"]: (p["read_back"], p["address"]) for p in registry} == {
+        "dynamixel": (True, "servo_id"), "maestro": (False, "channel")}
+    # Opened without a baud rate, each protocol runs at its registry's default and is addressed
+    # by its own keyword (the dry run's header says both).
+    for p in registry:
+        stream = tmp_path / f"{p['name']}.txt"
+        cal = MAESTRO_CAL if p["name"] == "maestro" else None
+        with servo.open(p["name"], dry_run=stream, servo_id=7, channel=5, calibration=cal) as hip:
+            hip.play([10.0])
+        header = stream.read_text().splitlines()[0]
+        address = 7 if p["address"] == "servo_id" else 5
+        assert header.endswith(f" {address}, {p['default_baudrate']} baud"), header
+    # The compiled half looks the name up in the registry too, and lists what it holds.
+    with pytest.raises(ValueError, match='protocol = "rs485": expected "dynamixel" or "maestro"'):
+        _hopper.ServoPort("rs485", None, os.devnull, 9600, 1, None, 0.05, 0, False, True)
+    usage = subprocess.run([sys.executable, "-m", "hopper.servo", "play", "--help"], capture_output=True, text=True,
+                           timeout=60, env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+    words = " ".join(usage.stdout.split())
+    assert "{dynamixel,maestro}" in words and "(default: dynamixel 1000000, maestro 115200)" in words, usage
+
+
 # ---------------------------------------------------------------------------------------------
 # Maestro
 

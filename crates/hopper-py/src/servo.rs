@@ -15,11 +15,10 @@ use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use hopper_servo::driver::{Driver, Dynamixel, Maestro, Patience};
-use hopper_servo::dynamixel::DynamixelCalibration;
+use hopper_servo::driver::{Driver, Patience};
 use hopper_servo::link::{DryRunLink, Link, SerialLink};
-use hopper_servo::maestro::MaestroCalibration;
 use hopper_servo::player::{self, Outcome, Plan};
+use hopper_servo::protocol::{DriverSettings, PROTOCOLS};
 use hopper_servo::schedule::{HipSchedule, SafetyLimits};
 use hopper_servo::{Fault, Stop};
 
@@ -97,19 +96,6 @@ pub struct ServoPort {
     description: String,
 }
 
-/// A calibration parsed from an optional JSON object (`parse` is `serde_json::from_str`), or
-/// the default; errors name the protocol.
-fn calibration<T: Default>(
-    json: Option<&str>,
-    protocol: &str,
-    parse: impl Fn(&str) -> serde_json::Result<T>,
-) -> Result<T> {
-    match json {
-        None => Ok(T::default()),
-        Some(text) => parse(text).map_err(|e| Error::value(format!("{protocol} calibration: {e}"))),
-    }
-}
-
 fn seconds(field: &str, value: f64) -> Result<Duration> {
     if value.is_finite() && value > 0.0 && value <= 10.0 {
         Ok(Duration::from_secs_f64(value))
@@ -133,7 +119,8 @@ impl ServoPort {
 impl ServoPort {
     /// Opens `port` (or the dry-run file `dry_run`) and checks the servo answers.
     ///
-    /// `protocol`: "dynamixel" (`address` = servo id) or "maestro" (`address` = channel);
+    /// `protocol`: a name of `hopper-servo`'s registry (`SERVO_PROTOCOLS`): "dynamixel"
+    /// (`address` = servo id) or "maestro" (`address` = channel);
     /// `baudrate` in bit/s; `calibration_json`: a JSON object of the protocol's calibration
     /// fields (None: defaults); `timeout_s`: longest wait for one reply, s; `retries`: extra
     /// attempts after a late or damaged reply; `read_back`: read the position after every
@@ -158,21 +145,10 @@ impl ServoPort {
         if retries > 100 {
             return Err(Error::value(format!("retries = {retries}: at most 100")));
         }
-        let (driver, protocol, what): (Box<dyn Driver>, &'static str, String) = match protocol {
-            "dynamixel" => {
-                let cal =
-                    calibration(calibration_json, protocol, |t: &str| serde_json::from_str::<DynamixelCalibration>(t))?;
-                let d = Dynamixel::new(address, cal, patience, acks, read_back)?;
-                (Box::new(d), "dynamixel", format!("Dynamixel id {address}"))
-            }
-            "maestro" => {
-                let cal =
-                    calibration(calibration_json, protocol, |t: &str| serde_json::from_str::<MaestroCalibration>(t))?;
-                let d = Maestro::new(address, cal, patience, read_back)?;
-                (Box::new(d), "maestro", format!("Maestro channel {address}"))
-            }
-            other => return Err(Error::value(format!("protocol = {other:?}: expected \"dynamixel\" or \"maestro\""))),
-        };
+        let protocol = hopper_servo::protocol::find(protocol)?;
+        let settings = DriverSettings { address, calibration_json, patience, read_back, acks };
+        let driver = (protocol.open)(&settings)?;
+        let (protocol, what) = (protocol.name, driver.describe());
         let link: Box<dyn Link> = match (port, dry_run) {
             (Some(path), None) => Box::new(py.detach(|| SerialLink::open(&path, baudrate))?),
             (None, Some(path)) => Box::new(DryRunLink::create(&path, &format!("{what}, {baudrate} baud"))?),
@@ -306,9 +282,28 @@ fn log_dict<'py>(
     Ok(d)
 }
 
-/// Adds the servo classes and exceptions to `_hopper`.
+/// `SERVO_PROTOCOLS`: `hopper-servo`'s registry as a tuple of dicts, one per protocol in its
+/// order: `name`, `default_baudrate` (bit/s), `read_back` (on by default) and `address` (the
+/// keyword of `hopper.servo.open` that gives its address).
+fn protocols(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyTuple>> {
+    let entries = PROTOCOLS
+        .iter()
+        .map(|p| {
+            let d = PyDict::new(py);
+            d.set_item("name", p.name)?;
+            d.set_item("default_baudrate", p.default_baud)?;
+            d.set_item("read_back", p.read_back)?;
+            d.set_item("address", p.address)?;
+            Ok(d)
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    pyo3::types::PyTuple::new(py, entries)
+}
+
+/// Adds the servo classes, exceptions and the protocol registry to `_hopper`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    m.add("SERVO_PROTOCOLS", protocols(py)?)?;
     m.add("ServoError", py.get_type::<ServoError>())?;
     m.add("ServoTimeoutError", py.get_type::<ServoTimeoutError>())?;
     m.add("ServoProtocolError", py.get_type::<ServoProtocolError>())?;

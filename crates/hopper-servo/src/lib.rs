@@ -16,6 +16,8 @@
 //!
 //! - [`link`]: the byte pipe, a serial port or a dry-run file.
 //! - [`driver`]: what each protocol sends for each step of a run, with bounded waits and retries.
+//! - [`protocol`]: the registry of protocols (name, default baud rate, read-back, address, how its
+//!   driver is built); adding a protocol is its codec, its driver and one line there.
 //! - [`player`]: the streaming loop on absolute deadlines, which makes the servo safe however a
 //!   run ends.
 //!
@@ -28,6 +30,7 @@ mod error;
 pub mod link;
 pub mod maestro;
 pub mod player;
+pub mod protocol;
 pub mod schedule;
 
 pub(crate) use error::{finite, invalid};

@@ -246,7 +246,9 @@ fn stream<E>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::driver::{Dynamixel, Maestro, Patience};
+    use crate::driver::dynamixel::Dynamixel;
+    use crate::driver::maestro::Maestro;
+    use crate::driver::Patience;
     use crate::dynamixel::{DynamixelCalibration, PacketDecoder};
     use crate::maestro::MaestroCalibration;
     use std::f64::consts::PI;

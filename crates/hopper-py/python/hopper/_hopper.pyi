@@ -383,6 +383,11 @@ class ServoProtocolError(ServoError):
 class ServoFaultError(ServoError):
     """The servo reported an error."""
 
+#: hopper-servo's protocol registry, one dict per protocol in its order: ``name``,
+#: ``default_baudrate`` (bit/s), ``read_back`` (on by default) and ``address`` (the keyword of
+#: :func:`hopper.servo.open` that gives its address, ``servo_id`` or ``channel``).
+SERVO_PROTOCOLS: tuple[dict[str, Any], ...]
+
 class ServoPort:
     """One servo on a serial port or a dry-run file; made by :func:`hopper.servo.open`."""
 

@@ -35,7 +35,7 @@ from typing import Any
 from .. import Learner, Robot, _hopper
 from .._args import finite as _finite
 from .._args import int_in as _int_in
-from . import MAX_BAUDRATE, PROTOCOLS, ServoError, ServoLog, load_policy
+from . import DEFAULT_BAUDRATE, MAX_BAUDRATE, PROTOCOLS, ServoError, ServoLog, load_policy
 from . import open as open_servo
 from .identification import identify
 from .learning import (
@@ -112,7 +112,7 @@ def _add_connection(p: argparse.ArgumentParser) -> None:
     where.add_argument("--port", help="serial device, e.g. /dev/ttyUSB0")
     where.add_argument("--dry-run", type=Path, help="write the byte stream and timing to this file instead")
     g.add_argument("--baudrate", type=_int_in("--baudrate", 1, MAX_BAUDRATE),
-                   help="bit/s (default: dynamixel 1000000, maestro 115200)")
+                   help=f"bit/s (default: {', '.join(f'{n} {b}' for n, b in DEFAULT_BAUDRATE.items())})")
     g.add_argument("--id", dest="servo_id", type=_int_in("--id", 0, 252), help="Dynamixel id (default 1)")
     g.add_argument("--channel", type=_int_in("--channel", 0, 23), help="Maestro channel (default 0)")
     g.add_argument("--calibration", type=Path, help="JSON file of the protocol's calibration fields")
@@ -478,7 +478,7 @@ def _learn_locked(args: argparse.Namespace, lock: JournalLock) -> int:
     if sim_spec is None or not args.no_playback:
         if sim_spec is not None and args.config is None and args.port is None and args.dry_run is None:
             # A simulated robot: the stream goes nowhere, but through the whole player.
-            servo_kwargs = {"protocol": args.protocol or "dynamixel", "dry_run": os.devnull}
+            servo_kwargs = {"protocol": args.protocol or PROTOCOLS[0], "dry_run": os.devnull}
         else:
             servo_kwargs = _open_kwargs(args)
 
