@@ -54,6 +54,10 @@ pub struct Args {
     /// `preset`); default: the simulated robot.
     #[arg(long, value_name = "R.toml", requires = "mpc")]
     mpc_robot: Option<PathBuf>,
+    /// Threads that simulate each decision's independent lookahead branches of --mpc (default:
+    /// one per core); the choices, work counts and output do not depend on it.
+    #[arg(long, value_name = "N", requires = "mpc")]
+    jobs: Option<usize>,
     /// Foot clearance above the ground at the start apex, m (default 0.03).
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     y0: Option<f64>,
@@ -177,7 +181,11 @@ fn run_controller(a: Args) -> CliResult<()> {
     let terrain = io::load_terrain(a.terrain.as_deref())?;
     let start = io::start(a.y0.unwrap_or(0.03), a.xdot.unwrap_or(0.0))?;
     let (format, _lock) = out_format(&a)?;
+    if let Some(n) = a.jobs {
+        io::check_jobs(n)?;
+    }
     let (mut mpc, cycles) = controller(&a, robot.params(), &terrain)?;
+    mpc.set_lookahead_map(Some(std::sync::Arc::new(hopper_host::PoolLookahead(io::thread_pool(a.jobs)?))));
     let opts = SimOptions { sample_rate_hz: Some(a.sample_rate), record_events: true, until: Until::AllCycles };
     io::flag_check("--sample-rate", opts.validate(&vec![1.0; cycles]))?;
     let result = policy::play(&mut mpc, &robot, &terrain, &start, &opts, cycles)?;

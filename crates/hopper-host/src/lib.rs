@@ -12,7 +12,7 @@ pub mod parallel;
 pub mod progress;
 
 pub use files::{check_replace, folder_of, kind_of, lock_output, write_atomic, FileKind, LockError, OutputLock};
-pub use parallel::{par_map, thread_pool};
+pub use parallel::{par_map, thread_pool, PoolLookahead};
 pub use progress::Progress;
 
 /// A host-side failure of a parallel map or of starting its threads.

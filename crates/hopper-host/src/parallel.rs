@@ -127,6 +127,21 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
+/// A model-predictive controller's lookahead batches run on a pool: one decision's independent
+/// branches spread over `--jobs` threads. Its choices and work counts are those of the serial
+/// search ([`hopper_core::policy::LookaheadMap`]).
+pub struct PoolLookahead(pub rayon::ThreadPool);
+
+impl hopper_core::policy::LookaheadMap for PoolLookahead {
+    fn map(
+        &self,
+        count: usize,
+        run: &(dyn Fn(usize) -> hopper_core::policy::Lookahead + Sync),
+    ) -> Vec<hopper_core::policy::Lookahead> {
+        self.0.install(|| (0..count).into_par_iter().with_max_len(1).map(run).collect())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -214,5 +229,38 @@ mod tests {
         assert!(thread_pool("--jobs", Some(0)).unwrap_err().to_string().starts_with("--jobs = 0"));
         assert!(thread_pool("threads", Some(100_000)).unwrap_err().to_string().contains("threads = 100000"));
         assert_eq!(thread_pool("jobs", Some(3)).unwrap().current_num_threads(), 3);
+    }
+
+    #[test]
+    fn a_decision_on_two_threads_chooses_and_works_as_on_one() {
+        use hopper_core::policy::{ModelPredictive, MpcSettings};
+        use hopper_core::sim::{Episode, SimOptions, Start};
+        use hopper_core::{Robot, RobotParams, Terrain};
+        use std::sync::Arc;
+        let robot = Robot::new(RobotParams::preset(hopper_core::params::DEFAULT_PRESET).unwrap()).unwrap();
+        let terrain = Terrain::three_steps(0.02).unwrap();
+        let s = MpcSettings { actions_hz: vec![1.7, 2.3, 2.7, 3.1], expand: 2, ..MpcSettings::default() };
+        let play = |jobs: Option<usize>| {
+            let mut mpc = ModelPredictive::new(s.clone(), robot.params().clone(), terrain.clone()).unwrap();
+            if let Some(j) = jobs {
+                mpc.set_lookahead_map(Some(Arc::new(PoolLookahead(pool(j)))));
+            }
+            let mut ep =
+                Episode::new(&robot, &terrain, Start { y0: 0.045, xdot0: 0.15 }, SimOptions::default()).unwrap();
+            let mut chosen = vec![];
+            for k in 0..6 {
+                let a = mpc.decide(k, ep.state()).unwrap();
+                chosen.push(a);
+                ep.advance(s.actions_hz[a]).unwrap();
+                if ep.is_over() {
+                    break;
+                }
+            }
+            (chosen, mpc.record(), ep.finish())
+        };
+        let (serial, one, two) = (play(None), play(Some(1)), play(Some(2)));
+        assert_eq!(serial, one);
+        assert_eq!(one, two);
+        assert!(two.1.work.cycles_simulated > 6 * 4, "{:?}", two.1.work);
     }
 }

@@ -22,7 +22,7 @@ pub use feedback::Greedy;
 pub use linear::Linear;
 pub use load::{load, Loaded, Recorded};
 pub use mlp::{MlpDoc, MlpStudent, MLP_SCHEMA};
-pub use model_predictive::{ControllerRecord, ModelPredictive, MpcSettings, Noise};
+pub use model_predictive::{ControllerRecord, Lookahead, LookaheadMap, ModelPredictive, MpcSettings, Noise};
 pub use open_loop::OpenLoop;
 
 use crate::dynamics::DIM;

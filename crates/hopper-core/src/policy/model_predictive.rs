@@ -17,6 +17,12 @@
 //! simulated under that action are reused, so a decision costs only the cycles it had not
 //! simulated yet. With the model equal to the plant and the lookahead at the plant's tolerance,
 //! the prediction is exact to the bit and the choices are those of a search from scratch.
+//!
+//! A decision's cycles go in batches of branches that do not depend on each other (the first
+//! level, each expanded level, the next actions a scored branch's count visits whatever they
+//! show); a shell may run each batch on its threads ([`LookaheadMap`],
+//! [`ModelPredictive::set_lookahead_map`]), with the same choices and work counts as one after
+//! the other.
 
 use std::sync::Arc;
 
@@ -174,6 +180,8 @@ pub struct ModelPredictive {
     /// The root of the tree kept from the last decision and the action played from it.
     kept: Option<(Node, usize)>,
     noise: Option<(ChaCha8Rng, [Normal<f64>; DIM])>,
+    /// The shell's map over a batch of lookahead cycles (`None`: one after the other).
+    map: Option<Arc<dyn LookaheadMap>>,
     work: DecisionWork,
     /// Each decision's own work, in order.
     per_decision: Vec<DecisionWork>,
@@ -222,9 +230,16 @@ impl ModelPredictive {
             terrain: Arc::new(terrain),
             kept: None,
             noise,
+            map: None,
             work: DecisionWork::default(),
             per_decision: vec![],
         })
+    }
+
+    /// Runs each batch of independent lookahead cycles through `map` (a shell's thread pool);
+    /// `None` runs them one after the other. The choices and work counts stay the same.
+    pub fn set_lookahead_map(&mut self, map: Option<Arc<dyn LookaheadMap>>) {
+        self.map = map;
     }
 
     /// The settings.
@@ -355,33 +370,51 @@ impl ModelPredictive {
         Episode::new(self.model.clone(), view, start, opts)
     }
 
-    /// One more cycle of `action` under `node`, simulated unless it was.
-    fn expand(&mut self, node: &mut Node, action: usize) -> Result<(), CoreError> {
-        if node.kids[action].is_some() {
+    /// Simulates every branch of `wanted` (the path to its parent and its action) not simulated
+    /// yet: one batch of independent cycles, handed to the shell's [`LookaheadMap`] when one is
+    /// set. Which cycles a batch holds never depends on the map, so neither do the work counts.
+    fn expand(&mut self, root: &mut Node, wanted: &[(&[usize], usize)]) -> Result<(), CoreError> {
+        let n = self.settings.actions_hz.len();
+        let todo: Vec<(&[usize], usize)> =
+            wanted.iter().copied().filter(|&(path, a)| node_at(root, path).kids[a].is_none()).collect();
+        if todo.is_empty() {
             return Ok(());
         }
-        let n = self.settings.actions_hz.len();
-        let kid = match &node.after {
-            Some(ep) => {
-                let mut e = ep.clone();
-                let rhs = e.counters().rhs_evals;
-                let survived = e.advance(self.settings.actions_hz[action]).is_ok() && !e.is_over();
-                self.work.cycles_simulated += 1;
-                self.work.rhs_evals += e.counters().rhs_evals - rhs;
-                Node::new(survived.then_some(e), n)
+        let outs = {
+            let hz = &self.settings.actions_hz;
+            let jobs: Vec<(Option<&Model>, f64)> =
+                todo.iter().map(|&(path, a)| (node_at(root, path).after.as_ref(), hz[a])).collect();
+            let run = |i: usize| Lookahead::of(jobs[i].0, jobs[i].1);
+            match &self.map {
+                Some(map) => map.map(jobs.len(), &run),
+                None => (0..jobs.len()).map(run).collect(),
             }
-            None => Node::new(None, n),
         };
-        node.kids[action] = Some(kid);
+        if outs.len() != todo.len() {
+            return Err(CoreError::invalid(
+                "mpc lookahead map",
+                outs.len(),
+                &format!("results for a batch of {} cycles: must be one per cycle", todo.len()),
+            ));
+        }
+        for (&(path, a), out) in todo.iter().zip(outs) {
+            if out.simulated {
+                self.work.cycles_simulated += 1;
+                self.work.rhs_evals += out.rhs_evals;
+            }
+            node_mut(root, path).kids[a] = Some(Node::new(out.after, n));
+        }
         Ok(())
     }
 
-    /// The search of the module's documentation from `root`; returns the action to play.
+    /// The search of the module's documentation from `root`; returns the action to play. The
+    /// cycles go in batches of branches that do not depend on each other: the first level, each
+    /// expanded level, and in each scored branch the next actions its count visits whatever
+    /// they show (the same cycles the count would visit one by one).
     fn search(&mut self, root: &mut Node) -> Result<usize, CoreError> {
         let (n, depth, width) = (self.settings.actions_hz.len(), self.settings.depth, self.settings.expand);
-        for a in 0..n {
-            self.expand(root, a)?;
-        }
+        let firsts: Vec<(&[usize], usize)> = (0..n).map(|a| (&[][..], a)).collect();
+        self.expand(root, &firsts)?;
         // Surviving first actions, farthest first (the stable sort keeps lower frequencies first).
         let mut firsts: Vec<usize> = (0..n).filter(|&a| kid(root, a).after.is_some()).collect();
         firsts.sort_by(|&a, &b| kid(root, b).distance().total_cmp(&kid(root, a).distance()));
@@ -391,10 +424,12 @@ impl ModelPredictive {
         // The branches to score: paths of actions, farthest first, level by level.
         let mut scored: Vec<Vec<usize>> = firsts.iter().map(|&a| vec![a]).collect();
         for _ in 3..=depth {
+            let wanted: Vec<(&[usize], usize)> =
+                scored.iter().take(width).flat_map(|path| (0..n).map(move |a| (path.as_slice(), a))).collect();
+            self.expand(root, &wanted)?;
             let mut next = vec![];
             for path in scored.iter().take(width) {
                 for a in 0..n {
-                    self.expand(node_mut(root, path), a)?;
                     if kid(node_at(root, path), a).after.is_some() {
                         next.push([path.as_slice(), &[a]].concat());
                     }
@@ -413,13 +448,15 @@ impl ModelPredictive {
             if need > n {
                 break;
             }
-            let mut survivors = 0;
-            for a in 0..n {
-                if survivors + (n - a) < need {
-                    break;
-                }
-                self.expand(node_mut(root, path), a)?;
-                survivors += usize::from(kid(node_at(root, path), a).after.is_some());
+            // With `survivors` among the first `a` actions, the count visits every action up
+            // to n + survivors − need even if all of them fail: one batch.
+            let (mut survivors, mut a) = (0, 0);
+            while a < n && survivors + (n - a) >= need {
+                let last = (n + survivors - need).min(n - 1);
+                let wanted: Vec<(&[usize], usize)> = (a..=last).map(|b| (path.as_slice(), b)).collect();
+                self.expand(root, &wanted)?;
+                survivors += (a..=last).filter(|&b| kid(node_at(root, path), b).after.is_some()).count();
+                a = last + 1;
             }
             if survivors >= need {
                 best = Some((path[0], survivors));
@@ -427,6 +464,36 @@ impl ModelPredictive {
         }
         Ok(best.map(|b| b.0).or_else(|| firsts.first().copied()).unwrap_or(0))
     }
+}
+
+/// One lookahead cycle simulated for the controller: what a [`LookaheadMap`] returns.
+pub struct Lookahead {
+    /// The model after the cycle; `None` if it failed (or its parent had).
+    after: Option<Model>,
+    /// Whether a cycle was simulated (not for a failed parent).
+    simulated: bool,
+    /// Right-hand-side evaluations it took.
+    rhs_evals: u64,
+}
+
+impl Lookahead {
+    /// One cycle at `omega_hz` Hz after `parent` (nothing after a failed parent).
+    fn of(parent: Option<&Model>, omega_hz: f64) -> Self {
+        let Some(parent) = parent else { return Lookahead { after: None, simulated: false, rhs_evals: 0 } };
+        let mut e = parent.clone();
+        let rhs = e.counters().rhs_evals;
+        let survived = e.advance(omega_hz).is_ok() && !e.is_over();
+        let rhs_evals = e.counters().rhs_evals - rhs;
+        Lookahead { after: survived.then_some(e), simulated: true, rhs_evals }
+    }
+}
+
+/// How the shell runs a batch of a decision's independent lookahead cycles (on a thread pool,
+/// say); the core itself runs them one after the other. The choices and the work counts do not
+/// depend on it.
+pub trait LookaheadMap: Send + Sync {
+    /// `run(i)` for every `i` in `0..count`, the results in the order of `i`.
+    fn map(&self, count: usize, run: &(dyn Fn(usize) -> Lookahead + Sync)) -> Vec<Lookahead>;
 }
 
 impl Policy for ModelPredictive {
@@ -546,6 +613,43 @@ mod tests {
         assert!(chosen.len() == 8 && chosen.iter().any(|&a| a != chosen[0]), "{chosen:?}");
         // Its search stopped early: fewer cycles than the whole tree (4 + 8 + 32 a decision).
         assert!(mpc.work().cycles_simulated < 8 * 44, "{:?}", mpc.work());
+    }
+
+    /// Runs each batch backwards and keeps the batch sizes: a shell's map in another order.
+    struct Backwards(std::sync::Mutex<Vec<usize>>);
+
+    impl LookaheadMap for Backwards {
+        fn map(&self, count: usize, run: &(dyn Fn(usize) -> Lookahead + Sync)) -> Vec<Lookahead> {
+            self.0.lock().unwrap().push(count);
+            let mut out: Vec<Lookahead> = (0..count).rev().map(run).collect();
+            out.reverse();
+            out
+        }
+    }
+
+    #[test]
+    fn a_search_mapped_in_batches_chooses_and_works_as_the_serial_one() {
+        let robot = robot();
+        let terrain = Terrain::three_steps(0.02).unwrap();
+        let start = Start { y0: 0.045, xdot0: 0.15 };
+        let (serial, a) = play(MpcSettings::default(), &robot, &terrain, start, 8);
+        let mut mpc = ModelPredictive::new(MpcSettings::default(), robot.params().clone(), terrain.clone()).unwrap();
+        let batches = Arc::new(Backwards(std::sync::Mutex::new(vec![])));
+        mpc.set_lookahead_map(Some(batches.clone()));
+        let mut ep = Episode::new(&robot, &terrain, start, SimOptions::default()).unwrap();
+        for k in 0..8 {
+            let w = mpc.decide_hz(k, ep.state()).unwrap();
+            ep.advance(w).unwrap();
+            if ep.is_over() {
+                break;
+            }
+        }
+        assert_eq!(ep.finish(), serial);
+        assert_eq!(mpc.record(), a.record());
+        // Every simulated cycle went through the map, and some batches held many of them.
+        let sizes = batches.0.lock().unwrap().clone();
+        assert_eq!(sizes.iter().sum::<usize>() as u64, a.work().cycles_simulated);
+        assert!(sizes.iter().any(|&c| c >= 10), "{sizes:?}");
     }
 
     #[test]
