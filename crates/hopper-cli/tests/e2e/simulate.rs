@@ -146,6 +146,14 @@ fn the_controller_plays_records_its_work_and_plans_on_the_robot_it_is_given() {
         c["per_decision"].as_array().unwrap().iter().map(|w| w["cycles_simulated"].as_u64().unwrap()).collect();
     assert_eq!(per.iter().sum::<u64>(), c["work"]["cycles_simulated"].as_u64().unwrap());
     assert!(per.iter().all(|&n| (1..=450).contains(&n)), "{per:?}");
+    // One thread or two expanding each decision: the same bytes (work counts included).
+    for (jobs, out) in [("1", "m1.json"), ("2", "m2.json")] {
+        run(&["simulate", "--cycles", "2", "--y0", "0.04", "--mpc", "--jobs", jobs, "--out", out]);
+    }
+    assert_eq!(std::fs::read(dir.path().join("m1.json")).unwrap(), std::fs::read(dir.path().join("m2.json")).unwrap());
+    let o = hopper(dir.path(), &["simulate", "--mpc", "--jobs", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--jobs = 0"), "{}", stderr(&o));
     // Its frequencies, replayed open-loop, give the same run.
     let omegas: Vec<String> = doc["policy"].as_array().unwrap().iter().map(|w| w.to_string()).collect();
     let list = omegas.join(",");
