@@ -80,3 +80,39 @@ def test_analysis_argument_errors() -> None:
         hopper.sweep([2.0], robot="paper")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="xdot_starts: no values"):
         hopper.fixed_points([2.5], [0.04], [])
+
+
+def test_documents_save_under_the_writers_rule(tmp_path: Path) -> None:
+    """Document.save and _hopper.write_atomic (ServoLog.save's writer) keep the CLI's rule
+    (issue 27): not over a file of another kind unless force, not while another writer holds
+    the file's lock; a document of their own kind is rewritten; no lock file is left."""
+    from hopper import _hopper
+
+    sw = hopper.sweep([2.0], cycles=2)
+    notes, sim, other = tmp_path / "notes.txt", tmp_path / "sim.json", tmp_path / "sw.json"
+    notes.write_text("my notes\n")
+    sim.write_text(hopper.simulate([2.7] * 2).to_json())
+    hopper.sweep([2.5], cycles=2).save(other)
+    before = {p: p.read_bytes() for p in (notes, sim)}
+    with pytest.raises(FileExistsError, match=r"notes.txt.*hopper did not write.*force=True"):
+        sw.save(notes)
+    with pytest.raises(FileExistsError, match=r"sim.json.*hopper.sim/1"):
+        sw.save(sim)
+    with pytest.raises(FileExistsError, match=r"sim.json.*hopper.sim/1"):
+        _hopper.write_atomic(sim, sw.to_json())
+    assert {p: p.read_bytes() for p in (notes, sim)} == before
+    sw.save(other)  # its own kind: rewritten
+    assert other.read_text() == sw.to_json()
+    sw.save(notes, force=True)
+    assert notes.read_text() == sw.to_json()
+    with pytest.raises(ValueError, match="no hopper schema tag"):
+        _hopper.write_atomic(tmp_path / "x.json", '{"a": 1}')
+    (tmp_path / ".sw.json.lock").write_text("")
+    import fcntl
+
+    with open(tmp_path / ".sw.json.lock") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        with pytest.raises(OSError, match="another hopper is writing it"):
+            sw.save(other)
+    (tmp_path / ".sw.json.lock").unlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "sim.json", "sw.json"]

@@ -11,7 +11,7 @@ use hopper_core::analysis::{
 };
 use hopper_core::{report, CoreError, Start};
 
-use crate::convert::{finite_values, jobs as jobs_arg, write_atomic};
+use crate::convert::{finite_values, jobs as jobs_arg, save_document};
 use crate::error::{guarded, Result};
 use crate::parallel::par_map;
 use crate::robot::{robot_params, Robot, Terrain};
@@ -32,10 +32,14 @@ impl Document {
         py.detach(|| report::to_json(&self.doc))
     }
 
-    /// Writes the document to `path` atomically (a temporary file renamed over it).
-    fn save(&self, py: Python<'_>, path: PathBuf) -> Result<()> {
+    /// Writes the document to `path` atomically (a temporary file renamed over it), under the
+    /// lock every hopper writer takes, as the CLI's `--out` does: FileExistsError naming the
+    /// path and what it holds when that is a file of another kind (another document, a file
+    /// hopper did not write) unless `force`; OSError while another writer holds it.
+    #[pyo3(signature = (path, force = false))]
+    fn save(&self, py: Python<'_>, path: PathBuf, force: bool) -> Result<()> {
         let text = self.to_json(py);
-        py.detach(|| write_atomic(&path, text.as_bytes()))
+        py.detach(|| save_document(&path, &text, force))
     }
 
     /// The schema tag, e.g. `hopper.sweep/1`.

@@ -12,7 +12,7 @@ use hopper_core::campaign::{
 use hopper_core::{report, Start};
 use hopper_host::FileKind;
 
-use crate::convert::{count, jobs as jobs_arg, read_text, seed_value, write_atomic};
+use crate::convert::{count, jobs as jobs_arg, lock_for_writing, read_text, refused, seed_value, write_atomic};
 use crate::error::{guarded, Error, Result};
 use crate::learner::{learner_config, LearnerArg};
 use crate::parallel::par_map;
@@ -146,17 +146,12 @@ impl Campaign {
     fn save(&self, py: Python<'_>, path: PathBuf, force: bool) -> Result<()> {
         let text = self.to_json(py);
         py.detach(|| {
-            let refused = |why: String| Error::io(&path, &std::io::Error::new(std::io::ErrorKind::AlreadyExists, why));
-            let _lock = hopper_host::lock_output(&path).map_err(|e| match e {
-                hopper_host::LockError::Io(lock, e) => Error::io(&lock, &e),
-                held => Error::io(&path, &std::io::Error::other(held.to_string())),
-            })?;
             let kinds: Vec<FileKind> = CAMPAIGN_SCHEMAS.iter().map(|t| FileKind::document(t)).collect();
-            hopper_host::check_replace(&path, &kinds, force).map_err(refused)?;
+            let _lock = lock_for_writing(&path, &kinds, force)?;
             if !force {
                 let held = std::fs::read_to_string(&path).ok().and_then(|t| CampaignDoc::from_json(&t).ok());
                 if held.is_some_and(|d| d.config != self.doc.config) {
-                    return Err(refused("holds another campaign's results: give another path, or force=True".into()));
+                    return Err(refused(&path, "holds another campaign's results: give another path, or force=True"));
                 }
             }
             write_atomic(&path, text.as_bytes())

@@ -6,6 +6,8 @@ use std::path::Path;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
 
+use hopper_host::{FileKind, LockError, OutputLock};
+
 use crate::error::{Error, Result};
 
 /// Reads a text file; failures are `OSError` (`FileNotFoundError`, …) naming the path.
@@ -20,6 +22,39 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
         std::io::ErrorKind::InvalidInput => Error::value(format!("{}: {e}", path.display())),
         _ => Error::io(path, &e),
     })
+}
+
+/// Takes `path`'s output lock and checks that a writer of the kinds `writes` may replace what
+/// it holds, as every CLI `--out` is checked ([`hopper_host::lock_output`],
+/// [`hopper_host::check_replace`]): `OSError` while another writer holds it, `FileExistsError`
+/// naming what it holds when that is of another kind, unless `force`. The lock is held until
+/// the returned guard drops.
+pub fn lock_for_writing(path: &Path, writes: &[FileKind], force: bool) -> Result<OutputLock> {
+    let lock = hopper_host::lock_output(path).map_err(|e| match e {
+        LockError::Io(lock, e) => Error::io(&lock, &e),
+        held => Error::io(path, &std::io::Error::other(held.to_string())),
+    })?;
+    hopper_host::check_replace(path, writes, force)
+        .map_err(|why| refused(path, &why.replace("--force", "force=True")))?;
+    Ok(lock)
+}
+
+/// `FileExistsError` naming `path` and why it is not replaced.
+pub fn refused(path: &Path, why: &str) -> Error {
+    Error::io(path, &std::io::Error::new(std::io::ErrorKind::AlreadyExists, why))
+}
+
+/// Writes the hopper document `text` (its kind is its own `schema` tag) to `path` as every
+/// hopper writer does: under the output's lock, over no file of another kind unless `force`
+/// ([`lock_for_writing`]), atomically ([`write_atomic`]).
+pub fn save_document(path: &Path, text: &str, force: bool) -> Result<()> {
+    let doc: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| Error::value(format!("{}: the text to write is not JSON: {e}", path.display())))?;
+    let Some(tag) = doc["schema"].as_str().filter(|t| t.starts_with("hopper.")) else {
+        return Err(Error::value(format!("{}: the text to write has no hopper schema tag", path.display())));
+    };
+    let _lock = lock_for_writing(path, &[FileKind::document(tag)], force)?;
+    write_atomic(path, text.as_bytes())
 }
 
 /// A count argument: a non-negative int, else `ValueError` naming `name`.

@@ -45,9 +45,11 @@ class _Document:
         """The document, byte-identical to the CLI's ``--out`` file for the same request."""
         return self._raw.to_json()
 
-    def save(self, path: Union[str, "os.PathLike[str]"]) -> None:
-        """Writes :meth:`to_json` to ``path`` atomically (a temporary file renamed over it)."""
-        self._raw.save(path)
+    def save(self, path: Union[str, "os.PathLike[str]"], force: bool = False) -> None:
+        """Writes :meth:`to_json` to ``path`` atomically (a temporary file renamed over it), under
+        the lock every hopper writer takes. ``FileExistsError`` if ``path`` holds a file of
+        another kind (another document, a file hopper did not write), unless ``force``."""
+        self._raw.save(path, force)
 
 
 @dataclass(frozen=True, eq=False)

@@ -162,8 +162,9 @@ class Document:
     def schema(self) -> str: ...
     def to_json(self) -> str:
         """Byte-identical to the CLI's ``--out`` file for the same request."""
-    def save(self, path: _Path) -> None:
-        """Atomic write."""
+    def save(self, path: _Path, force: bool = False) -> None:
+        """Atomic write under the output's lock; FileExistsError over a file of another kind
+        unless ``force``."""
 
 def scorecard(
     robot: Optional[Robot] = None,
@@ -293,9 +294,11 @@ def policy_info(text: str, run: Optional[int] = None) -> dict[str, Any]:
     recorded: ``robot`` (Robot), ``terrain`` (Terrain), ``start`` (``y0``, ``xdot0``) and
     ``distance`` (m, or None). ValueError naming the field for a bad file."""
 
-def write_atomic(path: _Path, text: str) -> None:
-    """Writes ``text`` to ``path`` atomically (a temporary file beside it, flushed, renamed over
-    it), as every hopper output is written. OSError naming the path."""
+def write_atomic(path: _Path, text: str, force: bool = False) -> None:
+    """Writes the hopper document ``text`` to ``path`` as every hopper output is written: under
+    the output's lock, over no file of another kind than ``text``'s schema unless ``force``
+    (FileExistsError naming what it holds), atomically (a temporary file beside it, flushed,
+    renamed over it). ValueError for a text that is no hopper document; OSError naming the path."""
 
 def _cli_main(argv: list[str]) -> int:
     """Runs the ``hopper`` command line on ``argv`` (``argv[0]`` is the program name) and returns
