@@ -121,7 +121,7 @@ fn episode(c: &mut Criterion) {
     let mut cache = PrefixCache::new(std::sync::Arc::new(robot.clone()), Start::default());
     for _ in 0..100 {
         let policy = learner.propose(&mut rng);
-        learner.update(&cache.run_episode(0, &flat, &hz, &policy).unwrap().0).unwrap();
+        learner.update(&cache.run_episode(0, &flat, &hz, &policy, &|| false).unwrap().unwrap().0).unwrap();
     }
     let (reused, simulated) = cache.counts();
     eprintln!(

@@ -231,6 +231,9 @@ def test_bad_options_and_settings_are_named(tmp_path: Path) -> None:
         with pytest.raises(ValueError) as e:
             hopper.gym.HopEnv(**kwargs)
         assert needle in str(e.value), (kwargs, str(e.value))
+    for flag in ["no", 1, None]:  # only a bool says which action space (issue 27, item 6)
+        with pytest.raises(TypeError, match=f"continuous = {flag!r}: expected True or False"):
+            hopper.gym.HopEnv(continuous=flag)
 
 
 def test_stepping_after_the_end_or_before_reset_raises() -> None:
@@ -338,3 +341,42 @@ def test_an_env_mid_episode_pickles_and_copies_to_the_same_next_step(how):
     # The env's own RNG came along: the next random terrain and start are the same too.
     assert np.array_equal(env.reset()[0], twin.reset()[0])
     assert env.step(2)[1:] == twin.step(2)[1:]
+
+
+def test_ctrl_c_stops_a_step_within_one_long_cycle() -> None:
+    """One cycle of the whole 1e5 s budget (millions of integrator steps): Ctrl-C during the
+    step raises KeyboardInterrupt from inside the cycle (issue 27), the slot it stopped is over,
+    and a reset slot steps again."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from conftest import default_sigint
+
+    code = (
+        "import numpy as np\nfrom hopper import _hopper\n"
+        "eps = _hopper.Episodes(1, [0.1], threads=1)\n"
+        "reset = lambda: eps.reset(0, _hopper.Robot(), _hopper.Terrain.flat(), 0.03, 0.0)\n"
+        "reset()\nprint('go', flush=True)\n"
+        "try:\n    eps.step(np.array([1e-5]), np.array([True]))\nexcept KeyboardInterrupt:\n"
+        "    print('interrupted', flush=True)\n"
+        "try:\n    eps.step(np.array([2.7]), np.array([True]))\nexcept ValueError as e:\n    print('over:', e)\n"
+        "reset()\nprint('stepped', eps.step(np.array([2.7]), np.array([True]))['cycle'].tolist())\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint)
+    try:
+        assert proc.stdout.readline().strip() == "go"
+        time.sleep(0.5)  # into the cycle
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("Ctrl-C was ignored within one long cycle")
+    assert proc.returncode == 0, err
+    lines = out.splitlines()
+    assert lines[0] == "interrupted", out
+    assert lines[1].startswith("over:") and "is over" in lines[1] and "cancel" in lines[1], out
+    assert lines[2] == "stepped [1]", out

@@ -193,7 +193,11 @@ impl CampaignConfig {
             t.validate()?;
         }
         let robot = Robot::new(self.robot.clone())?;
-        simulate(&robot, &self.terrain, &self.start, &self.learner.actions_hz[..1], &SimOptions::default())?;
+        // One cycle shows that the robot, terrain and start simulate: the fastest action's, and
+        // at most 1 s of it, so that a slow action (up to the whole episode budget) is not
+        // simulated here before the campaign, where no interrupt is looked for.
+        let fastest = self.learner.actions_hz.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        simulate(&robot, &self.terrain, &self.start, &[fastest.max(1.0)], &SimOptions::default())?;
         Ok(())
     }
 }
@@ -720,7 +724,9 @@ fn run_open_loop<'a>(
         let policy = learner.propose(&mut rng);
         let terrain_index = draw.next();
         let terrain = terrain_at(config, terrain_index);
-        let (ep, duration, status) = cache.run_episode(terrain_index, terrain, hz, &policy)?;
+        let Some((ep, duration, status)) = cache.run_episode(terrain_index, terrain, hz, &policy, cancelled)? else {
+            return Ok(None);
+        };
         let executed = (ep.steps_completed + usize::from(ep.failed)).min(policy.len());
         rec.push(e, hz, &policy[..executed], (ep.distance_m, ep.steps_completed, duration), status);
         learner.update(&ep)?;
@@ -747,24 +753,38 @@ fn run_feedback(
             return Ok(None);
         }
         let terrain = terrain_at(config, draw.next());
-        let (ep, res) =
-            run_feedback_episode(&robot, terrain, &config.start, &opts, learner.discretiser(), &config.learner, |s| {
-                learner.choose(s, &mut rng)
-            })?;
+        let choose = |s| learner.choose(s, &mut rng);
+        let Some((ep, res)) = run_feedback_episode(
+            &robot,
+            terrain,
+            &config.start,
+            &opts,
+            learner.discretiser(),
+            &config.learner,
+            choose,
+            cancelled,
+        )?
+        else {
+            return Ok(None);
+        };
         let o = &res.outcome;
         rec.push(e, hz, &ep.actions, (o.distance, o.cycles_completed, o.duration), o.status);
         learner.update(&ep)?;
         on_episode();
     }
-    let greedy = crate::policy::play(
+    let Some(greedy) = crate::policy::play_cancellable(
         &mut crate::policy::Greedy::new(&learner),
         &robot,
         &config.terrain,
         &config.start,
         &opts,
         usize::MAX,
+        cancelled,
     )?
-    .outcome;
+    else {
+        return Ok(None);
+    };
+    let greedy = greedy.outcome;
     let mut run = rec.finish(index, learner.q(), hz.len(), draw);
     run.greedy =
         Some(GreedyResult { distance: greedy.distance, steps: greedy.cycles_completed, outcome: greedy.status });

@@ -299,8 +299,11 @@ impl FeedbackLearner {
 /// Runs one episode of at most `config.max_steps` cycles, choosing each cycle's action index
 /// from the state at its start with `choose(state)`; the frequency is
 /// `config.actions_hz[action]`. Returns what
-/// the learner needs and everything the simulator recorded. A policy that ignores the state
-/// gives bit for bit what [`crate::simulate`] gives for the same frequencies.
+/// the learner needs and everything the simulator recorded, or `None` once `cancelled` says
+/// true (asked within every cycle, [`crate::sim::Episode::advance_cancellable`]). A policy
+/// that ignores the state gives bit for bit what [`crate::simulate`] gives for the same
+/// frequencies.
+#[allow(clippy::too_many_arguments)]
 pub fn run_feedback_episode(
     robot: &Robot,
     terrain: &Terrain,
@@ -309,14 +312,17 @@ pub fn run_feedback_episode(
     disc: &Discretiser,
     config: &LearnerConfig,
     mut choose: impl FnMut(usize) -> usize,
-) -> Result<(FeedbackEpisode, SimResult), CoreError> {
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Option<(FeedbackEpisode, SimResult)>, CoreError> {
     let mut ep = Episode::new(robot, terrain, *start, *opts)?;
     let (mut states, mut actions, mut obs) = (vec![], vec![], vec![]);
     for _ in 0..config.max_steps {
         disc.observation().observe(robot, terrain, ep.state(), &mut obs);
         let s = disc.state(&obs);
         let a = choose(s);
-        ep.advance(config.actions_hz[a])?;
+        if ep.advance_cancellable(config.actions_hz[a], cancelled)?.is_none() {
+            return Ok(None);
+        }
         states.push(s);
         actions.push(a);
         if ep.is_over() {
@@ -332,7 +338,7 @@ pub fn run_feedback_episode(
         failed: o.status != Status::Completed,
         distance_m: o.distance,
     };
-    Ok((fb, result))
+    Ok(Some((fb, result)))
 }
 
 #[cfg(test)]
@@ -558,11 +564,14 @@ mod tests {
         let hz = &cfg.actions_hz;
         let actions = [3, 5, 7, 2, 4, 6, 8, 1, 3, 5];
         let mut k = 0;
-        let (fb, res) = run_feedback_episode(&robot, &terrain, &start, &SimOptions::default(), &disc, &cfg, |_| {
+        let choose = |_| {
             k += 1;
             actions[k - 1]
-        })
-        .unwrap();
+        };
+        let (fb, res) =
+            run_feedback_episode(&robot, &terrain, &start, &SimOptions::default(), &disc, &cfg, choose, &|| false)
+                .unwrap()
+                .unwrap();
         let omegas: Vec<f64> = actions.iter().map(|&a| hz[a]).collect();
         let open = crate::simulate(&robot, &terrain, &start, &omegas, &SimOptions::default()).unwrap();
         assert_eq!(res.outcome, open.outcome);

@@ -1,7 +1,7 @@
 //! `Episodes`: a batch of cycle-by-cycle episodes for `hopper.gym`, stepped together in one call
 //! with the GIL released, on a rayon pool the batch keeps.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyIndexError, PyRuntimeError};
@@ -10,9 +10,9 @@ use pyo3::types::PyDict;
 
 use hopper_core::observe::Observation;
 use hopper_core::sim::{Episode, SimOptions};
-use hopper_core::{CoreError, Start};
+use hopper_core::Start;
 
-use crate::error::{guarded, panic_message, Error, Result};
+use crate::error::{guarded, Error, Result};
 use crate::robot::{Robot, Terrain};
 
 type Slot = Episode<Arc<hopper_core::Robot>, Arc<hopper_core::Terrain>>;
@@ -126,7 +126,8 @@ impl Episodes {
     }
 
     /// Runs one motor cycle in every slot where `active` is true, slot `i` at `omegas[i]` Hz,
-    /// in parallel with the GIL released. Returns a dict of arrays over the active slots, in
+    /// in parallel with the GIL released; Ctrl-C is answered within a cycle (KeyboardInterrupt,
+    /// the slots it stopped over and to be reset). Returns a dict of arrays over the active slots, in
     /// slot order: `obs` (n × entries), `delta_x` (m), `failed`, `cycle`, `t_start`, `t_end`,
     /// `touchdown_s`, `liftoff_s`, `apex_height_m` (s, s, s, s, m; NaN where none), `gait` (0
     /// where none), `failure` (list of str, "" where none), `distance` (m), `rhs_evals`,
@@ -150,27 +151,21 @@ impl Episodes {
         if let Some(i) = (0..n).find(|&i| active[i] && self.slots[i].is_none()) {
             return Err(PyRuntimeError::new_err(format!("slot {i} was never reset")).into());
         }
-        let (slots, observation, pool) = (&mut self.slots, &self.observation, &self.pool);
-        let results = py.detach(|| {
-            use rayon::prelude::*;
-            let run = || -> Vec<Result<CycleOut, (usize, CoreError)>> {
-                pool.install(|| {
-                    slots
-                        .par_iter_mut()
-                        .with_max_len(1)
-                        .enumerate()
-                        .filter(|(i, _)| active[*i])
-                        .map(|(i, slot)| {
-                            let ep = slot.as_mut().expect("checked above");
-                            ep.advance(omegas[i]).map_err(|e| (i, e))?;
-                            Ok(cycle_out(ep, observation))
-                        })
-                        .collect()
-                })
-            };
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(run))
-        });
-        let results = results.map_err(|p| Error::internal(&panic_message(p.as_ref())))?;
+        let observation = &self.observation;
+        // Each active slot behind a lock of its own, so the shared map can hand it to a worker.
+        let items: Vec<(usize, Mutex<&mut Slot>)> = (self.slots.iter_mut().enumerate())
+            .filter(|(i, _)| active[*i])
+            .map(|(i, slot)| (i, Mutex::new(slot.as_mut().expect("checked above"))))
+            .collect();
+        // A core error is one slot's result (raised after all have run), not the map's failure.
+        let results = crate::parallel::par_map_on(py, &self.pool, &items, |(i, slot), cancelled| {
+            let mut ep = slot.lock().unwrap_or_else(|e| e.into_inner());
+            Ok(match ep.advance_cancellable(omegas[*i], cancelled) {
+                Ok(Some(_)) => Some(Ok(cycle_out(&ep, observation))),
+                Ok(None) => None,
+                Err(e) => Some(Err((*i, e))),
+            })
+        })?;
         let outs: Vec<CycleOut> = results
             .into_iter()
             .collect::<Result<_, _>>()

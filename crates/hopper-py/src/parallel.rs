@@ -43,7 +43,16 @@ where
     R: Send,
     F: Fn(&T, &(dyn Fn() -> bool + Sync)) -> Result<Option<R>, CoreError> + Sync,
 {
-    let pool = thread_pool("jobs", jobs)?;
+    par_map_on(py, &thread_pool("jobs", jobs)?, items, f)
+}
+
+/// [`par_map`] on a pool the caller keeps (an environment batch steps on its own).
+pub fn par_map_on<T, R, F>(py: Python<'_>, pool: &rayon::ThreadPool, items: &[T], f: F) -> Result<Vec<R>>
+where
+    T: Sync,
+    R: Send,
+    F: Fn(&T, &(dyn Fn() -> bool + Sync)) -> Result<Option<R>, CoreError> + Sync,
+{
     let cancel = AtomicBool::new(false);
     let (mut interrupt, f) = (None, &f);
     let result = py.detach(|| {
@@ -54,7 +63,7 @@ where
                 true
             }
         };
-        hopper_host::par_map(&pool, items, &cancel, &mut watch, f)
+        hopper_host::par_map(pool, items, &cancel, &mut watch, f)
     });
     match interrupt {
         Some(e) => Err(e.into()),

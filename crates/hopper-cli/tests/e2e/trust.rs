@@ -294,3 +294,43 @@ fn flags_a_command_would_ignore_are_refused_and_replays_say_their_limit() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(out.contains(" of 30 cycles"), "{out}");
 }
+
+#[cfg(target_os = "linux")]
+/// Whether process `pid` has a handler of its own for SIGINT (Linux: the `SigCgt` mask of
+/// `/proc/PID/status`).
+fn catches_sigint(pid: u32) -> bool {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    let mask = status.lines().find_map(|l| l.strip_prefix("SigCgt:")).map(str::trim).unwrap_or("0");
+    u64::from_str_radix(mask, 16).unwrap() & (1 << (2 - 1)) != 0
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn ctrl_c_is_answered_within_one_long_motor_cycle() {
+    // One episode of one cycle at 1e-5 Hz: the whole 1e5 s budget, millions of integrator steps
+    // (a check between cycles only would let it run until the step limit fails it, exit 1).
+    let dir = dir_with_learn_config("actions_hz = [1e-5]\nmax_steps = 1\n");
+    let d = dir.path();
+    let args =
+        ["optimize", "--config", "learn.toml", "--runs", "1", "--episodes", "1", "--jobs", "1", "--out", "c.json"];
+    let mut child = std::process::Command::new(hopper_bin())
+        .args(args)
+        .current_dir(d)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    while !catches_sigint(child.id()) {
+        assert!(child.try_wait().unwrap().is_none(), "hopper ended before it caught SIGINT");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    // Into the cycle (its integration takes tens of seconds).
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let kill = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted: wrote 0 of 1 runs"), "{err}");
+    assert_eq!(read_json(&d.join("c.json"))["partial"], true);
+}

@@ -105,14 +105,16 @@ impl<'s, 'a> PrefixCache<'s, 'a> {
 
     /// Runs `actions` (indices into `actions_hz`, Hz) on terrain `terrain_index` (`terrain`) as
     /// [`super::run_episode`] does, with the same result to the bit: the episode's result for
-    /// the learner, its duration (s) and its status.
+    /// the learner, its duration (s) and its status. `Ok(None)` once `cancelled` says true
+    /// (asked within every cycle it simulates, [`Episode::advance_cancellable`]).
     pub fn run_episode(
         &mut self,
         terrain_index: usize,
         terrain: &'a Terrain,
         actions_hz: &[f64],
         actions: &[usize],
-    ) -> Result<(EpisodeResult, f64, Status), CoreError> {
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<Option<(EpisodeResult, f64, Status)>, CoreError> {
         // Every prefix of a stored prefix is stored too, so the longest one is found going up.
         let mut key = (terrain_index, Vec::with_capacity(actions.len()));
         for &a in actions {
@@ -133,7 +135,9 @@ impl<'s, 'a> PrefixCache<'s, 'a> {
         let mut done = key.1.len();
         self.reused += done as u64;
         while !episode.is_over() && done < actions.len() {
-            episode.advance(actions_hz[actions[done]])?;
+            if episode.advance_cancellable(actions_hz[actions[done]], cancelled)?.is_none() {
+                return Ok(None);
+            }
             key.1.push(actions[done]);
             done += 1;
             self.simulated += 1;
@@ -144,7 +148,7 @@ impl<'s, 'a> PrefixCache<'s, 'a> {
                 self.states.insert(key.clone(), episode.clone());
             }
         }
-        Ok(episode_result(actions, episode.outcome()))
+        Ok(Some(episode_result(actions, episode.outcome())))
     }
 
     /// Cycles read from the caches and cycles simulated so far.
@@ -179,7 +183,7 @@ mod tests {
         for (i, p) in policies.iter().enumerate() {
             for (ti, t) in [(0, &flat), (1, &steps)] {
                 let fresh = run_episode(&robot, t, &start, &hz, p).unwrap();
-                let cached = cache.run_episode(ti, t, &hz, p).unwrap();
+                let cached = cache.run_episode(ti, t, &hz, p, &|| false).unwrap().unwrap();
                 assert_eq!(fresh.0.distance_m.to_bits(), cached.0.distance_m.to_bits(), "policy {i} terrain {ti}");
                 assert_eq!(fresh.1.to_bits(), cached.1.to_bits(), "policy {i} terrain {ti}");
                 assert_eq!(fresh, cached, "policy {i} terrain {ti}");

@@ -139,6 +139,12 @@ pub enum Stop<const N: usize> {
         /// State at that time.
         y: [f64; N],
     },
+    /// The observer's [`Observer::cancelled`] said true after an accepted step: the solver
+    /// stands at that step's end and may go on with another solve.
+    Cancelled {
+        /// Time the solver stands at, s.
+        t: f64,
+    },
 }
 
 /// Receives what the solver does, step by step.
@@ -148,6 +154,12 @@ pub trait Observer<const N: usize> {
     fn step(&mut self, _dense: &DenseStep<N>, _t_from: f64, _t_to: f64) {}
     /// A non-terminal event was crossed at `t` (s) with state `y`.
     fn event(&mut self, _index: usize, _t: f64, _y: &[f64; N]) {}
+    /// Asked after every accepted step that no terminal event ended: true stops the solve
+    /// there ([`Stop::Cancelled`]), so that a caller can answer an interrupt within one long
+    /// integration. Never, by default.
+    fn cancelled(&mut self) -> bool {
+        false
+    }
 }
 
 /// An observer that ignores everything.
@@ -478,6 +490,9 @@ impl<const N: usize> Dopri5<N> {
                         }
                     }
                 }
+            }
+            if self.t < t_end && observer.cancelled() {
+                return Ok(Stop::Cancelled { t: self.t });
             }
         }
         Ok(Stop::Reached)

@@ -78,9 +78,18 @@ mod tests {
         assert!(!greedy.is_open_loop());
         assert_eq!(greedy.max_cycles(), Some(12));
         let played = super::super::play(&mut greedy, &robot, &terrain, &start, &opts, usize::MAX).unwrap();
-        let (ep, want) = run_feedback_episode(&robot, &terrain, &start, &opts, learner.discretiser(), &config, |s| {
-            learner.greedy(s)
-        })
+        let never = || false;
+        let (ep, want) = run_feedback_episode(
+            &robot,
+            &terrain,
+            &start,
+            &opts,
+            learner.discretiser(),
+            &config,
+            |s| learner.greedy(s),
+            &never,
+        )
+        .unwrap()
         .unwrap();
         assert_eq!(played, want);
         assert!(ep.states.windows(2).any(|w| w[0] != w[1]), "one state all along: {:?}", ep.states);

@@ -91,16 +91,33 @@ pub fn play(
     opts: &SimOptions,
     max_cycles: usize,
 ) -> Result<SimResult, CoreError> {
+    let result = play_cancellable(policy, robot, terrain, start, opts, max_cycles, &|| false)?;
+    Ok(result.expect("a play that is never cancelled runs to its end"))
+}
+
+/// [`play`], asking `cancelled` within every cycle ([`Episode::advance_cancellable`]) and
+/// returning `Ok(None)` as soon as it says true: for callers that must answer an interrupt.
+pub fn play_cancellable(
+    policy: &mut dyn Policy,
+    robot: &Robot,
+    terrain: &Terrain,
+    start: &Start,
+    opts: &SimOptions,
+    max_cycles: usize,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Option<SimResult>, CoreError> {
     let cycles = policy.max_cycles().map_or(max_cycles, |n| n.min(max_cycles));
     let mut ep = Episode::new(robot, terrain, *start, *opts)?;
     for cycle in 0..cycles {
         let omega_hz = policy.decide(&View { cycle, state: ep.state(), robot, terrain })?;
-        ep.advance(omega_hz)?;
+        if ep.advance_cancellable(omega_hz, cancelled)?.is_none() {
+            return Ok(None);
+        }
         if ep.is_over() {
             break;
         }
     }
-    Ok(ep.finish())
+    Ok(Some(ep.finish()))
 }
 
 #[cfg(test)]

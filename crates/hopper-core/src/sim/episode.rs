@@ -125,6 +125,19 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
     /// Runs the next motor cycle at `omega_hz` (Hz, in (0, 100]) and returns its record. Refused
     /// once the episode is over ([`Episode::is_over`]); after an error the episode is over too.
     pub fn advance(&mut self, omega_hz: f64) -> Result<&CycleRecord, CoreError> {
+        let record = self.advance_cancellable(omega_hz, &|| false)?;
+        Ok(record.expect("a cycle that is never cancelled runs to its end"))
+    }
+
+    /// [`Episode::advance`], asking `cancelled` every [`super::CANCEL_POLL_STEPS`] integrator
+    /// steps within the cycle and returning `Ok(None)` as soon as it says true: for callers
+    /// that must answer an interrupt even within one long cycle. A cancelled cycle cannot go
+    /// on, so the episode is over then.
+    pub fn advance_cancellable(
+        &mut self,
+        omega_hz: f64,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<Option<&CycleRecord>, CoreError> {
         check("omega", omega_hz, omega_hz > 0.0 && omega_hz <= 100.0, "must be in (0, 100] Hz")?;
         let end = self.time() + 1.0 / omega_hz;
         crate::limits::check_episode_time(
@@ -136,16 +149,18 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
             return Err(CoreError::invalid(
                 "episode",
                 self.outcome().status,
-                "is over (a failure, the first apex or an error ended it); start a new one",
+                "is over (a failure, the first apex, a cancel or an error ended it); start a new one",
             ));
         }
         let (robot, terrain) = (self.robot.borrow(), self.terrain.borrow());
-        let result = self.st.run_cycle(robot, terrain, omega_hz);
-        if result.is_err() {
+        let result = self.st.run_cycle(robot, terrain, omega_hz, cancelled);
+        if !matches!(result, Ok(true)) {
             self.st.over = true;
         }
-        result?;
-        Ok(self.st.cycles.last().expect("a cycle was begun"))
+        if !result? {
+            return Ok(None);
+        }
+        Ok(Some(self.st.cycles.last().expect("a cycle was begun")))
     }
 
     /// An episode between two cycles at state `y` (`[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`), as a
@@ -328,8 +343,15 @@ impl State {
         self.cycles.last_mut().expect("a cycle is always open")
     }
 
-    /// Begins cycle `k` at `w` Hz and integrates until it ends or the episode does.
-    fn run_cycle(&mut self, robot: &Robot, terrain: &Terrain, w: f64) -> Result<(), CoreError> {
+    /// Begins cycle `k` at `w` Hz and integrates until it ends or the episode does (true), or
+    /// until `cancelled` says true (false).
+    fn run_cycle(
+        &mut self,
+        robot: &Robot,
+        terrain: &Terrain,
+        w: f64,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<bool, CoreError> {
         let m = &robot.model;
         let mut seg = Segment {
             model: m,
@@ -343,6 +365,8 @@ impl State {
         };
         let mut rec = Recorder {
             model: m,
+            cancelled,
+            since_poll: 0,
             contact: self.contact,
             rate: self.opts.sample_rate_hz,
             next_sample: self.next_sample,
@@ -381,14 +405,15 @@ impl State {
     }
 
     /// The episode's step: one motor cycle, integrated stretch by stretch, each stretch ended
-    /// by the servo switching to the cycle (when it lags), the cycle's end, or a guard.
+    /// by the servo switching to the cycle (when it lags), the cycle's end, or a guard. False
+    /// if the recorder's cancel check stopped it first.
     fn integrate_cycle(
         &mut self,
         robot: &Robot,
         seg: &mut Segment<'_>,
         rec: &mut Recorder<'_>,
         w: f64,
-    ) -> Result<(), CoreError> {
+    ) -> Result<bool, CoreError> {
         if self.begun {
             self.begin_next_cycle(seg, w)?;
         } else {
@@ -405,14 +430,18 @@ impl State {
                 Stop::Reached if t_stop < self.t_cycle_end => self.servo_follows_next_cycle(seg),
                 Stop::Reached => {
                     self.complete_cycle();
-                    return Ok(());
+                    return Ok(true);
                 }
                 Stop::Event { index, t, y } => {
                     (self.t, self.y) = (t, y);
                     if self.handle_event(seg, rec, seg.guard(index).reaction) {
                         self.over = true;
-                        return Ok(());
+                        return Ok(true);
                     }
+                }
+                Stop::Cancelled { t } => {
+                    (self.t, self.y) = (t, *self.solver.y());
+                    return Ok(false);
                 }
             }
             self.restart(seg)?;

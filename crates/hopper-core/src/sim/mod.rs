@@ -364,9 +364,17 @@ pub fn check_policy(omegas: &[f64]) -> Result<(), CoreError> {
     Ok(())
 }
 
-/// Follows the run for the observer: trajectory samples, apexes, the current contact state.
+/// Accepted integrator steps between two looks at an episode's cancel check: a few
+/// milliseconds of integration on one core.
+pub const CANCEL_POLL_STEPS: u32 = 256;
+
+/// Follows the run for the observer: trajectory samples, apexes, the current contact state,
+/// and the caller's cancel check, asked every [`CANCEL_POLL_STEPS`] accepted steps.
 struct Recorder<'a> {
     model: &'a Model,
+    cancelled: &'a dyn Fn() -> bool,
+    /// Accepted steps since the cancel check was last asked.
+    since_poll: u32,
     contact: Contact,
     rate: Option<f64>,
     next_sample: u64,
@@ -421,6 +429,15 @@ impl Observer<DIM> for Recorder<'_> {
             self.apexes.push((t, *y));
         }
     }
+
+    fn cancelled(&mut self) -> bool {
+        self.since_poll += 1;
+        if self.since_poll < CANCEL_POLL_STEPS {
+            return false;
+        }
+        self.since_poll = 0;
+        (self.cancelled)()
+    }
 }
 
 /// The slide a sticking foot breaks into: static friction λ > 0 was holding it against sliding
@@ -445,7 +462,9 @@ pub fn simulate(
     Ok(result.expect("a run that is never cancelled runs to its end"))
 }
 
-/// [`simulate`], asking `cancelled` before every motor cycle and returning `Ok(None)` as soon as it says true: for callers that must answer an interrupt.
+/// [`simulate`], asking `cancelled` before every motor cycle and within each one (every
+/// [`CANCEL_POLL_STEPS`] integrator steps), and returning `Ok(None)` as soon as it says true:
+/// for callers that must answer an interrupt.
 pub fn simulate_cancellable(
     robot: &Robot,
     terrain: &Terrain,
@@ -462,7 +481,9 @@ pub fn simulate_cancellable(
         if cancelled() {
             return Ok(None);
         }
-        episode.advance(omegas[k.min(n - 1)])?;
+        if episode.advance_cancellable(omegas[k.min(n - 1)], cancelled)?.is_none() {
+            return Ok(None);
+        }
         let done = k + 1;
         // The return map allows one extra cycle at the last frequency while no apex has come.
         if episode.is_over() || (done >= n && opts.until == Until::AllCycles) || done > n {

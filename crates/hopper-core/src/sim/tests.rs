@@ -462,3 +462,39 @@ fn an_episode_refuses_a_cycle_past_its_simulated_time_budget() {
     let e = simulate(&r, &Terrain::flat(), &Start::default(), &[1e-300], &SimOptions::default()).unwrap_err();
     assert!(e.to_string().contains("1 cycles"), "{e}");
 }
+
+#[test]
+fn a_cancel_check_is_answered_within_one_long_cycle() {
+    // One cycle of the whole simulated-time budget (1e5 s): millions of integrator steps,
+    // which a check asked only between cycles would never interrupt.
+    let mut r = Robot::new(RobotParams::default()).unwrap();
+    r.options.max_steps = 200_000;
+    let flat = Terrain::flat();
+    let opts = SimOptions { sample_rate_hz: None, ..Default::default() };
+    let mut ep = Episode::new(&r, &flat, Start::default(), opts).unwrap();
+    let asked = std::cell::Cell::new(0u32);
+    let on_the_third_look = || {
+        asked.set(asked.get() + 1);
+        asked.get() >= 3
+    };
+    let out = ep.advance_cancellable(1.0 / crate::limits::MAX_EPISODE_S, &on_the_third_look).unwrap();
+    assert!(out.is_none(), "the cycle ran to its end");
+    assert_eq!(asked.get(), 3);
+    let accepted = ep.counters().accepted;
+    assert!((3 * u64::from(CANCEL_POLL_STEPS)..4 * u64::from(CANCEL_POLL_STEPS)).contains(&accepted), "{accepted}");
+    assert!(ep.time() > 0.0 && ep.time() < crate::limits::MAX_EPISODE_S, "{}", ep.time());
+    assert!(ep.is_over() && ep.advance(2.7).is_err());
+    // simulate asks before each cycle too: the first look is before cycle 1, the second
+    // before cycle 2 (50000 s long), the third within it.
+    asked.set(0);
+    let cancelled = simulate_cancellable(&r, &flat, &Start::default(), &[2.7, 2e-5], &opts, &on_the_third_look);
+    assert!(cancelled.unwrap().is_none() && asked.get() == 3);
+    // A check that never says stop changes no bit.
+    let mut plain = Episode::new(&r, &flat, Start::default(), with_events()).unwrap();
+    let mut checked = Episode::new(&r, &flat, Start::default(), with_events()).unwrap();
+    for w in [2.7, 3.1, 2.2, 2.9] {
+        let a = plain.advance(w).unwrap().clone();
+        assert_eq!(checked.advance_cancellable(w, &|| false).unwrap(), Some(&a));
+    }
+    assert_eq!(plain.finish(), checked.finish());
+}

@@ -104,6 +104,8 @@ class _Config:
         y0: float,
         xdot0: float,
     ) -> None:
+        if not isinstance(continuous, (bool, np.bool_)):
+            raise TypeError(f"continuous = {continuous!r}: expected True or False")
         self.continuous = bool(continuous)
         self.actions_hz = tuple(float(w) for w in actions_hz)
         if not self.actions_hz or not all(0.0 < w <= 100.0 for w in self.actions_hz):
