@@ -3,9 +3,11 @@
 //! (`python/hopper/`) gives the friendly API.
 
 mod analysis;
+mod benchmark;
 mod campaign;
 mod cli;
 mod convert;
+mod dagger;
 mod error;
 mod expert;
 mod files;
@@ -46,6 +48,8 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     gym::register(m)?;
     policy::register(m)?;
     expert::register(m)?;
+    benchmark::register(m)?;
+    dagger::register(m)?;
     files::register(m)?;
     cli::register(m)?;
     Ok(())

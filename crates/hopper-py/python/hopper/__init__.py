@@ -11,6 +11,8 @@ frequencies in Hz, and robot angles given in degrees where the parameter name en
 - :func:`scorecard`: the paper's claims measured on a robot, with continuous margins and
   bootstrap confidence (docs/fidelity.md).
 - :func:`study_robustness`: policies on robots that differ from their model (docs/robustness.md).
+- :func:`benchmark_protocol`: the generalisation benchmark's terrains and perturbed starts
+  (docs/generalization.md), for trainers and evaluators of your own.
 - :class:`Learner`, :class:`Rng`, :func:`run_episode`: the steps of one learning run, for a loop
   written in Python.
 
@@ -56,6 +58,7 @@ __all__ = [
     "distributed",
     "scorecard",
     "study_robustness",
+    "benchmark_protocol",
     "__version__",
 ]
 __version__: str = _hopper.__version__
@@ -225,4 +228,53 @@ def study_robustness(
         jobs,
     )
     d: dict[str, Any] = json.loads(raw)
+    return d
+
+
+def benchmark_protocol(
+    train_seeds: tuple[int, int] = (0, 99),
+    test_seeds: tuple[int, int] = (1000, 1099),
+    max_height_m: float = 0.05,
+    max_cycles: int = 50,
+) -> dict[str, Any]:
+    """The generalisation benchmark's protocol (``hopper study generalization``,
+    docs/generalization.md), made by the core, so Python trains and scores on its very terrains.
+
+    ``train_seeds`` and ``test_seeds`` are ``(first, last)`` generator seeds, both included, and
+    must not overlap; seed ``s`` gets ``mixed`` obstacles up to ``(s mod 5 + 1) / 5 ×
+    max_height_m`` m; episodes run ``max_cycles`` motor cycles at most. Returns a dict of:
+
+    - ``train_seeds``, ``test_seeds``: lists of int;
+    - ``train_terrains``, ``test_terrains``: lists of :class:`Terrain`, in seed order;
+    - ``test_records``: per test terrain a dict of ``seed``, ``largest_obstacle_m`` (its
+      height bin) and ``last_edge_m`` (a hip past it crossed every obstacle);
+    - ``start``: the terrain episodes' start, a dict of ``y0`` (m) and ``xdot0`` (m/s);
+    - ``starts``: the perturbed starts on flat ground, a list of ``(y0, xdot0)``, ``y0`` outermost;
+    - ``height_bins``: the benchmark's bins of the largest obstacle, ``(label_cm, lo_m, hi_m)``
+      (a terrain falls in ``[lo, hi)``; ``"0–3"`` pools the first three);
+    - ``max_height_m``, ``max_cycles``; ``protocol``: the core's protocol as a dict (the keys of
+      the benchmark document's ``protocol``).
+
+    TypeError for a non-integer seed or count, ValueError naming the field for a bad protocol.
+    """
+    def seeds(name: str, v: Any) -> tuple[int, int]:
+        if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") or len(v) != 2:
+            raise TypeError(f"{name}: expected (first, last), got {v!r}")
+        for x in v:
+            if isinstance(x, bool) or not isinstance(x, (int, np.integer)):
+                raise TypeError(f"{name}: expected ints, got {type(x).__name__}")
+            if not 0 <= x < 2**64:
+                raise ValueError(f"{name} = {v!r}: seeds must be in 0..2^64")
+        return int(v[0]), int(v[1])
+
+    if isinstance(max_cycles, bool) or not isinstance(max_cycles, (int, np.integer)):
+        raise TypeError(f"max_cycles: expected an int, got {type(max_cycles).__name__}")
+    if not 1 <= max_cycles <= 100_000:
+        raise ValueError(f"max_cycles = {max_cycles}: must be in 1..=100000")
+    if isinstance(max_height_m, bool) or not isinstance(max_height_m, (int, float, np.floating, np.integer)):
+        raise TypeError(f"max_height_m: expected a number, got {type(max_height_m).__name__}")
+    d: dict[str, Any] = _hopper.benchmark_protocol(
+        seeds("train_seeds", train_seeds), seeds("test_seeds", test_seeds), float(max_height_m), int(max_cycles)
+    )
+    d["protocol"] = json.loads(d["protocol"])
     return d
