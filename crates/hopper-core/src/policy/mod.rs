@@ -8,9 +8,10 @@
 //!
 //! One file per kind: [`OpenLoop`] (a frequency list, the paper's policy), [`Greedy`] (a
 //! feedback learner's table played greedily), [`Linear`] (a linear policy of the
-//! observation), [`MlpStudent`] (a small neural network of the observation) and [`ModelPredictive`] (a search of its own model, the benchmark's bound). [`load`] reads any policy file by its schema tag; adding a kind is its file
+//! observation), [`MlpStudent`] (a small neural network of the observation) and [`ModelPredictive`] (a search of its own model, the benchmark's bound); [`dagger`] plays a student mixed with that expert, recording its labels. [`load`] reads any policy file by its schema tag; adding a kind is its file
 //! plus one line in that loader's table (docs/crates.md).
 
+pub mod dagger;
 mod feedback;
 mod linear;
 mod load;

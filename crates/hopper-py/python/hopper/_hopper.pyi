@@ -132,6 +132,40 @@ def label_states(
     """The controller's action for each cycle-start state of each ``(terrain_index,
     first_cycle, states)`` episode, one controller per episode, on ``jobs`` threads."""
 
+def benchmark_protocol(
+    train_seeds: tuple[int, int] = (0, 99),
+    test_seeds: tuple[int, int] = (1000, 1099),
+    max_height_m: float = 0.05,
+    max_cycles: int = 50,
+) -> dict[str, Any]:
+    """The generalisation benchmark's terrains and starts (:func:`hopper.benchmark_protocol`,
+    whose ``protocol`` is still JSON text here)."""
+
+def dagger_rollouts(
+    robots: Sequence[Robot],
+    terrains: Sequence[Terrain],
+    episodes: Sequence[tuple[int, float, float, int, int]],
+    student: Optional[str] = None,
+    beta: float = 1.0,
+    expert: bool = True,
+    settings: Optional[str] = None,
+    seed: int = 0,
+    max_cycles: int = 50,
+    ahead_m: Sequence[float] = (),
+    jobs: Optional[int] = None,
+    progress: Optional[str] = None,
+) -> dict[str, Any]:
+    """DAgger's rollouts (:mod:`hopper.dagger`): each ``(terrain_index, y0, xdot0, plant_index,
+    expert_index)`` episode played by the ``student`` network (a ``hopper.mlp/1`` ``policy`` as
+    JSON) mixed with the controller (the expert's action where the cycle's draw is below
+    ``beta``), every cycle-start state labelled with the expert's action; per-cycle arrays
+    ``episode``, ``cycle``, ``states``, ``observations``, ``labels``, ``played``, per-episode
+    ``steps``, ``distance``, ``outcome``, and the expert's ``work``."""
+
+def write_output(path: _Path, contents: bytes, schemas: Sequence[str] = (), force: bool = False) -> None:
+    """Writes ``contents`` to ``path`` as hopper writes outputs: locked, refusing a file that is
+    not a document of one of ``schemas`` unless ``force``, atomically. OSError naming the path."""
+
 class SimResult:
     """One simulation; :func:`hopper.simulate` wraps it."""
 

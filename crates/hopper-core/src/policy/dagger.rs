@@ -1,0 +1,237 @@
+//! DAgger's rollouts (Ross, Gordon & Bagnell 2011; `python -m hopper.dagger`): one episode
+//! played by a student network mixed with the model-predictive expert, every cycle-start state
+//! it visits recorded with the expert's action there (its label) and the action played.
+//!
+//! At each cycle start the expert (planning on its own model robot, which may differ from the
+//! plant: a privileged teacher) labels the state, the student picks its action from its
+//! observation, and one uniform draw `u` of the episode's stream decides which is played: the
+//! expert's when `u < β`, else the student's. With no student (DAgger's round 0, behaviour
+//! cloning) the expert plays every cycle; with no expert the student plays alone and nothing is
+//! labelled (an evaluation). The draw is made every cycle whatever `β`, so the stream's
+//! position is the cycle's index.
+
+use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::mlp::{Mlp, MlpPolicy};
+use super::{play, ModelPredictive, MpcSettings, Policy, View};
+use crate::dynamics::DIM;
+use crate::error::{check, CoreError};
+use crate::observe::Observation;
+use crate::params::RobotParams;
+use crate::sim::{Robot, SimOptions, Start};
+use crate::terrain::Terrain;
+
+/// One rollout's request.
+#[derive(Debug, Clone)]
+pub struct RolloutSpec<'a> {
+    /// The plant: the robot simulated.
+    pub plant: &'a Robot,
+    /// The ground it runs over (the expert sees all of it unless its settings limit the view).
+    pub terrain: &'a Terrain,
+    /// Where it starts.
+    pub start: Start,
+    /// Most motor cycles.
+    pub max_cycles: usize,
+    /// The expert's model robot and settings (`None`: no labels, the student plays alone).
+    pub expert: Option<(RobotParams, MpcSettings)>,
+    /// The student (`None`: the expert plays every cycle).
+    pub student: Option<&'a MlpPolicy>,
+    /// Probability of playing the expert's action at a cycle, in [0, 1].
+    pub beta: f64,
+    /// Seed of the mixing draws' stream.
+    pub seed: u64,
+    /// Stream of the mixing draws (one per rollout, e.g. its index).
+    pub stream: u64,
+    /// Look-ahead distances of the observations recorded (m; empty: the state entries alone).
+    pub ahead_m: Vec<f64>,
+}
+
+/// What a rollout visited and did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rollout {
+    /// The state at each cycle's start, `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` (m, rad, m/s, rad/s).
+    pub states: Vec<[f64; DIM]>,
+    /// The observation at each cycle's start (the spec's `ahead_m`), one vector per cycle.
+    pub observations: Vec<Vec<f64>>,
+    /// The expert's action index at each cycle's start (empty without an expert).
+    pub labels: Vec<usize>,
+    /// The action index played at each cycle.
+    pub played: Vec<usize>,
+    /// Leg steps completed.
+    pub steps: usize,
+    /// Distance travelled, m.
+    pub distance: f64,
+    /// `completed`, or the failure that ended it ([`crate::sim::Status::name`]).
+    pub outcome: &'static str,
+    /// The expert's work.
+    pub work: super::DecisionWork,
+}
+
+/// The mixing policy of one rollout.
+struct Mixer {
+    expert: Option<ModelPredictive>,
+    student: Option<Mlp>,
+    actions_hz: Vec<f64>,
+    beta: f64,
+    rng: ChaCha8Rng,
+    observation: Observation,
+    obs: Vec<f64>,
+    out: Rollout,
+}
+
+impl Policy for Mixer {
+    fn decide(&mut self, view: &View<'_>) -> Result<f64, CoreError> {
+        self.out.states.push(*view.state);
+        let mut obs = vec![];
+        self.observation.observe(view.robot, view.terrain, view.state, &mut obs);
+        self.out.observations.push(obs);
+        let label = match &mut self.expert {
+            Some(e) => Some(e.decide(view.cycle, view.state)?),
+            None => None,
+        };
+        let student = self.student.as_ref().map(|net| {
+            net.observation().observe(view.robot, view.terrain, view.state, &mut self.obs);
+            net.action(&self.obs)
+        });
+        let u = (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+        let a = match (label, student) {
+            (Some(l), Some(s)) => {
+                if u < self.beta {
+                    l
+                } else {
+                    s
+                }
+            }
+            (Some(l), None) => l,
+            (None, Some(s)) => s,
+            (None, None) => unreachable!("rollout checks that it has an expert or a student"),
+        };
+        if let Some(l) = label {
+            self.out.labels.push(l);
+        }
+        self.out.played.push(a);
+        Ok(self.actions_hz[a])
+    }
+
+    fn max_cycles(&self) -> Option<usize> {
+        None
+    }
+}
+
+/// Plays one rollout (see the module's doc). Errors name the field: a `beta` outside [0, 1],
+/// neither expert nor student, a student whose `actions_hz` differ from the expert's.
+pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
+    check("beta", spec.beta, (0.0..=1.0).contains(&spec.beta), "must be in [0, 1]")?;
+    let student = spec.student.map(MlpPolicy::network).transpose()?;
+    let expert = match &spec.expert {
+        Some((model, settings)) => Some(ModelPredictive::new(settings.clone(), model.clone(), spec.terrain.clone())?),
+        None => None,
+    };
+    let actions_hz = match (&expert, spec.student) {
+        (Some(e), Some(s)) if e.settings().actions_hz != s.actions_hz => {
+            return Err(CoreError::invalid(
+                "student.actions_hz",
+                format!("{:?}", s.actions_hz),
+                &format!("must be the expert's actions {:?}", e.settings().actions_hz),
+            ))
+        }
+        (Some(e), _) => e.settings().actions_hz.clone(),
+        (None, Some(s)) => s.actions_hz.clone(),
+        (None, None) => return Err(CoreError::invalid("student", "None", "a rollout needs an expert or a student")),
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    rng.set_stream(spec.stream);
+    let mut mixer = Mixer {
+        expert,
+        student,
+        actions_hz,
+        beta: spec.beta,
+        rng,
+        observation: Observation::new(spec.ahead_m.clone())?,
+        obs: vec![],
+        out: Rollout {
+            states: vec![],
+            observations: vec![],
+            labels: vec![],
+            played: vec![],
+            steps: 0,
+            distance: 0.0,
+            outcome: "completed",
+            work: Default::default(),
+        },
+    };
+    let opts = SimOptions { sample_rate_hz: None, record_events: false, ..SimOptions::default() };
+    let res = play(&mut mixer, spec.plant, spec.terrain, &spec.start, &opts, spec.max_cycles)?;
+    let mut out = mixer.out;
+    out.steps = res.outcome.cycles_completed;
+    out.distance = res.outcome.distance;
+    out.outcome = res.outcome.status.name();
+    out.work = mixer.expert.map(|e| e.work()).unwrap_or_default();
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::policy::mlp::MlpLayer;
+
+    /// A one-layer network that always plays action `a` of the paper's ten.
+    fn constant(a: usize) -> MlpPolicy {
+        let actions_hz = crate::learn::PAPER_ACTIONS_HZ.to_vec();
+        let n = actions_hz.len();
+        MlpPolicy {
+            ahead_m: vec![],
+            input_mean: vec![0.0; 7],
+            input_scale: vec![1.0; 7],
+            hidden_activation: "relu".into(),
+            layers: vec![MlpLayer {
+                weights: vec![vec![0.0; 7]; n],
+                biases: (0..n).map(|i| if i == a { 1.0 } else { 0.0 }).collect(),
+            }],
+            actions_hz,
+        }
+    }
+
+    #[test]
+    fn beta_picks_the_expert_or_the_student_and_the_states_are_what_simulate_reaches() {
+        let plant = Robot::new(RobotParams::default()).unwrap();
+        let terrain = Terrain::three_steps(0.01).unwrap();
+        let student = constant(6); // 2.7 Hz
+        let expert = Some((RobotParams::default(), MpcSettings { depth: 2, ..MpcSettings::default() }));
+        let spec = |beta: f64, expert: Option<(RobotParams, MpcSettings)>| RolloutSpec {
+            plant: &plant,
+            terrain: &terrain,
+            start: Start::default(),
+            max_cycles: 6,
+            expert,
+            student: Some(&student),
+            beta,
+            seed: 3,
+            stream: 1,
+            ahead_m: vec![0.3],
+        };
+        let alone = rollout(&spec(0.0, None)).unwrap();
+        assert!(alone.labels.is_empty() && alone.played.iter().all(|&a| a == 6));
+        let mixed = rollout(&spec(0.0, expert.clone())).unwrap();
+        // β = 0: the student plays every cycle, the expert only labels.
+        assert_eq!((&mixed.played, &mixed.states), (&alone.played, &alone.states));
+        assert_eq!(mixed.labels.len(), mixed.states.len());
+        let led = rollout(&spec(1.0, expert.clone())).unwrap();
+        assert_eq!(led.played, led.labels, "β = 1: the expert plays every cycle");
+        // Each recorded state is where simulate's cycles before it end.
+        let omegas: Vec<f64> = led.played.iter().map(|&a| crate::learn::PAPER_ACTIONS_HZ[a]).collect();
+        for k in 1..led.states.len() {
+            let sim = crate::simulate(&plant, &terrain, &Start::default(), &omegas[..k], &SimOptions::default());
+            assert_eq!(sim.unwrap().final_state, led.states[k], "cycle {k}");
+        }
+        assert_eq!(led.observations[0].len(), 8);
+        let half = rollout(&spec(0.5, expert.clone())).unwrap();
+        assert_eq!(half, rollout(&spec(0.5, expert.clone())).unwrap(), "seeded");
+        assert!(rollout(&spec(1.5, None)).unwrap_err().to_string().starts_with("beta = 1.5"));
+        let mut other = student.clone();
+        other.actions_hz[0] = 1.6;
+        let s = RolloutSpec { student: Some(&other), ..spec(0.5, expert) };
+        assert!(rollout(&s).unwrap_err().to_string().starts_with("student.actions_hz"));
+    }
+}

@@ -1,0 +1,626 @@
+"""DAgger: students distilled from the model-predictive controller (docs/generalization.md).
+
+``python -m hopper.dagger --out student.json`` (and :func:`dagger`, with the same arguments)
+trains a small neural network to play what the controller would play, by DAgger (Ross, Gordon &
+Bagnell 2011):
+
+1. **Roll out** on the benchmark's training terrains (:func:`hopper.benchmark_protocol`; a
+   share ``flat_share`` of the rollouts on flat ground) from starts drawn uniformly in
+   y0 ∈ [0.02, 0.05] m × ẋ0 ∈ [0, 0.2] m/s (the benchmark's perturbed starts span the same box).
+   Round 0 is the expert's own rollouts (behaviour cloning); in round i ≥ 1 each cycle plays the
+   expert's action with probability β_i = ``beta_decay``^i, else the student of round i − 1.
+2. **Label** every visited cycle-start state with the controller's action. The rollouts and the
+   labels run in Rust, in parallel with the GIL released (:func:`hopper._hopper.dagger_rollouts`),
+   the expert at the lookahead tolerance ``expert_rtol`` (recorded).
+3. **Aggregate** every round's states, and **retrain** a scikit-learn ``MLPClassifier``
+   (``hidden`` units, ReLU, inputs standardised by the dataset's mean and standard deviation,
+   ``random_state`` = the seed, single-threaded BLAS) on them.
+4. **Export** it as a ``hopper.mlp/1`` file (docs/schemas.md), which the core plays in Rust:
+   ``hopper simulate --policy student.json``, the Gymnasium env, the benchmark.
+
+Every round's dataset is saved in the ``data`` folder (``round-N.npz``, schema
+``hopper.dagger-data/1``: the observations, states, labels, actions played, the episodes' starts
+and scores, and ``meta``, a JSON text of the settings, the round and a SHA-256 digest of every
+array) with the student of that round (``student-round-N.json``; round 0's is the behaviour-
+cloning student). Run again with the same settings, it reuses every round already there after
+checking its digests (a damaged file is refused naming the field) and its settings (another run's
+folder is refused naming the setting); ``force`` recomputes them. The same seed gives the same
+datasets and the same student, byte for byte.
+
+``blind=True`` trains a student that sees no ground ahead (``ahead_m = []``). ``robots`` is the
+hook for a robot distribution: a function of ``(round, episode)`` returning ``(plant, model)``,
+the robot simulated and the robot the expert plans on (a privileged teacher may know the plant);
+by default both are ``robot``. Needs scikit-learn (the ``dagger`` extra).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import io
+import json
+import math
+import os
+import sys
+import time
+import warnings
+import zipfile
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from . import _args, _hopper, benchmark_protocol
+from ._hopper import Robot, Terrain
+
+MLP_SCHEMA = "hopper.mlp/1"
+"""Schema tag of the student files it writes (``hopper_core::policy::mlp``)."""
+
+DATA_SCHEMA = "hopper.dagger-data/1"
+"""Schema tag of a round's dataset (the ``schema`` of its ``meta``)."""
+
+DEFAULT_AHEAD_M = (0.1, 0.2, 0.3, 0.4, 0.5)
+"""The look-ahead points of the env's default observation, m."""
+
+NEVER = -sys.float_info.max
+"""The bias of an action the classifier never saw: its logit never wins the argmax."""
+
+# The arrays of a round's dataset, in digest order: per cycle, then per episode.
+_CYCLE_FIELDS = ("observations", "states", "labels", "played", "episode", "cycle")
+_EPISODE_FIELDS = ("episode_terrain_seed", "episode_y0", "episode_xdot0", "episode_steps", "episode_distance")
+_FIELDS = _CYCLE_FIELDS + _EPISODE_FIELDS
+
+RobotsFn = Callable[[int, int], "tuple[Robot, Robot]"]
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _array_digest(a: np.ndarray) -> str:
+    """SHA-256 over an array's dtype, shape and bytes (C order)."""
+    head = f"{a.dtype.str}|{list(a.shape)}|".encode()
+    return _sha256(head + np.require(a, requirements="C").tobytes())
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"))
+
+
+def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """An ``.npz`` archive of ``arrays`` with fixed timestamps, so equal arrays give equal bytes."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as z:
+        for name, a in arrays.items():
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.require(a, requirements="C"), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, member.getvalue())
+    return buf.getvalue()
+
+
+def save_round(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], meta: dict[str, Any],
+               force: bool = False) -> str:
+    """Writes one round's dataset: ``arrays`` (every name of the schema) and ``meta``, with a
+    digest of each array in ``meta["digests"]`` and one of ``meta`` itself in ``meta_digest``,
+    which it returns. Atomic and locked; a file of another kind is refused unless ``force``."""
+    missing = [f for f in _FIELDS if f not in arrays]
+    if missing:
+        raise ValueError(f"dataset: missing arrays {missing}")
+    meta = dict(meta, schema=DATA_SCHEMA, digests={f: _array_digest(arrays[f]) for f in _FIELDS})
+    text = _canonical(meta)
+    p = Path(path)
+    if not force and p.exists() and p.stat().st_size > 0:
+        try:
+            load_round(p)
+        except ValueError as e:
+            if "schema" in str(e) or "not a" in str(e):
+                raise OSError(f"{p}: {e}; give another folder, or --force to replace it") from None
+    out = {f: arrays[f] for f in _FIELDS}
+    out["meta"] = np.array(text)
+    out["meta_digest"] = np.array(_sha256(text.encode()))
+    _hopper.write_output(os.fspath(p), _npz_bytes(out))
+    return str(out["meta_digest"][()])
+
+
+def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Reads a round's dataset and checks it: ValueError naming the field whose digest fails
+    (``labels``, ``meta``), or saying what the file is when it is not a dataset."""
+    p = Path(path)
+    try:
+        z = np.load(p, allow_pickle=False)
+    except (OSError, ValueError, zipfile.BadZipFile) as e:
+        raise ValueError(f"{p}: not a {DATA_SCHEMA} dataset ({e})") from None
+    with z:
+        names = set(z.files)
+        if "meta" not in names or "meta_digest" not in names:
+            raise ValueError(f"{p}: not a {DATA_SCHEMA} dataset (no meta)")
+        text = str(z["meta"][()])
+        if _sha256(text.encode()) != str(z["meta_digest"][()]):
+            raise ValueError(f"{p}: meta: does not match its digest (the file was changed)")
+        meta = json.loads(text)
+        if meta.get("schema") != DATA_SCHEMA:
+            raise ValueError(f"{p}: schema = {meta.get('schema')!r}: expected {DATA_SCHEMA}")
+        arrays = {}
+        for f in _FIELDS:
+            if f not in names:
+                raise ValueError(f"{p}: {f}: missing")
+            a = z[f]
+            if _array_digest(a) != meta["digests"].get(f):
+                raise ValueError(f"{p}: {f}: does not match its digest (the file was changed)")
+            arrays[f] = a
+    return arrays, meta
+
+
+def export(clf: Any, mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[float],
+           actions_hz: Sequence[float]) -> dict[str, Any]:
+    """The ``policy`` of a ``hopper.mlp/1`` file from a fitted ``MLPClassifier`` whose classes
+    are action indices: each ``coefs_`` matrix transposed (the file is one row per output unit);
+    an action the classifier never saw gets zero weights and the bias :data:`NEVER`; with two
+    classes (scikit-learn's single logistic unit ``z``) the first class gets the logit 0 and the
+    second ``z``, so the argmax is scikit-learn's ``predict``."""
+    if getattr(clf, "out_activation_", None) not in ("softmax", "logistic"):
+        raise ValueError("export: expected a fitted MLPClassifier")
+    if clf.activation != "relu":
+        raise ValueError(f"activation = {clf.activation!r}: the core plays relu networks")
+    classes = [int(c) for c in clf.classes_]
+    if any(not 0 <= c < len(actions_hz) for c in classes):
+        raise ValueError(f"classes_ = {classes}: must be action indices below {len(actions_hz)}")
+    layers = [{"weights": w.T.tolist(), "biases": b.tolist()} for w, b in zip(clf.coefs_[:-1], clf.intercepts_[:-1])]
+    w, b = clf.coefs_[-1], clf.intercepts_[-1]
+    hidden = w.shape[0]
+    rows = [[0.0] * hidden for _ in actions_hz]
+    biases = [NEVER] * len(actions_hz)
+    if w.shape[1] == 1:
+        c0, c1 = classes
+        biases[c0] = 0.0
+        rows[c1], biases[c1] = w[:, 0].tolist(), float(b[0])
+    else:
+        for j, c in enumerate(classes):
+            rows[c], biases[c] = w[:, j].tolist(), float(b[j])
+    layers.append({"weights": rows, "biases": biases})
+    return {
+        "ahead_m": [float(d) for d in ahead_m],
+        "input_mean": [float(v) for v in mean],
+        "input_scale": [float(v) for v in scale],
+        "hidden_activation": "relu",
+        "layers": layers,
+        "actions_hz": [float(a) for a in actions_hz],
+    }
+
+
+def fit(
+    x: np.ndarray, y: np.ndarray, hidden: Sequence[int], seed: int, max_iter: int
+) -> tuple[Any, np.ndarray, np.ndarray]:
+    """Standardises ``x`` (mean, standard deviation; 1 where it is 0) and fits an
+    ``MLPClassifier`` on one BLAS thread, ``random_state`` = ``seed``. Returns it, the mean and
+    the scale. ValueError when the labels hold a single action."""
+    try:
+        from sklearn.exceptions import ConvergenceWarning
+        from sklearn.neural_network import MLPClassifier
+        from threadpoolctl import threadpool_limits
+    except ImportError as e:
+        raise ImportError(f"hopper.dagger needs scikit-learn: pip install \"hopper-sim[dagger]\" ({e})") from None
+    if len(np.unique(y)) < 2:
+        raise ValueError(f"labels: the expert chose one action only ({int(y[0])}) in {len(y)} states; roll out more")
+    mean = x.mean(axis=0)
+    scale = x.std(axis=0)
+    scale[~(scale > 1e-12)] = 1.0
+    clf = MLPClassifier(hidden_layer_sizes=tuple(hidden), activation="relu", random_state=seed, max_iter=max_iter)
+    with threadpool_limits(1), warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        clf.fit((x - mean) / scale, y)
+    return clf, mean, scale
+
+
+def _check_int(name: str, v: Any, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise TypeError(f"{name}: expected an int, got {type(v).__name__}")
+    if not lo <= v <= hi:
+        raise ValueError(f"{name} = {v}: must be in {lo}..={hi}")
+    return int(v)
+
+
+def _check_float(name: str, v: Any, ok: Callable[[float], bool], why: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name}: expected a number, got {type(v).__name__}")
+    v = float(v)
+    if not (math.isfinite(v) and ok(v)):
+        raise ValueError(f"{name} = {v}: {why}")
+    return v
+
+
+def _plan(
+    rnd: int, episodes: int, seed: int, train_seeds: list[int], flat_share: float
+) -> list[tuple[int, float, float]]:
+    """Round ``rnd``'s rollouts: (terrain seed or −1 for flat, y0, xdot0), drawn from a numpy
+    PCG64 stream seeded by (seed, round)."""
+    rng = np.random.Generator(np.random.PCG64([seed, rnd]))
+    out = []
+    for _ in range(episodes):
+        flat = rng.random() < flat_share
+        t = -1 if flat else int(train_seeds[int(rng.integers(len(train_seeds)))])
+        y0 = round(float(rng.uniform(0.02, 0.05)), 4)
+        xdot0 = round(float(rng.uniform(0.0, 0.2)), 4)
+        out.append((t, y0, xdot0))
+    return out
+
+
+def _mlp_doc(policy: dict[str, Any], robot: Robot, protocol: dict[str, Any], training: dict[str, Any],
+             replay: dict[str, Any]) -> dict[str, Any]:
+    from . import __version__
+
+    return {
+        "schema": MLP_SCHEMA,
+        "version": __version__,
+        "robot": json.loads(robot.to_json()),
+        "terrain": json.loads(protocol["train_terrains"][0].to_json()),
+        "start": dict(protocol["start"]),
+        "max_steps": protocol["max_cycles"],
+        "policy": policy,
+        "training": training,
+        "replay": replay,
+    }
+
+
+def _doc_text(doc: dict[str, Any]) -> str:
+    return json.dumps(doc, separators=(",", ":")) + "\n"
+
+
+def dagger(
+    out: str | os.PathLike[str],
+    rounds: int = 5,
+    episodes: int = 100,
+    blind: bool = False,
+    ahead_m: Sequence[float] | None = None,
+    seed: int = 0,
+    beta_decay: float = 0.5,
+    expert_rtol: float | None = 1e-4,
+    mpc_settings: str | None = None,
+    train_seeds: tuple[int, int] = (0, 99),
+    max_height_m: float = 0.05,
+    max_cycles: int = 50,
+    flat_share: float = 0.25,
+    hidden: Sequence[int] = (64, 64),
+    max_iter: int = 200,
+    data: str | os.PathLike[str] | None = None,
+    force: bool = False,
+    jobs: int | None = None,
+    robot: Robot | None = None,
+    robots: RobotsFn | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Trains a student by DAgger (the module's doc) and writes it to ``out`` (``hopper.mlp/1``).
+
+    ``rounds`` rounds (round 0: behaviour cloning) of ``episodes`` rollouts each, at most
+    ``max_cycles`` cycles; ``ahead_m`` the look-ahead points (default 0.1–0.5 m; ``blind``: none);
+    ``expert_rtol`` the controller's lookahead tolerance (None: the robot's own) and
+    ``mpc_settings`` more of its TOML settings (``depth = 2``); ``data`` the folder of the
+    rounds' datasets (default: ``out`` without ``.json``, plus ``.dagger``). Returns a dict of
+    ``rounds`` (per round: ``round``, ``beta``, ``episodes``, ``labels``, ``mean_steps``,
+    ``mean_distance`` of the rollouts, ``labels_per_s`` (None when reused), ``student``: its
+    file), ``labelled_states``, ``out``, ``doc`` (the file as a dict) and ``classifier`` (the
+    fitted ``MLPClassifier``, with ``input_mean`` and ``input_scale``).
+    ValueError naming the argument for a bad one; OSError for a file it may not replace.
+    """
+    rounds = _check_int("rounds", rounds, 1, 10)
+    episodes = _check_int("episodes", episodes, 1, 100_000)
+    seed = _check_int("seed", seed, 0, 2**32 - 1)
+    max_cycles = _check_int("max_cycles", max_cycles, 1, 100_000)
+    max_iter = _check_int("max_iter", max_iter, 1, 100_000)
+    beta_decay = _check_float("beta_decay", beta_decay, lambda v: 0 <= v <= 1, "must be in [0, 1]")
+    flat_share = _check_float("flat_share", flat_share, lambda v: 0 <= v <= 1, "must be in [0, 1]")
+    if expert_rtol is not None:
+        expert_rtol = _check_float("expert_rtol", expert_rtol, lambda v: 0 < v < 1, "must be in (0, 1)")
+    hidden = [_check_int(f"hidden[{i}]", h, 1, 4096) for i, h in enumerate(hidden)]
+    if not hidden:
+        raise ValueError("hidden = []: needs at least one hidden layer")
+    if blind:
+        if ahead_m:
+            raise ValueError(f"ahead_m = {list(ahead_m)}: a blind student sees no ground ahead")
+        ahead = []
+    else:
+        ahead = [float(d) for d in (DEFAULT_AHEAD_M if ahead_m is None else ahead_m)]
+    if robots is not None and not callable(robots):
+        raise TypeError("robots: expected a function of (round, episode) returning (plant, model)")
+    robot = robot if robot is not None else Robot()
+    out = Path(out)
+    _check_out(out, force)
+    data_dir = Path(data) if data is not None else out.with_name(out.stem + ".dagger")
+    protocol = benchmark_protocol(train_seeds=train_seeds, max_height_m=max_height_m, max_cycles=max_cycles)
+    settings_toml = "" if expert_rtol is None else f"rtol = {expert_rtol!r}\n"
+    settings_toml += mpc_settings or ""
+    actions_hz = _hopper.ModelPredictive(robot, Terrain.flat(), settings_toml or None).actions_hz
+    terrains = [Terrain.flat(), *protocol["train_terrains"]]
+    index_of = {s: i + 1 for i, s in enumerate(protocol["train_seeds"])}
+    settings = {
+        "trainer": "hopper.dagger",
+        "episodes_per_round": episodes,
+        "seed": seed,
+        "beta_decay": beta_decay,
+        "expert_settings": settings_toml,
+        "expert_rtol": expert_rtol,
+        "train_seeds": list(protocol["protocol"]["train_seeds"]),
+        "max_height_m": protocol["max_height_m"],
+        "max_cycles": max_cycles,
+        "flat_share": flat_share,
+        "ahead_m": ahead,
+        "hidden_layer_sizes": hidden,
+        "max_iter": max_iter,
+        "robot": _sha256(robot.to_json().encode()),
+        "robots": "per episode (meta.robots)" if robots is not None else "robot",
+        "starts": "y0 ~ U[0.02, 0.05] m, xdot0 ~ U[0, 0.2] m/s, rounded to 0.1 mm and 0.1 mm/s",
+    }
+    data_dir.mkdir(parents=True, exist_ok=True)
+    xs: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    student_text: str | None = None
+    student: dict[str, Any] | None = None
+    report: list[dict[str, Any]] = []
+    digests: list[str] = []
+    clf = mean = scale = None
+    for rnd in range(rounds):
+        beta = 1.0 if rnd == 0 else beta_decay**rnd
+        plan = _plan(rnd, episodes, seed, protocol["train_seeds"], flat_share)
+        if robots is None:
+            pool, pairs = [robot], [(0, 0)] * episodes
+            robot_meta: list[list[str]] | None = None
+        else:
+            pool, pairs, robot_meta = [], [], []
+            for e in range(episodes):
+                plant, model = robots(rnd, e)
+                if not isinstance(plant, Robot) or not isinstance(model, Robot):
+                    raise TypeError(f"robots({rnd}, {e}): expected (Robot, Robot)")
+                pairs.append((len(pool), len(pool) + 1))
+                pool += [plant, model]
+                robot_meta.append([plant.to_json(), model.to_json()])
+        student_digest = None if student_text is None else _sha256(student_text.encode())
+        meta_want = {"round": rnd, "beta": beta, "settings": settings, "student": student_digest, "robots": robot_meta}
+        path = data_dir / f"round-{rnd}.npz"
+        arrays = None
+        if path.exists() and path.stat().st_size > 0 and not force:
+            try:
+                arrays, meta = load_round(path)
+            except ValueError as e:
+                raise ValueError(f"{e}; --force recomputes the round") from None
+            for key in ("round", "beta", "settings", "student", "robots"):
+                if key == "settings":
+                    for k, v in settings.items():
+                        if meta["settings"].get(k) != v:
+                            raise ValueError(
+                                f"{path}: settings.{k} = {meta['settings'].get(k)!r}, this run asks {v!r}: "
+                                "give another --data folder, or --force to recompute"
+                            )
+                elif meta.get(key) != meta_want[key]:
+                    raise ValueError(f"{path}: {key} = {meta.get(key)!r}, this run expects {meta_want[key]!r}: "
+                                     "give another --data folder, or --force to recompute")
+            rate = None
+            work = meta["work"]
+            digest = _sha256(_canonical(meta).encode())
+        if arrays is None:
+            t0 = time.perf_counter()
+            r = _hopper.dagger_rollouts(
+                pool,
+                terrains,
+                [(0 if t < 0 else index_of[t], y0, x0, p, m) for (t, y0, x0), (p, m) in zip(plan, pairs)],
+                student=student_text,
+                beta=beta,
+                expert=True,
+                settings=settings_toml or None,
+                seed=seed + 1_000_003 * rnd,
+                max_cycles=max_cycles,
+                ahead_m=ahead,
+                jobs=jobs,
+                progress=f"dagger round {rnd}" if progress else None,
+            )
+            secs = time.perf_counter() - t0
+            arrays = {
+                "observations": r["observations"],
+                "states": r["states"],
+                "labels": r["labels"],
+                "played": r["played"],
+                "episode": r["episode"],
+                "cycle": r["cycle"],
+                "episode_terrain_seed": np.array([t for t, _, _ in plan], dtype=np.int64),
+                "episode_y0": np.array([y for _, y, _ in plan]),
+                "episode_xdot0": np.array([x for _, _, x in plan]),
+                "episode_steps": r["steps"],
+                "episode_distance": r["distance"],
+            }
+            work = dict(r["work"])
+            digest = save_round(path, arrays, dict(meta_want, work=work), force=force)
+            rate = len(arrays["labels"]) / secs if secs > 0 else None
+        digests.append(digest)
+        xs.append(arrays["observations"])
+        ys.append(arrays["labels"])
+        x, y = np.concatenate(xs), np.concatenate(ys)
+        clf, mean, scale = fit(x, y, hidden, seed, max_iter)
+        student = export(clf, mean, scale, ahead, actions_hz)
+        replay = _replay(student, robot, protocol)
+        training = {
+            "library": f"scikit-learn {_sklearn_version()} MLPClassifier",
+            "settings": dict(settings, round_digests=list(digests), classes=[int(c) for c in clf.classes_],
+                             iterations=int(clf.n_iter_)),
+            "labelled_states": int(len(y)),
+            "rounds": rnd + 1,
+        }
+        doc = _mlp_doc(student, robot, protocol, training, replay)
+        student_text = json.dumps(student, separators=(",", ":"))
+        student_path = data_dir / f"student-round-{rnd}.json"
+        _hopper.write_output(os.fspath(student_path), _doc_text(doc).encode(), [MLP_SCHEMA], force)
+        row = {
+            "round": rnd,
+            "beta": beta,
+            "episodes": episodes,
+            "labels": int(len(arrays["labels"])),
+            "mean_steps": float(np.mean(arrays["episode_steps"])),
+            "mean_distance": float(np.mean(arrays["episode_distance"])),
+            "labels_per_s": rate,
+            "work": work,
+            "student": os.fspath(student_path),
+        }
+        report.append(row)
+        if progress:
+            speed = "reused" if rate is None else f"{rate:.1f} labels/s"
+            print(
+                f"dagger round {rnd}: beta {beta:.3g}, {row['labels']} labels ({speed}), rollouts "
+                f"{row['mean_steps']:.1f} steps / {row['mean_distance']:.2f} m mean; {len(y)} states in all",
+                file=sys.stderr,
+            )
+    text = _doc_text(doc)
+    _hopper.write_output(os.fspath(out), text.encode(), [MLP_SCHEMA], force)
+    clf.input_mean, clf.input_scale = mean, scale
+    return {"rounds": report, "labelled_states": int(len(y)), "out": os.fspath(out), "doc": doc, "classifier": clf}
+
+
+def _check_out(path: Path, force: bool) -> None:
+    """Refuses, before any work, an ``out`` holding something other than a ``hopper.mlp/1`` file."""
+    if force or not path.exists() or (path.is_file() and path.stat().st_size == 0):
+        return
+    try:
+        tag = json.loads(path.read_text(encoding="utf-8")).get("schema")
+    except (OSError, ValueError, UnicodeDecodeError, AttributeError):
+        tag = None
+    if tag != MLP_SCHEMA:
+        what = f"a {tag!r} document" if tag else "a file hopper.dagger did not write"
+        raise OSError(f"{path}: holds {what}, and this writes a {MLP_SCHEMA} file: "
+                      "give another file, or --force to replace it")
+
+
+def _sklearn_version() -> str:
+    import sklearn
+
+    return str(sklearn.__version__)
+
+
+def _replay(policy: dict[str, Any], robot: Robot, protocol: dict[str, Any]) -> dict[str, Any]:
+    """The student played on training terrain 0 from the protocol's start (the file's replay)."""
+    start = protocol["start"]
+    r = _hopper.dagger_rollouts(
+        [robot], [protocol["train_terrains"][0]], [(0, start["y0"], start["xdot0"], 0, 0)],
+        student=json.dumps(policy), expert=False, max_cycles=protocol["max_cycles"], jobs=1,
+    )
+    return {"distance": float(r["distance"][0]), "steps": int(r["steps"][0]), "outcome": r["outcome"][0]}
+
+
+def evaluate(
+    policy: str | os.PathLike[str],
+    test_seeds: tuple[int, int] = (1000, 1099),
+    max_height_m: float = 0.05,
+    max_cycles: int = 50,
+    jobs: int | None = None,
+) -> dict[str, Any]:
+    """A ``hopper.mlp/1`` file played on the benchmark's test terrains (from its start) and
+    perturbed starts (flat ground), on its own robot: per episode ``steps`` and ``distance``
+    (m), and statistics (``median_steps``, ``mean_steps``, ``mean_distance``, ``n``) for the
+    terrains up to 3 cm (``terrains_0_3cm``), per height bin of the benchmark (``bins``) and
+    for the starts (``perturbed_starts``)."""
+    text = Path(policy).read_text(encoding="utf-8")
+    robot = _hopper.policy_info(text)["robot"]  # the core's checks, naming the field
+    doc = json.loads(text)
+    protocol = benchmark_protocol(test_seeds=test_seeds, max_height_m=max_height_m, max_cycles=max_cycles)
+    tests = protocol["test_terrains"]
+    start = protocol["start"]
+    eps = [(i, start["y0"], start["xdot0"], 0, 0) for i in range(len(tests))]
+    eps += [(len(tests), y0, x0, 0, 0) for y0, x0 in protocol["starts"]]
+    r = _hopper.dagger_rollouts([robot], [*tests, Terrain.flat()], eps, student=json.dumps(doc["policy"]),
+                                expert=False, max_cycles=max_cycles, jobs=jobs)
+    steps, dist = r["steps"], r["distance"]
+    n = len(tests)
+
+    def stats(idx: Sequence[int]) -> dict[str, Any]:
+        s, d = steps[list(idx)], dist[list(idx)]
+        return {"n": len(idx), "median_steps": float(np.median(s)) if len(idx) else None,
+                "mean_steps": float(np.mean(s)) if len(idx) else None,
+                "mean_distance": float(np.mean(d)) if len(idx) else None}
+
+    largest = [rec["largest_obstacle_m"] for rec in protocol["test_records"]]
+    bins = {cm: stats([i for i in range(n) if lo <= largest[i] < hi]) for cm, lo, hi in protocol["height_bins"]}
+    return {
+        "policy": os.fspath(policy),
+        "terrains": {"seeds": protocol["test_seeds"], "steps": steps[:n].tolist(), "distance": dist[:n].tolist()},
+        "starts": {"starts": protocol["starts"], "steps": steps[n:].tolist(), "distance": dist[n:].tolist()},
+        "terrains_0_3cm": bins["0–3"],
+        "bins": bins,
+        "perturbed_starts": stats(range(n, len(eps))),
+    }
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with bad flags said in one line (``error: --rounds = 0: must be in 1..=10``), exit 2."""
+
+    def error(self, message: str) -> Any:  # type: ignore[override]
+        self.exit(2, f"error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="python -m hopper.dagger",
+        description="Distil the model-predictive controller into a small network by DAgger (docs/generalization.md).",
+    )
+    p.add_argument("--out", help="the student's hopper.mlp/1 file (written atomically)")
+    p.add_argument("--rounds", type=_args.int_in("--rounds", 1, 10), default=5,
+                   help="DAgger rounds, round 0 = behaviour cloning (5)")
+    p.add_argument("--episodes", type=_args.int_in("--episodes", 1, 100_000), default=100,
+                   help="rollouts per round (100)")
+    p.add_argument("--blind", action="store_true", help="no ground_ahead_* inputs")
+    p.add_argument("--ahead", type=str, default=None,
+                   help="look-ahead points, m, comma-separated (0.1,0.2,0.3,0.4,0.5)")
+    p.add_argument("--seed", type=_args.int_in("--seed", 0, 2**32 - 1), default=0)
+    p.add_argument("--beta-decay", type=_args.finite("--beta-decay"), default=0.5, help="beta_i = DECAY^i (0.5)")
+    p.add_argument("--expert-rtol", type=_args.finite("--expert-rtol", positive=True), default=1e-4,
+                   help="the controller's lookahead tolerance (1e-4)")
+    p.add_argument("--mpc", type=str, default=None,
+                   help="a TOML file of more controller settings (as hopper simulate --mpc)")
+    p.add_argument("--train-seeds", type=_args.seed_range("--train-seeds", 10_000), default=range(0, 100))
+    p.add_argument("--max-height", type=_args.finite("--max-height", positive=True), default=0.05)
+    p.add_argument("--max-cycles", type=_args.int_in("--max-cycles", 1, 100_000), default=50)
+    p.add_argument("--flat-share", type=_args.finite("--flat-share"), default=0.25,
+                   help="share of rollouts on flat ground (0.25)")
+    p.add_argument("--hidden", type=str, default="64,64", help="hidden layer sizes (64,64)")
+    p.add_argument("--max-iter", type=_args.int_in("--max-iter", 1, 100_000), default=200,
+                   help="MLPClassifier max_iter (200)")
+    p.add_argument("--data", type=str, default=None, help="folder of the rounds' datasets (OUT.dagger)")
+    p.add_argument("--force", action="store_true", help="replace files of another kind, recompute rounds already there")
+    p.add_argument("--jobs", type=_args.int_in("--jobs", 1, 256), default=None)
+    p.add_argument("--evaluate", metavar="FILE", nargs="+",
+                   help="instead: play these student files on the benchmark's test set")
+    p.add_argument("--test-seeds", type=_args.seed_range("--test-seeds", 10_000), default=range(1000, 1100))
+    return p
+
+
+def _floats(flag: str, text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"{flag} = {text!r}: expected numbers separated by commas") from None
+
+
+def _main(argv: list[str] | None = None) -> int:
+    a = _parser().parse_args(argv)
+    if a.evaluate:
+        for f in a.evaluate:
+            res = evaluate(f, test_seeds=(a.test_seeds[0], a.test_seeds[-1]), max_height_m=a.max_height,
+                           max_cycles=a.max_cycles, jobs=a.jobs)
+            print(json.dumps({k: res[k] for k in ("policy", "terrains_0_3cm", "bins", "perturbed_starts")}))
+        return 0
+    if a.out is None:
+        raise ValueError("--out: needs the student's file (or --evaluate FILE)")
+    hidden = [int(v) for v in _floats("--hidden", a.hidden)]
+    mpc = Path(a.mpc).read_text(encoding="utf-8") if a.mpc else None
+    res = dagger(
+        a.out, rounds=a.rounds, episodes=a.episodes, blind=a.blind,
+        ahead_m=None if a.ahead is None else _floats("--ahead", a.ahead), seed=a.seed,
+        beta_decay=a.beta_decay, expert_rtol=a.expert_rtol, mpc_settings=mpc,
+        train_seeds=(a.train_seeds[0], a.train_seeds[-1]), max_height_m=a.max_height, max_cycles=a.max_cycles,
+        flat_share=a.flat_share, hidden=hidden, max_iter=a.max_iter, data=a.data, force=a.force, jobs=a.jobs,
+    )
+    print(json.dumps({"out": res["out"], "labelled_states": res["labelled_states"],
+                      "rounds": [{k: v for k, v in r.items() if k != "work"} for r in res["rounds"]]}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_args.run(_main))

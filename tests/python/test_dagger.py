@@ -1,0 +1,165 @@
+"""DAgger students (`hopper.dagger`) and the benchmark protocol they train on: the network the
+core plays is the classifier scikit-learn trained, a seed gives the same bytes twice, a student
+file written by the trainer is what the CLI and the env replay, and damaged datasets are refused."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import zipfile
+
+import hopper
+import numpy as np
+import pytest
+from conftest import run_cli
+from hopper import _hopper
+
+pytest.importorskip("sklearn")
+from hopper import dagger as dg  # noqa: E402
+
+# A toy run: a two-level controller, short episodes, few rollouts.
+TOY = dict(rounds=2, episodes=6, seed=3, mpc_settings="depth = 2\n", max_cycles=10, max_iter=60,
+           train_seeds=(0, 19), jobs=2, progress=False)
+
+
+@pytest.fixture(scope="module")
+def toy(tmp_path_factory):
+    """One toy DAgger run and its folder."""
+    d = tmp_path_factory.mktemp("dagger")
+    res = dg.dagger(d / "student.json", data=d / "data", **TOY)
+    return d, res
+
+
+def test_the_protocol_is_the_benchmarks_terrains_and_starts():
+    p = hopper.benchmark_protocol(train_seeds=(0, 9), test_seeds=(1000, 1004), max_height_m=0.05, max_cycles=30)
+    assert p["train_seeds"] == list(range(10)) and p["test_seeds"] == list(range(1000, 1005))
+    for s, t in zip(p["test_seeds"], p["test_terrains"]):
+        # Seed s caps its obstacles at (s mod 5 + 1) / 5 of the largest, as the study's terrains.
+        want = hopper.Terrain.random(seed=s, kind="mixed", max_height=0.05 * (s % 5 + 1) / 5)
+        assert t.to_json() == want.to_json()
+        rec = p["test_records"][s - 1000]
+        level, largest = 0.0, 0.0
+        for h in [st["height"] for st in t.to_dict()["step"]]:
+            largest, level = max(largest, abs(h - level)), h
+        assert (rec["seed"], rec["largest_obstacle_m"]) == (s, largest)
+    assert len(p["starts"]) == 12 and p["starts"][1] == (0.02, 0.1)
+    assert p["protocol"]["max_steps"] == 30 and p["max_cycles"] == 30
+    assert [b[0] for b in p["height_bins"]][-1] == "0–3"
+    with pytest.raises(ValueError, match="test_seeds = 5:20"):
+        hopper.benchmark_protocol(train_seeds=(0, 9), test_seeds=(5, 20))
+    with pytest.raises(ValueError, match="max_height"):
+        hopper.benchmark_protocol(max_height_m=0.5)
+    with pytest.raises(TypeError, match="train_seeds"):
+        hopper.benchmark_protocol(train_seeds=(0.5, 3))
+
+
+def _rust_play(policy: dict, starts: int = 150, cycles: int = 30):
+    """The core playing ``policy`` alone on the protocol's training terrains from many starts:
+    every visited observation and the action it played there."""
+    p = hopper.benchmark_protocol(train_seeds=(0, 19))
+    rng = np.random.default_rng(0)
+    eps = [(int(rng.integers(20)), float(rng.uniform(0.02, 0.05)), float(rng.uniform(0, 0.2)), 0, 0)
+           for _ in range(starts)]
+    r = _hopper.dagger_rollouts([hopper.Robot()], p["train_terrains"], eps, student=json.dumps(policy),
+                                expert=False, max_cycles=cycles, ahead_m=list(policy["ahead_m"]), jobs=2)
+    return r["observations"], r["played"]
+
+
+def test_the_core_plays_the_argmax_of_the_trained_classifier(toy):
+    _, res = toy
+    clf = res["classifier"]
+    obs, played = _rust_play(res["doc"]["policy"])
+    assert len(played) >= 1000
+    predicted = clf.predict((obs - clf.input_mean) / clf.input_scale)
+    assert (predicted == played).all(), f"{(predicted != played).sum()} of {len(played)} differ"
+
+
+@pytest.mark.parametrize("labels", [(2, 7), (0, 3, 5)])
+def test_binary_and_subset_classifiers_export_to_the_same_argmax(toy, labels):
+    d, _ = toy
+    arrays, _ = dg.load_round(d / "data" / "round-0.npz")
+    x = arrays["observations"]
+    # Labels of the real states by a rule the net can learn: the bins of forward speed.
+    edges = np.quantile(x[:, 1], np.linspace(0, 1, len(labels) + 1)[1:-1])
+    y = np.array(labels)[np.searchsorted(edges, x[:, 1])]
+    clf, mean, scale = dg.fit(x, y, (8,), seed=0, max_iter=300)
+    policy = dg.export(clf, mean, scale, list(dg.DEFAULT_AHEAD_M), hopper._hopper.PAPER_ACTIONS_HZ)
+    last = policy["layers"][-1]
+    assert [b == dg.NEVER for b in last["biases"]] == [a not in labels for a in range(10)]
+    if len(labels) == 2:
+        assert last["weights"][labels[0]] == [0.0] * 8 and last["biases"][labels[0]] == 0.0
+    obs, played = _rust_play(policy, starts=60, cycles=20)
+    assert set(played.tolist()) <= set(labels) and len(set(played.tolist())) == len(labels)
+    assert (clf.predict((obs - mean) / scale) == played).all()
+
+
+def test_a_seed_gives_the_same_datasets_and_student_bytes(toy, tmp_path):
+    d, res = toy
+    again = dg.dagger(tmp_path / "student.json", data=tmp_path / "data", **TOY)
+    assert (tmp_path / "student.json").read_bytes() == (d / "student.json").read_bytes()
+    for r in range(2):
+        name = f"round-{r}.npz"
+        assert (tmp_path / "data" / name).read_bytes() == (d / "data" / name).read_bytes(), name
+    assert [r["labels"] for r in again["rounds"]] == [r["labels"] for r in res["rounds"]]
+    # Round 0 is the expert alone (behaviour cloning); round 1 mixes in the student.
+    r0, _ = dg.load_round(d / "data" / "round-0.npz")
+    r1, m1 = dg.load_round(d / "data" / "round-1.npz")
+    assert (r0["played"] == r0["labels"]).all() and m1["beta"] == 0.5 and m1["student"] is not None
+    assert not (r1["played"] == r1["labels"]).all()
+    assert res["doc"]["training"]["labelled_states"] == len(r0["labels"]) + len(r1["labels"])
+
+
+def test_a_student_file_replays_in_the_cli_and_the_env(toy, hopper_bin, tmp_path):
+    d, res = toy
+    doc = json.loads((d / "student.json").read_text())
+    assert doc["schema"] == "hopper.mlp/1" and doc["training"]["rounds"] == 2
+    proc = run_cli(hopper_bin, "simulate", "--policy", str(d / "student.json"), "--out", "s.json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    sim = json.loads((tmp_path / "s.json").read_text())
+    assert sim["outcome"]["distance"] == doc["replay"]["distance"]
+    assert sim["outcome"]["cycles_completed"] == doc["replay"]["steps"]
+    gym = pytest.importorskip("hopper.gym")
+    terrain = hopper.benchmark_protocol(train_seeds=(0, 19))["train_terrains"][0]
+    env = gym.HopEnv(terrain=terrain, y0=doc["start"]["y0"], xdot0=doc["start"]["xdot0"], max_steps=doc["max_steps"])
+    obs, _ = env.reset(seed=0)
+    net = doc["policy"]
+    for _ in range(doc["max_steps"]):
+        h = (np.asarray(obs, dtype=float) - net["input_mean"]) / net["input_scale"]
+        for i, layer in enumerate(net["layers"]):
+            h = np.asarray(layer["weights"]) @ h + layer["biases"]
+            h = np.maximum(h, 0) if i + 1 < len(net["layers"]) else h
+        obs, _, terminated, truncated, info = env.step(int(np.argmax(h)))
+        if terminated or truncated:
+            break
+    assert env.frequencies == [c["omega_hz"] for c in sim["cycles"]]
+
+
+def test_a_damaged_dataset_or_another_runs_folder_is_refused(toy, tmp_path):
+    d, _ = toy
+    data = tmp_path / "data"
+    shutil.copytree(d / "data", data)
+    src = data / "round-1.npz"
+    with np.load(src) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["labels"] = arrays["labels"].copy()
+    arrays["labels"][0] = (arrays["labels"][0] + 1) % 10
+    with zipfile.ZipFile(src, "w") as zf:
+        for k, a in arrays.items():
+            with zf.open(f"{k}.npy", "w") as f:
+                np.lib.format.write_array(f, a)
+    with pytest.raises(ValueError, match=r"round-1.npz: labels: does not match its digest"):
+        dg.dagger(tmp_path / "s.json", data=data, **TOY)
+    with pytest.raises(ValueError, match=r"round-0.npz: settings.flat_share = 0.25, this run asks 0.5"):
+        dg.dagger(tmp_path / "s.json", data=data, **dict(TOY, flat_share=0.5))
+    (tmp_path / "other.json").write_text('{"schema": "hopper.sim/1"}\n')
+    with pytest.raises(OSError, match="hopper.sim/1"):
+        dg.dagger(tmp_path / "other.json", data=data, **TOY)
+    with pytest.raises(ValueError, match="rounds = 11"):
+        dg.dagger(tmp_path / "s.json", **dict(TOY, rounds=11))
+    # The command line: one line naming the flag, exit 2.
+    for args, flag in ((["--rounds", "0"], "--rounds"), (["--out", "x.json", "--flat-share", "2"], "flat_share")):
+        p = subprocess.run([sys.executable, "-m", "hopper.dagger", *args], capture_output=True, text=True,
+                           cwd=tmp_path)
+        assert p.returncode == 2 and flag in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
