@@ -103,6 +103,10 @@ def test_a_seed_gives_the_same_datasets_and_student_bytes(toy, tmp_path):
         name = f"round-{r}.npz"
         assert (tmp_path / "data" / name).read_bytes() == (d / "data" / name).read_bytes(), name
     assert [r["labels"] for r in again["rounds"]] == [r["labels"] for r in res["rounds"]]
+    # Resumed on a folder holding every round: nothing is rolled out again, the same student.
+    resumed = dg.dagger(tmp_path / "resumed.json", data=tmp_path / "data", **TOY)
+    assert [r["labels_per_s"] for r in resumed["rounds"]] == [None, None]
+    assert (tmp_path / "resumed.json").read_bytes() == (d / "student.json").read_bytes()
     # Round 0 is the expert alone (behaviour cloning); round 1 mixes in the student.
     r0, _ = dg.load_round(d / "data" / "round-0.npz")
     r1, m1 = dg.load_round(d / "data" / "round-1.npz")

@@ -436,20 +436,24 @@ def dagger(
         xs.append(arrays["observations"])
         ys.append(arrays["labels"])
         x, y = np.concatenate(xs), np.concatenate(ys)
-        clf, mean, scale = fit(x, y, hidden, seed, max_iter)
-        student = export(clf, mean, scale, ahead, actions_hz)
-        replay = _replay(student, robot, protocol)
-        training = {
-            "library": f"scikit-learn {_sklearn_version()} MLPClassifier",
-            "settings": dict(settings, round_digests=list(digests), classes=[int(c) for c in clf.classes_],
-                             iterations=int(clf.n_iter_)),
-            "labelled_states": int(len(y)),
-            "rounds": rnd + 1,
-        }
-        doc = _mlp_doc(student, robot, protocol, training, replay)
-        student_text = json.dumps(student, separators=(",", ":"))
         student_path = data_dir / f"student-round-{rnd}.json"
-        _hopper.write_output(os.fspath(student_path), _doc_text(doc).encode(), [MLP_SCHEMA], force)
+        saved = None if rate is not None or force or rnd + 1 == rounds else _saved_student(data_dir, rnd, len(y))
+        if saved is not None:
+            doc, student_text = saved
+        else:
+            clf, mean, scale = fit(x, y, hidden, seed, max_iter)
+            student = export(clf, mean, scale, ahead, actions_hz)
+            replay = _replay(student, robot, protocol)
+            training = {
+                "library": f"scikit-learn {_sklearn_version()} MLPClassifier",
+                "settings": dict(settings, round_digests=list(digests), classes=[int(c) for c in clf.classes_],
+                                 iterations=int(clf.n_iter_)),
+                "labelled_states": int(len(y)),
+                "rounds": rnd + 1,
+            }
+            doc = _mlp_doc(student, robot, protocol, training, replay)
+            student_text = json.dumps(student, separators=(",", ":"))
+            _hopper.write_output(os.fspath(student_path), _doc_text(doc).encode(), [MLP_SCHEMA], force)
         row = {
             "round": rnd,
             "beta": beta,
@@ -473,6 +477,20 @@ def dagger(
     _hopper.write_output(os.fspath(out), text.encode(), [MLP_SCHEMA], force)
     clf.input_mean, clf.input_scale = mean, scale
     return {"rounds": report, "labelled_states": int(len(y)), "out": os.fspath(out), "doc": doc, "classifier": clf}
+
+
+def _saved_student(data_dir: Path, rnd: int, labelled: int) -> tuple[dict[str, Any], str] | None:
+    """Round ``rnd``'s saved student, when the next round's dataset (checked) records that it
+    rolled out with exactly that network: a resumed run then need not fit it again."""
+    try:
+        _, meta = load_round(data_dir / f"round-{rnd + 1}.npz")
+        doc = json.loads((data_dir / f"student-round-{rnd}.json").read_text(encoding="utf-8"))
+        text = json.dumps(doc["policy"], separators=(",", ":"))
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if meta.get("student") != _sha256(text.encode()) or doc.get("training", {}).get("labelled_states") != labelled:
+        return None
+    return doc, text
 
 
 def _check_out(path: Path, force: bool) -> None:
