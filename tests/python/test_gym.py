@@ -380,3 +380,12 @@ def test_ctrl_c_stops_a_step_within_one_long_cycle() -> None:
     assert lines[0] == "interrupted", out
     assert lines[1].startswith("over:") and "is over" in lines[1] and "cancel" in lines[1], out
     assert lines[2] == "stepped [1]", out
+
+
+def test_a_cycle_past_the_episode_budget_is_refused_not_run() -> None:
+    """A near-zero frequency is one cycle of 1e300 s: refused with the size and the limit (a
+    MemoryError, as every request too large is), never simulated (issue 27, item 8)."""
+    env = hopper.gym.HopEnv(actions_hz=[1e-300, 2.7])
+    env.reset(seed=0)
+    with pytest.raises(MemoryError, match=r"1\.00e300 s of simulated time .* above the limit of 100000 s per episode"):
+        env.step(0)
