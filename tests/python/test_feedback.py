@@ -124,7 +124,13 @@ def test_the_generalization_study_document_tabulates_and_draws(tmp_path: Path, h
     assert p.returncode == 0, p.stderr
     out = tmp_path / "gen.json"
     doc = json.loads(out.read_text())
-    assert doc["schema"] == "hopper.generalization/3" == hopper._hopper.GENERALIZATION_SCHEMA
+    assert doc["schema"] == "hopper.generalization/4" == hopper._hopper.GENERALIZATION_SCHEMA
+    # Python runs the same study through the same core: the CLI's bytes.
+    py = hopper._hopper.study_generalization(None, (0, 1), (1000, 1004), 0.05, 4, 1, 2, 2, 2, 0, None, [], True,
+                                             None, None, 2)
+    assert py == out.read_text(encoding="utf-8")
+    assert hopper.study_generalization(train_seeds=(0, 1), test_seeds=(1000, 1004), max_steps=4, runs=1, episodes=2,
+                                       feedback_episodes=2, retrain_terrains=2, reuse=out) == doc
     assert len(doc["methods"]) == 5
     # The floor is the action-set frequency with the most steps on the training terrains (the
     # first of equals), and its test scores are plain replays.
@@ -139,7 +145,8 @@ def test_the_generalization_study_document_tabulates_and_draws(tmp_path: Path, h
     proc = subprocess.run([sys.executable, str(SCRIPTS / "study_generalization.py"), str(out)],
                           capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 0, proc.stderr
-    assert "| method | perturbed starts |" in proc.stdout and "share of the bound" in proc.stdout
+    assert "| method | perturbed starts |" in proc.stdout and "Fig. 7, 9 cm" in proc.stdout
+    assert "of the controller: steps / distance" in proc.stdout
     fig = figures.generalization(out)
     assert len(fig.axes) == 2 and len(fig.axes[1].get_lines()) == 5
     assert [name for name, _ in figures.figures_for(doc)] == ["generalization"]

@@ -1,22 +1,20 @@
-//! `hopper study generalization`: the benchmark of docs/generalization.md. Every learning run
-//! of every method shares one pool, then every evaluation episode does; the document is
-//! `hopper_core::generalization`'s.
+//! `hopper study generalization`: the benchmark of docs/generalization.md. The plan, the
+//! learning runs, the evaluation episodes and the document are
+//! `hopper_core::generalization::study`'s; this maps the tasks over the pool.
 
 use std::path::PathBuf;
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use hopper_core::campaign::{CampaignConfig, CampaignDoc, PolicyKind, RunResult};
-use hopper_core::generalization::{GeneralizationDoc, Method, MethodWork, Protocol, Score, TestTerrain};
+use hopper_core::generalization::{GeneralizationDoc, Plan, PolicyFile, Protocol, Study, GENERALIZATION_SCHEMA};
 use hopper_core::learn::LearnerConfig;
-use hopper_core::policy::{self, DecisionWork, Greedy, ModelPredictive, MpcSettings, OpenLoop, Policy};
-use hopper_core::{report, simulate, CoreError, Robot, SimOptions, SimResult, Start, Terrain};
-use hopper_host::Progress;
-use rayon::prelude::*;
+use hopper_core::policy::MpcSettings;
+use hopper_core::{report, CoreError, Start};
+use hopper_host::{HostError, Progress};
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::runner::{interrupt_flag, run_jobs, Job};
+use crate::runner::interrupt_flag;
 
 /// Flags of `hopper study generalization`; the defaults are the protocol.
 #[derive(clap::Args)]
@@ -56,16 +54,24 @@ pub struct Args {
     /// `--linear` is the same flag.
     #[arg(long, alias = "linear", value_name = "[NAME=]FILE")]
     policy: Vec<String>,
-    /// Leave out the model-predictive upper bound (the slowest method).
-    #[arg(long)]
-    no_upper_bound: bool,
+    /// The model-predictive controller's settings (TOML, as MpcSettings; default: depth 3, expand 4).
+    #[arg(long, value_name = "mpc.toml")]
+    mpc: Option<PathBuf>,
+    /// Leave out the model-predictive controller (the slowest method), and with it the shares.
+    #[arg(long, alias = "no-upper-bound")]
+    no_mpc: bool,
+    /// A previous document of this study (same protocol, robot, learner and course, checked by
+    /// its digest): its learnt rows, its controller row (same settings) and the rows of the
+    /// same policy files are copied, not recomputed.
+    #[arg(long, value_name = "PREV.json")]
+    reuse: Option<PathBuf>,
     /// Campaign seed of every learner.
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
     /// Worker threads (default: all cores). The result does not depend on it.
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
-    /// Output file (hopper.generalization/3).
+    /// Output file (hopper.generalization/4).
     #[arg(long, default_value = "generalization.json")]
     out: PathBuf,
     /// Replace an --out file of another kind than this command writes (another document, a
@@ -97,86 +103,8 @@ pub(crate) fn as_flag(e: CoreError) -> CliError {
     }
 }
 
-/// The methods' policies once trained.
-struct Trained {
-    fixed_hz: f64,
-    fixed_cost: u64,
-    flat_best: Vec<f64>,
-    feedback: hopper_core::feedback::FeedbackLearner,
-    retrained: Vec<Score>,
-}
-
-/// Plays one evaluation episode of a method, on a terrain from a start: the result, and the
-/// work its decisions took.
-type Player<'a> = Box<dyn Fn(&Terrain, &Start) -> Result<(SimResult, DecisionWork), CoreError> + Sync + 'a>;
-
-/// The player of `policy` on `robot`, at most `max_cycles` cycles (fewer where the policy holds
-/// fewer); each episode plays a fresh copy.
-fn player<'a, P: Policy + Clone + Sync + 'a>(policy: P, robot: &'a Robot, max_cycles: usize) -> Player<'a> {
-    Box::new(move |terrain, start| {
-        let mut p = policy.clone();
-        let result = policy::play(&mut p, robot, terrain, start, &SimOptions::default(), max_cycles)?;
-        Ok((result, p.work()))
-    })
-}
-
-/// The player of the model-predictive controller of `settings`, planning on `robot` itself with
-/// the whole terrain in view.
-fn controller<'a>(settings: &'a MpcSettings, robot: &'a Robot, max_cycles: usize) -> Player<'a> {
-    Box::new(move |terrain, start| {
-        let mut mpc = ModelPredictive::new(settings.clone(), robot.params().clone(), terrain.clone())?;
-        let result = policy::play(&mut mpc, robot, terrain, start, &SimOptions::default(), max_cycles)?;
-        Ok((result, mpc.work()))
-    })
-}
-
-/// A policy file of the study: its row's name, its text and the training it records.
-struct PolicyFile {
-    name: String,
-    text: String,
-    training_episodes: u64,
-}
-
-/// The `--policy [NAME=]FILE` flags' files, read and checked: each loads, was recorded on the
-/// study's robot, and names a row of its own.
-fn policy_files(flags: &[String], robot: &hopper_core::RobotParams) -> CliResult<Vec<PolicyFile>> {
-    const BUILT_IN: [&str; 5] = ["fixed", "open_loop_flat", "open_loop_retrained", "feedback", "model_predictive"];
-    let mut files: Vec<PolicyFile> = vec![];
-    for flag in flags {
-        let (name, path) = match flag.split_once('=') {
-            Some((name, path)) => (name.to_string(), PathBuf::from(path)),
-            None => {
-                let path = PathBuf::from(flag);
-                let stem = path.file_stem().map_or_else(|| flag.clone(), |s| s.to_string_lossy().into_owned());
-                (stem, path)
-            }
-        };
-        let bad = |why: String| CliError::input(format!("--policy {flag}: {why}"));
-        let text = io::read_text("--policy", &path)?;
-        let loaded = policy::load(&text, None).map_err(|e| bad(e.to_string()))?;
-        if &loaded.recorded.robot != robot {
-            return Err(bad("its robot differs from the study's (give the same --robot/--preset)".into()));
-        }
-        if name.is_empty() || BUILT_IN.contains(&name.as_str()) || files.iter().any(|f| f.name == name) {
-            return Err(bad(format!("row name {name:?} is taken or empty (give NAME=FILE)")));
-        }
-        files.push(PolicyFile { name, text, training_episodes: loaded.recorded.training_episodes.unwrap_or(0) });
-    }
-    Ok(files)
-}
-
-/// The player of the policy file `text` (each episode plays a fresh load of it).
-fn file_player<'a>(text: &'a str, robot: &'a Robot, max_cycles: usize) -> Player<'a> {
-    Box::new(move |terrain, start| {
-        let mut p = policy::load(text, None)?.policy;
-        let result = policy::play(p.as_mut(), robot, terrain, start, &SimOptions::default(), max_cycles)?;
-        Ok((result, p.work()))
-    })
-}
-
-/// Runs `hopper study generalization`.
-pub fn run(a: Args) -> CliResult<()> {
-    let t0 = Instant::now();
+/// The study the flags ask for (every file read, nothing run).
+fn study(a: &Args) -> CliResult<Study> {
     let protocol = Protocol {
         train_seeds: seed_range("--train-seeds", &a.train_seeds)?,
         test_seeds: seed_range("--test-seeds", &a.test_seeds)?,
@@ -191,221 +119,131 @@ pub fn run(a: Args) -> CliResult<()> {
         ..Protocol::default()
     };
     protocol.validate().map_err(as_flag)?;
+    let toml_of = |flag: &str, path: &PathBuf| -> CliResult<String> { io::read_text(flag, path) };
+    let named = |flag: &str, path: &PathBuf, e: CoreError| CliError::input(format!("{flag} {}: {e}", path.display()));
+    let mut s = Study::new(protocol, a.robot.load()?);
+    if let Some(path) = &a.config {
+        s.learner = hopper_core::error::parse_toml::<LearnerConfig>("learner", &toml_of("--config", path)?)
+            .map_err(|e| named("--config", path, e))?;
+        s.learner.validate().map_err(|e| named("--config", path, e.into()))?;
+    }
+    s.controller = match (&a.mpc, a.no_mpc) {
+        (_, true) => None,
+        (None, false) => Some(MpcSettings::default()),
+        (Some(path), false) => {
+            let settings: MpcSettings =
+                hopper_core::error::parse_toml("mpc", &toml_of("--mpc", path)?).map_err(|e| named("--mpc", path, e))?;
+            settings.validate().map_err(|e| named("--mpc", path, e))?;
+            Some(settings)
+        }
+    };
+    for flag in &a.policy {
+        let (name, path) = match flag.split_once('=') {
+            Some((name, path)) => (name.to_string(), PathBuf::from(path)),
+            None => {
+                let path = PathBuf::from(flag);
+                (path.file_stem().map_or_else(|| flag.clone(), |s| s.to_string_lossy().into_owned()), path)
+            }
+        };
+        s.policies.push(PolicyFile { name, text: io::read_text("--policy", &path)? });
+    }
+    if let Some(path) = &a.reuse {
+        let text = io::read_text("--reuse", path)?;
+        s.reuse = Some(GeneralizationDoc::read(&text).map_err(|e| named("--reuse", path, e))?);
+    }
+    Ok(s)
+}
+
+/// `f` over `items` on `pool`, a tick of `progress` each; exit 130 when Ctrl-C stopped it.
+fn map<T: Sync, R: Send>(
+    pool: &rayon::ThreadPool,
+    items: &[T],
+    interrupted: &AtomicBool,
+    progress: &Progress,
+    f: impl Fn(&T, &(dyn Fn() -> bool + Sync)) -> Result<Option<R>, CoreError> + Sync,
+) -> CliResult<Vec<R>> {
+    let out = hopper_host::par_map(pool, items, interrupted, &mut || false, |item, cancelled| f(item, cancelled));
+    progress.finish();
+    match out {
+        Err(HostError::Cancelled) => {
+            Err(CliError { code: 130, message: "interrupted: no study file written (rerun it)".into() })
+        }
+        _ if interrupted.load(Ordering::SeqCst) => {
+            Err(CliError { code: 130, message: "interrupted: no study file written (rerun it)".into() })
+        }
+        out => Ok(out?),
+    }
+}
+
+/// Runs `hopper study generalization`.
+pub fn run(a: Args) -> CliResult<()> {
+    let t0 = Instant::now();
     if let Some(n) = a.jobs {
         io::check_jobs(n)?;
     }
-    let _lock = io::prepare_out(
-        &a.out,
-        &[hopper_host::FileKind::document(hopper_core::generalization::GENERALIZATION_SCHEMA)],
-        a.force,
-    )?;
-    let robot_params = a.robot.load()?;
-    let mut learner = match &a.config {
-        Some(path) => hopper_core::error::parse_toml::<LearnerConfig>("learner", &io::read_text("--config", path)?)
-            .map_err(|e| CliError::input(format!("--config {}: {e}", path.display())))?,
-        None => LearnerConfig::default(),
-    };
-    learner.max_steps = protocol.max_steps;
-    let files = policy_files(&a.policy, &robot_params)?;
-    let gen = |e: CoreError| CliError::input(format!("--max-height: {e}"));
-    let train = protocol.train_terrains().map_err(gen)?;
-    let test = protocol.test_terrains().map_err(gen)?;
-    let test_records: Vec<TestTerrain> =
-        test.iter().zip(protocol.test_seeds[0]..).map(|(t, s)| TestTerrain::of(s, t)).collect();
-    // More re-trained terrains than test terrains runs (and records) every test terrain.
-    let n_retrain = protocol.retrain_terrains.min(test.len());
-    let protocol = Protocol { retrain_terrains: n_retrain, ..protocol };
-
-    // The campaigns: flat-trained open loop, feedback over the training terrains, and one
-    // open-loop run on each re-trained test terrain.
-    let open_loop = LearnerConfig { bins: vec![], ..learner.clone() };
-    let campaign = |terrains: Vec<Terrain>, learner: LearnerConfig, policy, runs, episodes| {
-        let mut terrains = terrains;
-        let first = terrains.remove(0);
-        let mut c = CampaignConfig::new(robot_params.clone(), first, learner, runs, episodes);
-        c.extra_terrains = terrains;
-        c.seed = protocol.seed;
-        c.start = protocol.start;
-        let c = c.with_policy(policy);
-        c.validate().map_err(|e| match (&a.config, &e) {
-            (Some(p), CoreError::Learn(_)) => CliError::input(format!("--config {}: {e}", p.display())),
-            _ => CliError::from(e),
-        })?;
-        Ok::<_, CliError>(c)
-    };
-    let mut configs = vec![
-        campaign(vec![Terrain::flat()], open_loop.clone(), PolicyKind::OpenLoop, protocol.runs, protocol.episodes)?,
-        campaign(train.clone(), learner, PolicyKind::Feedback, protocol.runs, protocol.feedback_episodes)?,
-    ];
-    for t in &test[..n_retrain] {
-        configs.push(campaign(vec![t.clone()], open_loop.clone(), PolicyKind::OpenLoop, 1, protocol.episodes)?);
-    }
-    let jobs: Vec<Job> = configs
-        .iter()
-        .enumerate()
-        .flat_map(|(c, config)| (0..config.runs).map(move |run| Job { config: c, run }))
-        .collect();
-    let total: usize = configs.iter().map(|c| c.runs * c.episodes).sum();
-    let progress = Progress::new("generalization: training", total as u64);
-    let interrupted = interrupt_flag();
-    let done: Mutex<Vec<(Job, RunResult)>> = Mutex::new(vec![]);
-    let on_done = |job: Job, run: RunResult| done.lock().expect("no thread panics while holding it").push((job, run));
-    let pool = io::thread_pool(a.jobs)?;
-    let hz = configs[0].learner.actions_hz.clone();
-    let robot = Robot::new(robot_params.clone())?;
-    // The floor: every action-set frequency on every training terrain.
-    let t_fixed = Instant::now();
-    let fixed_steps: Vec<usize> = pool.install(|| {
-        hz.par_iter()
-            .flat_map_iter(|&w| train.iter().map(move |t| (w, t)))
-            .map(|(w, t)| {
-                let r = simulate(&robot, t, &protocol.start, &vec![w; protocol.max_steps], &SimOptions::default())?;
-                Ok(r.outcome.cycles_completed)
-            })
-            .collect::<Result<_, CoreError>>()
+    let _lock = io::prepare_out(&a.out, &[hopper_host::FileKind::document(GENERALIZATION_SCHEMA)], a.force)?;
+    let plan = Plan::new(study(&a)?).map_err(as_flag)?;
+    let (pool, interrupted) = (io::thread_pool(a.jobs)?, interrupt_flag());
+    let progress = Progress::new("generalization: training", plan.training_episodes());
+    let training = plan.training()?;
+    let trained = map(&pool, plan.tasks(), &interrupted, &progress, |t, cancelled| {
+        training.run_task(t, &|| progress.tick(), cancelled)
     })?;
-    let means: Vec<usize> = fixed_steps.chunks(train.len()).map(|c| c.iter().sum()).collect();
-    let best = (0..hz.len()).fold(0, |b, i| if means[i] > means[b] { i } else { b });
-    let fixed_secs = t_fixed.elapsed().as_secs_f64();
-    let t_train = Instant::now();
-    if run_jobs(&configs, &jobs, a.jobs, &progress, &interrupted, &on_done)? {
-        return Err(CliError { code: 130, message: "interrupted: no study file written (rerun it)".into() });
-    }
-    let train_secs = t_train.elapsed().as_secs_f64();
-    let mut done = done.into_inner().expect("no thread panicked");
-    done.sort_by_key(|(j, _)| (j.config, j.run));
-    let runs_of =
-        |c: usize| -> Vec<RunResult> { done.iter().filter(|(j, _)| j.config == c).map(|(_, r)| r.clone()).collect() };
-    let flat_doc = CampaignDoc::new(configs[0].clone(), runs_of(0));
-    let fb_doc = CampaignDoc::new(configs[1].clone(), runs_of(1));
-    let trained = Trained {
-        fixed_hz: hz[best],
-        fixed_cost: (hz.len() * train.len()) as u64,
-        flat_best: flat_doc.summary.as_ref().expect("every run finished").best.policy.clone(),
-        feedback: fb_doc.feedback_policy(None)?.1,
-        retrained: (0..n_retrain)
-            .map(|i| {
-                let r = &runs_of(2 + i)[0];
-                Score { steps: r.best.steps, distance: r.best.distance }
-            })
-            .collect(),
-    };
-    drop(configs);
-
-    let settings = MpcSettings { actions_hz: hz.clone(), ..MpcSettings::default() };
-    // Every evaluation episode, on one pool: (method, terrain or start).
-    let mut plays: Vec<(&str, Player)> = vec![
-        ("fixed", player(OpenLoop::new(vec![trained.fixed_hz; protocol.max_steps])?, &robot, usize::MAX)),
-        ("open_loop_flat", player(OpenLoop::new(trained.flat_best.clone())?, &robot, usize::MAX)),
-        ("feedback", player(Greedy::new(&trained.feedback), &robot, usize::MAX)),
-    ];
-    for f in &files {
-        plays.push((&f.name, file_player(&f.text, &robot, protocol.max_steps)));
-    }
-    if !a.no_upper_bound {
-        plays.push(("model_predictive", controller(&settings, &robot, protocol.max_steps)));
-    }
-    let flat = Terrain::flat();
-    let starts: Vec<Start> = protocol.starts().iter().map(|&(y0, xdot0)| Start { y0, xdot0 }).collect();
-    let flat = &flat;
-    let tasks: Vec<(usize, &Terrain, Start)> = (0..plays.len())
-        .flat_map(|m| {
-            let on_test = test.iter().map(move |t| (m, t, protocol.start));
-            on_test.chain(starts.iter().map(move |&s| (m, flat, s)))
-        })
-        .collect();
-    let eval_progress = Progress::new("generalization: evaluation", tasks.len() as u64);
-    let t_eval = Instant::now();
-    // Err(None): interrupted.
-    let scores: Result<Vec<(Score, u64, DecisionWork)>, Option<CoreError>> = pool.install(|| {
-        tasks
-            .par_iter()
-            .with_max_len(1)
-            .map(|&(m, terrain, start)| {
-                if interrupted.load(std::sync::atomic::Ordering::Relaxed) {
-                    return Err(None);
-                }
-                let (result, work) = (plays[m].1)(terrain, &start)?;
-                eval_progress.tick();
-                Ok((Score::of(&result), result.cycles.len() as u64, work))
-            })
-            .collect()
-    });
-    eval_progress.finish();
-    let scores = match scores {
-        Ok(s) => s,
-        Err(Some(e)) => return Err(e.into()),
-        Err(None) => {
-            return Err(CliError { code: 130, message: "interrupted: no study file written (rerun it)".into() })
-        }
-    };
-    let eval_secs = t_eval.elapsed().as_secs_f64();
-    let per = test.len() + starts.len();
-    let mut methods = vec![];
-    let method = |m: usize, name: String, cost: u64| {
-        let s: Vec<Score> = scores[m * per..(m + 1) * per].iter().map(|r| r.0.clone()).collect();
-        Method::new(plays[m].0, name, cost, s[..test.len()].to_vec(), Some(s[test.len()..].to_vec()), &test_records)
-    };
-    // The work of a method's decisions over all its episodes (zero but for the controller).
-    let work = |m: usize| {
-        let (mut decisions, mut total) = (0, DecisionWork::default());
-        for (_, n, w) in &scores[m * per..(m + 1) * per] {
-            decisions += n;
-            total.cycles_simulated += w.cycles_simulated;
-            total.rhs_evals += w.rhs_evals;
-        }
-        MethodWork::new(decisions, total)
-    };
-    let index = |key: &str| plays.iter().position(|p| p.0 == key);
-    methods.push(method(0, format!("fixed {} Hz (floor)", trained.fixed_hz), trained.fixed_cost));
-    methods.push(method(1, "1. open-loop, flat-trained".into(), (protocol.runs * protocol.episodes) as u64));
-    methods.push(Method::new(
-        "open_loop_retrained",
-        "2. open-loop, re-trained per terrain".into(),
-        (n_retrain * protocol.episodes) as u64,
-        trained.retrained,
-        None,
-        &test_records,
-    ));
-    methods.push(method(2, "3. feedback (binned Q)".into(), (protocol.runs * protocol.feedback_episodes) as u64));
-    for f in &files {
-        let m = index(&f.name).expect("every file has its player");
-        methods.push(method(m, f.name.clone(), f.training_episodes));
-    }
-    if let Some(m) = index("model_predictive") {
-        let mut bound = method(m, "upper bound: model-predictive".into(), 0);
-        bound.decision_work = Some(work(m));
-        methods.push(bound);
-    }
-    let controller = (!a.no_upper_bound).then_some(settings.clone());
-    let doc = GeneralizationDoc::new(
-        protocol,
-        robot_params,
-        fb_doc.config.learner.clone(),
-        controller,
-        test_records,
-        methods,
-    );
+    let train_secs = t0.elapsed().as_secs_f64();
+    let evaluation = plan.evaluation(&trained)?;
+    let progress = Progress::with_unit("generalization: evaluation", evaluation.tasks().len() as u64, "episodes");
+    let played = map(&pool, evaluation.tasks(), &interrupted, &progress, |t, _| {
+        let r = evaluation.run_task(t).map(Some);
+        progress.tick();
+        r
+    })?;
+    let doc = evaluation.assemble(&played);
     io::write_atomic(&a.out, report::to_json(&doc).as_bytes())?;
     println!(
-        "wrote {}: {} methods on {} test terrains and {} starts in {:.1} s (floor {:.1} s, training {:.1} s, evaluation {:.1} s)",
+        "wrote {}: {} methods on {} test terrains, {} starts and {} course heights in {:.1} s (training {:.1} s, evaluation {} episodes)",
         a.out.display(),
         doc.methods.len(),
         doc.test_terrains.len(),
-        starts.len(),
+        doc.protocol.starts().len(),
+        doc.course_heights_m.len(),
         t0.elapsed().as_secs_f64(),
-        fixed_secs,
         train_secs,
-        eval_secs
+        evaluation.tasks().len(),
     );
+    print_rows(&doc);
+    Ok(())
+}
+
+/// One line per method: up to 3 cm, the perturbed starts, the course, and its share of the controller.
+fn print_rows(doc: &GeneralizationDoc) {
+    let pct = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{:.0}%", 100.0 * v));
     for m in &doc.methods {
         let pooled = m.bin("0–3").map_or("no terrain up to 3 cm".to_string(), |s| {
             format!("median {} / mean {:.1} steps, {:.2} m", s.median_steps, s.mean_steps, s.mean_distance)
         });
-        let starts = m.start_stats.as_ref().map_or(String::new(), |s| {
-            format!("; perturbed starts median {} / mean {:.1} steps", s.median_steps, s.mean_steps)
+        let starts = m
+            .start_stats
+            .as_ref()
+            .map_or(String::new(), |s| format!("; starts median {} / mean {:.1}", s.median_steps, s.mean_steps));
+        let course: Vec<String> = m
+            .course
+            .iter()
+            .map(|c| format!("{:.0} cm {}{}", 100.0 * c.height_m, c.steps, if c.cleared { "✓" } else { "" }))
+            .collect();
+        let share = m.share_of_controller.as_ref().map_or(String::new(), |s| {
+            let b = s.bins.iter().find(|b| b.cm == "0–3").map(|b| &b.share);
+            format!(
+                "; of the controller: ≤3 cm {} steps {} distance, starts {} steps",
+                pct(b.and_then(|b| b.steps)),
+                pct(b.and_then(|b| b.distance)),
+                pct(s.starts.as_ref().and_then(|b| b.steps))
+            )
         });
-        println!("  {} ({} training episodes): up to 3 cm {pooled}{starts}", m.name, m.training_episodes);
+        println!(
+            "  {} ({} training episodes): up to 3 cm {pooled}{starts}; course {}{share}",
+            m.name,
+            m.training_episodes,
+            course.join(" ")
+        );
     }
-    Ok(())
 }

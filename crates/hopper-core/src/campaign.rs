@@ -253,13 +253,7 @@ pub struct RunResult {
 /// SHA-256 of `doc`'s compact JSON ([`crate::report::to_json`]), in lowercase hex: the digest
 /// every digest of a campaign file is.
 fn digest_of<T: Serialize>(doc: &T) -> String {
-    use sha2::{Digest, Sha256};
-    use std::fmt::Write;
-    let hash = Sha256::digest(crate::report::to_json(doc).as_bytes());
-    hash.iter().fold(String::with_capacity(64), |mut s, b| {
-        write!(s, "{b:02x}").expect("writing to a String cannot fail");
-        s
-    })
+    crate::report::sha256_hex(crate::report::to_json(doc).as_bytes())
 }
 
 impl RunResult {

@@ -2,9 +2,11 @@
 //! policies trained once and run on terrains and starts they never saw.
 //!
 //! This module holds the protocol's pieces — its terrains, the scoring of one episode, the
-//! statistics per obstacle-height bin — and the `hopper.generalization/3` document; the
-//! model-predictive upper bound is the policy [`crate::policy::ModelPredictive`]. The caller schedules the episodes (the CLI on a rayon
-//! pool); every piece is a pure function of its inputs, so the document does not depend on how.
+//! statistics per obstacle-height bin, each method's share of the controller — and the
+//! `hopper.generalization/4` document; the study itself (plan, tasks, assembly) is in
+//! [`study`], the model-predictive controller is the policy [`crate::policy::ModelPredictive`].
+//! The caller schedules the tasks (the shells on hopper-host's pool); every piece is a pure
+//! function of its inputs, so the document does not depend on how.
 
 use serde::{Deserialize, Serialize};
 
@@ -12,8 +14,15 @@ use crate::error::CoreError;
 use crate::sim::{SimResult, Start};
 use crate::terrain::{RandomKind, RandomTerrain, Terrain};
 
+pub mod study;
+pub use study::{EvalTask, Evaluation, Plan, Played, PolicyFile, Study, TrainTask, Trained, Training, BUILT_IN_KEYS};
+
 /// Schema tag of a generalisation-benchmark document.
-pub const GENERALIZATION_SCHEMA: &str = "hopper.generalization/3";
+pub const GENERALIZATION_SCHEMA: &str = "hopper.generalization/4";
+
+/// Step heights of the paper's Fig. 7 course the benchmark plays every method on, m: three
+/// up-steps of each at 0.6, 1.2 and 1.8 m ([`Terrain::three_steps`]).
+pub const COURSE_HEIGHTS_M: [f64; 4] = [0.03, 0.05, 0.07, 0.09];
 
 /// The fixed protocol; the defaults are the issue's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -238,40 +247,125 @@ pub struct BinStats {
     pub stats: Stats,
 }
 
-/// A method's statistics as a share of the upper bound's: mean leg steps and mean distance,
-/// over the test terrains up to 3 cm and over the perturbed starts.
+/// One method's episode on the Fig. 7 course of one step height.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct BoundShare {
-    /// Mean steps ÷ the bound's, test terrains up to 3 cm.
-    pub test_steps: f64,
-    /// Mean distance ÷ the bound's, test terrains up to 3 cm.
-    pub test_distance: f64,
-    /// Mean steps ÷ the bound's, perturbed starts (absent where the method has none).
-    pub starts_steps: Option<f64>,
-    /// Mean distance ÷ the bound's, perturbed starts.
-    pub starts_distance: Option<f64>,
+pub struct CourseScore {
+    /// Height of each of the three up-steps, m.
+    pub height_m: f64,
+    /// Leg steps completed (of `max_steps`).
+    pub steps: usize,
+    /// Distance travelled, m.
+    pub distance: f64,
+    /// Whether the hip ended past the last up-step's edge (1.8 m): all three cleared.
+    pub cleared: bool,
+}
+
+impl CourseScore {
+    /// The record of `score` on the course of `height_m` whose last edge is at `last_edge_m`.
+    pub fn new(height_m: f64, score: Score, last_edge_m: f64) -> Self {
+        CourseScore { height_m, steps: score.steps, distance: score.distance, cleared: score.distance > last_edge_m }
+    }
+}
+
+/// Mean leg steps and mean distance as fractions of the controller's over the same episodes
+/// (`None` where the controller's mean is 0).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Share {
+    /// Mean steps ÷ the controller's.
+    pub steps: Option<f64>,
+    /// Mean distance ÷ the controller's.
+    pub distance: Option<f64>,
+}
+
+impl Share {
+    /// The share of `mine` in `theirs` (the same episodes, in the same order); `None` for no
+    /// episodes.
+    fn of(mine: &[(usize, f64)], theirs: &[(usize, f64)]) -> Option<Self> {
+        if mine.is_empty() || mine.len() != theirs.len() {
+            return None;
+        }
+        let sum = |v: &[(usize, f64)]| v.iter().fold((0.0, 0.0), |(s, d), &(n, x)| (s + n as f64, d + x));
+        let ((s, d), (cs, cd)) = (sum(mine), sum(theirs));
+        let ratio = |a: f64, b: f64| (b != 0.0).then(|| a / b);
+        Some(Share { steps: ratio(s, cs), distance: ratio(d, cd) })
+    }
+}
+
+/// A share of one height bin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BinShare {
+    /// The bin, cm, as in [`BinStats::cm`].
+    pub cm: String,
+    /// The share over the bin's test terrains the method played.
+    #[serde(flatten)]
+    pub share: Share,
+}
+
+/// A method as a share of the model-predictive controller: per height bin (over the test
+/// terrains the method played, against the controller on the same terrains), over the
+/// perturbed starts and over the Fig. 7 course's heights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerShare {
+    /// Per height bin, as in [`Method::bins`].
+    pub bins: Vec<BinShare>,
+    /// Over the perturbed starts (absent where the method has none).
+    pub starts: Option<Share>,
+    /// Over the course's heights.
+    pub course: Option<Share>,
+}
+
+impl ControllerShare {
+    /// The share of `m` in the controller's row `c` over `terrains` (the test terrains).
+    pub fn of(m: &Method, c: &Method, terrains: &[TestTerrain]) -> Self {
+        let pair = |s: &Score| (s.steps, s.distance);
+        let bins = HEIGHT_BINS
+            .iter()
+            .filter_map(|&(cm, lo, hi)| {
+                let (mine, theirs): (Vec<_>, Vec<_>) = m
+                    .test
+                    .iter()
+                    .zip(&c.test)
+                    .zip(terrains)
+                    .filter(|(_, t)| lo <= t.largest_obstacle_m && t.largest_obstacle_m < hi)
+                    .map(|((a, b), _)| (pair(a), pair(b)))
+                    .unzip();
+                Share::of(&mine, &theirs).map(|share| BinShare { cm: cm.into(), share })
+            })
+            .collect();
+        let starts = m.starts.as_ref().zip(c.starts.as_ref()).and_then(|(a, b)| {
+            Share::of(&a.iter().map(pair).collect::<Vec<_>>(), &b.iter().map(pair).collect::<Vec<_>>())
+        });
+        let course = |r: &Method| r.course.iter().map(|s| (s.steps, s.distance)).collect::<Vec<_>>();
+        ControllerShare { bins, starts, course: Share::of(&course(m), &course(c)) }
+    }
 }
 
 /// One method of the benchmark and its results.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Method {
-    /// Short name (`fixed`, `open_loop_flat`, `open_loop_retrained`, `feedback`, `linear`,
-    /// `model_predictive`).
+    /// Short name (`fixed`, `open_loop_flat`, `open_loop_retrained`, `feedback`,
+    /// `model_predictive`, or a policy file's row name).
     pub key: String,
     /// The name in tables and figures.
     pub name: String,
-    /// Training cost in simulated episodes (the bound: 0, it simulates at run time).
+    /// Training cost in simulated episodes (the controller: 0, it simulates at run time; a
+    /// policy file: what it records, 0 where it records none).
     pub training_episodes: u64,
+    /// SHA-256 of a policy file's text, in hex (absent for the methods the study trains).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_digest: Option<String>,
     /// One score per test terrain (the re-trained method: the first `retrain_terrains`).
     pub test: Vec<Score>,
     /// One score per perturbed start (absent for the re-trained method).
     pub starts: Option<Vec<Score>>,
+    /// One episode per height of the Fig. 7 course (the re-trained method: re-trained on each).
+    pub course: Vec<CourseScore>,
     /// Statistics per height bin (bins with no terrain left out).
     pub bins: Vec<BinStats>,
     /// Statistics over the perturbed starts.
     pub start_stats: Option<Stats>,
-    /// Share of the model-predictive upper bound (absent for the bound and without it).
-    pub share_of_bound: Option<BoundShare>,
+    /// Share of the model-predictive controller (absent for the controller and without it).
+    pub share_of_controller: Option<ControllerShare>,
     /// What its decisions cost, for a policy that simulates to decide (the controller).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub decision_work: Option<MethodWork>,
@@ -335,11 +429,13 @@ impl Method {
             key: key.into(),
             name,
             training_episodes,
+            policy_digest: None,
             test,
             starts,
+            course: vec![],
             bins,
             start_stats,
-            share_of_bound: None,
+            share_of_controller: None,
             decision_work: None,
         }
     }
@@ -350,7 +446,7 @@ impl Method {
     }
 }
 
-/// The `hopper.generalization/3` document.
+/// The `hopper.generalization/4` document.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeneralizationDoc {
@@ -367,46 +463,83 @@ pub struct GeneralizationDoc {
     /// The model-predictive controller's settings (absent without it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller: Option<crate::policy::MpcSettings>,
+    /// Step heights of the Fig. 7 course every method plays, m.
+    pub course_heights_m: Vec<f64>,
     /// The test terrains, in seed order.
     pub test_terrains: Vec<TestTerrain>,
-    /// The methods, in the order run.
+    /// The methods, in table order.
     pub methods: Vec<Method>,
+    /// SHA-256 of the document's compact JSON with this field empty, in hex: what `--reuse`
+    /// checks before it copies a row.
+    pub digest: String,
 }
 
 impl GeneralizationDoc {
-    /// The document of `methods`; each method's share of the `model_predictive` one is filled
-    /// in when it is among them.
+    /// The document of `methods`, its digest filled in; each method's share of the
+    /// `model_predictive` one is filled in when it is among them.
     pub fn new(
         protocol: Protocol,
         robot: crate::params::RobotParams,
         feedback_learner: crate::learn::LearnerConfig,
         controller: Option<crate::policy::MpcSettings>,
+        course_heights_m: Vec<f64>,
         test_terrains: Vec<TestTerrain>,
         mut methods: Vec<Method>,
     ) -> Self {
-        if let Some(bound) = methods.iter().find(|m| m.key == "model_predictive").cloned() {
-            let ratio = |a: f64, b: f64| if b != 0.0 { a / b } else { f64::NAN };
+        if let Some(c) = methods.iter().find(|m| m.key == "model_predictive").cloned() {
             for m in methods.iter_mut().filter(|m| m.key != "model_predictive") {
-                let (Some(mine), Some(theirs)) = (m.bin("0–3"), bound.bin("0–3")) else { continue };
-                let starts = m.start_stats.as_ref().zip(bound.start_stats.as_ref());
-                m.share_of_bound = Some(BoundShare {
-                    test_steps: ratio(mine.mean_steps, theirs.mean_steps),
-                    test_distance: ratio(mine.mean_distance, theirs.mean_distance),
-                    starts_steps: starts.map(|(a, b)| ratio(a.mean_steps, b.mean_steps)),
-                    starts_distance: starts.map(|(a, b)| ratio(a.mean_distance, b.mean_distance)),
-                });
+                m.share_of_controller = Some(ControllerShare::of(m, &c, &test_terrains));
             }
         }
-        GeneralizationDoc {
+        let mut doc = GeneralizationDoc {
             schema: GENERALIZATION_SCHEMA.into(),
             version: env!("CARGO_PKG_VERSION").into(),
             protocol,
             robot,
             feedback_learner,
             controller,
+            course_heights_m,
             test_terrains,
             methods,
+            digest: String::new(),
+        };
+        doc.digest = doc.compute_digest();
+        doc
+    }
+
+    /// SHA-256 of the document's compact JSON with an empty `digest`, in hex.
+    pub fn compute_digest(&self) -> String {
+        crate::report::sha256_hex(
+            crate::report::to_json(&GeneralizationDoc { digest: String::new(), ..self.clone() }).as_bytes(),
+        )
+    }
+
+    /// Reads a document written by [`GeneralizationDoc::new`], refusing another schema (older
+    /// ones included: they carry no digest) and one whose content does not match its digest.
+    pub fn read(text: &str) -> Result<Self, CoreError> {
+        #[derive(Deserialize)]
+        struct Tag {
+            schema: Option<String>,
         }
+        let tag: Tag = serde_json::from_str(text).map_err(|e| CoreError::parse("generalization document", e))?;
+        let schema = tag.schema.unwrap_or_default();
+        if schema != GENERALIZATION_SCHEMA {
+            return Err(CoreError::invalid(
+                "schema",
+                format!("{schema:?}"),
+                &format!("expected {GENERALIZATION_SCHEMA}"),
+            ));
+        }
+        let doc: GeneralizationDoc =
+            serde_json::from_str(text).map_err(|e| CoreError::parse("generalization document", e))?;
+        if doc.digest != doc.compute_digest() {
+            return Err(CoreError::invalid(
+                "digest",
+                &doc.digest,
+                "does not match the document's content (it was edited after it was written)",
+            ));
+        }
+        Ok(doc)
     }
 }
 
@@ -454,23 +587,52 @@ mod tests {
     }
 
     #[test]
-    fn shares_of_the_bound_divide_means() {
-        let terrains = [TestTerrain { seed: 0, largest_obstacle_m: 0.01, last_edge_m: 1.0 }];
-        let method = |key: &str, steps, distance| {
-            let s = vec![Score { steps, distance }];
-            Method::new(key, key.into(), 0, s.clone(), Some(s), &terrains)
+    fn shares_of_the_controller_divide_means_over_the_same_episodes() {
+        let terrains = [
+            TestTerrain { seed: 0, largest_obstacle_m: 0.005, last_edge_m: 1.0 },
+            TestTerrain { seed: 1, largest_obstacle_m: 0.035, last_edge_m: 1.0 },
+        ];
+        let method = |key: &str, test: &[(usize, f64)], course: (usize, f64)| {
+            let s: Vec<Score> = test.iter().map(|&(steps, distance)| Score { steps, distance }).collect();
+            let mut m = Method::new(key, key.into(), 0, s.clone(), Some(s[..1].to_vec()), &terrains);
+            m.course = vec![CourseScore::new(0.05, Score { steps: course.0, distance: course.1 }, 1.8)];
+            m
         };
+        let mut retrained = method("open_loop_retrained", &[(5, 0.5)], (8, 1.9));
+        retrained.starts = None;
         let doc = GeneralizationDoc::new(
             Protocol::default(),
             RobotParams::default(),
             crate::learn::LearnerConfig::default(),
             None,
+            COURSE_HEIGHTS_M[1..2].to_vec(),
             terrains.to_vec(),
-            vec![method("fixed", 10, 1.0), method("model_predictive", 40, 8.0)],
+            vec![
+                method("fixed", &[(10, 1.0), (6, 3.0)], (5, 1.0)),
+                retrained,
+                method("model_predictive", &[(40, 8.0), (30, 2.0)], (20, 4.0)),
+            ],
         );
-        let share = doc.methods[0].share_of_bound.as_ref().unwrap();
-        assert_eq!((share.test_steps, share.test_distance, share.starts_steps), (0.25, 0.125, Some(0.25)));
-        assert!(doc.methods[1].share_of_bound.is_none());
+        let share = doc.methods[0].share_of_controller.as_ref().unwrap();
+        let bin = |s: &ControllerShare, cm: &str| s.bins.iter().find(|b| b.cm == cm).map(|b| b.share.clone());
+        assert_eq!(bin(share, "0–1"), Some(Share { steps: Some(0.25), distance: Some(0.125) }));
+        assert_eq!(bin(share, "3–4"), Some(Share { steps: Some(0.2), distance: Some(1.5) }));
+        assert_eq!(bin(share, "1–2"), None);
+        assert_eq!(share.starts, Some(Share { steps: Some(0.25), distance: Some(0.125) }));
+        assert_eq!(share.course, Some(Share { steps: Some(0.25), distance: Some(0.25) }));
+        // The re-trained method played the first terrain only: its share is against the
+        // controller's episode there, not the controller's mean over both.
+        let share = doc.methods[1].share_of_controller.as_ref().unwrap();
+        assert_eq!(bin(share, "0–3"), Some(Share { steps: Some(0.125), distance: Some(0.0625) }));
+        assert_eq!((share.starts.as_ref(), doc.methods[1].course[0].cleared), (None, true));
+        assert!(doc.methods[2].share_of_controller.is_none());
+        // The digest covers the rows: an edited score no longer matches it.
+        let text = crate::report::to_json(&doc);
+        assert_eq!(GeneralizationDoc::read(&text).unwrap(), doc);
+        let edited = text.replacen("\"steps\":10", "\"steps\":11", 1);
+        assert!(GeneralizationDoc::read(&edited).unwrap_err().to_string().starts_with("digest = "));
+        let old = text.replace(GENERALIZATION_SCHEMA, "hopper.generalization/3");
+        assert!(GeneralizationDoc::read(&old).unwrap_err().to_string().contains("expected hopper.generalization/4"));
     }
 
     #[test]

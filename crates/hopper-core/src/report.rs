@@ -340,6 +340,16 @@ pub fn to_sorted_json<T: Serialize + ?Sized>(doc: &T) -> String {
     to_json(&serde_json::to_value(doc).expect("documents hold only finite numbers and strings"))
 }
 
+/// SHA-256 of `bytes`, in lowercase hex: every digest a document carries.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    use std::fmt::Write;
+    Sha256::digest(bytes).iter().fold(String::with_capacity(64), |mut s, b| {
+        write!(s, "{b:02x}").expect("writing to a String cannot fail");
+        s
+    })
+}
+
 /// Serialises a document compactly, with a final newline: the bytes hopper writes.
 pub fn to_json<T: Serialize + ?Sized>(doc: &T) -> String {
     let mut s = serde_json::to_string(doc).expect("documents hold only finite numbers and strings");

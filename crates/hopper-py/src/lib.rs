@@ -11,6 +11,7 @@ mod dagger;
 mod error;
 mod expert;
 mod files;
+mod generalization;
 mod gym;
 mod learner;
 mod parallel;
@@ -44,6 +45,7 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     analysis::register(m)?;
     scorecard::register(m)?;
     robustness::register(m)?;
+    generalization::register(m)?;
     servo::register(m)?;
     gym::register(m)?;
     policy::register(m)?;

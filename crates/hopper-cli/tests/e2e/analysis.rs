@@ -109,13 +109,13 @@ fn the_generalization_study_is_the_same_bytes_for_any_jobs_and_bounds_the_method
     let one = std::fs::read(dir.path().join("one.json")).unwrap();
     assert!(one == std::fs::read(dir.path().join("two.json")).unwrap(), "one and two threads differ");
     let doc = read_json(&dir.path().join("one.json"));
-    assert_eq!(doc["schema"], "hopper.generalization/3");
+    assert_eq!(doc["schema"], "hopper.generalization/4");
     let keys: Vec<&str> = doc["methods"].as_array().unwrap().iter().map(|m| m["key"].as_str().unwrap()).collect();
     assert_eq!(keys, ["fixed", "open_loop_flat", "open_loop_retrained", "feedback", "model_predictive"]);
     let m = |k: &str| doc["methods"].as_array().unwrap().iter().find(|m| m["key"] == k).unwrap().clone();
-    // Training costs: 10 frequencies × 2 terrains; 2 × 2; 2 terrains × 2; 2 × 3; none.
+    // Training costs: 10 frequencies × 2 terrains; 2 × 2; (2 terrains + 4 courses) × 2; 2 × 3; none.
     let costs: Vec<u64> = keys.iter().map(|k| m(k)["training_episodes"].as_u64().unwrap()).collect();
-    assert_eq!(costs, [20, 4, 4, 6, 0]);
+    assert_eq!(costs, [20, 4, 12, 6, 0]);
     assert_eq!(m("open_loop_retrained")["test"].as_array().unwrap().len(), 2);
     assert!(m("open_loop_retrained")["starts"].is_null());
     // Asked to re-train on more terrains than the test set holds, it re-trains on every one and
@@ -130,13 +130,27 @@ fn the_generalization_study_is_the_same_bytes_for_any_jobs_and_bounds_the_method
     let retrained = more["methods"].as_array().unwrap().iter().find(|m| m["key"] == "open_loop_retrained").unwrap();
     assert_eq!(retrained["test"].as_array().unwrap().len(), 3);
     assert_eq!(m("feedback")["starts"].as_array().unwrap().len(), 12);
-    // The bound survives all 3 cycles everywhere; every other method is a share of it.
+    // The controller survives all 3 cycles everywhere; every other method is a share of it, on
+    // the terrains, from the starts and on the Fig. 7 course of 3, 5, 7 and 9 cm.
     for s in m("model_predictive")["test"].as_array().unwrap() {
         assert_eq!(s["steps"], 3);
     }
-    let share = &m("fixed")["share_of_bound"];
+    let share = &m("fixed")["share_of_controller"];
     let pooled = m("fixed")["bins"].as_array().unwrap().iter().find(|b| b["cm"] == "0–3").unwrap().clone();
-    assert_eq!(share["test_steps"].as_f64().unwrap(), pooled["mean_steps"].as_f64().unwrap() / 3.0);
+    let pooled_share = share["bins"].as_array().unwrap().iter().find(|b| b["cm"] == "0–3").unwrap();
+    assert_eq!(pooled_share["steps"].as_f64().unwrap(), pooled["mean_steps"].as_f64().unwrap() / 3.0);
+    let mean = |row: &serde_json::Value, what: &str| {
+        let v = row[what].as_array().unwrap();
+        v.iter().map(|s| s["distance"].as_f64().unwrap()).sum::<f64>() / v.len() as f64
+    };
+    let starts = share["starts"]["distance"].as_f64().unwrap();
+    assert!((starts - mean(&m("fixed"), "starts") / mean(&m("model_predictive"), "starts")).abs() < 1e-12);
+    let heights: Vec<f64> =
+        m("fixed")["course"].as_array().unwrap().iter().map(|c| c["height_m"].as_f64().unwrap()).collect();
+    assert_eq!(heights, [0.03, 0.05, 0.07, 0.09]);
+    let course = share["course"]["distance"].as_f64().unwrap();
+    assert!((course - mean(&m("fixed"), "course") / mean(&m("model_predictive"), "course")).abs() < 1e-12);
+    assert_eq!(m("open_loop_retrained")["course"].as_array().unwrap().len(), 4);
     // The floor replays as `hopper simulate` on the same generated terrain.
     let fixed_hz = m("fixed")["name"].as_str().unwrap().split(' ').nth(1).unwrap().to_string();
     let o = hopper(
@@ -201,10 +215,37 @@ fn a_policy_file_row_is_the_file_replayed() {
         assert_eq!(score["distance"], s["outcome"]["distance"], "{flags:?}");
         assert_eq!(score["steps"], s["outcome"]["cycles_completed"], "{flags:?}");
     }
+    // --reuse of a study without the files copies its learnt rows and plays only the files'
+    // (2 rows × (3 terrains + 12 starts + 4 course heights)): the same bytes as computing all.
+    let o = hopper(dir.path(), &[&GEN_SMALL[..], &["--no-mpc", "--out", "base.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = hopper(dir.path(), &[&study.concat()[..], &["--reuse", "base.json", "--out", "r.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("evaluation 38 episodes"), "{:?}", o.stdout);
+    let bytes = |f: &str| std::fs::read(dir.path().join(f)).unwrap();
+    assert!(bytes("r.json") == bytes("g.json"), "a reused study differs from the computed one");
+    // An edited document, or one of another protocol, is refused, naming the field.
+    let mut edited = read_json(&dir.path().join("base.json"));
+    edited["methods"][1]["test"][0]["distance"] = serde_json::json!(12.5);
+    std::fs::write(dir.path().join("edited.json"), serde_json::to_string(&edited).unwrap()).unwrap();
+    let mut longer = GEN_SMALL.to_vec();
+    let at = longer.iter().position(|f| *f == "--max-steps").unwrap();
+    longer[at + 1] = "4";
+    for (flags, needle) in [
+        ([&GEN_SMALL[..], &["--reuse", "edited.json"]].concat(), "--reuse edited.json: digest = "),
+        (
+            [&longer[..], &["--reuse", "base.json"]].concat(),
+            "--reuse protocol.max_steps = 3 there, 4 here: the reused document is of another study",
+        ),
+    ] {
+        let o = hopper(dir.path(), &[&flags[..], &["--out", "x.json"]].concat());
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{:?} lacks {needle:?}", stderr(&o));
+    }
     // A name taken by another row is refused.
     let o = hopper(dir.path(), &[&GEN_TINY[..], &["--policy", "feedback=campaign.json", "--out", "h.json"]].concat());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--policy feedback=campaign.json: row name \"feedback\" is taken"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("policy feedback = \"feedback\": the row's name is taken"), "{}", stderr(&o));
 }
 
 /// A small study (every flag here is refused before any work); the flags under test add the rest.
@@ -234,7 +275,7 @@ fn bad_generalization_flags_exit_2_naming_the_field() {
         (&["--fb-episodes", "0"][..], "--fb-episodes 0"),
         (&["--max-height", "0.5"][..], "--max-height 0.5"),
         (&["--config", "bad.toml"][..], "bins[0].quantity = \"xdoot\""),
-        (&["--linear", "lin.json"][..], "--policy lin.json: "),
+        (&["--linear", "lin.json"][..], "policy lin: "),
         (&["--jobs", "100000"][..], "--jobs"),
     ] {
         let o = hopper(dir.path(), &[&GEN_TINY[..], flags, &["--out", "g.json"]].concat());

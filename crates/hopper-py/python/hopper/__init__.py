@@ -13,6 +13,8 @@ frequencies in Hz, and robot angles given in degrees where the parameter name en
 - :func:`study_robustness`: policies on robots that differ from their model (docs/robustness.md).
 - :func:`benchmark_protocol`: the generalisation benchmark's terrains and perturbed starts
   (docs/generalization.md), for trainers and evaluators of your own.
+- :func:`study_generalization`: the generalisation benchmark, any policy files as rows, each a
+  share of the model-predictive controller (docs/generalization.md).
 - :class:`Learner`, :class:`Rng`, :func:`run_episode`: the steps of one learning run, for a loop
   written in Python.
 
@@ -59,6 +61,7 @@ __all__ = [
     "scorecard",
     "study_robustness",
     "benchmark_protocol",
+    "study_generalization",
     "__version__",
 ]
 __version__: str = _hopper.__version__
@@ -277,4 +280,72 @@ def benchmark_protocol(
         seeds("train_seeds", train_seeds), seeds("test_seeds", test_seeds), float(max_height_m), int(max_cycles)
     )
     d["protocol"] = json.loads(d["protocol"])
+def study_generalization(
+    robot: Robot | None = None,
+    policies: Sequence[str | os.PathLike[str]] = (),
+    *,
+    train_seeds: tuple[int, int] = (0, 99),
+    test_seeds: tuple[int, int] = (1000, 1099),
+    max_height: float = 0.05,
+    max_steps: int = 50,
+    runs: int = 10,
+    episodes: int = 100,
+    feedback_episodes: int = 2000,
+    retrain_terrains: int = 100,
+    seed: int = 0,
+    config: str | os.PathLike[str] | None = None,
+    mpc: bool = True,
+    mpc_settings: str | os.PathLike[str] | None = None,
+    reuse: str | os.PathLike[str] | None = None,
+    jobs: int | None = None,
+) -> dict[str, Any]:
+    """``hopper study generalization`` (docs/generalization.md): the ``hopper.generalization/4``
+    document as a dict, the same as the CLI's ``--out`` file for the same arguments.
+
+    ``policies`` are policy files (any kind ``hopper simulate --policy`` reads), each a row
+    named by its stem or given as ``"NAME=PATH"``; ``config`` the feedback learner's TOML file,
+    ``mpc_settings`` the controller's (``mpc=False`` leaves it out), and ``reuse`` a previous
+    document of the same study whose rows are copied instead of recomputed. The other
+    arguments are the protocol's, with the CLI flags' defaults.
+    """
+    def text(p: str | os.PathLike[str]) -> str:
+        return Path(p).read_text(encoding="utf-8")
+
+    if isinstance(policies, (str, os.PathLike)):
+        raise TypeError("policies: expected a sequence of paths, got one path")
+    files = []
+    for p in policies:
+        name, sep, path = str(p).partition("=")
+        files.append((name, text(path)) if sep else (Path(p).stem, text(p)))
+    ints = {"train_seeds": train_seeds, "test_seeds": test_seeds}
+    for name, pair in ints.items():
+        if len(pair) != 2:
+            raise ValueError(f"{name} = {pair!r}: expected (first, last)")
+    counts = {"max_steps": max_steps, "runs": runs, "episodes": episodes, "feedback_episodes": feedback_episodes,
+              "retrain_terrains": retrain_terrains, "seed": seed, **{f"{k}[{i}]": v[i] for k, v in ints.items()
+                                                                     for i in range(2)}}
+    for name, v in counts.items():
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise TypeError(f"{name}: expected an int, got {type(v).__name__}")
+        if v < 0:
+            raise ValueError(f"{name} = {v}: must be >= 0")
+    raw = _hopper.study_generalization(
+        robot,
+        (int(train_seeds[0]), int(train_seeds[1])),
+        (int(test_seeds[0]), int(test_seeds[1])),
+        float(max_height),
+        int(max_steps),
+        int(runs),
+        int(episodes),
+        int(feedback_episodes),
+        int(retrain_terrains),
+        int(seed),
+        None if config is None else text(config),
+        files,
+        bool(mpc),
+        None if mpc_settings is None else text(mpc_settings),
+        None if reuse is None else text(reuse),
+        jobs,
+    )
+    d: dict[str, Any] = json.loads(raw)
     return d

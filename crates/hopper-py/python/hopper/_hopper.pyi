@@ -224,6 +224,26 @@ def study_robustness(
 ) -> str:
     """The ``hopper.robustness/1`` document as JSON (GIL released)."""
 
+def study_generalization(
+    robot: Optional[Robot] = None,
+    train_seeds: tuple[int, int] = (0, 99),
+    test_seeds: tuple[int, int] = (1000, 1099),
+    max_height: float = 0.05,
+    max_steps: int = 50,
+    runs: int = 10,
+    episodes: int = 100,
+    feedback_episodes: int = 2000,
+    retrain_terrains: int = 100,
+    seed: int = 0,
+    learner_toml: Optional[str] = None,
+    policies: Sequence[tuple[str, str]] = ...,
+    mpc: bool = True,
+    mpc_toml: Optional[str] = None,
+    reuse: Optional[str] = None,
+    jobs: Optional[int] = None,
+) -> str:
+    """The ``hopper.generalization/4`` document as JSON, the CLI's bytes (GIL released)."""
+
 def return_map(
     y0: Sequence[float],
     xdot0: Sequence[float],

@@ -31,6 +31,7 @@ SWEEP = _hopper.SWEEP_SCHEMA
 STUDY = _hopper.STUDY_SCHEMA
 SERVO_LOG = LOG_SCHEMA
 GENERALIZATION = _hopper.GENERALIZATION_SCHEMA
+GENERALIZATIONS = (GENERALIZATION, "hopper.generalization/3")  # the older benchmark files draw too
 
 GAIT_COLOURS = {1: "tab:blue", 2: "tab:red"}
 _SAVE_SUFFIXES = {".png", ".svg", ".pdf", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp"}
@@ -63,7 +64,9 @@ def load(doc: Any) -> dict[str, Any]:
 def _doc(doc: Any, schema: str) -> dict[str, Any]:
     d = load(doc)
     found = d.get("schema")
-    if found != schema and not (schema == CAMPAIGN and found in CAMPAIGNS):
+    if found != schema and not (schema == CAMPAIGN and found in CAMPAIGNS) and not (
+        schema == GENERALIZATION and found in GENERALIZATIONS
+    ):
         raise FigureError(f"expected a {schema!r} document, got schema {found!r}")
     return d
 

@@ -13,7 +13,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from ._common import CAMPAIGNS, GENERALIZATION, RETURN_MAP, SERVO_LOG, SIM, STUDY, SWEEP, FigureError, _doc, load
+from ._common import CAMPAIGNS, GENERALIZATIONS, RETURN_MAP, SERVO_LOG, SIM, STUDY, SWEEP, FigureError, _doc, load
 from .animation import animate
 from .curves import learning_curves
 from .heights import step_heights
@@ -31,7 +31,7 @@ SCHEMAS: dict[str, list[tuple[str, Callable[..., Figure]]]] = {
     STUDY: [("step_heights", step_heights)],
     SWEEP: [("sweep", sweep)],
     SERVO_LOG: [("servo_log", servo_log)],
-    GENERALIZATION: [("generalization", generalization)],
+    **{tag: [("generalization", generalization)] for tag in GENERALIZATIONS},
 }
 """The figures drawn for each schema: (name, function of the document)."""
 
