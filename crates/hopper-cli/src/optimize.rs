@@ -26,7 +26,9 @@ pub struct CampaignArgs {
     /// Independent learning runs (default 100); `--seeds` is its old name.
     #[arg(long, value_name = "N", visible_alias = "seeds")]
     pub runs: Option<usize>,
-    /// Episodes per run (default 100).
+    /// Episodes per run (default 100: the paper's open-loop budget; too few for --policy
+    /// feedback, whose policy then survives about half as long as a fixed 2.7 Hz on held-out
+    /// terrains, and no budget measured beats it: docs/generalization.md).
     #[arg(long, value_name = "N")]
     pub episodes: Option<usize>,
     /// Campaign seed: run i draws from stream i of it (default 0).

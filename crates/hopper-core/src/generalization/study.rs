@@ -99,7 +99,7 @@ pub enum Trained {
 #[derive(Debug, Clone)]
 enum Source {
     /// Complete already: copied from the reused document, or the re-trained method's.
-    Ready(Method),
+    Ready(Box<Method>),
     /// Played in the evaluation.
     Played,
 }
@@ -284,7 +284,7 @@ impl Plan {
         let mut players: Vec<(String, Player)> = vec![];
         let mut rows: Vec<(String, Source)> = vec![];
         match &self.learnt {
-            Some(learnt) => rows.extend(learnt.iter().map(|m| (m.key.clone(), Source::Ready(m.clone())))),
+            Some(learnt) => rows.extend(learnt.iter().map(|m| (m.key.clone(), Source::Ready(Box::new(m.clone()))))),
             None => {
                 if results.len() != self.tasks.len() {
                     return Err(CoreError::invalid("results", results.len(), "one per learning task"));
@@ -299,7 +299,7 @@ impl Plan {
                 players.push(("feedback".into(), Player::Feedback(Box::new(feedback))));
                 rows.push(("fixed".into(), Source::Played));
                 rows.push(("open_loop_flat".into(), Source::Played));
-                rows.push(("open_loop_retrained".into(), Source::Ready(self.retrained_row(&runs[2..]))));
+                rows.push(("open_loop_retrained".into(), Source::Ready(Box::new(self.retrained_row(&runs[2..])))));
                 rows.push(("feedback".into(), Source::Played));
             }
         }
@@ -310,7 +310,7 @@ impl Plan {
         for f in &self.study.policies {
             let digest = crate::report::sha256_hex(f.text.as_bytes());
             match reused(&f.name, &|m| m.policy_digest.as_deref() == Some(digest.as_str())) {
-                Some(m) => rows.push((f.name.clone(), Source::Ready(m))),
+                Some(m) => rows.push((f.name.clone(), Source::Ready(Box::new(m)))),
                 None => {
                     players.push((f.name.clone(), Player::File(f.text.clone())));
                     rows.push((f.name.clone(), Source::Played));
@@ -320,7 +320,7 @@ impl Plan {
         if let Some(settings) = &self.study.controller {
             let same = prev.is_some_and(|d| d.controller.as_ref() == Some(settings));
             match reused("model_predictive", &|_| same) {
-                Some(m) => rows.push(("model_predictive".into(), Source::Ready(m))),
+                Some(m) => rows.push(("model_predictive".into(), Source::Ready(Box::new(m)))),
                 None => {
                     players.push(("model_predictive".into(), Player::Controller(settings.clone())));
                     rows.push(("model_predictive".into(), Source::Played));
@@ -501,7 +501,7 @@ impl Evaluation<'_> {
             .iter()
             .map(|(key, source)| {
                 let mine = match source {
-                    Source::Ready(m) => return m.clone(),
+                    Source::Ready(m) => return (**m).clone(),
                     Source::Played => played(key),
                 };
                 let scores: Vec<Score> = mine.iter().map(|r| r.score.clone()).collect();
