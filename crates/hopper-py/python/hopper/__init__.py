@@ -280,6 +280,9 @@ def benchmark_protocol(
         seeds("train_seeds", train_seeds), seeds("test_seeds", test_seeds), float(max_height_m), int(max_cycles)
     )
     d["protocol"] = json.loads(d["protocol"])
+    return d
+
+
 def study_generalization(
     robot: Robot | None = None,
     policies: Sequence[str | os.PathLike[str]] = (),
