@@ -88,8 +88,9 @@ impl CampaignArgs {
             Some(p) if matches!(e, hopper_core::CoreError::Learn(_)) => {
                 CliError::input(format!("--config {}: {e}", p.display()))
             }
-            _ if matches!(e, hopper_core::CoreError::TooLarge { .. }) => CliError::input(e),
-            _ => CliError::input(format!("--{e}")),
+            // Only a field's error names a flag; the rest (a size, a numerical failure) stand alone.
+            _ if matches!(e, hopper_core::CoreError::Invalid { .. }) => CliError::input(format!("--{e}")),
+            _ => CliError::input(e),
         })?;
         Ok(c)
     }
