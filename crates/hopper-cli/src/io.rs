@@ -150,3 +150,15 @@ pub fn prepare_out(path: &Path, writes: &[FileKind], force: bool) -> CliResult<O
         .map_err(|e| CliError::input(format!("--out {}: {e}", path.display())))?;
     Ok(lock)
 }
+
+/// The adapting controller's settings of `--adapt [adapt.toml]` (`""`: the defaults), checked.
+pub fn adapt_settings(file: &str) -> CliResult<hopper_core::policy::AdaptSettings> {
+    if file.is_empty() {
+        return Ok(hopper_core::policy::AdaptSettings::default());
+    }
+    let bad = |e: hopper_core::CoreError| CliError::input(format!("--adapt {file}: {e}"));
+    let s: hopper_core::policy::AdaptSettings =
+        hopper_core::error::parse_toml("adapt", &read_text("--adapt", Path::new(file))?).map_err(bad)?;
+    s.validate().map_err(bad)?;
+    Ok(s)
+}

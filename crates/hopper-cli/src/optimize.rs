@@ -43,6 +43,10 @@ pub struct CampaignArgs {
     /// Horizontal speed at the start, m/s (default 0).
     #[arg(long, value_name = "M/S", allow_negative_numbers = true)]
     pub xdot: Option<f64>,
+    /// Domain randomisation: a robot distribution (TOML `[[parameter]]` tables,
+    /// docs/robustness.md); every episode plays on its own robot drawn from the campaign seed.
+    #[arg(long, value_name = "D.toml")]
+    pub robot_distribution: Option<PathBuf>,
 }
 
 impl CampaignArgs {
@@ -56,6 +60,12 @@ impl CampaignArgs {
         if let Some(path) = &self.config {
             c.learner = hopper_core::error::parse_toml::<LearnerConfig>("learner", &io::read_text("--config", path)?)
                 .map_err(|e| CliError::input(format!("--config {}: {e}", path.display())))?;
+        }
+        if let Some(path) = &self.robot_distribution {
+            let text = io::read_text("--robot-distribution", path)?;
+            let d = hopper_core::distribution::RobotDistribution::from_toml_str(&text, &c.robot)
+                .map_err(|e| CliError::input(format!("--robot-distribution {}: {e}", path.display())))?;
+            c.robot_distribution = Some(d);
         }
         c.runs = self.runs.unwrap_or(c.runs);
         c.episodes = self.episodes.unwrap_or(c.episodes);
@@ -147,6 +157,7 @@ fn flag_of(field: &str) -> &'static str {
         "seeds" => "--runs/--seeds",
         "episodes" => "--episodes",
         "seed" => "--seed",
+        "robot_distribution" => "--robot-distribution",
         _ => "the hopper version",
     }
 }

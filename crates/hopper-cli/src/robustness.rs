@@ -34,6 +34,11 @@ pub struct Args {
     /// Leave out the model-predictive controller (the slowest policy: ~40 lookahead cycles a cycle).
     #[arg(long)]
     no_mpc: bool,
+    /// Add the adapting controller (--mpc's settings, its model re-fitted to the cycles it
+    /// observes); settings from adapt.toml (parameters, window, min_cycles, iterations,
+    /// prior_weight), the defaults without one.
+    #[arg(long, value_name = "adapt.toml", num_args = 0..=1, default_missing_value = "")]
+    adapt: Option<String>,
     /// Test terrains: the benchmark's generator seeds A:B, both included.
     #[arg(long, value_name = "A:B", default_value = "1000:1099")]
     test_seeds: String,
@@ -81,18 +86,21 @@ pub fn run(a: Args) -> CliResult<()> {
         contenders.push(Contender::File { name, text: io::read_text("--policy", path)? });
     }
     contenders.push(Contender::Fixed(FLOOR_HZ));
+    let settings = match &a.mpc {
+        Some(path) => {
+            let text = io::read_text("--mpc", path)?;
+            let s: MpcSettings = hopper_core::error::parse_toml("mpc", &text)
+                .map_err(|e| CliError::input(format!("--mpc {}: {e}", path.display())))?;
+            s.validate().map_err(|e| CliError::input(format!("--mpc {}: {e}", path.display())))?;
+            s
+        }
+        None => MpcSettings::default(),
+    };
     if !a.no_mpc {
-        let settings = match &a.mpc {
-            Some(path) => {
-                let text = io::read_text("--mpc", path)?;
-                let s: MpcSettings = hopper_core::error::parse_toml("mpc", &text)
-                    .map_err(|e| CliError::input(format!("--mpc {}: {e}", path.display())))?;
-                s.validate().map_err(|e| CliError::input(format!("--mpc {}: {e}", path.display())))?;
-                s
-            }
-            None => MpcSettings::default(),
-        };
-        contenders.push(Contender::ModelPredictive(settings));
+        contenders.push(Contender::ModelPredictive(settings.clone()));
+    }
+    if let Some(file) = &a.adapt {
+        contenders.push(Contender::Adaptive(settings, io::adapt_settings(file)?));
     }
     let study = Study { nominal: a.robot.load()?, variants, contenders, protocol };
     let plan = Plan::new(study).map_err(|e| CliError::input(e.to_string()))?;
@@ -116,8 +124,14 @@ pub fn run(a: Args) -> CliResult<()> {
             let err = r.prediction_error_m.as_ref().map_or(String::new(), |e| {
                 format!("; prediction error median {:.1} / p90 {:.1} mm", 1e3 * e.median_m, 1e3 * e.p90_m)
             });
+            let fit = r.adaptation.as_ref().map_or(String::new(), |f| {
+                let est: Vec<String> =
+                    f.parameters.iter().zip(&f.final_estimate_median).map(|(p, v)| format!("{p} {v:.3}")).collect();
+                let sv: Vec<String> = f.singular_values_median.iter().map(|v| format!("{v:.3}")).collect();
+                format!("; fitted (median) {}; singular values {}", est.join(", "), sv.join(", "))
+            });
             println!(
-                "  {:<48} steps {} / {:.1} / {}, distance {:.2} / {:.2} / {:.2} m{err}",
+                "  {:<48} steps {} / {:.1} / {}, distance {:.2} / {:.2} / {:.2} m{err}{fit}",
                 r.policy,
                 s.median_steps,
                 s.mean_steps,

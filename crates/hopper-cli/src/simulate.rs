@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use hopper_core::campaign::PolicySpec;
 use hopper_core::error::parse_toml;
-use hopper_core::policy::{self, ModelPredictive, MpcSettings, OpenLoop, Policy, Recorded};
+use hopper_core::policy::{self, Adaptive, ModelPredictive, MpcSettings, OpenLoop, Policy, Recorded};
 use hopper_core::report::{self, sim_document};
 use hopper_core::sim::{check_policy, Until};
 use hopper_core::{CoreError, Robot, RobotParams, SimOptions, SimResult, Terrain};
@@ -58,6 +58,11 @@ pub struct Args {
     /// one per core); the choices, work counts and output do not depend on it.
     #[arg(long, value_name = "N", requires = "mpc")]
     jobs: Option<usize>,
+    /// The controller's model adapts (docs/robustness.md): before each cycle it re-fits
+    /// friction, the hip's gains and delay and a mass scale to the last cycles it observed.
+    /// Settings from adapt.toml (parameters, window, min_cycles, iterations, prior_weight).
+    #[arg(long, value_name = "adapt.toml", num_args = 0..=1, default_missing_value = "", requires = "mpc")]
+    adapt: Option<String>,
     /// Foot clearance above the ground at the start apex, m (default 0.03).
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     y0: Option<f64>,
@@ -96,8 +101,8 @@ fn frequencies(a: &Args) -> CliResult<Vec<f64>> {
 }
 
 /// The controller of `--mpc [MPC.toml]` planning with `--mpc-robot` (else `plant`) over
-/// `terrain`, and its cycle count (`--cycles`, default 50).
-fn controller(a: &Args, plant: &RobotParams, terrain: &Terrain) -> CliResult<(ModelPredictive, usize)> {
+/// `terrain`, adapting with `--adapt`, and its cycle count (`--cycles`, default 50).
+fn controller(a: &Args, plant: &RobotParams, terrain: &Terrain) -> CliResult<(Controller, usize)> {
     let file = a.mpc.as_deref().filter(|f| !f.is_empty());
     let settings = match file {
         Some(f) => parse_toml::<MpcSettings>("mpc", &io::read_text("--mpc", Path::new(f))?)
@@ -109,13 +114,47 @@ fn controller(a: &Args, plant: &RobotParams, terrain: &Terrain) -> CliResult<(Mo
             .map_err(|e| CliError::input(format!("--mpc-robot {}: {e}", p.display())))?,
         None => plant.clone(),
     };
-    let mpc = ModelPredictive::new(settings, model, terrain.clone())
-        .map_err(|e| CliError::input(format!("--mpc {}: {e}", file.unwrap_or("(defaults)"))))?;
+    let bad = |e: CoreError| CliError::input(format!("--mpc {}: {e}", file.unwrap_or("(defaults)")));
+    let mpc = match &a.adapt {
+        Some(f) => Controller::Adaptive(Box::new(
+            Adaptive::new(settings, io::adapt_settings(f)?, model, terrain.clone()).map_err(bad)?,
+        )),
+        None => Controller::Fixed(Box::new(ModelPredictive::new(settings, model, terrain.clone()).map_err(bad)?)),
+    };
     let cycles = a.cycles.unwrap_or(50);
     if cycles == 0 || cycles > 100_000 {
         return Err(CliError::input(format!("--cycles {cycles}: must be in 1..=100000")));
     }
     Ok((mpc, cycles))
+}
+
+/// The controller of `--mpc`: fixed-model, or adapting (`--adapt`).
+enum Controller {
+    Fixed(Box<ModelPredictive>),
+    Adaptive(Box<Adaptive>),
+}
+
+impl Controller {
+    fn policy(&mut self) -> &mut dyn Policy {
+        match self {
+            Controller::Fixed(c) => c.as_mut(),
+            Controller::Adaptive(c) => c.as_mut(),
+        }
+    }
+
+    fn planner_mut(&mut self) -> &mut ModelPredictive {
+        match self {
+            Controller::Fixed(c) => c,
+            Controller::Adaptive(c) => c.planner_mut(),
+        }
+    }
+
+    fn planner(&self) -> &ModelPredictive {
+        match self {
+            Controller::Fixed(c) => c,
+            Controller::Adaptive(c) => c.planner(),
+        }
+    }
 }
 
 /// The policy of `FILE` or `FILE#RUN` ([`policy::load`]: a `hopper.campaign/1` or
@@ -185,12 +224,26 @@ fn run_controller(a: Args) -> CliResult<()> {
         io::check_jobs(n)?;
     }
     let (mut mpc, cycles) = controller(&a, robot.params(), &terrain)?;
-    mpc.set_lookahead_map(Some(std::sync::Arc::new(hopper_host::PoolLookahead(io::thread_pool(a.jobs)?))));
+    mpc.planner_mut()
+        .set_lookahead_map(Some(std::sync::Arc::new(hopper_host::PoolLookahead(io::thread_pool(a.jobs)?))));
     let opts = SimOptions { sample_rate_hz: Some(a.sample_rate), record_events: true, until: Until::AllCycles };
     io::flag_check("--sample-rate", opts.validate(&vec![1.0; cycles]))?;
-    let result = policy::play(&mut mpc, &robot, &terrain, &start, &opts, cycles)?;
+    let result = policy::play(mpc.policy(), &robot, &terrain, &start, &opts, cycles)?;
     let omegas: Vec<f64> = result.cycles.iter().map(|c| c.omega_hz).collect();
-    let record = mpc.record();
+    let record = mpc.planner().record();
+    let adapted = match &mpc {
+        Controller::Adaptive(c) => {
+            let r = c.record();
+            let est: Vec<String> = r.parameters.iter().zip(&r.estimate).map(|(p, v)| format!("{p} {v:.4}")).collect();
+            let sv = r.fits.last().map_or(String::new(), |f| {
+                let v: Vec<String> = f.singular_values.iter().map(|v| format!("{v:.3}")).collect();
+                format!("; last fit's singular values {}", v.join(", "))
+            });
+            println!("adapted: {} fits, estimate {}{sv}", r.fits.len(), est.join(", "));
+            Some(r)
+        }
+        Controller::Fixed(_) => None,
+    };
     let per = |x: u64| x as f64 / record.decisions.max(1) as f64;
     println!(
         "controller: {} decisions, {:.1} cycles and {:.0} RHS evaluations of lookahead a decision",
@@ -201,6 +254,9 @@ fn run_controller(a: Args) -> CliResult<()> {
     let doc = || {
         let mut doc = sim_document(robot.params(), &terrain, &start, &omegas, &result);
         doc["controller"] = serde_json::to_value(&record).expect("a controller record is plain data");
+        if let Some(r) = &adapted {
+            doc["controller"]["adaptation"] = serde_json::to_value(r).expect("an adaptation record is plain data");
+        }
         doc
     };
     write_and_report(&a, format, doc, &result, cycles)

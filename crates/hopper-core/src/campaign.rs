@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use rand::RngCore;
 
+use crate::distribution::RobotDistribution;
 use crate::error::CoreError;
 use crate::feedback::{default_bins, run_feedback_episode, FeedbackLearner};
 use crate::learn::{EpisodeResult, Learner, LearnerConfig};
@@ -51,6 +52,11 @@ pub enum CampaignUse {
 /// The stream offset of the terrain draws: run `i` draws its episodes' terrains from stream
 /// `TERRAIN_STREAM + i` (run streams are below 10⁶, so the two never meet).
 pub const TERRAIN_STREAM: u64 = 1 << 63;
+
+/// First stream of a randomised campaign's robots: episode `e` of run `i` plays on robot
+/// `ROBOT_STREAM + i · episodes + e` (below 2⁶³ for any campaign the limits allow, and far above
+/// the run streams).
+pub const ROBOT_STREAM: u64 = 1 << 62;
 
 /// What a campaign's runs learn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -108,6 +114,11 @@ pub struct CampaignConfig {
     /// one of the `1 + extra_terrains.len()` drawn as the module says.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub extra_terrains: Vec<Terrain>,
+    /// Domain randomisation (not written when none): episode `e` of run `i` plays on robot
+    /// [`ROBOT_STREAM`] `+ i · episodes + e` of this distribution around `robot`, seeded by the
+    /// campaign seed ([`RobotDistribution::sample`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot_distribution: Option<RobotDistribution>,
 }
 
 impl CampaignConfig {
@@ -124,6 +135,7 @@ impl CampaignConfig {
             hopper_version: env!("CARGO_PKG_VERSION").to_string(),
             policy: PolicyKind::OpenLoop,
             extra_terrains: vec![],
+            robot_distribution: None,
         }
     }
 
@@ -198,7 +210,18 @@ impl CampaignConfig {
         // simulated here before the campaign, where no interrupt is looked for.
         let fastest = self.learner.actions_hz.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         simulate(&robot, &self.terrain, &self.start, &[fastest.max(1.0)], &SimOptions::default())?;
+        if let Some(d) = &self.robot_distribution {
+            d.validate(&self.robot).map_err(|e| CoreError::parse("robot_distribution", e))?;
+        }
         Ok(())
+    }
+
+    /// The robot episode `episode` of run `index` plays on: `robot`, or with a
+    /// `robot_distribution` its draw for that episode.
+    pub fn episode_robot(&self, index: usize, episode: usize) -> Result<Option<Robot>, CoreError> {
+        let Some(d) = &self.robot_distribution else { return Ok(None) };
+        let stream = ROBOT_STREAM + index as u64 * self.episodes as u64 + episode as u64;
+        Ok(Some(Robot::new(d.sample(&self.robot, self.seed, stream)?)?))
     }
 }
 
@@ -718,7 +741,12 @@ fn run_open_loop<'a>(
         let policy = learner.propose(&mut rng);
         let terrain_index = draw.next();
         let terrain = terrain_at(config, terrain_index);
-        let Some((ep, duration, status)) = cache.run_episode(terrain_index, terrain, hz, &policy, cancelled)? else {
+        let played = match config.episode_robot(index, e)? {
+            // A robot of its own: no prefix is shared with another episode.
+            Some(robot) => Some(run_episode(&robot, terrain, &config.start, hz, &policy)?),
+            None => cache.run_episode(terrain_index, terrain, hz, &policy, cancelled)?,
+        };
+        let Some((ep, duration, status)) = played else {
             return Ok(None);
         };
         let executed = (ep.steps_completed + usize::from(ep.failed)).min(policy.len());
@@ -748,8 +776,9 @@ fn run_feedback(
         }
         let terrain = terrain_at(config, draw.next());
         let choose = |s| learner.choose(s, &mut rng);
+        let drawn = config.episode_robot(index, e)?;
         let Some((ep, res)) = run_feedback_episode(
-            &robot,
+            drawn.as_ref().unwrap_or(&robot),
             terrain,
             &config.start,
             &opts,

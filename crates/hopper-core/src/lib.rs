@@ -13,6 +13,7 @@
 
 pub mod analysis;
 pub mod campaign;
+pub mod distribution;
 pub mod dynamics;
 pub mod error;
 pub mod feedback;

@@ -37,7 +37,9 @@ use crate::dynamics::DIM;
 use crate::error::{check, parse_toml, CoreError};
 use crate::generalization::{Protocol, Score, TestTerrain};
 use crate::params::RobotParams;
-use crate::policy::{self, load, ModelPredictive, MpcSettings, Noise, OpenLoop, Policy, View};
+use crate::policy::{
+    self, load, AdaptRecord, AdaptSettings, Adaptive, ModelPredictive, MpcSettings, Noise, OpenLoop, Policy, View,
+};
 use crate::sim::{Episode, Robot, SimOptions, SimResult, Start};
 use crate::terrain::Terrain;
 
@@ -184,15 +186,26 @@ pub enum Contender {
     /// The model-predictive controller planning on the nominal robot (its noise is the
     /// variant's).
     ModelPredictive(MpcSettings),
+    /// The adapting controller ([`Adaptive`]): planning first on the nominal robot, then on
+    /// its model re-fitted to the cycles it observed (its noise is the variant's).
+    Adaptive(MpcSettings, AdaptSettings),
 }
 
 impl Contender {
+    /// Whether it is a model-predictive controller, fixed-model or adapting.
+    pub fn is_controller(&self) -> bool {
+        matches!(self, Contender::ModelPredictive(_) | Contender::Adaptive(..))
+    }
+
     /// Its label in the tables.
     pub fn name(&self) -> String {
         match self {
             Contender::File { name, .. } => name.clone(),
             Contender::Fixed(hz) => format!("fixed {hz} Hz"),
             Contender::ModelPredictive(s) => format!("model-predictive (depth {}, on the nominal robot)", s.depth),
+            Contender::Adaptive(s, _) => {
+                format!("adapting model-predictive (depth {}, from the nominal robot)", s.depth)
+            }
         }
     }
 }
@@ -242,6 +255,8 @@ pub struct Played {
     /// For the controller: the distance between the hip position its model predicted for each
     /// cycle it played and the one observed after it, m (cycles it predicted to fail left out).
     pub prediction_errors_m: Vec<f64>,
+    /// For the adapting controller: its fits.
+    pub adaptation: Option<AdaptRecord>,
 }
 
 impl Plan {
@@ -258,6 +273,10 @@ impl Plan {
                 }
                 Contender::Fixed(hz) => crate::sim::check_policy(&[*hz])?,
                 Contender::ModelPredictive(s) => s.validate()?,
+                Contender::Adaptive(s, a) => {
+                    s.validate()?;
+                    a.validate()?;
+                }
             }
         }
         let variant_params = study.variants.robots(&study.nominal)?;
@@ -281,7 +300,7 @@ impl Plan {
 
     /// Decisions of the model-predictive controller the study takes at most (a size to warn of).
     pub fn controller_cycles(&self) -> usize {
-        let mpc = self.study.contenders.iter().filter(|c| matches!(c, Contender::ModelPredictive(_))).count();
+        let mpc = self.study.contenders.iter().filter(|c| c.is_controller()).count();
         mpc * self.robots.len() * (self.terrains.len() + self.starts.len()) * self.study.protocol.max_steps
     }
 
@@ -302,7 +321,7 @@ impl Plan {
         let max_steps = self.study.protocol.max_steps;
         let noise = variant.noise.clone().map(|n| Noise { seed: n.seed.wrapping_add(task.episode as u64), ..n });
         let opts = SimOptions::default();
-        let played = |r: SimResult| Played { score: Score::of(&r), prediction_errors_m: vec![] };
+        let played = |r: SimResult| Played { score: Score::of(&r), prediction_errors_m: vec![], adaptation: None };
         match &self.study.contenders[task.contender] {
             Contender::File { text, .. } => {
                 let policy = load(text, None)?.policy;
@@ -319,21 +338,26 @@ impl Plan {
             Contender::ModelPredictive(s) => {
                 let settings = MpcSettings { noise, ..s.clone() };
                 let mut mpc = ModelPredictive::new(settings, self.study.nominal.clone(), terrain.clone())?;
-                let mut ep = Episode::new(robot, &terrain, start, opts)?;
-                let mut errors = vec![];
-                for cycle in 0..max_steps {
-                    let omega_hz = mpc.decide_hz(cycle, ep.state())?;
-                    let predicted = mpc.prediction().copied();
-                    ep.advance(omega_hz)?;
-                    if let Some(p) = predicted {
-                        let y = ep.state();
-                        errors.push((p[0] - y[0]).hypot(p[1] - y[1]));
-                    }
-                    if ep.is_over() {
-                        break;
-                    }
-                }
-                Ok(Played { score: Score::of(&ep.finish()), prediction_errors_m: errors })
+                let (score, errors) = controlled(
+                    |cycle, y| mpc.decide_hz(cycle, y).map(|w| (w, mpc.prediction().copied())),
+                    robot,
+                    &terrain,
+                    start,
+                    max_steps,
+                )?;
+                Ok(Played { score, prediction_errors_m: errors, adaptation: None })
+            }
+            Contender::Adaptive(s, a) => {
+                let settings = MpcSettings { noise, ..s.clone() };
+                let mut c = Adaptive::new(settings, a.clone(), self.study.nominal.clone(), terrain.clone())?;
+                let (score, errors) = controlled(
+                    |cycle, y| c.decide_hz(cycle, y).map(|w| (w, c.prediction().copied())),
+                    robot,
+                    &terrain,
+                    start,
+                    max_steps,
+                )?;
+                Ok(Played { score, prediction_errors_m: errors, adaptation: Some(c.record()) })
             }
         }
     }
@@ -354,7 +378,8 @@ impl Plan {
                         let first = (v * n_c + c) * per;
                         let mine = &results[first..first + per];
                         let scores: Vec<Score> = mine.iter().map(|p| p.score.clone()).collect();
-                        let is_mpc = matches!(self.study.contenders[c], Contender::ModelPredictive(_));
+                        let is_mpc = self.study.contenders[c].is_controller();
+                        let fits: Vec<&AdaptRecord> = mine.iter().filter_map(|p| p.adaptation.as_ref()).collect();
                         let errors: Vec<f64> =
                             mine.iter().flat_map(|p| p.prediction_errors_m.iter().copied()).collect();
                         Row {
@@ -363,6 +388,7 @@ impl Plan {
                             terrains: Summary::of(&scores[..self.terrains.len()]),
                             starts: Summary::of(&scores[self.terrains.len()..]),
                             prediction_error_m: is_mpc.then(|| ErrorStats::of(&errors)).flatten(),
+                            adaptation: AdaptStats::of(&fits),
                             scores,
                         }
                     })
@@ -380,6 +406,32 @@ impl Plan {
             variants,
         }
     }
+}
+
+/// Plays a controller `decide` (the frequency of a cycle from its index and the observed state,
+/// and the state it predicts for the cycle's end) on `robot` for at most `max_steps` cycles: its
+/// score and the distance between each predicted and observed hip position, m.
+fn controlled(
+    mut decide: impl FnMut(usize, &[f64; DIM]) -> Result<(f64, Option<[f64; DIM]>), CoreError>,
+    robot: &Robot,
+    terrain: &Terrain,
+    start: Start,
+    max_steps: usize,
+) -> Result<(Score, Vec<f64>), CoreError> {
+    let mut ep = Episode::new(robot, terrain, start, SimOptions::default())?;
+    let mut errors = vec![];
+    for cycle in 0..max_steps {
+        let (omega_hz, predicted) = decide(cycle, ep.state())?;
+        ep.advance(omega_hz)?;
+        if let Some(p) = predicted {
+            let y = ep.state();
+            errors.push((p[0] - y[0]).hypot(p[1] - y[1]));
+        }
+        if ep.is_over() {
+            break;
+        }
+    }
+    Ok((Score::of(&ep.finish()), errors))
 }
 
 /// A state-reading policy fed a noisy observation: Gaussian noise of [`Noise`]'s deviations on
@@ -498,6 +550,48 @@ impl ErrorStats {
     }
 }
 
+/// What the adapting controller's fits found over a row's episodes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AdaptStats {
+    /// The fitted parameters' names ([`crate::policy::AdaptParam::name`]).
+    pub parameters: Vec<String>,
+    /// Fits over all episodes.
+    pub fits: usize,
+    /// Median of each episode's last estimate, per parameter, in its unit.
+    pub final_estimate_median: Vec<f64>,
+    /// Per parameter, the median over all fits of the Jacobian's column norm: how much a
+    /// typical change of it alone moves the residuals.
+    pub sensitivity_median: Vec<f64>,
+    /// Median over all fits of each singular value of the Jacobian, largest first (per typical
+    /// change of a parameter).
+    pub singular_values_median: Vec<f64>,
+}
+
+impl AdaptStats {
+    /// The statistics of `records` (`None` for none, or none with a fit).
+    pub fn of(records: &[&AdaptRecord]) -> Option<Self> {
+        let first = records.first()?;
+        let n = first.parameters.len();
+        let fits: Vec<&crate::policy::adaptive::Fit> = records.iter().flat_map(|r| r.fits.iter()).collect();
+        if fits.is_empty() {
+            return None;
+        }
+        let med = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            median(&v)
+        };
+        Some(AdaptStats {
+            parameters: first.parameters.clone(),
+            fits: fits.len(),
+            final_estimate_median: (0..n).map(|i| med(records.iter().map(|r| r.estimate[i]).collect())).collect(),
+            sensitivity_median: (0..n).map(|i| med(fits.iter().map(|f| f.sensitivity[i]).collect())).collect(),
+            singular_values_median: (0..n)
+                .map(|i| med(fits.iter().map(|f| f.singular_values.get(i).copied().unwrap_or(0.0)).collect()))
+                .collect(),
+        })
+    }
+}
+
 /// One policy on one variant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Row {
@@ -513,6 +607,9 @@ pub struct Row {
     /// other policies).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub prediction_error_m: Option<ErrorStats>,
+    /// The adapting controller's fits (absent for the other policies).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptation: Option<AdaptStats>,
     /// Every episode's score: the test terrains in seed order, then the starts.
     pub scores: Vec<Score>,
 }

@@ -11,6 +11,7 @@
 //! observation), [`MlpStudent`] (a small neural network of the observation) and [`ModelPredictive`] (a search of its own model, the benchmark's bound); [`dagger`] plays a student mixed with that expert, recording its labels. [`load`] reads any policy file by its schema tag; adding a kind is its file
 //! plus one line in that loader's table (docs/crates.md).
 
+pub mod adaptive;
 pub mod dagger;
 mod feedback;
 mod linear;
@@ -19,6 +20,7 @@ pub mod mlp;
 pub mod model_predictive;
 mod open_loop;
 
+pub use adaptive::{AdaptParam, AdaptRecord, AdaptSettings, Adaptive};
 pub use feedback::Greedy;
 pub use linear::Linear;
 pub use load::{load, Loaded, Recorded};

@@ -182,6 +182,9 @@ pub struct ModelPredictive {
     noise: Option<(ChaCha8Rng, [Normal<f64>; DIM])>,
     /// The shell's map over a batch of lookahead cycles (`None`: one after the other).
     map: Option<Arc<dyn LookaheadMap>>,
+    /// The frequency played before a new model was set ([`ModelPredictive::set_model`]), Hz:
+    /// the model resumed at the next decision follows it for a lagging servo.
+    resumed_after: Option<f64>,
     work: DecisionWork,
     /// Each decision's own work, in order.
     per_decision: Vec<DecisionWork>,
@@ -231,6 +234,7 @@ impl ModelPredictive {
             kept: None,
             noise,
             map: None,
+            resumed_after: None,
             work: DecisionWork::default(),
             per_decision: vec![],
         })
@@ -250,6 +254,21 @@ impl ModelPredictive {
     /// The robot it plans with.
     pub fn model(&self) -> &Robot {
         &self.model
+    }
+
+    /// Plans from now on with robot `model` (an adapted estimate, [`super::Adaptive`]), the
+    /// lookahead tolerance applied as in [`ModelPredictive::new`]; the kept tree, simulated on
+    /// the old model, is forgotten (the next decision resumes the new model at the state it
+    /// observes, told the frequency played last).
+    pub fn set_model(&mut self, model: RobotParams) -> Result<(), CoreError> {
+        let mut model = model.resolved()?;
+        if let Some(r) = self.settings.rtol {
+            model.solver.atol *= r / model.solver.rtol;
+            model.solver.rtol = r;
+        }
+        self.model = Arc::new(Robot::new(model)?);
+        self.resumed_after = self.kept.take().map(|(_, a)| self.settings.actions_hz[a]);
+        Ok(())
     }
 
     /// Decisions taken so far.
@@ -279,6 +298,7 @@ impl ModelPredictive {
     /// Forgets the kept tree (a new episode begins).
     pub fn reset(&mut self) {
         self.kept = None;
+        self.resumed_after = None;
     }
 
     /// The index into `actions_hz` of cycle `cycle`'s action, from the observed state `y`
@@ -328,7 +348,10 @@ impl ModelPredictive {
             return Ok(Node::new(Some(self.start_episode(y, view)?), n));
         }
         let Some((mut parent, played)) = self.kept.take() else {
-            let ep = Episode::resume(self.model.clone(), view, *y, SimOptions::default())?;
+            let mut ep = Episode::resume(self.model.clone(), view, *y, SimOptions::default())?;
+            if let Some(hz) = self.resumed_after.take() {
+                ep.set_previous_cycle(hz)?;
+            }
             return Ok(Node::new(Some(ep), n));
         };
         // The branch the robot took: the one whose prediction it is (whichever action was

@@ -25,6 +25,9 @@ use super::{
 /// [`Episode::set_state`] follows the observation, m.
 pub const REANCHOR_CONTACT_M: f64 = 0.005;
 
+/// How slowly a foot on the ground may move for [`Episode::resume`] to take it as stuck, m/s.
+pub const STUCK_FOOT_MPS: f64 = 1e-6;
+
 /// One episode in progress over a robot and a terrain it holds (`&Robot` and `&Terrain`, or
 /// owned or shared ones such as `Arc<Robot>`).
 ///
@@ -165,7 +168,8 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
 
     /// An episode between two cycles at state `y` (`[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`), as a
     /// model built from a state a robot observed mid-run: time 0, distance measured from `y`'s
-    /// x, in flight unless the foot is within [`REANCHOR_CONTACT_M`] of the ground (then sliding
+    /// x, in flight unless the foot is below or within [`REANCHOR_CONTACT_M`] above the ground (then stuck
+    /// if it moves slower than [`STUCK_FOOT_MPS`] and static friction holds it, else sliding
     /// the way it moves). A servo that lags (`hip.delay_s`) holds the target at the cycle's
     /// start for its delay, since the command before it is not part of the state.
     pub fn resume(robot: R, terrain: T, y: [f64; DIM], opts: SimOptions) -> Result<Self, CoreError> {
@@ -186,14 +190,41 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
             ground: terrain.level(level),
             apex_terminal: false,
         };
-        if (foot[1] - seg.ground).abs() <= REANCHOR_CONTACT_M {
-            seg.contact = Contact::Slide(SlideDir::of(seg.eval(0.0, &y).foot_vel[0]));
+        // The ground is compliant (eq. 3): a foot in stance lies below its level.
+        if foot[1] - seg.ground <= REANCHOR_CONTACT_M {
+            let vx = seg.eval(0.0, &y).foot_vel[0];
+            // A foot at rest on the ground that static friction can hold sticks (eq. 4), as a
+            // sliding foot that stops would.
+            let stuck = Segment { contact: Contact::Stick, ..seg }.eval(0.0, &y);
+            seg.contact = if vx.abs() <= STUCK_FOOT_MPS && stuck.gy > 0.0 && stuck.gx.abs() <= m.mu_stick * stuck.gy {
+                Contact::Stick
+            } else {
+                Contact::Slide(SlideDir::of(vx))
+            };
         }
         let regime = regime_of(&seg.eval(0.0, &y), m);
         let st = &mut ep.st;
         (st.begun, st.y, st.x0) = (true, y, y[0]);
         (st.contact, st.regime, st.drive, st.level, st.ground) = (seg.contact, regime, seg.drive, level, seg.ground);
         Ok(ep)
+    }
+
+    /// Tells an episode just resumed ([`Episode::resume`]) the frequency of the cycle that
+    /// ended at its state, Hz: a servo that lags (`hip.delay_s`) then tracks that cycle's target
+    /// for its delay, as the robot's did, instead of holding the target at the cycle's start.
+    /// Refused once a cycle has run, or for a frequency outside (0, 100] Hz.
+    pub fn set_previous_cycle(&mut self, omega_hz: f64) -> Result<(), CoreError> {
+        check("omega", omega_hz, omega_hz > 0.0 && omega_hz <= 100.0, "must be in (0, 100] Hz")?;
+        if !self.st.begun || !self.st.cycles.is_empty() {
+            return Err(CoreError::invalid(
+                "episode",
+                self.outcome().status,
+                "takes the previous cycle only when resumed",
+            ));
+        }
+        let st = &mut self.st;
+        st.drive = Drive { omega_hz, t_start: st.t - 1.0 / omega_hz };
+        Ok(())
     }
 
     /// Moves the episode to state `y` (`[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`, m, rad, m/s, rad/s)

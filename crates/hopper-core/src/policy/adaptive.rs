@@ -1,0 +1,541 @@
+//! The adapting model-predictive controller: a [`ModelPredictive`] whose model is re-fitted to
+//! the cycles it has seen.
+//!
+//! At every cycle start the controller keeps the last `window` transitions it observed: the
+//! state at a cycle's start, the frequency it played, the state at the next cycle's start. It
+//! re-fits a few parameters of its model (the ground's friction, the hip servo's gains and
+//! delay, a mass scale; [`AdaptParam`]) by Levenberg–Marquardt least squares: each transition is
+//! re-simulated on the candidate model from its observed start with its played frequency
+//! ([`Episode::resume`]), and the residual is the gap between that end state and the observed
+//! one, each entry divided by a typical scale ([`RESIDUAL_SCALE`]). The Jacobian is by forward
+//! differences; a weak prior pulls every parameter toward the nominal robot, so a parameter the
+//! cycles do not inform stays where it was. The search then plans on the fitted model.
+//!
+//! Which parameters the cycles inform is what the Jacobian's singular values say: every fit
+//! records them ([`Fit`]), in units of residual per typical change of a parameter
+//! ([`AdaptParam::typical`]). A zero residual leaves the estimate where it is, so on the robot it
+//! models the controller is the fixed-model one, to the bit.
+
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::DIM;
+use crate::error::{check, CoreError};
+use crate::params::RobotParams;
+use crate::sim::{Episode, Robot, SimOptions};
+use crate::terrain::Terrain;
+
+use super::{DecisionWork, ModelPredictive, MpcSettings, Policy, View};
+
+/// A parameter the controller adapts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdaptParam {
+    /// A factor on both friction coefficients, μ_stick and μ_slide (dimensionless, 1 nominal).
+    FrictionScale,
+    /// A factor on both hip gains, Kp and Kd (dimensionless, 1 nominal).
+    HipGainScale,
+    /// The hip servo's pure delay `hip.delay_s`, s (the nominal robot's own value to start).
+    HipDelayS,
+    /// A factor on every mass and segment inertia (mb, m1, m2, I1, I2; dimensionless).
+    MassScale,
+}
+
+impl AdaptParam {
+    /// Every parameter, in the order of estimates and singular values.
+    pub const ALL: [AdaptParam; 4] =
+        [AdaptParam::FrictionScale, AdaptParam::HipGainScale, AdaptParam::HipDelayS, AdaptParam::MassScale];
+
+    /// Its name in settings and documents.
+    pub fn name(self) -> &'static str {
+        match self {
+            AdaptParam::FrictionScale => "friction_scale",
+            AdaptParam::HipGainScale => "hip_gain_scale",
+            AdaptParam::HipDelayS => "hip_delay_s",
+            AdaptParam::MassScale => "mass_scale",
+        }
+    }
+
+    /// A typical change, in its unit: the fit's unit of this parameter (0.1 for a factor,
+    /// 10 ms for the delay).
+    pub fn typical(self) -> f64 {
+        match self {
+            AdaptParam::HipDelayS => 0.01,
+            _ => 0.1,
+        }
+    }
+
+    /// The range the estimate is kept in, in its unit.
+    pub fn bounds(self) -> (f64, f64) {
+        match self {
+            AdaptParam::FrictionScale => (0.3, 2.0),
+            AdaptParam::HipGainScale => (0.3, 2.0),
+            AdaptParam::HipDelayS => (0.0, 0.1),
+            AdaptParam::MassScale => (0.6, 1.5),
+        }
+    }
+
+    /// Its value on `nominal` (1 for a factor).
+    fn nominal(self, nominal: &RobotParams) -> f64 {
+        match self {
+            AdaptParam::HipDelayS => nominal.hip.delay_s,
+            _ => 1.0,
+        }
+    }
+
+    /// Applies value `v` to `p`, a copy of the nominal robot.
+    fn apply(self, v: f64, p: &mut RobotParams) {
+        match self {
+            AdaptParam::FrictionScale => {
+                p.ground.mu_stick *= v;
+                p.ground.mu_slide *= v;
+            }
+            AdaptParam::HipGainScale => {
+                p.hip.kp *= v;
+                p.hip.kd *= v;
+            }
+            AdaptParam::HipDelayS => p.hip.delay_s = v,
+            AdaptParam::MassScale => {
+                let m = &mut p.mass;
+                m.mb *= v;
+                m.m1 *= v;
+                m.m2 *= v;
+                m.i1 = m.i1.map(|i| i * v);
+                m.i2 = m.i2.map(|i| i * v);
+            }
+        }
+    }
+}
+
+/// Typical size of each entry of the state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` at a cycle's end
+/// (m, rad, m/s, rad/s): a residual entry is the gap divided by it.
+pub const RESIDUAL_SCALE: [f64; DIM] = [0.005, 0.005, 0.02, 0.02, 0.05, 0.05, 0.5, 0.5];
+
+/// Residual of one transition its re-simulation could not finish (the model refused the state
+/// or the cycle), per entry.
+const FAILED_RESIDUAL: f64 = 100.0;
+
+/// How the controller adapts (a `--adapt` TOML file; every key optional).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdaptSettings {
+    /// The parameters it fits (default: all four of [`AdaptParam::ALL`]).
+    pub parameters: Vec<AdaptParam>,
+    /// Transitions the fit uses: the last `window` cycles (default 4).
+    pub window: usize,
+    /// Transitions it waits for before the first fit (default 2).
+    pub min_cycles: usize,
+    /// Levenberg–Marquardt iterations per decision, warm-started from the last estimate
+    /// (default 2).
+    pub iterations: usize,
+    /// Weight of the prior toward the nominal robot, per typical change of a parameter
+    /// (default 0.3).
+    pub prior_weight: f64,
+}
+
+impl Default for AdaptSettings {
+    fn default() -> Self {
+        AdaptSettings {
+            parameters: AdaptParam::ALL.to_vec(),
+            window: 4,
+            min_cycles: 2,
+            iterations: 2,
+            prior_weight: 0.3,
+        }
+    }
+}
+
+impl AdaptSettings {
+    /// Checks the settings; errors name the field (`adapt.window`).
+    pub fn validate(&self) -> Result<(), CoreError> {
+        if self.parameters.is_empty() {
+            return Err(CoreError::invalid("adapt.parameters", "[]", "name at least one parameter to fit"));
+        }
+        for (i, p) in self.parameters.iter().enumerate() {
+            if self.parameters[..i].contains(p) {
+                return Err(CoreError::invalid("adapt.parameters", p.name(), "is given twice"));
+            }
+        }
+        if !(1..=50).contains(&self.window) {
+            return Err(CoreError::invalid("adapt.window", self.window, "must be in 1..=50 cycles"));
+        }
+        if self.min_cycles == 0 || self.min_cycles > self.window {
+            return Err(CoreError::invalid("adapt.min_cycles", self.min_cycles, "must be in 1..=adapt.window"));
+        }
+        if !(1..=20).contains(&self.iterations) {
+            return Err(CoreError::invalid("adapt.iterations", self.iterations, "must be in 1..=20"));
+        }
+        let w = self.prior_weight;
+        check("adapt.prior_weight", w, w.is_finite() && (0.0..=100.0).contains(&w), "must be in [0, 100]")
+    }
+}
+
+/// One observed cycle: its start state, the frequency played, the state at its end.
+#[derive(Debug, Clone)]
+struct Transition {
+    start: [f64; DIM],
+    /// The frequency of the cycle before it, Hz (a lagging servo still follows it).
+    before_hz: f64,
+    omega_hz: f64,
+    end: [f64; DIM],
+}
+
+/// One fit: what it found and how well the cycles inform it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fit {
+    /// The cycle it was fitted before (0-based).
+    pub cycle: usize,
+    /// The estimate after it, one per fitted parameter, in their units.
+    pub estimate: Vec<f64>,
+    /// Sum of squared residuals of its transitions at the estimate (the prior left out).
+    pub cost: f64,
+    /// Singular values of the residuals' Jacobian at the estimate, largest first, per typical
+    /// change of a parameter: a value near 0 is a direction the cycles do not inform.
+    pub singular_values: Vec<f64>,
+    /// The Jacobian's column norms, one per fitted parameter: how much each alone moves the
+    /// residuals.
+    pub sensitivity: Vec<f64>,
+}
+
+/// What the adapting controller was and did: its fitted parameters and every fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptRecord {
+    /// Its settings.
+    pub settings: AdaptSettings,
+    /// The names of the fitted parameters, in the order of estimates.
+    pub parameters: Vec<String>,
+    /// The last estimate, in their units.
+    pub estimate: Vec<f64>,
+    /// Every fit, in order.
+    pub fits: Vec<Fit>,
+    /// Motor cycles re-simulated by the fits.
+    pub cycles_simulated: u64,
+}
+
+/// The model-predictive controller whose model adapts to the cycles it observes.
+pub struct Adaptive {
+    inner: ModelPredictive,
+    settings: AdaptSettings,
+    nominal: RobotParams,
+    terrain: Arc<Terrain>,
+    estimate: Vec<f64>,
+    window: Vec<Transition>,
+    /// The state observed at the last decision, the frequency played before it and from it.
+    last: Option<([f64; DIM], f64, f64)>,
+    /// The frequency played last, Hz.
+    played_hz: Option<f64>,
+    noise: Option<(ChaCha8Rng, [Normal<f64>; DIM])>,
+    fits: Vec<Fit>,
+    cycles_simulated: u64,
+    rhs_evals: u64,
+}
+
+impl Adaptive {
+    /// A controller planning first on `nominal` over `terrain`, then on its fitted model.
+    /// Observation noise in `settings.noise` reaches both the planner and the fit (the same
+    /// draws the fixed-model controller makes).
+    pub fn new(
+        settings: MpcSettings,
+        adapt: AdaptSettings,
+        nominal: RobotParams,
+        terrain: Terrain,
+    ) -> Result<Self, CoreError> {
+        adapt.validate()?;
+        let nominal = nominal.resolved()?;
+        let noise = settings.noise.as_ref().map(|n| {
+            let normal = |s: f64| Normal::new(0.0, s).expect("a validated, finite sigma");
+            let (p, v, a, r) =
+                (normal(n.position_m), normal(n.velocity_mps), normal(n.angle_rad), normal(n.rate_radps));
+            (ChaCha8Rng::seed_from_u64(n.seed), [p, p, a, a, v, v, r, r])
+        });
+        let inner = ModelPredictive::new(MpcSettings { noise: None, ..settings }, nominal.clone(), terrain.clone())?;
+        let estimate = adapt.parameters.iter().map(|p| p.nominal(&nominal)).collect();
+        Ok(Adaptive {
+            inner,
+            settings: adapt,
+            nominal,
+            terrain: Arc::new(terrain),
+            estimate,
+            window: vec![],
+            last: None,
+            played_hz: None,
+            noise,
+            fits: vec![],
+            cycles_simulated: 0,
+            rhs_evals: 0,
+        })
+    }
+
+    /// The planner inside, on its current model.
+    pub fn planner(&self) -> &ModelPredictive {
+        &self.inner
+    }
+
+    /// The planner inside, to set what its model does not depend on (its lookahead map).
+    pub fn planner_mut(&mut self) -> &mut ModelPredictive {
+        &mut self.inner
+    }
+
+    /// The current estimate, one value per fitted parameter, in their units.
+    pub fn estimate(&self) -> &[f64] {
+        &self.estimate
+    }
+
+    /// The robot the estimate `theta` stands for: the nominal robot with each parameter applied.
+    pub fn robot_of(&self, theta: &[f64]) -> RobotParams {
+        let mut p = self.nominal.clone();
+        for (param, &v) in self.settings.parameters.iter().zip(theta) {
+            param.apply(v, &mut p);
+        }
+        p
+    }
+
+    /// Its settings, the estimate and every fit so far.
+    pub fn record(&self) -> AdaptRecord {
+        AdaptRecord {
+            settings: self.settings.clone(),
+            parameters: self.settings.parameters.iter().map(|p| p.name().to_string()).collect(),
+            estimate: self.estimate.clone(),
+            fits: self.fits.clone(),
+            cycles_simulated: self.cycles_simulated,
+        }
+    }
+
+    /// What the planner predicted for the end of the cycle it last decided
+    /// ([`ModelPredictive::prediction`]).
+    pub fn prediction(&self) -> Option<&[f64; DIM]> {
+        self.inner.prediction()
+    }
+
+    /// The frequency of cycle `cycle`, Hz, from the observed state `y`: the window takes the
+    /// cycle just ended, the model is re-fitted, and the planner decides on it.
+    pub fn decide_hz(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<f64, CoreError> {
+        let mut y = *y;
+        if let Some((rng, normals)) = &mut self.noise {
+            for (v, n) in y.iter_mut().zip(normals.iter()) {
+                *v += n.sample(rng);
+            }
+        }
+        if cycle == 0 {
+            self.window.clear();
+            (self.last, self.played_hz) = (None, None);
+        }
+        if let Some((start, before_hz, omega_hz)) = self.last.take() {
+            self.window.push(Transition { start, before_hz, omega_hz, end: y });
+            if self.window.len() > self.settings.window {
+                self.window.remove(0);
+            }
+        }
+        if self.window.len() >= self.settings.min_cycles {
+            let before = self.estimate.clone();
+            self.fit(cycle)?;
+            if self.estimate != before {
+                self.inner.set_model(self.robot_of(&self.estimate))?;
+            }
+        }
+        let omega_hz = self.inner.decide_hz(cycle, &y)?;
+        // The first cycle starts from the start pose (θ̇1 set by its frequency), not from a state
+        // a model resumes: it does not enter the window.
+        self.last = self.played_hz.map(|before| (y, before, omega_hz));
+        self.played_hz = Some(omega_hz);
+        Ok(omega_hz)
+    }
+
+    /// The residuals of the window on the robot of estimate `theta`, each transition's eight
+    /// entries in turn.
+    fn residuals(&mut self, theta: &[f64]) -> Result<DVector<f64>, CoreError> {
+        let robot = Robot::new(self.robot_of(theta))?;
+        let mut r = DVector::zeros(DIM * self.window.len());
+        for (k, tr) in self.window.iter().enumerate() {
+            let end = match Episode::resume(&robot, &*self.terrain, tr.start, SimOptions::default()) {
+                Ok(mut ep) => {
+                    let ok = ep.set_previous_cycle(tr.before_hz).is_ok() && ep.advance(tr.omega_hz).is_ok();
+                    let c = ep.counters();
+                    self.cycles_simulated += 1;
+                    self.rhs_evals += c.rhs_evals;
+                    ok.then(|| *ep.state())
+                }
+                Err(_) => None,
+            };
+            for i in 0..DIM {
+                r[k * DIM + i] = match end {
+                    Some(e) => (e[i] - tr.end[i]) / RESIDUAL_SCALE[i],
+                    None => FAILED_RESIDUAL,
+                };
+            }
+        }
+        Ok(r)
+    }
+
+    /// The Jacobian of the residuals at `theta` (residuals `r0` there) by forward differences,
+    /// per typical change of each parameter.
+    fn jacobian(&mut self, theta: &[f64], r0: &DVector<f64>) -> Result<DMatrix<f64>, CoreError> {
+        let params = self.settings.parameters.clone();
+        let mut j = DMatrix::zeros(r0.len(), params.len());
+        for (c, p) in params.iter().enumerate() {
+            let (lo, hi) = p.bounds();
+            // A step of a tenth of a typical change, taken inward at the upper bound.
+            let mut h = 0.1 * p.typical();
+            if theta[c] + h > hi {
+                h = -h;
+            }
+            let mut t = theta.to_vec();
+            t[c] = (theta[c] + h).clamp(lo, hi);
+            let r = self.residuals(&t)?;
+            j.set_column(c, &((r - r0) * (p.typical() / h)));
+        }
+        Ok(j)
+    }
+
+    /// Levenberg–Marquardt on the window from the current estimate; records the fit.
+    fn fit(&mut self, cycle: usize) -> Result<(), CoreError> {
+        let params = self.settings.parameters.clone();
+        let n = params.len();
+        let w2 = self.settings.prior_weight.powi(2);
+        let typical = DVector::from_iterator(n, params.iter().map(|p| p.typical()));
+        let prior = DVector::from_iterator(n, params.iter().map(|p| p.nominal(&self.nominal)));
+        let mut theta = DVector::from_column_slice(&self.estimate);
+        let prior_cost = |t: &DVector<f64>| w2 * (t - &prior).component_div(&typical).norm_squared();
+        let mut r = self.residuals(theta.as_slice())?;
+        let mut cost = r.norm_squared();
+        let mut lambda = 1e-2;
+        let mut jac = None;
+        for _ in 0..self.settings.iterations {
+            if cost == 0.0 {
+                break;
+            }
+            let j = self.jacobian(theta.as_slice(), &r)?;
+            // In units of typical changes: (JᵀJ + w²I + λ·diag) δ = −(Jᵀr + w²(θ − θ0)/s).
+            let dev = (&theta - &prior).component_div(&typical);
+            let mut a = j.transpose() * &j + DMatrix::identity(n, n) * w2;
+            let g = j.transpose() * &r + dev * w2;
+            let diag = a.diagonal();
+            for i in 0..n {
+                a[(i, i)] += lambda * diag[i].max(1e-12);
+            }
+            let step = a.lu().solve(&(-g)).unwrap_or_else(|| DVector::zeros(n));
+            let mut trial = &theta + step.component_mul(&typical);
+            for (i, p) in params.iter().enumerate() {
+                let (lo, hi) = p.bounds();
+                trial[i] = trial[i].clamp(lo, hi);
+            }
+            let rt = self.residuals(trial.as_slice())?;
+            let ct = rt.norm_squared();
+            if ct + prior_cost(&trial) < cost + prior_cost(&theta) {
+                (theta, r, cost) = (trial, rt, ct);
+                lambda = (lambda / 3.0).max(1e-6);
+                jac = None;
+            } else {
+                lambda *= 4.0;
+                jac = Some(j);
+            }
+        }
+        let j = match jac {
+            Some(j) => j,
+            None if cost == 0.0 => DMatrix::zeros(r.len(), n),
+            None => self.jacobian(theta.as_slice(), &r)?,
+        };
+        let mut sv: Vec<f64> = j.clone().svd(false, false).singular_values.iter().copied().collect();
+        sv.sort_by(|a, b| b.total_cmp(a));
+        self.estimate = theta.as_slice().to_vec();
+        self.fits.push(Fit {
+            cycle,
+            estimate: self.estimate.clone(),
+            cost,
+            singular_values: sv,
+            sensitivity: j.column_iter().map(|c| c.norm()).collect(),
+        });
+        Ok(())
+    }
+}
+
+impl Policy for Adaptive {
+    /// The frequency of [`Adaptive::decide_hz`] from the view's state; like
+    /// [`ModelPredictive`], it never reads the plant's robot.
+    fn decide(&mut self, view: &View<'_>) -> Result<f64, CoreError> {
+        self.decide_hz(view.cycle, view.state)
+    }
+
+    fn max_cycles(&self) -> Option<usize> {
+        None
+    }
+
+    /// The planner's lookahead work plus the fits' re-simulations.
+    fn work(&self) -> DecisionWork {
+        let w = self.inner.work();
+        DecisionWork {
+            cycles_simulated: w.cycles_simulated + self.cycles_simulated,
+            rhs_evals: w.rhs_evals + self.rhs_evals,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::DEFAULT_PRESET;
+    use crate::sim::Start;
+
+    /// Plays the adapting controller (fitting only `params`) on `plant` for `cycles` cycles.
+    fn play(plant: &RobotParams, params: Vec<AdaptParam>, cycles: usize) -> (crate::SimResult, Adaptive) {
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let terrain = Terrain::flat();
+        let adapt = AdaptSettings { parameters: params, iterations: 3, ..AdaptSettings::default() };
+        let mpc = MpcSettings { depth: 2, ..MpcSettings::default() };
+        let mut c = Adaptive::new(mpc, adapt, nominal, terrain.clone()).unwrap();
+        let robot = Robot::new(plant.clone()).unwrap();
+        let r =
+            super::super::play(&mut c, &robot, &terrain, &Start::default(), &SimOptions::default(), cycles).unwrap();
+        (r, c)
+    }
+
+    #[test]
+    fn it_recovers_weaker_hip_gains_from_the_cycles() {
+        let mut plant = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        plant.hip.kp *= 0.7;
+        plant.hip.kd *= 0.7;
+        let (r, c) = play(&plant, vec![AdaptParam::HipGainScale], 8);
+        assert_eq!(r.outcome.cycles_completed, 8, "{:?}", r.outcome);
+        let est = c.estimate()[0];
+        assert!((est - 0.7).abs() < 0.05, "hip gain scale {est}, fits {:?}", c.record().fits);
+        // Its planner now plans on the fitted robot.
+        assert!((c.planner().model().params().hip.kp / 15.0 - est).abs() < 1e-9);
+    }
+
+    #[test]
+    fn on_the_robot_it_models_it_is_the_fixed_model_controller() {
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let (r, c) = play(&nominal, AdaptParam::ALL.to_vec(), 5);
+        assert_eq!(c.estimate(), &[1.0, 1.0, 0.0, 1.0]);
+        // Re-simulated from their observed starts the cycles are the plant's to rounding.
+        assert!(c.record().fits.iter().all(|f| f.cost < 1e-9), "{:?}", c.record().fits);
+        let terrain = Terrain::flat();
+        let mut fixed =
+            ModelPredictive::new(MpcSettings { depth: 2, ..MpcSettings::default() }, nominal.clone(), terrain.clone())
+                .unwrap();
+        let robot = Robot::new(nominal).unwrap();
+        let f = super::super::play(&mut fixed, &robot, &terrain, &Start::default(), &SimOptions::default(), 5).unwrap();
+        assert_eq!(r, f);
+    }
+
+    #[test]
+    fn bad_settings_are_named() {
+        let bad = |s: AdaptSettings| s.validate().unwrap_err().to_string();
+        assert!(bad(AdaptSettings { window: 0, ..AdaptSettings::default() }).contains("adapt.window = 0"));
+        assert!(bad(AdaptSettings { min_cycles: 9, ..AdaptSettings::default() }).contains("adapt.min_cycles = 9"));
+        assert!(bad(AdaptSettings { parameters: vec![], ..AdaptSettings::default() }).contains("adapt.parameters"));
+        let twice = vec![AdaptParam::MassScale, AdaptParam::MassScale];
+        assert!(bad(AdaptSettings { parameters: twice, ..AdaptSettings::default() }).contains("mass_scale"));
+        let nan = AdaptSettings { prior_weight: f64::NAN, ..AdaptSettings::default() };
+        assert!(bad(nan).contains("adapt.prior_weight = NaN"));
+        let e = crate::error::parse_toml::<AdaptSettings>("adapt", "parameters = [\"colour\"]").unwrap_err();
+        assert!(e.to_string().contains("colour"), "{e}");
+    }
+}
