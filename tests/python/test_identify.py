@@ -16,6 +16,7 @@ import sys
 import hopper
 import numpy as np
 import pytest
+from conftest import run_cli
 from hopper import servo
 from hopper.servo import identification
 from scipy.integrate import solve_ivp
@@ -166,3 +167,28 @@ def test_a_log_that_cannot_be_fitted_is_a_one_line_error_and_nothing_is_written(
     assert words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert not out.exists()
+
+
+def test_identify_replaces_only_its_own_overlay_without_force(log, tmp_path, hopper_bin):
+    src = tmp_path / "hip-log.json"
+    synthetic(log, hopper.Robot(), 25.0, 0.03, 0.02, seed=2).save(src)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+
+    def identify_into(out, *extra):
+        return subprocess.run([sys.executable, "-m", "hopper.servo", "identify", str(src), "--out", str(out), *extra],
+                              capture_output=True, text=True, timeout=600, env=env)
+
+    # A document of the real writer's (a simulation) is not replaced without --force.
+    other = tmp_path / "sim.json"
+    assert run_cli(hopper_bin, "simulate", "--omega", "2.7", "--cycles", "2", "--out", str(other),
+                   cwd=tmp_path).returncode == 0
+    before = other.read_bytes()
+    proc = identify_into(other)
+    assert proc.returncode == 2 and "--out" in proc.stderr and "--force" in proc.stderr
+    assert other.read_bytes() == before
+    # Its own overlay is rewritten, and --force replaces anything.
+    own = tmp_path / "fit.toml"
+    assert identify_into(own).returncode == 0
+    assert identify_into(own).returncode == 0
+    assert identify_into(other, "--force").returncode == 0
+    assert hopper.Robot.from_toml(other).to_dict()["hip"]["kp"] > 0

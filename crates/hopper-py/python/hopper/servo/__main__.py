@@ -37,7 +37,7 @@ from .._args import finite as _finite
 from .._args import int_in as _int_in
 from . import DEFAULT_BAUDRATE, MAX_BAUDRATE, PROTOCOLS, ServoError, ServoLog, load_policy
 from . import open as open_servo
-from .identification import identify
+from .identification import OVERLAY_HEADER, identify
 from .learning import (
     EpisodeOutcome,
     JournalLock,
@@ -170,6 +170,8 @@ def _parser() -> argparse.ArgumentParser:
     ident = sub.add_parser("identify", help="fit the hip's Kp, Kd and delay to a log of the leg lifted off the ground")
     ident.add_argument("log", type=Path, help="hopper.servo-log/1 file (python -m hopper.servo play --out)")
     ident.add_argument("--out", type=Path, required=True, help="robot TOML overlay to write ([hip] kp, kd, delay_s)")
+    ident.add_argument("--force", action="store_true",
+                       help="replace --out even when it holds something other than an overlay identify wrote")
     ident.add_argument("--robot", type=Path,
                        help="robot.toml with the leg's masses and lengths (default: the default preset)")
     ident.add_argument("--preset", help="a named robot preset instead (paper, calibrated)")
@@ -504,6 +506,16 @@ def _learn_locked(args: argparse.Namespace, lock: JournalLock) -> int:
     return 0
 
 
+def _replaceable_overlay(path: Path) -> bool:
+    """Whether ``path`` is absent, empty, or an overlay an earlier ``identify`` wrote (its header line)."""
+    try:
+        with path.open("rb") as f:
+            head = f.read(len(OVERLAY_HEADER.encode()))
+    except FileNotFoundError:
+        return True
+    return head in (b"", OVERLAY_HEADER.encode())
+
+
 def _identify(args: argparse.Namespace) -> int:
     if args.robot is not None and args.preset is not None:
         raise ValueError("--robot and --preset: give one")
@@ -511,6 +523,9 @@ def _identify(args: argparse.Namespace) -> int:
     out_dir = args.out.parent if str(args.out.parent) else Path(".")
     if args.out.is_dir() or not os.access(out_dir, os.W_OK):
         raise OSError(f"--out {args.out}: cannot be written")
+    if not args.force and not _replaceable_overlay(args.out):
+        raise FileExistsError(f"--out {args.out}: holds a file identify did not write: give another file, "
+                              "or --force to replace it")
     fit = identify(ServoLog.load(args.log), robot)
     print(f"fit over {fit.samples} samples: Kp = {fit.kp:.4g} N·m/rad, Kd = {fit.kd:.4g} N·m·s/rad, "
           f"delay = {fit.delay_s * 1e3:.2f} ms; RMS error {math.degrees(fit.rms_before_rad):.3f}° with the "

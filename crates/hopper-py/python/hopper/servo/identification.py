@@ -25,6 +25,8 @@ import numpy as np
 
 from .. import Robot
 
+#: The first line of every overlay ``identify`` writes: how a later run knows it may replace one.
+OVERLAY_HEADER = "# Fitted by python -m hopper.servo identify"
 #: Largest delay searched, s.
 MAX_DELAY_S = 0.2
 #: The search box of the fit: Kp (N·m/rad), Kd (N·m·s/rad), delay (s), lowest and highest.
@@ -169,7 +171,7 @@ class Fit:
 
     def overlay_toml(self, source: str = "") -> str:
         """A robot TOML overlay with the fitted ``[hip]`` values."""
-        head = f"# Fitted by python -m hopper.servo identify{' from ' + source if source else ''}: RMS error "
+        head = f"{OVERLAY_HEADER}{' from ' + source if source else ''}: RMS error "
         head += f"{math.degrees(self.rms_before_rad):.3f} deg before, "
         head += f"{math.degrees(self.rms_after_rad):.3f} deg after.\n"
         return head + f"[hip]\nkp = {self.kp!r}\nkd = {self.kd!r}\ndelay_s = {self.delay_s!r}\n"
