@@ -12,6 +12,7 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import hopper
 import numpy as np
@@ -192,3 +193,35 @@ def test_identify_replaces_only_its_own_overlay_without_force(log, tmp_path, hop
     assert identify_into(own).returncode == 0
     assert identify_into(other, "--force").returncode == 0
     assert hopper.Robot.from_toml(other).to_dict()["hip"]["kp"] > 0
+
+
+def test_identify_then_the_controller_planning_on_its_overlay_recovers_the_distance(log, tmp_path, hopper_bin):
+    """The loop of issue 25: a servo log of a hip 20 ms late with Kp, Kd −30 % → ``identify``
+    (the real command) → its robot overlay → the controller planning on that overlay
+    (``--mpc-robot``) keeps ≥ 95 % of the distance it makes when its model is the plant; on the
+    nominal robot's model it makes far less."""
+    robot = hopper.Robot()
+    src = tmp_path / "hip-log.json"
+    synthetic(log, robot, 10.5, 0.007, 0.02, seed=2).save(src)
+    fit = tmp_path / "fit.toml"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.run([sys.executable, "-m", "hopper.servo", "identify", str(src), "--out", str(fit)],
+                          capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr
+    plant = tmp_path / "plant.toml"
+    plant.write_text("[hip]\nkp = 10.5\nkd = 0.007\ndelay_s = 0.02\n")
+    nominal = tmp_path / "nominal.toml"
+    nominal.write_text("")
+
+    def distance(model: Path) -> float:
+        out = tmp_path / f"mpc-{model.stem}.json"
+        args = ["simulate", "--robot", str(plant), "--mpc", "--mpc-robot", str(model), "--cycles", "15",
+                "--out", str(out)]
+        done = subprocess.run([str(hopper_bin), *args], capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr
+        return json.loads(out.read_text())["outcome"]["distance"]
+
+    on_plant, on_fit, on_nominal = distance(plant), distance(fit), distance(nominal)
+    assert on_plant > 1.0, on_plant
+    assert on_fit >= 0.95 * on_plant, (on_fit, on_plant, fit.read_text())
+    assert on_nominal < 0.5 * on_plant, (on_nominal, on_plant)

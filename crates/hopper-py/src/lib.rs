@@ -38,6 +38,7 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PAPER_ACTIONS_HZ", hopper_core::learn::PAPER_ACTIONS_HZ.to_vec())?;
     m.add_class::<robot::Robot>()?;
     m.add_class::<robot::Terrain>()?;
+    m.add_class::<robot::RobotDistribution>()?;
     m.add_class::<simulate::SimResult>()?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     campaign::register(m)?;

@@ -80,6 +80,67 @@ impl Robot {
     }
 }
 
+/// A seeded robot distribution for domain randomisation (`[[parameter]]` tables of robot keys,
+/// each a `scale` or absolute `value` drawn `uniform = [low, high]` or `normal = [mean, sd]`;
+/// docs/robustness.md) around a nominal robot. `sample(seed, index)` gives the same robot on
+/// any machine, the one `hopper optimize --robot-distribution` plays.
+#[pyclass(module = "hopper._hopper", frozen)]
+#[derive(Clone)]
+pub struct RobotDistribution {
+    pub distribution: hopper_core::distribution::RobotDistribution,
+    pub nominal: RobotParams,
+}
+
+#[pymethods]
+impl RobotDistribution {
+    /// Parses a distribution file's text around `robot` (default: the default preset);
+    /// `ValueError` naming the parameter and the key or bound.
+    #[new]
+    #[pyo3(signature = (text, robot = None))]
+    fn new(text: &str, robot: Option<Robot>) -> Result<Self> {
+        let nominal = robot_params(robot.as_ref())?;
+        let distribution = hopper_core::distribution::RobotDistribution::from_toml_str(text, &nominal)?;
+        Ok(RobotDistribution { distribution, nominal })
+    }
+
+    /// Reads a distribution file (`OSError` if unreadable, `ValueError` naming the path if bad).
+    #[staticmethod]
+    #[pyo3(signature = (path, robot = None))]
+    fn from_toml(path: PathBuf, robot: Option<Robot>) -> Result<Self> {
+        let text = read_text(&path)?;
+        RobotDistribution::new(&text, robot).map_err(|e| e.within(path.display()))
+    }
+
+    /// Robot `index` of `seed` (ints ≥ 0): the nominal robot, or `robot` when given, with
+    /// this robot's draws applied.
+    #[pyo3(signature = (seed, index = 0, robot = None))]
+    fn sample(&self, seed: u64, index: u64, robot: Option<Robot>) -> Result<Robot> {
+        let nominal = robot.map_or_else(|| self.nominal.clone(), |r| r.params);
+        Ok(Robot { params: self.distribution.sample(&nominal, seed, index)? })
+    }
+
+    /// The draws of robot `index` of `seed`, one per parameter in the file's order.
+    #[pyo3(signature = (seed, index = 0))]
+    fn draws(&self, seed: u64, index: u64) -> Vec<f64> {
+        self.distribution.draws(seed, index)
+    }
+
+    /// The nominal robot.
+    #[getter]
+    fn robot(&self) -> Robot {
+        Robot { params: self.nominal.clone() }
+    }
+
+    /// The distribution as JSON (as a campaign's `config.robot_distribution` records it).
+    fn to_json(&self) -> String {
+        report::to_json(&self.distribution)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("RobotDistribution({} parameters)", self.distribution.parameter.len())
+    }
+}
+
 /// The robot's parameters, or the default preset's.
 pub fn robot_params(robot: Option<&Robot>) -> Result<RobotParams> {
     match robot {

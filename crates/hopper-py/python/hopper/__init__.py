@@ -34,10 +34,11 @@ import numpy as np
 from . import _hopper, _notebook, distributed
 from ._analysis import FixedPoints, ReturnMap, Sweep, fixed_points, return_map, sweep
 from ._campaign import BestEpisode, Campaign, EpisodeResult, Run, Summary, optimize, run_episode
-from ._hopper import Learner, Rng, Robot, SimulationError, Terrain
+from ._hopper import Learner, Rng, Robot, RobotDistribution, SimulationError, Terrain
 
 __all__ = [
     "Robot",
+    "RobotDistribution",
     "Terrain",
     "SimResult",
     "SimulationError",

@@ -55,6 +55,25 @@ class Robot:
     def to_dict(self) -> dict[str, Any]:
         """Every parameter, grouped in sections (added by the :mod:`hopper` package)."""
 
+class RobotDistribution:
+    """A seeded robot distribution for domain randomisation (``[[parameter]]`` tables of robot
+    keys, each a ``scale`` or absolute ``value`` drawn ``uniform = [low, high]`` or
+    ``normal = [mean, sd]``) around a nominal robot (default: the default preset). ValueError
+    naming the parameter and the key or bound."""
+
+    def __init__(self, text: str, robot: Optional[Robot] = None) -> None: ...
+    @staticmethod
+    def from_toml(path: _Path, robot: Optional[Robot] = None) -> RobotDistribution: ...
+    def sample(self, seed: int, index: int = 0, robot: Optional[Robot] = None) -> Robot:
+        """Robot ``index`` of ``seed``: the same robot on any machine (``robot`` replaces the
+        nominal one)."""
+    def draws(self, seed: int, index: int = 0) -> list[float]:
+        """One draw per parameter, in the file's order."""
+    @property
+    def robot(self) -> Robot:
+        """The nominal robot."""
+    def to_json(self) -> str: ...
+
 class Terrain:
     """Piecewise-constant ground: level 0, then steps ``(x, height)`` in m."""
 

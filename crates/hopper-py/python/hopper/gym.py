@@ -43,7 +43,13 @@ not change the version.
 - **Reset options** (constructor keywords set their defaults): ``robot`` (preset name,
   :class:`hopper.Robot` or a TOML path), ``terrain`` (:class:`hopper.Terrain`, a TOML path,
   ``"flat"`` or ``"random"``: drawn by :meth:`hopper.Terrain.random` with ``terrain_random``'s
-  settings and a seed from the env's own RNG), ``y0`` (m), ``xdot0`` (m/s).
+  settings and a seed from the env's own RNG), ``y0`` (m), ``xdot0`` (m/s), and
+  ``robot_distribution`` (domain randomisation: a :class:`hopper.RobotDistribution` or its TOML
+  path, None for none): each reset then plays on a robot drawn from it around ``robot``, with a
+  seed from the env's own RNG, so the same ``reset(seed=...)`` gives the same robots in turn.
+  ``info["robot"]`` at reset is the :class:`hopper.Robot` drawn, ``info["robot_seed"]`` its seed
+  (``RobotDistribution.sample(robot_seed)``); ``expert_action`` plans on it (a privileged
+  teacher: the observation does not show it).
 
 :class:`HopVectorEnv` steps ``num_envs`` of them in one Rust call with the GIL released, on a
 pool of ``threads`` threads, and returns exactly what ``SyncVectorEnv`` over ``HopEnv`` returns.
@@ -64,7 +70,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _hopper
-from ._hopper import Robot, Terrain
+from ._hopper import Robot, RobotDistribution, Terrain
 
 __all__ = ["DEFAULT_AHEAD_M", "PAPER_ACTIONS_HZ", "HopEnv", "HopVectorEnv"]
 
@@ -72,7 +78,7 @@ PAPER_ACTIONS_HZ: tuple[float, ...] = tuple(_hopper.PAPER_ACTIONS_HZ)
 """The paper's ten hip frequencies, Hz."""
 DEFAULT_AHEAD_M: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4, 0.5)
 """Where the observation reads the ground ahead of the foot, m."""
-_OPTION_KEYS = ("robot", "terrain", "y0", "xdot0")
+_OPTION_KEYS = ("robot", "terrain", "y0", "xdot0", "robot_distribution")
 _PRESETS = ("paper", "calibrated")
 
 
@@ -85,6 +91,16 @@ def _robot(value: Any) -> Robot:
         return Robot.from_toml(os.fspath(value))
     raise TypeError(
         f"robot: expected a preset name {_PRESETS}, a hopper.Robot or a TOML path, got {type(value).__name__}"
+    )
+
+
+def _distribution(value: Any) -> RobotDistribution | None:
+    if value is None or isinstance(value, RobotDistribution):
+        return value
+    if isinstance(value, (str, os.PathLike)):
+        return RobotDistribution.from_toml(os.fspath(value))
+    raise TypeError(
+        f"robot_distribution: expected a hopper.RobotDistribution, a TOML path or None, got {type(value).__name__}"
     )
 
 
@@ -103,6 +119,7 @@ class _Config:
         terrain_random: dict[str, Any] | None,
         y0: float,
         xdot0: float,
+        robot_distribution: Any = None,
     ) -> None:
         if not isinstance(continuous, (bool, np.bool_)):
             raise TypeError(f"continuous = {continuous!r}: expected True or False")
@@ -122,6 +139,7 @@ class _Config:
             raise ValueError("terrain_random: 'seed' comes from the env's RNG; give reset(seed=...) instead")
         Terrain.random(seed=0, **self.terrain_random)  # refuse bad settings now, not at reset
         self.robot = Robot() if robot is None else _robot(robot)
+        self.robot_distribution = _distribution(robot_distribution)
         self.terrain_spec = terrain
         self.terrain = self._terrain(terrain, None)
         self.y0 = self._number("y0", y0)
@@ -153,14 +171,24 @@ class _Config:
         unknown = sorted(set(options) - set(_OPTION_KEYS))
         if unknown:
             raise ValueError(f"options: unknown key(s) {unknown}; expected some of {list(_OPTION_KEYS)}")
-        robot = options.get("robot")
+        robot = self.robot if options.get("robot") is None else _robot(options["robot"])
+        dist = (
+            _distribution(options["robot_distribution"])
+            if "robot_distribution" in options
+            else self.robot_distribution
+        )
+        robot_seed = None
+        if dist is not None:
+            robot_seed = int(rng.integers(0, 2**63))
+            robot = dist.sample(robot_seed, 0, robot=robot)
         spec = options.get("terrain")
         if spec is None:
             terrain = self.terrain if self.terrain is not None else self._terrain(self.terrain_spec, rng)
         else:
             terrain = self._terrain(spec, rng)
         return {
-            "robot": self.robot if robot is None else _robot(robot),
+            "robot": robot,
+            "robot_seed": robot_seed,
             "terrain": terrain,
             "y0": self._number("y0", options.get("y0", self.y0)),
             "xdot0": self._number("xdot0", options.get("xdot0", self.xdot0)),
@@ -219,6 +247,13 @@ def _step_info(out: dict[str, Any], j: int, omega: float) -> dict[str, Any]:
     return info
 
 
+def _reset_info(ep: dict[str, Any]) -> dict[str, Any]:
+    """The info dict of a reset: the robot drawn, where a distribution drew one."""
+    if ep["robot_seed"] is None:
+        return {}
+    return {"robot": ep["robot"], "robot_seed": ep["robot_seed"]}
+
+
 def _observation_space(episodes: _hopper.Episodes) -> spaces.Box:
     lo, hi = episodes.observation_bounds()
     return spaces.Box(lo, hi, dtype=np.float64)
@@ -242,12 +277,23 @@ class HopEnv(gymnasium.Env):
         terrain_random: dict[str, Any] | None = None,
         y0: float = 0.03,
         xdot0: float = 0.0,
+        robot_distribution: Any = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
         self.render_mode = render_mode
         self._cfg = _Config(
-            continuous, actions_hz, max_steps, fail_reward, ahead, robot, terrain, terrain_random, y0, xdot0
+            continuous,
+            actions_hz,
+            max_steps,
+            fail_reward,
+            ahead,
+            robot,
+            terrain,
+            terrain_random,
+            y0,
+            xdot0,
+            robot_distribution,
         )
         self._episodes = _hopper.Episodes(1, self._cfg.ahead, threads=1)
         self.observation_names: list[str] = self._episodes.observation_names()
@@ -264,7 +310,7 @@ class HopEnv(gymnasium.Env):
         obs = self._episodes.reset(0, ep["robot"], ep["terrain"], ep["y0"], ep["xdot0"])
         self._episode, self._omegas, self._steps, self._over = ep, [], 0, False
         self._expert: _hopper.ModelPredictive | None = None
-        return obs, {}
+        return obs, _reset_info(ep)
 
     def expert_action(self) -> int:
         """The model-predictive controller's action from the current state (an index into
@@ -369,7 +415,7 @@ class HopVectorEnv(VectorEnv):
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._begun = False
 
-    def _reset_one(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
+    def _reset_one(self, i: int, seed: int | None, options: dict[str, Any] | None) -> dict[str, Any]:
         # The same RNG a HopEnv would have: seeded at reset(seed=...), else made once, lazily.
         if seed is not None or self._rngs[i] is None:
             self._rngs[i], _ = seeding.np_random(seed)
@@ -377,6 +423,7 @@ class HopVectorEnv(VectorEnv):
         self._obs[i] = self._episodes.reset(i, ep["robot"], ep["terrain"], ep["y0"], ep["xdot0"])
         self._steps[i] = 0
         self._autoreset[i] = False
+        return _reset_info(ep)
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         if seed is None:
@@ -395,8 +442,7 @@ class HopVectorEnv(VectorEnv):
             raise ValueError(f"options['reset_mask']: expected a bool array of shape ({self.num_envs},)")
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
-            self._reset_one(int(i), seeds[i], options)
-            infos = self._add_info(infos, {}, int(i))
+            infos = self._add_info(infos, self._reset_one(int(i), seeds[i], options), int(i))
         self._begun = True
         return self._obs.copy(), infos
 
@@ -418,8 +464,7 @@ class HopVectorEnv(VectorEnv):
         j = 0
         for i in range(self.num_envs):
             if not active[i]:
-                self._reset_one(i, None, None)
-                infos = self._add_info(infos, {}, i)
+                infos = self._add_info(infos, self._reset_one(i, None, None), i)
                 continue
             assert out is not None
             self._obs[i] = out["obs"][j]
@@ -444,6 +489,7 @@ _HOP_DEFAULTS: dict[str, Any] = {
     "terrain_random": None,
     "y0": 0.03,
     "xdot0": 0.0,
+    "robot_distribution": None,
 }
 
 gymnasium.register(
