@@ -169,7 +169,7 @@ impl<R: Borrow<Robot>, T: Borrow<Terrain>> Episode<R, T> {
     /// An episode between two cycles at state `y` (`[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`), as a
     /// model built from a state a robot observed mid-run: time 0, distance measured from `y`'s
     /// x, in flight unless the foot is below or within [`REANCHOR_CONTACT_M`] above the ground (then stuck
-    /// if it moves slower than [`STUCK_FOOT_MPS`] and static friction holds it, else sliding
+    /// if it moves slower than `STUCK_FOOT_MPS` (1e-6 m/s) and static friction holds it, else sliding
     /// the way it moves). A servo that lags (`hip.delay_s`) holds the target at the cycle's
     /// start for its delay, since the command before it is not part of the state.
     pub fn resume(robot: R, terrain: T, y: [f64; DIM], opts: SimOptions) -> Result<Self, CoreError> {
