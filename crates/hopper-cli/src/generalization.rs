@@ -192,8 +192,8 @@ pub fn run(a: Args) -> CliResult<()> {
     let train_secs = t0.elapsed().as_secs_f64();
     let evaluation = plan.evaluation(&trained)?;
     let progress = Progress::with_unit("generalization: evaluation", evaluation.tasks().len() as u64, "episodes");
-    let played = map(&pool, evaluation.tasks(), &interrupted, &progress, |t, _| {
-        let r = evaluation.run_task(t).map(Some);
+    let played = map(&pool, evaluation.tasks(), &interrupted, &progress, |t, cancelled| {
+        let r = evaluation.run_task(t, cancelled);
         progress.tick();
         r
     })?;

@@ -71,7 +71,7 @@ pub fn study_generalization(
     let training = plan.training()?;
     let trained = par_map(py, jobs, plan.tasks(), |t, cancelled| training.run_task(t, &|| {}, cancelled))?;
     let evaluation = plan.evaluation(&trained)?;
-    let played = par_map(py, jobs, evaluation.tasks(), |t, _| evaluation.run_task(t).map(Some))?;
+    let played = par_map(py, jobs, evaluation.tasks(), |t, cancelled| evaluation.run_task(t, cancelled))?;
     Ok(py.detach(|| hopper_core::report::to_json(&evaluation.assemble(&played))))
 }
 

@@ -465,15 +465,24 @@ impl Evaluation<'_> {
         n * self.plan.study.protocol.max_steps * (self.tasks.len() / self.players.len().max(1))
     }
 
-    /// Plays one evaluation episode.
-    pub fn run_task(&self, task: &EvalTask) -> Result<Played, CoreError> {
+    /// Plays one evaluation episode, asking `cancelled` within every cycle: `Ok(None)` once it
+    /// says true.
+    pub fn run_task(
+        &self,
+        task: &EvalTask,
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> Result<Option<Played>, CoreError> {
         let plan = self.plan;
         let (terrain, start) = plan.episode(task.episode);
         let max_steps = plan.study.protocol.max_steps;
         let opts = SimOptions::default();
-        let play = |p: &mut dyn Policy| -> Result<Played, CoreError> {
-            let r: SimResult = policy::play(p, &plan.robot, terrain, &start, &opts, max_steps)?;
-            Ok(Played { score: Score::of(&r), decisions: r.cycles.len() as u64, work: p.work() })
+        let play = |p: &mut dyn Policy| -> Result<Option<Played>, CoreError> {
+            let played = policy::play_cancellable(p, &plan.robot, terrain, &start, &opts, max_steps, cancelled)?;
+            Ok(played.map(|r: SimResult| Played {
+                score: Score::of(&r),
+                decisions: r.cycles.len() as u64,
+                work: p.work(),
+            }))
         };
         match &self.players[task.player].1 {
             Player::Fixed(hz) => play(&mut OpenLoop::new(vec![*hz; max_steps])?),
@@ -563,6 +572,44 @@ impl Evaluation<'_> {
                 let cost = policy::load(text, None).ok().and_then(|l| l.recorded.training_episodes).unwrap_or(0);
                 (name.to_string(), cost, Some(crate::report::sha256_hex(text.as_bytes())))
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A toy benchmark: one training and one test terrain, one start, three cycles, one
+    /// episode a learner.
+    fn toy() -> Plan {
+        let protocol = Protocol {
+            train_seeds: [0, 0],
+            test_seeds: [1000, 1000],
+            max_steps: 3,
+            start_y0: vec![0.03],
+            start_xdot0: vec![0.0],
+            runs: 1,
+            episodes: 1,
+            feedback_episodes: 1,
+            retrain_terrains: 1,
+            ..Protocol::default()
+        };
+        Plan::new(Study::new(protocol, RobotParams::default())).unwrap()
+    }
+
+    #[test]
+    fn an_evaluation_episode_answers_its_cancel_check_within_the_episode() {
+        let plan = toy();
+        let training = plan.training().unwrap();
+        let trained: Vec<Trained> =
+            plan.tasks().iter().map(|t| training.run_task(t, &|| {}, &|| false).unwrap().unwrap()).collect();
+        let evaluation = plan.evaluation(&trained).unwrap();
+        // Every method's first episode (the controller's included) plays to its end unasked and
+        // stops at the first check once cancelled.
+        for task in evaluation.tasks().iter().step_by(evaluation.tasks().len() / evaluation.players.len()) {
+            assert!(evaluation.run_task(task, &|| false).unwrap().is_some(), "{task:?}");
+            assert!(evaluation.run_task(task, &|| true).unwrap().is_none(), "{task:?}");
         }
     }
 }
