@@ -11,6 +11,18 @@ from .. import _hopper
 from ._log import PathLike
 
 
+def read_run_spec(spec: PathLike) -> tuple[Path, int | None, str, Any]:
+    """The path, the run index (``None`` when ``spec`` gives no ``#RUN``), the text and the parsed
+    JSON of a ``PATH[#RUN]`` spec; ValueError naming the path when it is not JSON."""
+    path_text, run = _hopper.split_run_spec(os.fspath(spec))
+    path = Path(path_text)
+    text = path.read_text()
+    try:
+        return path, run, text, json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not JSON: {e}") from None
+
+
 def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     """Frequencies (Hz) of the policy in a results file, and the hip settings found with it.
 
@@ -22,13 +34,7 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     campaign's ``config.robot``, a simulation's ``robot``) where the file records them, and
     ``source`` describing what was picked.
     """
-    path_text, run = _hopper.split_run_spec(os.fspath(spec))
-    path = Path(path_text)
-    text = path.read_text()
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not JSON: {e}") from None
+    path, run, text, doc = read_run_spec(spec)
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: expected a JSON object")
     if doc.get("schema") == _hopper.SIM_SCHEMA:

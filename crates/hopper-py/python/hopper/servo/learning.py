@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any, Union
 
 from .. import Learner, Rng, Robot, __version__, _hopper, run_episode
+from ._policy import read_run_spec
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -540,13 +541,7 @@ def warm_start(spec: PathLike) -> tuple[Learner, dict[str, Any]]:
     learner (the campaign's learner settings and that run's final Q) and a dict with the
     campaign's ``robot`` (dict), ``start`` (``y0``, ``xdot0``), ``hip`` (A, B, φ0 in degrees)
     and ``source`` (what was picked)."""
-    path_text, run = _hopper.split_run_spec(os.fspath(spec))
-    path = Path(path_text)
-    text = path.read_text()
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not JSON: {e}") from None
+    path, run, text, doc = read_run_spec(spec)
     if not isinstance(doc, dict) or doc.get("schema") not in _hopper.CAMPAIGN_SCHEMAS:
         raise ValueError(f"{path}: expected a {_hopper.CAMPAIGN_SCHEMA} file (the output of hopper optimize)")
     # The check every reader of a campaign makes: the digests of its config and runs.
