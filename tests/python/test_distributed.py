@@ -94,14 +94,14 @@ def test_merging_refuses_runs_of_another_campaign() -> None:
     from hopper import _hopper
 
     cfg = _hopper.campaign_config(runs=2, episodes=2, config=SMALL)
-    run0 = _hopper.run_seed(cfg, 0)
+    run0 = _hopper.run_one(cfg, 0)
     with pytest.raises(ValueError, match="twice"):
         _hopper.Campaign.from_runs(cfg, [run0, run0])
     other = _hopper.campaign_config(runs=2, episodes=3, config=SMALL)
     with pytest.raises(ValueError, match="episodes = 3"):
         _hopper.Campaign.from_runs(other, [run0])
     with pytest.raises(ValueError, match="index = 2"):
-        _hopper.run_seed(cfg, 2)
+        _hopper.run_one(cfg, 2)
     partial = hopper.Campaign._from_raw(_hopper.Campaign.from_runs(cfg, [run0]))
     assert partial.partial and [r.index for r in partial.runs] == [0]
 
@@ -118,11 +118,11 @@ def test_a_campaign_config_pickles_as_its_checked_json() -> None:
     assert doc["seed"] == 9 and doc["start"]["y0"] == 0.04 and doc["robot"]["mass"]["mb"] == 0.6
     assert _hopper.campaign_config(runs=2, episodes=4, config=SMALL) != cfg
     # The campaign keeps the configuration it ran; the runs of either are the same bytes.
-    campaign = _hopper.Campaign.from_runs(cfg, [_hopper.run_seed(back, 1)])
+    campaign = _hopper.Campaign.from_runs(cfg, [_hopper.run_one(back, 1)])
     assert campaign.config() == cfg
     # Unpickling checks again: a tampered configuration is refused, naming the field.
     doc["episodes"] = 0
     with pytest.raises(ValueError, match="episodes = 0"):
         _hopper.CampaignConfig(json.dumps(doc))
     with pytest.raises(TypeError):
-        _hopper.run_seed(cfg.to_json(), 0)  # type: ignore[arg-type]
+        _hopper.run_one(cfg.to_json(), 0)  # type: ignore[arg-type]

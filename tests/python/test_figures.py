@@ -220,7 +220,7 @@ def servo_doc():
 def partial_campaign():
     """A partial campaign from the real writer holding runs 0 and 2 of 3 (run 1 missing)."""
     cfg = _hopper.campaign_config(runs=3, episodes=4, config={"max_steps": MAX_STEPS, "actions_hz": ACTIONS_HZ})
-    return json.loads(_hopper.Campaign.from_runs(cfg, [_hopper.run_seed(cfg, i) for i in (0, 2)]).to_json())
+    return json.loads(_hopper.Campaign.from_runs(cfg, [_hopper.run_one(cfg, i) for i in (0, 2)]).to_json())
 
 
 def _write(tmp_path, name, doc):

@@ -451,7 +451,7 @@ def real_campaign(path, runs=(0, 1, 2), seeds=3, **robot):
     from hopper import _hopper
 
     cfg = _hopper.campaign_config(robot=hopper.Robot(**robot), runs=seeds, episodes=3, config={"max_steps": 6})
-    _hopper.Campaign.from_runs(cfg, [_hopper.run_seed(cfg, i) for i in runs]).save(path)
+    _hopper.Campaign.from_runs(cfg, [_hopper.run_one(cfg, i) for i in runs]).save(path)
     return json.loads(Path(path).read_text())
 
 

@@ -19,7 +19,7 @@ use crate::parallel::par_map;
 use crate::robot::{robot_params, Robot, Terrain};
 
 /// A campaign's configuration, checked once when made (by `campaign_config`, or from its JSON):
-/// what `run_campaign`, `run_seed` and `Campaign.from_runs` take. It pickles as its JSON, checked
+/// what `run_campaign`, `run_one` and `Campaign.from_runs` take. It pickles as its JSON, checked
 /// again when unpickled, so that an outside executor can send it to its workers.
 #[pyclass(module = "hopper._hopper", name = "CampaignConfig", frozen, eq)]
 #[derive(PartialEq)]
@@ -97,9 +97,9 @@ impl Campaign {
         Ok(Campaign { doc })
     }
 
-    /// The campaign of `config` from runs made one at a time by `run_seed`, in any
+    /// The campaign of `config` from runs made one at a time by `run_one`, in any
     /// order; missing runs make it partial. ValueError for a run that is not one of this
-    /// campaign's (bad index, duplicate, wrong number of episodes) or not as `run_seed` wrote
+    /// campaign's (bad index, duplicate, wrong number of episodes) or not as `run_one` wrote
     /// it (its digest).
     #[staticmethod]
     fn from_runs(py: Python<'_>, config: &Config, runs: Vec<String>) -> Result<Self> {
@@ -158,7 +158,7 @@ impl Campaign {
         })
     }
 
-    /// The configuration (the input of `run_seed` and `from_runs`).
+    /// The configuration (the input of `run_one` and `from_runs`).
     fn config(&self) -> Config {
         Config { config: self.doc.config.clone() }
     }
@@ -240,8 +240,8 @@ pub fn run_campaign(py: Python<'_>, config: &Config, jobs: Option<i64>) -> Resul
 
 /// Runs learning run `index` of the campaign `config` on this thread with the GIL
 /// released; returns the run as JSON for `Campaign.from_runs`. For outside executors.
-#[pyfunction]
-pub fn run_seed(py: Python<'_>, config: &Config, index: i64) -> Result<String> {
+#[pyfunction(name = "run_one")]
+pub fn run_one_json(py: Python<'_>, config: &Config, index: i64) -> Result<String> {
     let config = &config.config;
     let index = count("index", index)?;
     if index >= config.runs {
@@ -278,6 +278,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Config>()?;
     m.add_function(wrap_pyfunction!(campaign_config, m)?)?;
     m.add_function(wrap_pyfunction!(run_campaign, m)?)?;
-    m.add_function(wrap_pyfunction!(run_seed, m)?)?;
+    m.add_function(wrap_pyfunction!(run_one_json, m)?)?;
     Ok(())
 }

@@ -305,7 +305,7 @@ class Campaign:
         """OSError if unreadable, ValueError naming the path if not a campaign as hopper wrote it."""
     @staticmethod
     def from_runs(config: CampaignConfig, runs: Sequence[str]) -> Campaign:
-        """Merges runs (JSON from :func:`run_seed`, any order) into the campaign of ``config``."""
+        """Merges runs (JSON from :func:`run_one`, any order) into the campaign of ``config``."""
     def to_json(self) -> str:
         """Byte-identical to ``hopper optimize``'s file for the same inputs."""
     def save(self, path: _Path, force: bool = False) -> None:
@@ -349,7 +349,7 @@ def campaign_config(
 def run_campaign(config: CampaignConfig, jobs: Optional[int] = None) -> Campaign:
     """Every run of ``config`` on ``jobs`` threads (None: one per core), GIL released."""
 
-def run_seed(config: CampaignConfig, index: int) -> str:
+def run_one(config: CampaignConfig, index: int) -> str:
     """Run ``index`` of ``config`` on this thread, GIL released; the run as JSON."""
 
 def split_run_spec(spec: str) -> tuple[str, Optional[int]]:

@@ -1,7 +1,7 @@
 """Campaigns spread over processes or machines, through any ``concurrent.futures`` executor.
 
 :func:`optimize` takes the arguments of :func:`hopper.optimize` and an ``executor``; it submits
-each learning run (seed index) as one task, ``_run_seed(config, index)``, a picklable
+each learning run (seed index) as one task, ``_run_one(config, index)``, a picklable
 module-level function that runs the run in Rust and returns it as JSON (``config``, a
 :class:`hopper._hopper.CampaignConfig`, pickles as its JSON and is checked again on the worker). The runs are merged in
 index order into the same :class:`hopper.Campaign` a local run gives: a run depends only on the
@@ -52,9 +52,9 @@ from ._hopper import Robot, Terrain
 __all__ = ["optimize"]
 
 
-def _run_seed(config: _hopper.CampaignConfig, index: int) -> str:
+def _run_one(config: _hopper.CampaignConfig, index: int) -> str:
     """Runs learning run ``index`` of the campaign ``config``; the run as JSON (a task)."""
-    return _hopper.run_seed(config, index)
+    return _hopper.run_one(config, index)
 
 
 def optimize(
@@ -117,7 +117,7 @@ class _Pending:
 
 def _gather(executor: Any, config: _hopper.CampaignConfig, runs: int) -> Campaign:
     """Submits every run, waits for them in index order, merges them."""
-    futures = [executor.submit(_run_seed, config, i) for i in range(runs)]
+    futures = [executor.submit(_run_one, config, i) for i in range(runs)]
     runs = []
     try:
         for f in futures:
