@@ -23,6 +23,6 @@ args=("$@")
 exec cargo mutants -p hopper-core --test-tool nextest --jobs 1 --sharding round-robin \
   --timeout 30 --build-timeout 300 \
   -f 'crates/hopper-core/src/ode/*.rs' -f crates/hopper-core/src/dynamics.rs \
-  -f 'crates/hopper-core/src/sim/*.rs' -f crates/hopper-core/src/learn.rs \
-  -f crates/hopper-core/src/hip.rs -f crates/hopper-core/src/feedback.rs \
+  -f 'crates/hopper-core/src/sim/*.rs' -f 'crates/hopper-core/src/learn/*.rs' \
+  -f crates/hopper-core/src/hip.rs \
   "${args[@]}"

@@ -1,4 +1,5 @@
-//! The core's one error type: bad input names the field and the value.
+//! The core's errors: [`CoreError`], which every fallible call returns, and the learners'
+//! [`LearnError`] it wraps. Bad input names the field and the value.
 
 use crate::ode::OdeError;
 
@@ -25,7 +26,7 @@ pub enum CoreError {
     },
     /// The learner refused its configuration or an episode.
     #[error("learner: {0}")]
-    Learn(#[from] crate::learn::LearnError),
+    Learn(#[from] LearnError),
     /// The integrator failed (step-size underflow, non-finite state, too many steps).
     #[error("numerical failure: {0}")]
     Numerical(#[from] OdeError),
@@ -37,8 +38,9 @@ pub enum CoreError {
         t: f64,
         /// The most restarts allowed at one instant.
         restarts: u32,
-        /// State `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` there (m, rad, m/s, rad/s).
-        state: [f64; crate::dynamics::DIM],
+        /// State `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` there (m, rad, m/s, rad/s): the
+        /// [`crate::dynamics::DIM`] entries, written out so that errors depend on no model.
+        state: [f64; 8],
     },
     /// A request whose result would not fit in memory (or take far too long): refused up front.
     #[error("{what}: {size} is above the limit of {limit}")]
@@ -49,6 +51,95 @@ pub enum CoreError {
         size: String,
         /// The limit, with its unit.
         limit: String,
+    },
+}
+
+/// Why a learner refused its configuration, a Q matrix or an episode ([`crate::learn`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LearnError {
+    /// A [`crate::learn::LearnerConfig`] field is out of range.
+    #[error("learner config: {field} = {value} is invalid: expected {requirement}")]
+    Config {
+        /// The field, with an index for list entries (e.g. `actions_hz[3]`).
+        field: String,
+        /// The offending value as written.
+        value: String,
+        /// The accepted range.
+        requirement: &'static str,
+    },
+    /// A Q matrix handed to [`crate::learn::Learner::from_q`] has the wrong number of entries.
+    #[error("Q matrix has {len} entries, expected max_steps × n_actions = {max_steps} × {n_actions}")]
+    QShape {
+        /// Entries supplied.
+        len: usize,
+        /// Rows expected.
+        max_steps: usize,
+        /// Columns expected.
+        n_actions: usize,
+    },
+    /// A Q matrix handed to [`crate::learn::Learner::from_q`] holds a non-finite entry.
+    #[error("Q matrix: entry (step {step}, action {action}) = {value} is not finite")]
+    QNotFinite {
+        /// Row, 0-based (leg step N = step + 1).
+        step: usize,
+        /// Column.
+        action: usize,
+        /// The entry.
+        value: f64,
+    },
+    /// The episode executed more leg steps than Q has rows.
+    #[error(
+        "episode: steps_completed = {steps_completed} with failed = {failed} executes more leg \
+         steps than max_steps = {max_steps}"
+    )]
+    TooManySteps {
+        /// As reported.
+        steps_completed: usize,
+        /// As reported.
+        failed: bool,
+        /// Rows of Q.
+        max_steps: usize,
+    },
+    /// The episode lists fewer actions than it executed leg steps.
+    #[error("episode: actions has {len} entries but {executed} leg steps were executed")]
+    MissingActions {
+        /// Length of `actions`.
+        len: usize,
+        /// Executed leg steps.
+        executed: usize,
+    },
+    /// An executed action index is not a column of Q.
+    #[error("episode: actions[{step}] = {index} is not below n_actions = {n_actions}")]
+    ActionOutOfRange {
+        /// Leg step, 0-based.
+        step: usize,
+        /// The index given.
+        index: usize,
+        /// Columns of Q.
+        n_actions: usize,
+    },
+    /// A transition names a row Q does not have.
+    #[error("episode: transition {step} names row {row}, but Q has {rows} rows")]
+    RowOutOfRange {
+        /// Transition index.
+        step: usize,
+        /// The row given.
+        row: usize,
+        /// Rows of Q.
+        rows: usize,
+    },
+    /// The episode's distance is NaN or infinite.
+    #[error("episode: distance_m = {0} is not finite")]
+    DistanceNotFinite(f64),
+    /// Eq. 8 would overflow an entry of Q; Q is left unchanged.
+    #[error("update would set Q entry (step {step}, action {action}) to {value}, which is not finite")]
+    NonFiniteUpdate {
+        /// Row, 0-based.
+        step: usize,
+        /// Column.
+        action: usize,
+        /// The overflowing result.
+        value: f64,
     },
 }
 

@@ -4,8 +4,8 @@
 //! robot parameters ([`params`]), ground ([`terrain`]), the planar dynamics of eq. 1–5
 //! ([`dynamics`]) with the hip target of eq. 5 ([`hip`]), our own Dormand–Prince integrator ([`ode`]), the hybrid simulator ([`sim`]),
 //! the cycle-by-cycle [`sim::Episode`] and what a feedback policy observes ([`observe`]),
-//! return-map analysis ([`analysis`]), the Q-matrix learner of §IV.A ([`learn`]) and its feedback
-//! form over observed states ([`feedback`]), campaign types ([`campaign`]) and the size limits of
+//! return-map analysis ([`analysis`]), the Q-matrix learners of §IV.A, open-loop and over observed
+//! states ([`learn`]), campaign types ([`campaign`]) and the size limits of
 //! a request ([`limits`]). The real robot's hip servo has its own crate, `hopper-servo`.
 
 // Index loops mirror the formulas (Butcher tableaux, Cholesky) more plainly than iterators.
@@ -16,7 +16,6 @@ pub mod campaign;
 pub mod distribution;
 pub mod dynamics;
 pub mod error;
-pub mod feedback;
 pub mod generalization;
 pub mod hip;
 pub mod learn;

@@ -19,6 +19,8 @@
 
 use std::f64::consts::PI;
 
+use serde::{Deserialize, Serialize};
+
 use crate::dynamics::DIM;
 use crate::error::{check, CoreError};
 use crate::sim::Robot;
@@ -27,7 +29,9 @@ use crate::terrain::Terrain;
 /// Bounds of the seven state entries, in order.
 const STATE_BOUNDS: [(f64, f64); 7] =
     [(-0.5, 1.5), (-10.0, 10.0), (-10.0, 10.0), (-PI, PI), (0.0, PI), (-500.0, 500.0), (-500.0, 500.0)];
-const STATE_NAMES: [&str; 7] = ["foot_clearance", "xdot", "ydot", "theta1", "theta2", "theta1dot", "theta2dot"];
+/// Names of the seven state entries, in order.
+pub(crate) const STATE_NAMES: [&str; 7] =
+    ["foot_clearance", "xdot", "ydot", "theta1", "theta2", "theta1dot", "theta2dot"];
 /// Bounds of every ground-ahead entry, m.
 const AHEAD_BOUNDS: (f64, f64) = (-2.0, 2.0);
 /// Most look-ahead points.
@@ -100,6 +104,21 @@ impl Observation {
             *v = v.clamp(lo, hi);
         }
     }
+}
+
+/// One observation quantity and the edges a feedback learner cuts it at
+/// ([`crate::learn::feedback::Discretiser`]): values below `edges[0]` fall in cell 0,
+/// values in `[edges[j − 1], edges[j])` in cell `j`, values from the last edge on in the last
+/// cell, so `edges.len() + 1` cells.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BinSpec {
+    /// An [`Observation`] entry name: `foot_clearance`, `xdot`, `ydot`, `theta1`, `theta2`,
+    /// `theta1dot`, `theta2dot`, or `ground_ahead_<d>` for the ground `d` m ahead of the foot
+    /// (d in [0, 5]).
+    pub quantity: String,
+    /// Strictly increasing, finite cut points, in the quantity's unit (m, m/s, rad, rad/s).
+    pub edges: Vec<f64>,
 }
 
 #[cfg(test)]

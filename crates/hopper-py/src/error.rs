@@ -11,7 +11,7 @@ use pyo3::exceptions::{
 };
 use pyo3::prelude::*;
 
-use hopper_core::learn::LearnError;
+use hopper_core::error::LearnError;
 use hopper_core::CoreError;
 
 pyo3::create_exception!(

@@ -15,7 +15,8 @@ use crate::learn::EpisodeResult;
 use crate::sim::{Episode, Robot, SimOptions, Start, Status};
 use crate::terrain::Terrain;
 
-use super::{episode_result, CampaignConfig, RunResult};
+use super::run::{episode_result, run_one_with};
+use super::{CampaignConfig, RunResult};
 
 /// Most cycle-boundary states one run's cache keeps, and most the campaign-wide one keeps (each a
 /// few kB); past it, nothing more is stored and episodes still run, only without new entries.
@@ -50,7 +51,7 @@ impl<'a> SharedPrefixes<'a> {
         on_episode: &(dyn Fn() + Sync),
         cancelled: &(dyn Fn() -> bool + Sync),
     ) -> Result<Option<RunResult>, CoreError> {
-        super::run_one_with(self.config, index, Some(self), on_episode, cancelled)
+        run_one_with(self.config, index, Some(self), on_episode, cancelled)
     }
 
     fn read(&self) -> std::sync::RwLockReadGuard<'_, HashMap<Key, Stored<'a>>> {

@@ -6,7 +6,7 @@
 
 use crate::campaign::{CampaignConfig, CampaignDoc, PolicyKind, RunResult, SharedPrefixes};
 use crate::error::CoreError;
-use crate::feedback::FeedbackLearner;
+use crate::learn::feedback::FeedbackLearner;
 use crate::learn::LearnerConfig;
 use crate::params::RobotParams;
 use crate::policy::{self, DecisionWork, Greedy, ModelPredictive, MpcSettings, OpenLoop, Policy};

@@ -7,7 +7,7 @@ use super::load::{Loaded, Recorded};
 use super::{Policy, View};
 use crate::campaign::CampaignDoc;
 use crate::error::CoreError;
-use crate::feedback::FeedbackLearner;
+use crate::learn::feedback::FeedbackLearner;
 
 /// The greedy play of a feedback table, for the learner's `max_steps` cycles. `L` is the
 /// learner or a reference to one, so a table can be played where it is kept.
@@ -54,7 +54,7 @@ pub(super) fn from_campaign(doc: CampaignDoc, run: Option<usize>) -> Result<Load
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::feedback::{default_bins, run_feedback_episode};
+    use crate::learn::feedback::{default_bins, run_feedback_episode};
     use crate::learn::LearnerConfig;
     use crate::params::RobotParams;
     use crate::sim::{Robot, SimOptions, Start};

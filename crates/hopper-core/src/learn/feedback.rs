@@ -2,7 +2,7 @@
 //!
 //! The paper's learner indexes Q's rows by the leg step. Here a row is a cell of the
 //! [`crate::observe`] observation taken at the start of each motor cycle: every configured
-//! quantity ([`BinSpec`]) is cut at its edges, and the cells of all quantities combine into one
+//! quantity ([`crate::observe::BinSpec`]) is cut at its edges, and the cells of all quantities combine into one
 //! state index (the first quantity most significant). The roulette of eq. 6 and the update of
 //! eq. 7–8 are the open-loop learner's own ([`Learner::choose`], [`Learner::update_transitions`]):
 //! each executed cycle moves `Q(s_i, a_i)` towards its eq. 7 reward plus γ times the mean of
@@ -16,33 +16,15 @@
 //! table, which a campaign file holds, so it replays on any terrain and start.
 
 use rand::RngCore;
-use serde::{Deserialize, Serialize};
 
-use crate::error::CoreError;
-use crate::learn::{argmax, LearnError, Learner, LearnerConfig, Transition};
-use crate::observe::Observation;
+use super::{argmax, Learner, LearnerConfig, Transition};
+use crate::error::{CoreError, LearnError};
+use crate::observe::{BinSpec, Observation, STATE_NAMES};
 use crate::sim::{Episode, Robot, SimOptions, SimResult, Start, Status};
 use crate::terrain::Terrain;
 
 /// Most states (cells over all bins) a feedback learner may have.
 pub const MAX_STATES: usize = 100_000;
-
-/// The state quantities an observation always has, in its order.
-const STATE_QUANTITIES: [&str; 7] = ["foot_clearance", "xdot", "ydot", "theta1", "theta2", "theta1dot", "theta2dot"];
-
-/// One observation quantity and the edges it is cut at: values below `edges[0]` fall in cell 0,
-/// values in `[edges[j − 1], edges[j])` in cell `j`, values from the last edge on in the last
-/// cell, so `edges.len() + 1` cells.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BinSpec {
-    /// An [`Observation`] entry name: `foot_clearance`, `xdot`, `ydot`, `theta1`, `theta2`,
-    /// `theta1dot`, `theta2dot`, or `ground_ahead_<d>` for the ground `d` m ahead of the foot
-    /// (d in [0, 5]).
-    pub quantity: String,
-    /// Strictly increasing, finite cut points, in the quantity's unit (m, m/s, rad, rad/s).
-    pub edges: Vec<f64>,
-}
 
 /// The bins a feedback campaign uses when the learner config gives none: the hip's horizontal
 /// speed, its vertical speed (rising, falling, or near an apex) and the ground 0.3 m ahead
@@ -81,7 +63,7 @@ impl Discretiser {
         let mut columns = vec![];
         let mut n_states: usize = 1;
         for (b, spec) in bins.iter().enumerate() {
-            let column = if let Some(c) = STATE_QUANTITIES.iter().position(|q| *q == spec.quantity) {
+            let column = if let Some(c) = STATE_NAMES.iter().position(|q| *q == spec.quantity) {
                 c
             } else if let Some(d) = spec.quantity.strip_prefix("ground_ahead_").and_then(|d| d.parse::<f64>().ok()) {
                 if !(0.0..=5.0).contains(&d) {
@@ -95,7 +77,7 @@ impl Discretiser {
                     ahead.push(d);
                     ahead.len() - 1
                 });
-                STATE_QUANTITIES.len() + k
+                STATE_NAMES.len() + k
             } else {
                 return Err(bad(
                     format!("bins[{b}].quantity"),

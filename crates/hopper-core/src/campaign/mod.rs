@@ -1,0 +1,40 @@
+//! Optimisation campaigns: many independent learning runs of the §IV.A learner over one robot
+//! and terrain (or several), each from its own random stream, and the summaries Figs. 5 and 8
+//! plot. A run learns either the paper's open-loop sequence or a feedback policy
+//! ([`crate::learn::feedback`]).
+//!
+//! Run `i` of a campaign with seed `s` draws from `ChaCha8Rng::seed_from_u64(s)` on stream `i`,
+//! so a run's result depends only on (configuration, `s`, `i`): never on which thread ran it or
+//! in what order. The caller decides how to schedule runs (the CLI uses rayon). With several
+//! training terrains, episode `e` of run `i` runs on terrain `next_u64() % n` of a second
+//! stream, `TERRAIN_STREAM + i` of the same seed, so the learner's own draws are unchanged.
+//!
+//! One file per job: the configuration and its checks (`config.rs`), the document with its
+//! runs, summary and digests (`document.rs`), which run a reader takes (`select.rs`), the
+//! runners (`run.rs`) and the cache of cycle-boundary states they share (`prefix.rs`).
+
+use serde::Serialize;
+
+mod config;
+mod document;
+mod prefix;
+mod run;
+mod select;
+
+pub use config::{CampaignConfig, PolicyKind, ROBOT_STREAM};
+pub use document::{
+    summarize, BestEpisode, CampaignDoc, CampaignUse, GreedyResult, RunResult, Summary, CAMPAIGN_SCHEMA,
+    CAMPAIGN_SCHEMAS, CAMPAIGN_SCHEMA_V1,
+};
+pub use prefix::{PrefixCache, SharedPrefixes};
+pub use run::{run_episode, run_one, run_rng, terrain_rng, TERRAIN_STREAM};
+pub use select::{select_run, PolicySpec};
+
+/// SHA-256 of `doc`'s compact JSON ([`crate::report::to_json`]), in lowercase hex: the digest
+/// every digest of a campaign file is.
+fn digest_of<T: Serialize>(doc: &T) -> String {
+    crate::report::sha256_hex(crate::report::to_json(doc).as_bytes())
+}
+
+#[cfg(test)]
+mod tests;
