@@ -1,149 +1,409 @@
 #!/usr/bin/env python3
-"""Stable-Baselines3 on hopper: DQN on the discrete env, PPO on the continuous one, trained on
-random terrains and evaluated on held-out ones.
+"""Stable-Baselines3 PPO and DQN on the generalisation benchmark's terrains, RL-Zoo style.
 
-    pip install "./crates/hopper-py[gym]" stable-baselines3
-    python examples/train_sb3.py --algo dqn --timesteps 20000 --out dqn.json
+Trained on the benchmark's training terrains and scored on its test set.
 
-Training terrains are the generator's seeds ``--train-seeds`` (default 0:100, as in
-docs/generalization.md), one drawn per episode by the env's RNG; the held-out set is
-``--test-seeds`` (default 1000:1020). Every ``--eval-every`` timesteps the deterministic policy
-runs one episode on each held-out terrain; the learning curve (mean distance in m, mean leg steps
-survived of 50) is printed and written to ``--out`` with the baselines: each fixed frequency of
-the paper's set on the same terrains, the best of them reported. SB3's ``check_env`` runs first.
-Not part of the test suite (torch is large).
+    pip install "./crates/hopper-py[gym]" stable-baselines3 matplotlib
+    python examples/train_sb3.py --algo ppo --seed 0 --timesteps 250000 --out ppo-0.json
+    python examples/train_sb3.py --report ppo-*.json dqn-*.json --figure sb3.png
+
+Training: ``hopper.benchmark_protocol()``'s training terrains (seeds ``--train-seeds``, default
+0:99, both ends included, the benchmark's height rule), one drawn per episode by the run's seed,
+from the benchmark's start (y0 = 0.03 m at rest), 50 leg steps at most. The environments are
+``--n-envs`` slots of ``hopper.gym.HopVectorEnv`` (one Rust call a step) behind SB3's ``VecEnv``
+interface, with ``VecNormalize`` (observations and rewards, as RL-Zoo's ``normalize: true``).
+The hyper-parameters are ``HYPER`` below, printed and written to ``--out``.
+
+Every ``--eval-every`` leg steps (and at the end) the deterministic policy, with the observation
+statistics frozen, plays the benchmark's test set: each test terrain (``--test-seeds``, default
+1000:1099) from the same start and each of the 12 perturbed starts on flat ground, all in one
+vector of episodes. The curve (median / mean leg steps and mean distance on the terrains up to
+3 cm, per height bin and from the perturbed starts, with the wall time) is printed and written
+to ``--out`` after every point, so an interrupted run keeps its curve. ``--report`` prints the
+markdown tables of several such files; ``--figure`` draws their curves. Not part of the test
+suite (torch is large).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
+from collections.abc import Callable, Sequence
 from typing import Any
 
-import gymnasium
 import hopper
 import hopper.gym
 import numpy as np
-from stable_baselines3 import DQN, PPO
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.env_checker import check_env
+
+HYPER: dict[str, dict[str, Any]] = {
+    # RL-Zoo's PPO for short-horizon control (its CartPole/LunarLander/MuJoCo entries share these
+    # orders of magnitude): 8 envs × 256 steps = 2,048 per update (about 40 episodes of this
+    # env), minibatches of 64, 10 epochs, γ 0.99 (a horizon of about 100 steps, past the 50 of an
+    # episode), GAE λ 0.95, Adam at 3e-4, clip 0.2, a little entropy for the discrete action.
+    "ppo": {"n_envs": 8, "n_steps": 256, "batch_size": 64, "n_epochs": 10, "gamma": 0.99,
+            "gae_lambda": 0.95, "learning_rate": 3e-4, "clip_range": 0.2, "ent_coef": 0.01},
+    # RL-Zoo's DQN for LunarLander (a discrete task of similar size): a 256 × 256 Q network,
+    # 50,000 transitions, one gradient step per env step in batches of 128, target net every
+    # 250 steps, ε from 1 to 0.1 over the first 12%.
+    "dqn": {"n_envs": 4, "learning_rate": 6.3e-4, "batch_size": 128, "buffer_size": 50_000,
+            "learning_starts": 1_000, "gamma": 0.99, "target_update_interval": 250, "train_freq": 4,
+            "gradient_steps": -1, "exploration_fraction": 0.12, "exploration_final_eps": 0.1,
+            "policy_kwargs": {"net_arch": [256, 256]}},
+}
+"""Each algorithm's settings: ``n_envs`` for the vector env, the rest passed to SB3 as they are."""
 
 
-def seed_range(text: str) -> list[int]:
-    a, b = (int(v) for v in text.split(":"))
-    return list(range(a, b))
+def seed_range(text: str) -> tuple[int, int]:
+    """``"A:B"`` (both ends included) as ``(A, B)``; argparse's error otherwise."""
+    try:
+        a, b = (int(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected FIRST:LAST, e.g. 0:99") from None
+    if a > b or a < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected 0 <= FIRST <= LAST")
+    return a, b
 
 
-class TrainTerrains(gymnasium.Wrapper):
-    """Each episode on one of ``terrains``, picked by the env's own RNG."""
-
-    def __init__(self, env: gymnasium.Env, terrains: list[hopper.Terrain]) -> None:
-        super().__init__(env)
-        self.terrains = terrains
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if seed is not None:
-            self.env.reset(seed=seed)  # seeds the RNG that picks the terrain
-        k = int(self.env.unwrapped.np_random.integers(len(self.terrains)))
-        return self.env.reset(options={**(options or {}), "terrain": self.terrains[k]})
+def omegas_of(actions: np.ndarray, continuous: bool) -> np.ndarray:
+    """The hip frequencies (Hz) of a batch of actions, as ``hopper.gym`` maps them."""
+    if continuous:
+        return 2.5 + np.asarray(actions, dtype=np.float64).reshape(-1)
+    return np.asarray(hopper.gym.PAPER_ACTIONS_HZ)[np.asarray(actions, dtype=np.int64).reshape(-1)]
 
 
-def evaluate(act: Any, terrains: list[hopper.Terrain], continuous: bool) -> dict[str, float]:
-    """Mean distance (m) and mean leg steps survived of one episode per terrain."""
-    env = hopper.gym.HopEnv(continuous=continuous)
-    dist, steps = [], []
-    for t in terrains:
-        obs, _ = env.reset(options={"terrain": t})
-        n, info = 0, {}
-        while True:
-            obs, _, term, trunc, info = env.step(act(obs))
-            n += 0 if term else 1
-            if term or trunc:
+class Evaluator:
+    """The benchmark's test episodes (every test terrain from its start, then the perturbed starts
+    on flat ground), stepped together through ``hopper._hopper.Episodes`` (the vector env's
+    stepper), at most ``max_cycles`` cycles each. Leg steps are the cycles completed without a
+    failure; distance is the episode's final ``distance`` (m)."""
+
+    def __init__(self, protocol: dict[str, Any], continuous: bool) -> None:
+        self.protocol, self.continuous = protocol, continuous
+        start = protocol["start"]
+        flat = hopper.Terrain.flat()
+        self.episodes = [(t, start["y0"], start["xdot0"]) for t in protocol["test_terrains"]]
+        self.episodes += [(flat, y0, x0) for y0, x0 in protocol["starts"]]
+        self.n_terrains = len(protocol["test_terrains"])
+        self.stepper = hopper._hopper.Episodes(len(self.episodes), list(hopper.gym.DEFAULT_AHEAD_M), threads=1)
+
+    def play(self, act: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Leg steps and distance (m) of every episode under ``act`` (a batch of observations to
+        a batch of actions)."""
+        n = len(self.episodes)
+        robot = hopper.Robot()
+        obs = np.stack([self.stepper.reset(i, robot, t, y0, x0) for i, (t, y0, x0) in enumerate(self.episodes)])
+        alive = np.ones(n, dtype=np.bool_)
+        steps = np.zeros(n, dtype=np.int64)
+        dist = np.zeros(n)
+        for _ in range(self.protocol["max_cycles"]):
+            idx = np.flatnonzero(alive)
+            omegas = np.zeros(n)
+            omegas[idx] = omegas_of(act(obs[idx]), self.continuous)
+            out = self.stepper.step(omegas, alive)
+            failed = np.asarray(out["failed"], dtype=np.bool_)
+            obs[idx] = out["obs"]
+            dist[idx] = out["distance"]
+            steps[idx] += ~failed
+            alive[idx[failed]] = False
+            if not alive.any():
                 break
-        dist.append(info["distance"])
-        steps.append(n)
-    return {
-        "distance_mean": float(np.mean(dist)),
-        "steps_mean": float(np.mean(steps)),
-        "steps_median": float(np.median(steps)),
-    }
+        return steps, dist
+
+    def score(self, act: Callable[[np.ndarray], np.ndarray]) -> dict[str, Any]:
+        """``play``'s episodes summarised as the benchmark reports them: per height bin (``"0–3"``
+        pools the terrains up to 3 cm) and over the perturbed starts."""
+        steps, dist = self.play(act)
+        k = self.n_terrains
+
+        def stats(idx: Sequence[int]) -> dict[str, Any]:
+            s, d = steps[list(idx)], dist[list(idx)]
+            return {"n": len(idx), "median_steps": float(np.median(s)) if len(idx) else None,
+                    "mean_steps": float(np.mean(s)) if len(idx) else None,
+                    "mean_distance": float(np.mean(d)) if len(idx) else None}
+
+        largest = [r["largest_obstacle_m"] for r in self.protocol["test_records"]]
+        bins = {cm: stats([i for i in range(k) if lo <= largest[i] < hi])
+                for cm, lo, hi in self.protocol["height_bins"]}
+        return {"terrains_0_3cm": bins["0–3"], "bins": bins, "perturbed_starts": stats(range(k, len(steps))),
+                "terrain_steps": steps[:k].tolist(), "start_steps": steps[k:].tolist()}
 
 
-class Curve(BaseCallback):
-    """Evaluates on the held-out terrains every ``every`` timesteps."""
+def make_vec_env(protocol: dict[str, Any], n_envs: int, seed: int, continuous: bool) -> Any:
+    """``n_envs`` slots of ``HopVectorEnv`` as an SB3 ``VecEnv``: each episode on a training
+    terrain drawn by a generator seeded with ``seed``, reset as soon as it ends (SB3's
+    convention: ``terminal_observation`` and ``TimeLimit.truncated`` in the info)."""
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-    def __init__(self, every: int, terrains: list[hopper.Terrain], continuous: bool, save: Any) -> None:
-        super().__init__()
-        self.every, self.terrains, self.continuous, self.save = every, terrains, continuous, save
-        self.points: list[dict[str, float]] = []
-        self.next = 0
+    class BenchmarkVecEnv(VecEnv):
+        def __init__(self) -> None:
+            self.vec = hopper.gym.HopVectorEnv(n_envs, threads=1, continuous=continuous,
+                                               y0=protocol["start"]["y0"], xdot0=protocol["start"]["xdot0"],
+                                               max_steps=protocol["max_cycles"])
+            super().__init__(n_envs, self.vec.single_observation_space, self.vec.single_action_space)
+            self.terrains = protocol["train_terrains"]
+            self.rng = np.random.default_rng(seed)
+            self.actions: np.ndarray | None = None
+            self.picks = np.zeros(len(self.terrains), dtype=np.int64)
 
-    def _on_step(self) -> bool:
-        if self.num_timesteps >= self.next:
-            self.next += self.every
+        def _reset_slot(self, i: int) -> np.ndarray:
+            mask = np.zeros(n_envs, dtype=np.bool_)
+            mask[i] = True
+            k = int(self.rng.integers(len(self.terrains)))
+            self.picks[k] += 1
+            obs, _ = self.vec.reset(options={"reset_mask": mask, "terrain": self.terrains[k]})
+            return obs[i]
 
-            def act(o):
-                return self.model.predict(o, deterministic=True)[0]
+        def reset(self) -> np.ndarray:
+            obs = np.stack([self._reset_slot(i) for i in range(n_envs)])
+            self._reset_seeds()
+            self._reset_options()
+            return obs
 
-            r = {"timesteps": self.num_timesteps, **evaluate(act, self.terrains, self.continuous)}
-            self.points.append(r)
-            print(f"  {r['timesteps']:7d} steps: held-out mean {r['distance_mean']:6.3f} m, "
-                  f"{r['steps_mean']:5.1f} leg steps (median {r['steps_median']:.0f})", flush=True)
-            self.save(None)  # the curve so far survives an interrupted run
-        return True
+        def step_async(self, actions: np.ndarray) -> None:
+            self.actions = actions
+
+        def step_wait(self) -> Any:
+            obs, rewards, terminated, truncated, _ = self.vec.step(self.actions)
+            dones = terminated | truncated
+            infos: list[dict[str, Any]] = [{} for _ in range(n_envs)]
+            for i in np.flatnonzero(dones):
+                infos[i]["terminal_observation"] = obs[i].copy()
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                obs[i] = self._reset_slot(int(i))
+            return obs, rewards.astype(np.float32), dones, infos
+
+        def close(self) -> None:
+            pass
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [getattr(self.vec, attr_name)] * len(self._get_indices(indices))
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            setattr(self.vec, attr_name, value)
+
+        def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list[Any]:
+            raise AttributeError(f"{method_name}: the hopper vector env has no per-env methods")
+
+        def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list[bool]:
+            return [False] * len(self._get_indices(indices))
+
+    return BenchmarkVecEnv()
+
+
+def train(a: argparse.Namespace) -> None:
+    import torch
+    from stable_baselines3 import DQN, PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_checker import check_env
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    torch.set_num_threads(a.torch_threads)
+    protocol = hopper.benchmark_protocol(train_seeds=a.train_seeds, test_seeds=a.test_seeds)
+    continuous = a.continuous
+    check_env(hopper.gym.HopEnv(continuous=continuous, terrain=protocol["train_terrains"][0]), warn=True)
+    hyper = dict(HYPER[a.algo])
+    n_envs = hyper.pop("n_envs")
+    if a.n_envs is not None:
+        n_envs = a.n_envs
+    venv = VecNormalize(VecMonitor(make_vec_env(protocol, n_envs, a.seed, continuous)), gamma=hyper["gamma"])
+    evaluator = Evaluator(protocol, continuous)
+    floor_i = hopper.gym.PAPER_ACTIONS_HZ.index(a.floor_hz)
+    floor_action = np.float32(a.floor_hz - 2.5) if continuous else floor_i
+    floor = evaluator.score(lambda o: np.full((len(o), 1) if continuous else len(o), floor_action))
+    print(f"fixed {a.floor_hz} Hz on the test set: terrains <= 3 cm {floor['terrains_0_3cm']}, "
+          f"perturbed starts {floor['perturbed_starts']}", flush=True)
+
+    cls = PPO if a.algo == "ppo" else DQN
+    model = cls("MlpPolicy", venv, seed=a.seed, verbose=0, **hyper)
+    print(f"{a.algo} (seed {a.seed}, {n_envs} envs, {'continuous' if continuous else 'discrete'}): {hyper}", flush=True)
+    t0 = time.perf_counter()
+    eval_s = 0.0
+    points: list[dict[str, Any]] = []
+
+    def save(done: bool) -> None:
+        if not a.out:
+            return
+        doc = {"algo": a.algo, "seed": a.seed, "continuous": continuous, "timesteps": a.timesteps,
+               "n_envs": n_envs, "hyper": hyper, "train_seeds": list(a.train_seeds), "test_seeds": list(a.test_seeds),
+               "torch_threads": a.torch_threads, "done": done, "wall_s": time.perf_counter() - t0,
+               "eval_s": eval_s, "fixed": {"hz": a.floor_hz, **floor}, "curve": points}
+        tmp = f"{a.out}.tmp"
+        with open(tmp, "w") as f:
+            json.dump(doc, f, indent=1)
+        os.replace(tmp, a.out)
+
+    def point(timesteps: int, episodes: int) -> None:
+        nonlocal eval_s
+        t = time.perf_counter()
+        norm = venv.normalize_obs
+
+        def act(o: np.ndarray) -> np.ndarray:
+            return model.predict(norm(o), deterministic=True)[0]
+
+        r = {"timesteps": timesteps, "episodes": episodes, "wall_s": t - t0, "eval_s_before": eval_s,
+             **evaluator.score(act)}
+        eval_s += time.perf_counter() - t
+        points.append(r)
+        s, p = r["terrains_0_3cm"], r["perturbed_starts"]
+        print(f"  {timesteps:7d} leg steps ({r['wall_s']:6.0f} s): terrains <= 3 cm {s['median_steps']:4.1f} / "
+              f"{s['mean_steps']:4.1f} leg steps, {s['mean_distance']:6.3f} m; perturbed starts "
+              f"{p['median_steps']:4.1f} / {p['mean_steps']:4.1f}, {p['mean_distance']:6.3f} m", flush=True)
+        save(False)
+
+    class Curve(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.next = a.eval_every
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next:
+                self.next += a.eval_every
+                point(self.num_timesteps, int(venv.venv.venv.picks.sum()))
+            return True
+
+    point(0, 0)
+    model.learn(total_timesteps=a.timesteps, callback=Curve())
+    if points[-1]["timesteps"] != model.num_timesteps:
+        point(model.num_timesteps, int(venv.venv.venv.picks.sum()))
+    save(True)
+    last = points[-1]
+    print(f"{a.algo} seed {a.seed} after {model.num_timesteps} leg steps: {time.perf_counter() - t0:.0f} s "
+          f"({eval_s:.0f} s of it evaluating); terrains <= 3 cm {last['terrains_0_3cm']}", flush=True)
+
+
+def cell(s: dict[str, Any]) -> str:
+    return f"{s['median_steps']:g} / {s['mean_steps']:.1f} | {s['mean_distance']:.2f}"
+
+
+def references(benchmark: str | None, students: Sequence[str]) -> list[dict[str, Any]]:
+    """Rows to compare with: the controller of a ``hopper study generalization`` document and
+    ``hopper.mlp/1`` students played on the same test set (``hopper.dagger.evaluate``)."""
+    rows = []
+    if benchmark:
+        doc = json.loads(open(benchmark, encoding="utf-8").read())
+        for m in doc["methods"]:
+            if m["key"] == "model_predictive":
+                pooled = next(b for b in m["bins"] if b["cm"] == "0–3")
+                rows.append({"name": "model-predictive controller", "terrains_0_3cm": pooled,
+                             "perturbed_starts": m["start_stats"]})
+    for spec in students:
+        name, _, path = spec.rpartition("=")
+        from hopper import dagger
+
+        r = dagger.evaluate(path, jobs=1)
+        rows.append({"name": name or os.path.splitext(os.path.basename(path))[0], "terrains_0_3cm": r["terrains_0_3cm"],
+                     "perturbed_starts": r["perturbed_starts"]})
+    return rows
+
+
+def report(files: Sequence[str], refs: list[dict[str, Any]], figure: str | None) -> None:
+    runs = [json.loads(open(f, encoding="utf-8").read()) for f in files]
+    runs.sort(key=lambda r: (r["algo"], r["seed"]))
+    floor = runs[0]["fixed"]
+    print("| run | leg steps trained | wall (s), of it evaluating | terrains ≤ 3 cm: median / mean leg steps "
+          "| mean distance (m) | perturbed starts: median / mean | mean distance (m) "
+          "| best point: mean leg steps ≤ 3 cm (at) |")
+    print("|---|---|---|---|---|---|---|---|")
+    print(f"| fixed {floor['hz']} Hz (floor) | – | – | {cell(floor['terrains_0_3cm'])} | "
+          f"{cell(floor['perturbed_starts'])} | – |")
+    for ref in refs:
+        print(f"| {ref['name']} | – | – | {cell(ref['terrains_0_3cm'])} | {cell(ref['perturbed_starts'])} | – |")
+    for r in runs:
+        last = r["curve"][-1]
+        best = max(r["curve"], key=lambda p: p["terrains_0_3cm"]["mean_steps"])
+        tag = "" if r["done"] else " (unfinished)"
+        print(f"| {r['algo'].upper()} seed {r['seed']}{tag} | {last['timesteps']:,} | {r['wall_s']:.0f}, "
+              f"{r['eval_s']:.0f} | {cell(last['terrains_0_3cm'])} | {cell(last['perturbed_starts'])} | "
+              f"{best['terrains_0_3cm']['mean_steps']:.1f} ({best['timesteps']:,}) |")
+    for algo in sorted({r["algo"] for r in runs}):
+        group = [r for r in runs if r["algo"] == algo]
+        n = min(len(r["curve"]) for r in group)
+        print(f"\n{algo.upper()}, mean over {len(group)} seeds at each evaluation:\n")
+        print("| leg steps trained | wall (s) | terrains ≤ 3 cm: median / mean leg steps | mean distance (m) "
+              "| perturbed starts: median / mean | mean distance (m) |")
+        print("|---|---|---|---|---|---|")
+        for j in range(n):
+            ps = [r["curve"][j] for r in group]
+
+            def avg(key: str, stat: str, ps: list[dict[str, Any]] = ps) -> float:
+                return float(np.mean([p[key][stat] for p in ps]))
+
+            print(f"| {ps[0]['timesteps']:,} | {np.mean([p['wall_s'] for p in ps]):.0f} | "
+                  f"{avg('terrains_0_3cm', 'median_steps'):.1f} / {avg('terrains_0_3cm', 'mean_steps'):.1f} | "
+                  f"{avg('terrains_0_3cm', 'mean_distance'):.2f} | {avg('perturbed_starts', 'median_steps'):.1f} / "
+                  f"{avg('perturbed_starts', 'mean_steps'):.1f} | {avg('perturbed_starts', 'mean_distance'):.2f} |")
+    if figure:
+        draw(runs, refs, figure)
+
+
+def draw(runs: list[dict[str, Any]], refs: list[dict[str, Any]], out: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("terrains_0_3cm", "mean_steps", "test terrains ≤ 3 cm: mean leg steps (of 50)"),
+              ("terrains_0_3cm", "mean_distance", "test terrains ≤ 3 cm: mean distance (m)"),
+              ("perturbed_starts", "mean_steps", "12 perturbed starts (flat): mean leg steps")]
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    colours = {"ppo": "tab:blue", "dqn": "tab:orange"}
+    floor = runs[0]["fixed"]
+    lines = [(f"fixed {floor['hz']} Hz", floor, "grey")]
+    lines += [(ref["name"], ref, c) for ref, c in zip(refs, ("black", "tab:green", "tab:olive", "tab:purple"))]
+    for ax, (key, stat, title) in zip(axes, panels):
+        for algo in sorted({r["algo"] for r in runs}):
+            group = [r for r in runs if r["algo"] == algo]
+            for r in group:
+                ax.plot([p["timesteps"] for p in r["curve"]], [p[key][stat] for p in r["curve"]],
+                        color=colours.get(algo, "k"), alpha=0.35, lw=1)
+            n = min(len(r["curve"]) for r in group)
+            ax.plot([group[0]["curve"][j]["timesteps"] for j in range(n)],
+                    [np.mean([r["curve"][j][key][stat] for r in group]) for j in range(n)],
+                    color=colours.get(algo, "k"), lw=2.2, label=f"{algo.upper()}, mean of {len(group)} seeds")
+        for name, row, c in lines:
+            ax.axhline(row[key][stat], color=c, ls="--", lw=1, label=name)
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("leg steps trained")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print(f"wrote {out}")
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--algo", choices=["dqn", "ppo"], default="dqn")
-    p.add_argument("--timesteps", type=int, default=20_000)
-    p.add_argument("--eval-every", type=int, default=2_000)
-    p.add_argument("--train-seeds", default="0:100")
-    p.add_argument("--test-seeds", default="1000:1020")
-    p.add_argument("--kind", default="mixed", help="generator kind of every terrain")
-    p.add_argument("--max-height", type=float, default=0.03, help="generator max_height, m")
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                epilog="Hyper-parameters: " + json.dumps(HYPER))
+    p.add_argument("--algo", choices=sorted(HYPER), default="ppo")
+    p.add_argument("--continuous", action="store_true",
+                   help="PPO on the continuous env (1.5–3.5 Hz) instead of the paper's ten frequencies")
+    p.add_argument("--timesteps", type=int, default=250_000, help="leg steps to train, over all envs")
+    p.add_argument("--eval-every", type=int, default=10_000, help="leg steps between evaluations")
+    p.add_argument("--n-envs", type=int, default=None, help="override HYPER's n_envs")
+    p.add_argument("--train-seeds", type=seed_range, default=(0, 99), help="benchmark training seeds FIRST:LAST")
+    p.add_argument("--test-seeds", type=seed_range, default=(1000, 1099), help="benchmark test seeds FIRST:LAST")
+    p.add_argument("--floor-hz", type=float, default=2.7, choices=hopper.gym.PAPER_ACTIONS_HZ,
+                   help="the fixed frequency scored as the floor (the benchmark's: 2.7)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=None, help="write the curve and the baselines here (JSON)")
+    p.add_argument("--torch-threads", type=int, default=1)
+    p.add_argument("--out", default=None, help="write the run's curve here (JSON)")
+    p.add_argument("--report", nargs="+", metavar="RUN.json", help="print the tables of these runs instead")
+    p.add_argument("--figure", default=None, help="with --report: draw the curves here (PNG)")
+    p.add_argument("--benchmark", default=None, metavar="GEN.json",
+                   help="with --report: a hopper study generalization document; its controller becomes a row")
+    p.add_argument("--student", action="append", default=[], metavar="[NAME=]FILE",
+                   help="with --report: a hopper.mlp/1 policy played on the test set as a row (repeatable)")
     a = p.parse_args()
-
-    def make(s):
-        return hopper.Terrain.random(seed=s, kind=a.kind, max_height=a.max_height)
-
-    train = [make(s) for s in seed_range(a.train_seeds)]
-    test = [make(s) for s in seed_range(a.test_seeds)]
-    continuous = a.algo == "ppo"
-    env = TrainTerrains(hopper.gym.HopEnv(continuous=continuous), train)
-    check_env(env, warn=True)
-    env.reset(seed=a.seed)
-
-    fixed = {}
-    for i, w in enumerate(hopper.gym.PAPER_ACTIONS_HZ):
-        act = (lambda o, w=w: np.array([w - 2.5], dtype=np.float32)) if continuous else (lambda o, i=i: i)
-        fixed[w] = evaluate(act, test, continuous)
-    best_w = max(fixed, key=lambda w: fixed[w]["steps_mean"] + 1e-3 * fixed[w]["distance_mean"])
-    print(f"best fixed frequency on the held-out set: {best_w} Hz: {fixed[best_w]}")
-
-    if a.algo == "dqn":
-        model = DQN("MlpPolicy", env, learning_starts=1_000, buffer_size=50_000, exploration_fraction=0.3,
-                    target_update_interval=500, seed=a.seed, verbose=0)
-    else:
-        model = PPO("MlpPolicy", env, n_steps=512, batch_size=128, seed=a.seed, verbose=0)
-    t0 = time.perf_counter()
-
-    def save(final: dict[str, float] | None) -> None:
-        if a.out:
-            doc = {"algo": a.algo, "timesteps": a.timesteps, "wall_s": time.perf_counter() - t0, "args": vars(a),
-                   "curve": curve.points, "final": final, "fixed": {str(w): v for w, v in fixed.items()},
-                   "best_fixed_hz": best_w}
-            with open(a.out, "w") as f:
-                json.dump(doc, f, indent=1)
-
-    curve = Curve(a.eval_every, test, continuous, save)
-    model.learn(total_timesteps=a.timesteps, callback=curve)
-    final = evaluate(lambda o: model.predict(o, deterministic=True)[0], test, continuous)
-    print(f"{a.algo} after {a.timesteps} leg steps ({time.perf_counter() - t0:.0f} s): held-out {final}")
-    save(final)
+    if a.report:
+        report(a.report, references(a.benchmark, a.student), a.figure)
+        return
+    if a.continuous and a.algo != "ppo":
+        p.error("--continuous: only PPO has a continuous action")
+    if a.timesteps < 1 or a.eval_every < 1 or (a.n_envs is not None and a.n_envs < 1):
+        p.error("--timesteps, --eval-every and --n-envs must be >= 1")
+    train(a)
 
 
 if __name__ == "__main__":
