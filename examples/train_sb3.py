@@ -334,8 +334,30 @@ def report(files: Sequence[str], refs: list[dict[str, Any]], figure: str | None)
                   f"{avg('terrains_0_3cm', 'median_steps'):.1f} / {avg('terrains_0_3cm', 'mean_steps'):.1f} | "
                   f"{avg('terrains_0_3cm', 'mean_distance'):.2f} | {avg('perturbed_starts', 'median_steps'):.1f} / "
                   f"{avg('perturbed_starts', 'mean_steps'):.1f} | {avg('perturbed_starts', 'mean_distance'):.2f} |")
+        targets = [(f"fixed {floor['hz']} Hz", floor), *((ref["name"], ref) for ref in refs)]
+        for stat, unit in (("mean_steps", "mean leg steps"), ("mean_distance", "m mean distance")):
+            print()
+            for name, row in targets:
+                print(f"- {algo.upper()} to {name}'s {row['terrains_0_3cm'][stat]:.2f} {unit} on the terrains ≤ 3 cm: "
+                      + reach(group[:], n, "terrains_0_3cm", stat, row["terrains_0_3cm"][stat]))
     if figure:
         draw(runs, refs, figure)
+
+
+def reach(group: list[dict[str, Any]], n: int, key: str, stat: str, target: float) -> str:
+    """Where the seeds' mean curve first reaches ``target``; if it never does, an extrapolation:
+    the least-squares line through the last half of its points against log10(leg steps)."""
+    x = np.array([group[0]["curve"][j]["timesteps"] for j in range(n)], dtype=np.float64)
+    y = np.array([np.mean([r["curve"][j][key][stat] for r in group]) for j in range(n)])
+    hit = np.flatnonzero(y >= target)
+    if hit.size:
+        return f"reached at the evaluation after {int(x[hit[0]]):,} leg steps ({y[hit[0]]:.2f})"
+    tail = slice(max(1, n // 2), n)
+    slope, icept = np.polyfit(np.log10(x[tail]), y[tail], 1)
+    if slope <= 0:
+        return f"not reached; the last half of the curve does not rise ({slope:+.2f} per decade)"
+    return (f"not reached ({y[-1]:.2f} at {int(x[-1]):,}); the last half's trend, {slope:+.2f} per decade of "
+            f"leg steps, would reach it at about {10 ** ((target - icept) / slope):,.0f} (an extrapolation)")
 
 
 def draw(runs: list[dict[str, Any]], refs: list[dict[str, Any]], out: str) -> None:
