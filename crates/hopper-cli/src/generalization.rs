@@ -3,18 +3,17 @@
 //! `hopper_core::generalization::study`'s; this maps the tasks over the pool.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use hopper_core::generalization::{GeneralizationDoc, Plan, PolicyFile, Protocol, Study, GENERALIZATION_SCHEMA};
 use hopper_core::learn::LearnerConfig;
 use hopper_core::policy::MpcSettings;
 use hopper_core::{report, CoreError, Start};
-use hopper_host::{HostError, Progress};
+use hopper_host::Progress;
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::runner::interrupt_flag;
+use crate::runner::{interrupt_flag, study_map};
 
 /// Flags of `hopper study generalization`; the defaults are the protocol.
 #[derive(clap::Args)]
@@ -154,26 +153,8 @@ fn study(a: &Args) -> CliResult<Study> {
     Ok(s)
 }
 
-/// `f` over `items` on `pool`, a tick of `progress` each; exit 130 when Ctrl-C stopped it.
-fn map<T: Sync, R: Send>(
-    pool: &rayon::ThreadPool,
-    items: &[T],
-    interrupted: &AtomicBool,
-    progress: &Progress,
-    f: impl Fn(&T, &(dyn Fn() -> bool + Sync)) -> Result<Option<R>, CoreError> + Sync,
-) -> CliResult<Vec<R>> {
-    let out = hopper_host::par_map(pool, items, interrupted, &mut || false, |item, cancelled| f(item, cancelled));
-    progress.finish();
-    match out {
-        Err(HostError::Cancelled) => {
-            Err(CliError { code: 130, message: "interrupted: no study file written (rerun it)".into() })
-        }
-        _ if interrupted.load(Ordering::SeqCst) => {
-            Err(CliError { code: 130, message: "interrupted: no study file written (rerun it)".into() })
-        }
-        out => Ok(out?),
-    }
-}
+/// Said when Ctrl-C stops the study.
+const INTERRUPTED: &str = "interrupted: no study file written (rerun it)";
 
 /// Runs `hopper study generalization`.
 pub fn run(a: Args) -> CliResult<()> {
@@ -186,13 +167,13 @@ pub fn run(a: Args) -> CliResult<()> {
     let (pool, interrupted) = (io::thread_pool(a.jobs)?, interrupt_flag());
     let progress = Progress::new("generalization: training", plan.training_episodes());
     let training = plan.training()?;
-    let trained = map(&pool, plan.tasks(), &interrupted, &progress, |t, cancelled| {
+    let trained = study_map(&pool, plan.tasks(), &interrupted, &progress, INTERRUPTED, |t, cancelled| {
         training.run_task(t, &|| progress.tick(), cancelled)
     })?;
     let train_secs = t0.elapsed().as_secs_f64();
     let evaluation = plan.evaluation(&trained)?;
     let progress = Progress::with_unit("generalization: evaluation", evaluation.tasks().len() as u64, "episodes");
-    let played = map(&pool, evaluation.tasks(), &interrupted, &progress, |t, cancelled| {
+    let played = study_map(&pool, evaluation.tasks(), &interrupted, &progress, INTERRUPTED, |t, cancelled| {
         let r = evaluation.run_task(t, cancelled);
         progress.tick();
         r

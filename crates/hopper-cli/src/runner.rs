@@ -1,5 +1,5 @@
-//! The campaign runner: learning runs on the shared parallel map ([`hopper_host::par_map`]),
-//! progress on stderr, Ctrl-C.
+//! The runners: a campaign's learning runs and a study's tasks on the shared parallel map
+//! ([`hopper_host::par_map`]), progress on stderr, Ctrl-C.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -7,7 +7,7 @@ use std::sync::Arc;
 use hopper_core::campaign::{CampaignConfig, RunResult, SharedPrefixes};
 use hopper_host::{HostError, Progress};
 
-use crate::error::CliResult;
+use crate::error::{CliError, CliResult};
 use crate::io;
 
 /// One learning run to do: run `run` of configuration `config`.
@@ -53,6 +53,25 @@ pub fn run_jobs(
         Ok(_) => Ok(interrupted.load(Ordering::SeqCst)),
         Err(HostError::Cancelled) => Ok(true),
         Err(e) => Err(e.into()),
+    }
+}
+
+/// A study's tasks: `f` over `items` on `pool`, a tick of `progress` each (or as `f` ticks
+/// it); exit 130 with `interrupted_message` when Ctrl-C stopped it.
+pub fn study_map<T: Sync, R: Send>(
+    pool: &rayon::ThreadPool,
+    items: &[T],
+    interrupted: &AtomicBool,
+    progress: &Progress,
+    interrupted_message: &str,
+    f: impl Fn(&T, &(dyn Fn() -> bool + Sync)) -> Result<Option<R>, hopper_core::CoreError> + Sync,
+) -> CliResult<Vec<R>> {
+    let out = hopper_host::par_map(pool, items, interrupted, &mut || false, |item, cancelled| f(item, cancelled));
+    progress.finish();
+    match out {
+        Err(HostError::Cancelled) => Err(CliError { code: 130, message: interrupted_message.into() }),
+        _ if interrupted.load(Ordering::SeqCst) => Err(CliError { code: 130, message: interrupted_message.into() }),
+        out => Ok(out?),
     }
 }
 

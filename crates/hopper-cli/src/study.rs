@@ -1,17 +1,16 @@
 //! `hopper study step-heights`: the paper's Fig. 7/8 study — a campaign on the three-step course
-//! at each step height, all runs of all heights on one pool.
+//! at each step height ([`hopper_core::step_heights`]), all runs of all heights on one pool.
 
-use std::path::PathBuf;
-use std::sync::Mutex;
+use std::path::{Path, PathBuf};
 
-use hopper_core::campaign::{CampaignConfig, RunResult};
 use hopper_core::report::StudyDoc;
-use hopper_core::Terrain;
+use hopper_core::step_heights::Plan;
+use hopper_core::{CoreError, Terrain};
 use hopper_host::{FileKind, Progress};
 
 use crate::error::{CliError, CliResult};
 use crate::optimize::CampaignArgs;
-use crate::runner::{interrupt_flag, run_jobs, Job};
+use crate::runner::{interrupt_flag, study_map};
 use crate::{io, ranges};
 
 /// The studies.
@@ -56,47 +55,50 @@ pub fn run(s: Study) -> CliResult<()> {
     }
 }
 
-/// Runs `hopper study step-heights`.
+/// Said when Ctrl-C stops the study.
+const INTERRUPTED: &str = "interrupted: no study file written (a study is short; rerun it)";
+
+/// Runs `hopper study step-heights`: the plan, the learning runs and the document are
+/// `hopper_core::step_heights`'s; this maps the runs over the pool.
 fn step_heights(a: StepArgs) -> CliResult<()> {
     let heights = ranges::parse_values("--heights", &a.heights)?;
     let _lock = io::prepare_out(&a.out, &[FileKind::document(hopper_core::report::STUDY_SCHEMA)], a.force)?;
-    let configs: Vec<CampaignConfig> = heights
-        .iter()
-        .map(|&h| {
-            let t = Terrain::three_steps(h).map_err(|e| CliError::input(format!("--heights: {e}")))?;
-            a.campaign.config(t)
-        })
-        .collect::<CliResult<_>>()?;
-    let runs_each = configs[0].runs;
-    let episodes = configs.len() as f64 * runs_each as f64 * configs[0].episodes as f64;
-    let bytes_each = hopper_core::limits::episode_bytes(configs[0].learner.max_steps);
-    hopper_core::limits::check_memory("study", episodes, "episodes", bytes_each)?;
-    let jobs: Vec<Job> =
-        (0..configs.len()).flat_map(|c| (0..runs_each).map(move |run| Job { config: c, run })).collect();
-    let progress = Progress::new("step-heights", (jobs.len() * configs[0].episodes) as u64);
-    let interrupted = interrupt_flag();
-    let done: Mutex<Vec<(Job, RunResult)>> = Mutex::new(vec![]);
-    let on_done = |job: Job, run: RunResult| done.lock().expect("no thread panics while holding it").push((job, run));
-    let was_interrupted = run_jobs(&configs, &jobs, a.campaign.jobs, &progress, &interrupted, &on_done)?;
-    if was_interrupted {
-        return Err(CliError {
-            code: 130,
-            message: "interrupted: no study file written (a study is short; rerun it)".into(),
-        });
-    }
-    let mut done = done.into_inner().expect("no thread panicked");
-    done.sort_by_key(|(j, _)| (j.config, j.run));
-    let mut runs: Vec<Vec<RunResult>> = vec![vec![]; configs.len()];
-    for (job, run) in done {
-        runs[job.config].push(run);
-    }
-    let doc = StudyDoc::step_heights(&heights, &configs, &runs)?;
+    let plan = plan(&a, &heights)?;
+    let progress = Progress::new("step-heights", plan.episodes());
+    let (pool, interrupted) = (io::thread_pool(a.campaign.jobs)?, interrupt_flag());
+    let runner = plan.runner()?;
+    let runs = study_map(&pool, plan.tasks(), &interrupted, &progress, INTERRUPTED, |task, cancelled| {
+        let run = runner.run_task(task, &|| progress.tick(), cancelled)?;
+        if run.is_some() {
+            progress.run_done(task.run);
+        }
+        Ok(run)
+    })?;
+    let doc = plan.assemble(runs)?;
     io::write_atomic(&a.out, doc.to_json().as_bytes())?;
+    print_summary(&a.out, &doc);
+    Ok(())
+}
+
+/// The study the flags ask for: their campaign on the course of each height, checked (the
+/// flags as a campaign's on the first course, then every course by the core).
+fn plan(a: &StepArgs, heights: &[f64]) -> CliResult<Plan> {
+    let course = |h: f64| Terrain::three_steps(h).map_err(|e| CliError::input(format!("--heights: {e}")));
+    let first = *heights.first().ok_or_else(|| CliError::input("--heights: no height given"))?;
+    let base = a.campaign.config(course(first)?)?;
+    Plan::new(heights, &base).map_err(|e| match e {
+        CoreError::Invalid { ref field, .. } if field == "height" => CliError::input(format!("--heights: {e}")),
+        e => e.into(),
+    })
+}
+
+/// What was written, and one line per height: its runs' last episodes.
+fn print_summary(out: &Path, doc: &StudyDoc) {
     println!(
         "wrote {}: {} heights × {} runs × {} episodes",
-        a.out.display(),
-        heights.len(),
-        runs_each,
+        out.display(),
+        doc.heights.len(),
+        doc.config.runs,
         doc.config.episodes
     );
     for r in &doc.heights {
@@ -105,5 +107,4 @@ fn step_heights(a: StepArgs) -> CliResult<()> {
             r.height, r.last.distance_max, r.last.distance_mean, r.last.steps_max, r.last.steps_mean
         );
     }
-    Ok(())
 }

@@ -29,6 +29,7 @@ pub mod report;
 pub mod robustness;
 pub mod scorecard;
 pub mod sim;
+pub mod step_heights;
 pub mod terrain;
 
 pub use error::CoreError;

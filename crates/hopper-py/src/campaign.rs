@@ -69,6 +69,13 @@ impl Config {
     }
 }
 
+impl Config {
+    /// The checked configuration.
+    pub(crate) fn get(&self) -> &CampaignConfig {
+        &self.config
+    }
+}
+
 /// A `hopper.campaign/2` document (or an older `/1` one, to replay): configuration, finished runs and their summary.
 #[pyclass(module = "hopper._hopper", frozen)]
 pub struct Campaign {

@@ -21,6 +21,7 @@ mod robustness;
 mod scorecard;
 mod servo;
 mod simulate;
+mod step_heights;
 
 use pyo3::prelude::*;
 
@@ -47,6 +48,7 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     scorecard::register(m)?;
     robustness::register(m)?;
     generalization::register(m)?;
+    step_heights::register(m)?;
     servo::register(m)?;
     gym::register(m)?;
     policy::register(m)?;

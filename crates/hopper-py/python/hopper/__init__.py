@@ -10,6 +10,7 @@ frequencies in Hz, and robot angles given in degrees where the parameter name en
   :func:`hopper.distributed.optimize` spreads one over any ``concurrent.futures`` executor.
 - :func:`scorecard`: the paper's claims measured on a robot, with continuous margins and
   bootstrap confidence (docs/fidelity.md).
+- :func:`study_step_heights`: the paper's Fig. 7/8 study, a campaign on three steps of each height.
 - :func:`study_robustness`: policies on robots that differ from their model (docs/robustness.md).
 - :func:`benchmark_protocol`: the generalisation benchmark's terrains and perturbed starts
   (docs/generalization.md), for trainers and evaluators of your own.
@@ -33,7 +34,7 @@ import numpy as np
 
 from . import _hopper, _notebook, distributed
 from ._analysis import FixedPoints, ReturnMap, Sweep, fixed_points, return_map, sweep
-from ._campaign import BestEpisode, Campaign, EpisodeResult, Run, Summary, optimize, run_episode
+from ._campaign import BestEpisode, Campaign, EpisodeResult, Run, Summary, optimize, run_episode, study_step_heights
 from ._hopper import Learner, Rng, Robot, RobotDistribution, SimulationError, Terrain
 
 __all__ = [
@@ -63,6 +64,7 @@ __all__ = [
     "study_robustness",
     "benchmark_protocol",
     "study_generalization",
+    "study_step_heights",
     "__version__",
 ]
 __version__: str = _hopper.__version__

@@ -203,6 +203,33 @@ def optimize(
     return Campaign._from_raw(_hopper.run_campaign(cfg, jobs))
 
 
+def study_step_heights(
+    heights: Sequence[float],
+    robot: Optional[Robot] = None,
+    runs: int = 100,
+    episodes: int = 100,
+    jobs: Optional[int] = None,
+    config: LearnerConfig = None,
+    seed: int = 0,
+    y0: float = 0.03,
+    xdot0: float = 0.0,
+) -> dict[str, Any]:
+    """``hopper study step-heights`` (the paper's Fig. 7/8): the ``hopper.study/1`` document as
+    a dict, the same as the CLI's ``--out`` file for the same arguments.
+
+    One open-loop campaign per step height in ``heights`` (m, negative: down-steps; each within
+    ±0.2 m) on three steps of that height (edges at 0.6, 1.2 and 1.8 m), with the arguments of
+    :func:`optimize` (``runs`` learning runs of ``episodes`` episodes, the learner ``config``,
+    the campaign ``seed``, the start ``y0`` m, ``xdot0`` m/s); every run of every height on one
+    pool of ``jobs`` threads with the GIL released. ``hopper.figures.step_heights`` draws it.
+    """
+    if isinstance(heights, (str, bytes)) or not isinstance(heights, Sequence):
+        raise TypeError(f"heights: expected a sequence of heights in m, got {type(heights).__name__}")
+    cfg = _hopper.campaign_config(None, robot, runs, episodes, config, seed, y0, xdot0)
+    d: dict[str, Any] = json.loads(_hopper.study_step_heights([float(h) for h in heights], cfg, jobs))
+    return d
+
+
 class EpisodeResult(NamedTuple):
     """What one episode did: leg steps completed, whether it failed at the next step, and the
     distance travelled, m. Unpacks as ``steps_completed, failed, distance``."""

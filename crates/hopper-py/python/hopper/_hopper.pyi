@@ -346,6 +346,10 @@ def campaign_config(
 ) -> CampaignConfig:
     """The checked campaign configuration (seed None: 0; policy open-loop or feedback)."""
 
+def study_step_heights(heights: Sequence[float], config: CampaignConfig, jobs: Optional[int] = None) -> str:
+    """The ``hopper.study/1`` document as JSON of the open-loop campaign ``config`` on three
+    steps of each height (m), its runs on ``jobs`` threads (None: one per core), GIL released."""
+
 def run_campaign(config: CampaignConfig, jobs: Optional[int] = None) -> Campaign:
     """Every run of ``config`` on ``jobs`` threads (None: one per core), GIL released."""
 
