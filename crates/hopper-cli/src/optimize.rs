@@ -1,6 +1,7 @@
 //! `hopper optimize`: a campaign of independent learning runs (the paper's §IV).
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -11,7 +12,7 @@ use hopper_host::{FileKind, Progress};
 
 use crate::error::{CliError, CliResult};
 use crate::io;
-use crate::runner::{interrupt_flag, run_jobs, Job};
+use crate::runner::{interrupt_flag, run_jobs};
 use crate::terrains::TerrainFlags;
 
 /// Flags shared by the campaign commands.
@@ -202,65 +203,95 @@ fn resumed(path: &Path, a: &Args, policy: Option<PolicyKind>) -> CliResult<Campa
     Ok(doc)
 }
 
+/// The campaign to run and the runs it has already: the `--resume` file's, or the flags' new
+/// one.
+fn campaign(a: &Args, policy: Option<PolicyKind>) -> CliResult<(CampaignConfig, Vec<RunResult>)> {
+    Ok(match &a.resume {
+        Some(p) => {
+            let doc = resumed(p, a, policy)?;
+            (doc.config, doc.runs)
+        }
+        None => (a.campaign.config_over(a.terrains.load()?, policy.unwrap_or(PolicyKind::OpenLoop))?, vec![]),
+    })
+}
+
+/// The finished runs of a campaign in progress, written to `out` as a partial campaign at most
+/// every [`CHECKPOINT_EVERY`]; a checkpoint that fails sets `interrupted` (the work would be
+/// lost on a crash) and is kept to report.
+struct Checkpoints<'a> {
+    config: &'a CampaignConfig,
+    out: &'a Path,
+    interrupted: &'a AtomicBool,
+    runs: Mutex<Vec<RunResult>>,
+    last: Mutex<Instant>,
+    error: Mutex<Option<CliError>>,
+}
+
+impl<'a> Checkpoints<'a> {
+    /// Checkpoints of `config` into `out`, starting from the runs `done`.
+    fn new(config: &'a CampaignConfig, out: &'a Path, done: Vec<RunResult>, interrupted: &'a AtomicBool) -> Self {
+        let (runs, last, error) = (Mutex::new(done), Mutex::new(Instant::now()), Mutex::new(None));
+        Checkpoints { config, out, interrupted, runs, last, error }
+    }
+
+    /// Adds a finished run, and writes a checkpoint if the last is old enough.
+    fn add(&self, run: RunResult) {
+        let mut runs = self.runs.lock().expect("no thread panics while holding it");
+        runs.push(run);
+        let mut last = self.last.lock().expect("no thread panics while holding it");
+        if last.elapsed() >= CHECKPOINT_EVERY && runs.len() < self.config.runs {
+            *last = Instant::now();
+            let doc = CampaignDoc::new(self.config.clone(), runs.clone());
+            if let Err(e) = io::write_atomic(self.out, report::to_json(&doc).as_bytes()) {
+                self.error.lock().expect("no thread panics while holding it").get_or_insert(e);
+                self.interrupted.store(true, Ordering::SeqCst);
+            }
+        }
+    }
+
+    /// The campaign of every run added, or the first checkpoint's failure.
+    fn finish(self) -> CliResult<CampaignDoc> {
+        if let Some(e) = self.error.into_inner().expect("no thread panicked") {
+            return Err(CliError::runtime(format!("stopped: a checkpoint failed: {}", e.message)));
+        }
+        Ok(CampaignDoc::new(self.config.clone(), self.runs.into_inner().expect("no thread panicked")))
+    }
+}
+
 /// Runs `hopper optimize`.
 pub fn run(a: Args) -> CliResult<()> {
     let policy =
         a.policy.as_deref().map(PolicyKind::parse).transpose().map_err(|e| CliError::input(format!("--{e}")))?;
-    let (config, done) = match &a.resume {
-        Some(p) => {
-            let doc = resumed(p, &a, policy)?;
-            (doc.config, doc.runs)
-        }
-        None => (a.campaign.config_over(a.terrains.load()?, policy.unwrap_or(PolicyKind::OpenLoop))?, vec![]),
-    };
+    let (config, done) = campaign(&a, policy)?;
     let out = a.out.clone().or_else(|| a.resume.clone()).unwrap_or_else(|| PathBuf::from("results.json"));
     let campaigns: Vec<FileKind> = CAMPAIGN_SCHEMAS.iter().map(|t| FileKind::document(t)).collect();
     let _lock = io::prepare_out(&out, &campaigns, a.force)?;
     if a.resume.as_deref() != Some(out.as_path()) && !a.force {
         refuse_to_replace(&out)?;
     }
-    let jobs: Vec<Job> =
-        (0..config.runs).filter(|i| !done.iter().any(|r| r.run == *i)).map(|run| Job { config: 0, run }).collect();
+    let runs: Vec<usize> = (0..config.runs).filter(|i| !done.iter().any(|r| r.run == *i)).collect();
     let interrupted = interrupt_flag();
-    let progress = Progress::new("optimize", (jobs.len() * config.episodes) as u64);
-    let finished = Mutex::new(done);
-    let last_checkpoint = Mutex::new(Instant::now());
-    let checkpoint_error: Mutex<Option<CliError>> = Mutex::new(None);
-    let configs = [config.clone()];
-    let on_done = |_: Job, run: RunResult| {
-        let mut runs = finished.lock().expect("no thread panics while holding it");
-        runs.push(run);
-        let mut last = last_checkpoint.lock().expect("no thread panics while holding it");
-        if last.elapsed() >= CHECKPOINT_EVERY && runs.len() < config.runs {
-            *last = Instant::now();
-            let doc = CampaignDoc::new(config.clone(), runs.clone());
-            // A checkpoint that cannot be written would lose the work on a crash: stop.
-            if let Err(e) = io::write_atomic(&out, report::to_json(&doc).as_bytes()) {
-                checkpoint_error.lock().expect("no thread panics while holding it").get_or_insert(e);
-                interrupted.store(true, std::sync::atomic::Ordering::SeqCst);
-            }
-        }
-    };
+    let progress = Progress::new("optimize", (runs.len() * config.episodes) as u64);
+    let checkpoints = Checkpoints::new(&config, &out, done, &interrupted);
     let t0 = Instant::now();
-    let was_interrupted = run_jobs(&configs, &jobs, a.campaign.jobs, &progress, &interrupted, &on_done)?;
-    if let Some(e) = checkpoint_error.into_inner().expect("no thread panicked") {
-        return Err(CliError::runtime(format!("stopped: a checkpoint failed: {}", e.message)));
-    }
-    let runs = finished.into_inner().expect("no thread panicked");
-    let doc = CampaignDoc::new(config, runs);
+    let was_interrupted =
+        run_jobs(&config, &runs, a.campaign.jobs, &progress, &interrupted, &|run| checkpoints.add(run))?;
+    let doc = checkpoints.finish()?;
     io::write_atomic(&out, report::to_json(&doc).as_bytes())?;
     if was_interrupted {
+        let (n, of, o) = (doc.runs.len(), doc.config.runs, out.display());
         return Err(CliError {
             code: 130,
-            message: format!(
-                "interrupted: wrote {} of {} runs to {} (marked partial); continue with --resume {}",
-                doc.runs.len(),
-                doc.config.runs,
-                out.display(),
-                out.display()
-            ),
+            message: format!("interrupted: wrote {n} of {of} runs to {o} (marked partial); continue with --resume {o}"),
         });
     }
+    print_summary(&out, &doc, t0.elapsed());
+    Ok(())
+}
+
+/// What was written, in `took`: the last episode's statistics, the best policy, and a
+/// feedback policy's greedy replay.
+fn print_summary(out: &Path, doc: &CampaignDoc, took: Duration) {
     let s = doc.summary.as_ref().expect("every run finished");
     let last = doc.config.episodes - 1;
     println!(
@@ -268,7 +299,7 @@ pub fn run(a: Args) -> CliResult<()> {
         out.display(),
         doc.config.runs,
         doc.config.episodes,
-        t0.elapsed().as_secs_f64(),
+        took.as_secs_f64(),
         s.distance_mean[last],
         s.steps_mean[last],
         s.distance_max[last],
@@ -288,5 +319,4 @@ pub fn run(a: Args) -> CliResult<()> {
             g.distance
         );
     }
-    Ok(())
 }

@@ -10,15 +10,6 @@ use hopper_host::{HostError, Progress};
 use crate::error::{CliError, CliResult};
 use crate::io;
 
-/// One learning run to do: run `run` of configuration `config`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Job {
-    /// Index into the configurations.
-    pub config: usize,
-    /// Run index within that campaign.
-    pub run: usize,
-}
-
 /// Set by Ctrl-C (SIGINT): runs in flight stop at their next episode and are dropped.
 pub fn interrupt_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
@@ -28,24 +19,25 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
     flag
 }
 
-/// Runs `jobs` on `threads` threads (all cores if `None`), calling `on_done` as each run
-/// finishes (from the worker that ran it). Returns whether the runner was interrupted.
+/// Runs the learning runs `runs` of `config` on `threads` threads (all cores if `None`),
+/// calling `on_done` as each run finishes (from the worker that ran it). Returns whether the
+/// runner was interrupted.
 pub fn run_jobs(
-    configs: &[CampaignConfig],
-    jobs: &[Job],
+    config: &CampaignConfig,
+    runs: &[usize],
     threads: Option<usize>,
     progress: &Progress,
     interrupted: &AtomicBool,
-    on_done: &(dyn Fn(Job, RunResult) + Sync),
+    on_done: &(dyn Fn(RunResult) + Sync),
 ) -> CliResult<bool> {
     let pool = io::thread_pool(threads)?;
     let tick = || progress.tick();
-    // Runs of one campaign share their cycle-boundary states: same results, less work.
-    let shared = configs.iter().map(SharedPrefixes::new).collect::<Result<Vec<_>, _>>()?;
-    let result = hopper_host::par_map(&pool, jobs, interrupted, &mut || false, |&job, cancelled| {
-        let Some(run) = shared[job.config].run_one(job.run, &tick, cancelled)? else { return Ok(None) };
-        on_done(job, run);
-        progress.run_done(job.run);
+    // The runs of one campaign share their cycle-boundary states: same results, less work.
+    let shared = SharedPrefixes::new(config)?;
+    let result = hopper_host::par_map(&pool, runs, interrupted, &mut || false, |&run, cancelled| {
+        let Some(result) = shared.run_one(run, &tick, cancelled)? else { return Ok(None) };
+        on_done(result);
+        progress.run_done(run);
         Ok(Some(()))
     });
     progress.finish();

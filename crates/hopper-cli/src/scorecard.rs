@@ -5,7 +5,7 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use hopper_core::report::{ScorecardDoc, SCORECARD_SCHEMA};
-use hopper_core::scorecard::{plan, run_task, score};
+use hopper_core::scorecard::{plan, run_task, score, Task, TaskResult};
 use hopper_core::Robot;
 use hopper_host::{FileKind, Progress};
 
@@ -73,36 +73,43 @@ pub fn run(a: Args) -> CliResult<()> {
         t0.elapsed().as_secs_f64()
     );
     if a.resamples > 0 {
-        let interrupted = interrupt_flag();
-        let progress = Progress::with_unit("bootstrap", a.resamples as u64, "resamples");
-        let confidence = hopper_core::scorecard::bootstrap_cancellable(
-            &robot,
-            &tasks,
-            &results,
-            a.resamples,
-            BOOTSTRAP_SEED,
-            &|| progress.tick(),
-            &|| interrupted.load(Ordering::SeqCst),
-        );
-        progress.finish();
-        let Some(confidence) = confidence else {
-            return Err(CliError { code: 130, message: "interrupted during the bootstrap: nothing written".into() });
-        };
-        println!("bootstrap over the random sequences ({} resamples):", a.resamples);
-        for c in confidence {
-            println!(
-                "  {:<22} value {:.3}, 95% interval [{:.3}, {:.3}], met in {:.0}% of resamples{}",
-                c.id,
-                c.value,
-                c.lo,
-                c.hi,
-                100.0 * c.met_share,
-                if c.robust() { "" } else { " (not robust)" }
-            );
-        }
+        print_bootstrap(&robot, &tasks, &results, a.resamples)?;
     }
     if let Some(p) = &a.out {
         io::write_atomic(p, ScorecardDoc::new(robot.params(), a.random, card).to_json().as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Prints each claim's bootstrap interval over `resamples` resamples of the random sequences;
+/// exit 130 when Ctrl-C stops it.
+fn print_bootstrap(robot: &Robot, tasks: &[Task], results: &[TaskResult], resamples: usize) -> CliResult<()> {
+    let interrupted = interrupt_flag();
+    let progress = Progress::with_unit("bootstrap", resamples as u64, "resamples");
+    let confidence = hopper_core::scorecard::bootstrap_cancellable(
+        robot,
+        tasks,
+        results,
+        resamples,
+        BOOTSTRAP_SEED,
+        &|| progress.tick(),
+        &|| interrupted.load(Ordering::SeqCst),
+    );
+    progress.finish();
+    let Some(confidence) = confidence else {
+        return Err(CliError { code: 130, message: "interrupted during the bootstrap: nothing written".into() });
+    };
+    println!("bootstrap over the random sequences ({resamples} resamples):");
+    for c in confidence {
+        println!(
+            "  {:<22} value {:.3}, 95% interval [{:.3}, {:.3}], met in {:.0}% of resamples{}",
+            c.id,
+            c.value,
+            c.lo,
+            c.hi,
+            100.0 * c.met_share,
+            if c.robust() { "" } else { " (not robust)" }
+        );
     }
     Ok(())
 }
