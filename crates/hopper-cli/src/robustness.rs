@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use hopper_core::generalization::Protocol;
 use hopper_core::policy::MpcSettings;
-use hopper_core::robustness::{Contender, Plan, Study, Variants, FLOOR_HZ, ROBUSTNESS_SCHEMA};
+use hopper_core::robustness::{Contender, Plan, RobustnessDoc, Study, Variants, FLOOR_HZ, ROBUSTNESS_SCHEMA};
 use hopper_core::Start;
 use hopper_host::Progress;
 
@@ -80,6 +80,29 @@ pub fn run(a: Args) -> CliResult<()> {
             .map_err(|e| CliError::input(format!("--variants {}: {e}", path.display())))?,
         None => Variants::default_set(),
     };
+    let contenders = contenders(&a)?;
+    let study = Study { nominal: a.robot.load()?, variants, contenders, protocol };
+    let plan = Plan::new(study).map_err(|e| CliError::input(e.to_string()))?;
+    let progress = Progress::with_unit("robustness", plan.tasks().len() as u64, "episodes");
+    let results = par_map(a.jobs, plan.tasks(), &progress, |t| plan.run_task(t))?;
+    let doc = plan.assemble(&results);
+    io::write_atomic(&a.out, doc.to_json().as_bytes())?;
+    println!(
+        "wrote {}: {} policies on {} variants, {} test terrains and {} starts in {:.1} s",
+        a.out.display(),
+        doc.variants[0].rows.len(),
+        doc.variants.len(),
+        doc.test_terrains.len(),
+        doc.protocol.starts().len(),
+        t0.elapsed().as_secs_f64()
+    );
+    print_rows(&doc);
+    Ok(())
+}
+
+/// The policies the flags ask for, in table order: the policy files, the fixed floor, the
+/// controller unless `--no-mpc`, the adapting controller with `--adapt`.
+fn contenders(a: &Args) -> CliResult<Vec<Contender>> {
     let mut contenders = vec![];
     for path in &a.policy {
         let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
@@ -102,21 +125,12 @@ pub fn run(a: Args) -> CliResult<()> {
     if let Some(file) = &a.adapt {
         contenders.push(Contender::Adaptive(settings, io::adapt_settings(file)?));
     }
-    let study = Study { nominal: a.robot.load()?, variants, contenders, protocol };
-    let plan = Plan::new(study).map_err(|e| CliError::input(e.to_string()))?;
-    let progress = Progress::with_unit("robustness", plan.tasks().len() as u64, "episodes");
-    let results = par_map(a.jobs, plan.tasks(), &progress, |t| plan.run_task(t))?;
-    let doc = plan.assemble(&results);
-    io::write_atomic(&a.out, doc.to_json().as_bytes())?;
-    println!(
-        "wrote {}: {} policies on {} variants, {} test terrains and {} starts in {:.1} s",
-        a.out.display(),
-        doc.variants[0].rows.len(),
-        doc.variants.len(),
-        doc.test_terrains.len(),
-        doc.protocol.starts().len(),
-        t0.elapsed().as_secs_f64()
-    );
+    Ok(contenders)
+}
+
+/// One line per variant, then one per policy on it: steps and distance (median / mean / min),
+/// the controller's prediction error and an adapting controller's fit.
+fn print_rows(doc: &RobustnessDoc) {
     for v in &doc.variants {
         println!("{}", v.variant.name);
         for r in &v.rows {
@@ -142,5 +156,4 @@ pub fn run(a: Args) -> CliResult<()> {
             );
         }
     }
-    Ok(())
 }
