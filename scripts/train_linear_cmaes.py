@@ -6,22 +6,21 @@ observation scaled by fixed typical magnitudes, trained by CMA-ES (the `cmaes` p
 Each generation, every candidate runs one episode (50 leg steps at most, start y0 = 0.03 m at
 rest) on each of --batch training terrains drawn afresh from generator seeds --train-seeds
 (the benchmark's terrains: `mixed`, seed s with obstacles up to (s mod 5 + 1)/5 × --max-height),
-all candidates on the same terrains; hopper's episode
-stepper (`hopper._hopper.Episodes`) advances all of them one cycle per call on its thread pool
-with the GIL released. Fitness: mean leg steps survived + mean distance (m).
+all candidates on the same terrains, played in parallel on the core's thread pool with the GIL
+released. Fitness: mean leg steps survived + mean distance (m).
 
 Writes the mean of the last generation as a `hopper.linear/1` document (`hopper_core::linear`):
 the policy in full, its training cost in episodes, and its replay on training terrain 0 from the
-start, which `hopper simulate --policy linear.json` reproduces. That replay is played by
-:func:`play`, which computes each frequency with the same floating-point operations in the same
-order as the core, so the two agree bit for bit.
+start, which `hopper simulate --policy linear.json` reproduces. The policy is the core's own: the
+candidates are played, and the document is made and written, by `hopper_core::policy::Linear`
+through the one play loop (`_hopper.play_linear`, `_hopper.linear_document`, `_hopper.write_output`),
+so what trains is what replays, bit for bit; this script holds only the trainer.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -40,39 +39,12 @@ STEPS = 50
 CENTER_HZ, HALF_RANGE_HZ = 2.5, 1.0
 
 
-def frequencies(w: np.ndarray, obs: np.ndarray) -> np.ndarray:
-    """Each row's frequency, Hz, for weights ``w`` (len(SCALE) + 1 entries, the bias last)."""
-    return CENTER_HZ + HALF_RANGE_HZ * np.tanh((obs / SCALE) @ w[:-1] + w[-1])
-
-
 def run_batch(ws: list[np.ndarray], terrains: list, y0: float = 0.03, xdot0: float = 0.0, threads=None):
-    """One episode per (weights, terrain) pair, all stepped together: (steps, distance) arrays of
-    shape (len(ws), len(terrains))."""
-    robot = hopper.Robot.preset("calibrated")
-    n = len(ws) * len(terrains)
-    eps = _hopper.Episodes(n, list(AHEAD), threads=threads)
-    obs = np.array([eps.reset(i, robot, terrains[i % len(terrains)], y0, xdot0) for i in range(n)])
-    wi = [ws[i // len(terrains)] for i in range(n)]
-    active = np.ones(n, dtype=np.bool_)
-    steps = np.zeros(n, dtype=np.int64)
-    distance = np.zeros(n)
-    for _ in range(STEPS):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        omegas = np.zeros(n)
-        for i in idx:
-            omegas[i] = frequencies(wi[i], obs[i][None, :])[0]
-        out = eps.step(omegas, active)
-        for j, i in enumerate(idx):
-            obs[i] = out["obs"][j]
-            distance[i] = out["distance"][j]
-            if out["failed"][j]:
-                active[i] = False
-            else:
-                steps[i] += 1
-    shape = (len(ws), len(terrains))
-    return steps.reshape(shape), distance.reshape(shape)
+    """One episode per (weights, terrain) pair, played by the core's linear policy: (steps,
+    distance) arrays of shape (len(ws), len(terrains))."""
+    played = _hopper.play_linear([policy_of(w) for w in ws], hopper.Robot.preset("calibrated"), terrains, y0, xdot0,
+                                 STEPS, threads=threads)
+    return played["cycles"], played["distance"]
 
 
 def policy_of(w) -> dict:
@@ -82,43 +54,16 @@ def policy_of(w) -> dict:
             "center_hz": CENTER_HZ, "half_range_hz": HALF_RANGE_HZ}
 
 
-def omega(policy: dict, obs) -> float:
-    """The policy's frequency for observation ``obs``, Hz, as `hopper_core::linear` computes it:
-    the scaled entries weighted and summed in order, the bias added last, then squashed."""
-    z = 0.0
-    for o, s, w in zip(obs, policy["scale"], policy["weights"]):
-        z += w * (float(o) / s)
-    return policy["center_hz"] + policy["half_range_hz"] * math.tanh(z + policy["bias"])
-
-
-def play(policy: dict, terrain, y0: float = 0.03, xdot0: float = 0.0, steps: int = STEPS,
-         robot=None) -> tuple[int, float, str]:
-    """One episode of ``policy`` (a `policy_of` table): (leg steps completed, distance m, how it
-    ended: `completed` or the failure)."""
-    robot = robot or hopper.Robot.preset("calibrated")
-    eps = _hopper.Episodes(1, list(policy["ahead_m"]), threads=1)
-    obs = eps.reset(0, robot, terrain, y0, xdot0)
-    done, distance, outcome = 0, 0.0, "completed"
-    for _ in range(steps):
-        out = eps.step(np.array([omega(policy, obs)]), np.ones(1, dtype=np.bool_))
-        obs, distance = out["obs"][0], float(out["distance"][0])
-        if out["failed"][0]:
-            outcome = out["failure"][0]
-            break
-        done += 1
-    return done, distance, outcome
+def document_text(w, terrain, training: dict, y0: float = 0.03, xdot0: float = 0.0) -> str:
+    """The `hopper.linear/1` document of weights ``w`` as the core writes it: the policy, its
+    training record (``optimiser``, ``episodes``, ``settings``) and its replay on ``terrain``
+    from (y0, ẋ0)."""
+    return _hopper.linear_document(policy_of(w), hopper.Robot.preset("calibrated"), terrain, y0, xdot0, STEPS, training)
 
 
 def document(w, terrain, training: dict, y0: float = 0.03, xdot0: float = 0.0) -> dict:
-    """The `hopper.linear/1` document of weights ``w``: the policy, its training record
-    (``optimiser``, ``episodes``, ``settings``) and its replay on ``terrain`` from (y0, ẋ0)."""
-    robot = hopper.Robot.preset("calibrated")
-    policy = policy_of(w)
-    steps, distance, outcome = play(policy, terrain, y0, xdot0, robot=robot)
-    return {"schema": _hopper.LINEAR_SCHEMA, "version": hopper.__version__, "robot": json.loads(robot.to_json()),
-            "terrain": json.loads(terrain.to_json()), "start": {"y0": y0, "xdot0": xdot0}, "max_steps": STEPS,
-            "policy": policy, "training": training,
-            "replay": {"distance": distance, "steps": steps, "outcome": outcome}}
+    """:func:`document_text` as a dict."""
+    return json.loads(document_text(w, terrain, training, y0, xdot0))
 
 
 def check_out(path: Path) -> None:
@@ -144,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=args.int_in("--seed", 0, 2**32 - 1), default=0)
     ap.add_argument("--threads", type=args.int_in("--threads", 1, 1024), default=2)
     ap.add_argument("--out", type=Path, default=Path("linear.json"))
+    ap.add_argument("--force", action="store_true",
+                    help="replace an --out holding a file of another kind than a linear policy")
     a = ap.parse_args(argv)
     if len(a.train_seeds) < a.batch:
         ap.error(f"--batch = {a.batch}: more than the {len(a.train_seeds)} terrains of --train-seeds")
@@ -168,13 +115,11 @@ def main(argv: list[str] | None = None) -> int:
         opt.tell([(w, -f) for w, f in zip(ws, fitness)])
         print(f"generation {g}: best {fitness.max():.2f}, mean {fitness.mean():.2f} "
               f"({episodes} episodes, {time.time() - t0:.0f} s)", file=sys.stderr)
-    settings = {k: str(v) if isinstance(v, Path) else v for k, v in vars(a).items()}
+    settings = {k: str(v) if isinstance(v, Path) else v for k, v in vars(a).items() if k != "force"}
     settings["train_seeds"] = f"{a.train_seeds.start}:{a.train_seeds.stop - 1}"
     training = {"optimiser": "CMA-ES (cmaes package)", "episodes": int(episodes), "settings": settings}
-    doc = document(opt.mean, train[0], training)
-    tmp = a.out.with_name(a.out.name + ".tmp")
-    tmp.write_text(json.dumps(doc) + "\n")
-    tmp.replace(a.out)
+    text = document_text(opt.mean, train[0], training)
+    _hopper.write_output(os.fspath(a.out), text.encode(), [_hopper.LINEAR_SCHEMA], a.force)
     print(f"wrote {a.out}: {episodes} training episodes in {time.time() - t0:.0f} s", file=sys.stderr)
     return 0
 

@@ -225,3 +225,19 @@ def test_identify_then_the_controller_planning_on_its_overlay_recovers_the_dista
     assert on_plant > 1.0, on_plant
     assert on_fit >= 0.95 * on_plant, (on_fit, on_plant, fit.read_text())
     assert on_nominal < 0.5 * on_plant, (on_nominal, on_plant)
+
+
+def test_the_cores_leg_and_target_are_the_independent_models(log):
+    """The leg and the eq. 5 input the fit simulates (the core's, ``_hopper.SwingingLeg`` and
+    ``HipTarget``) are this file's independent pendulum and eq. 5."""
+    robot = hopper.Robot()
+    inertia, gravity = pendulum(robot)
+    leg = hopper._hopper.SwingingLeg(robot)
+    assert abs(leg.inertia / inertia - 1) < 1e-6, (leg.inertia, inertia)
+    for theta in (-0.3, 0.2, 1.0):
+        assert abs(leg.gravity_torque(theta) - gravity(theta)) < 1e-6, theta
+    # Before the run, through every cycle and past its end; B ± A stays within the log's limits.
+    t = np.linspace(-0.2, 2.5, 541)
+    angle, rate = identification.hip_target(log)(t)
+    want_angle, want_rate = eq5(t)
+    assert np.max(np.abs(angle - want_angle)) < 1e-9 and np.max(np.abs(rate - want_rate)) < 1e-7

@@ -6,7 +6,8 @@
 //! the cycle-by-cycle [`sim::Episode`] and what a feedback policy observes ([`observe`]),
 //! return-map analysis ([`analysis`]), the Q-matrix learners of §IV.A, open-loop and over observed
 //! states ([`learn`]), campaign types ([`campaign`]) and the size limits of
-//! a request ([`limits`]). The real robot's hip servo has its own crate, `hopper-servo`.
+//! a request ([`limits`]), and the leg swinging in the air that servo identification fits
+//! ([`swing`]). The real robot's hip servo has its own crate, `hopper-servo`.
 
 // Index loops mirror the formulas (Butcher tableaux, Cholesky) more plainly than iterators.
 #![allow(clippy::needless_range_loop)]
@@ -30,6 +31,7 @@ pub mod robustness;
 pub mod scorecard;
 pub mod sim;
 pub mod step_heights;
+pub mod swing;
 pub mod terrain;
 
 pub use error::CoreError;

@@ -22,6 +22,7 @@ mod scorecard;
 mod servo;
 mod simulate;
 mod step_heights;
+mod swing;
 
 use pyo3::prelude::*;
 
@@ -56,6 +57,7 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     benchmark::register(m)?;
     dagger::register(m)?;
     files::register(m)?;
+    swing::register(m)?;
     cli::register(m)?;
     Ok(())
 }

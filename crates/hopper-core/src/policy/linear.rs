@@ -3,9 +3,13 @@
 
 use super::load::{Loaded, Recorded};
 use super::{Policy, View};
+use crate::campaign::GreedyResult;
 use crate::error::CoreError;
-use crate::linear::{LinearDoc, LinearPolicy, LINEAR_SCHEMA};
+use crate::linear::{LinearDoc, LinearPolicy, LinearTraining, LINEAR_SCHEMA};
 use crate::observe::Observation;
+use crate::params::RobotParams;
+use crate::sim::{Robot, SimOptions, Start};
+use crate::terrain::Terrain;
 
 /// A linear policy, each cycle's frequency from the observation at its start.
 #[derive(Debug, Clone)]
@@ -35,6 +39,39 @@ impl Policy for Linear {
     fn max_cycles(&self) -> Option<usize> {
         self.max_cycles
     }
+}
+
+/// The `hopper.linear/1` document of `policy`, trained as `training` records: its replay is the
+/// policy played by `robot` on `terrain` from `start` for at most `max_steps` cycles through
+/// the one play loop, what `hopper simulate --policy` reproduces from the file. Errors name the
+/// field (`max_steps`, `policy.scale[3]`, the robot's or the terrain's).
+pub fn document(
+    policy: LinearPolicy,
+    robot: RobotParams,
+    terrain: Terrain,
+    start: Start,
+    max_steps: usize,
+    training: LinearTraining,
+) -> Result<LinearDoc, CoreError> {
+    if max_steps == 0 || max_steps > 100_000 {
+        return Err(CoreError::invalid("max_steps", max_steps, "must be in 1..=100000"));
+    }
+    terrain.validate()?;
+    let mut linear = Linear::new(policy.clone(), Some(max_steps))?;
+    let played =
+        super::play(&mut linear, &Robot::new(robot.clone())?, &terrain, &start, &SimOptions::default(), max_steps)?;
+    let o = played.outcome;
+    Ok(LinearDoc {
+        schema: LINEAR_SCHEMA.into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        robot,
+        terrain,
+        start,
+        max_steps,
+        policy,
+        training,
+        replay: GreedyResult { distance: o.distance, steps: o.cycles_completed, outcome: o.status },
+    })
 }
 
 /// A `hopper.linear/1` file: its policy, for its `max_steps` cycles. It holds one policy, so a
@@ -93,5 +130,30 @@ mod tests {
         assert!(omegas.windows(2).any(|w| w[0] != w[1]), "{omegas:?}");
         assert!(omegas.iter().all(|w| (1.9..=3.5).contains(w)), "{omegas:?}");
         assert!(Linear::new(policy(vec![0.0; 7]), None).unwrap_err().to_string().contains("policy.weights"));
+    }
+
+    #[test]
+    fn a_document_records_the_replay_its_file_plays_back() {
+        let (terrain, start) = (Terrain::three_steps(0.01).unwrap(), Start { y0: 0.035, xdot0: 0.1 });
+        let training = LinearTraining { optimiser: "none".into(), episodes: 3, settings: Default::default() };
+        let weights = vec![0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let doc = document(policy(weights), RobotParams::default(), terrain, start, 12, training.clone()).unwrap();
+        assert_eq!(doc.schema, LINEAR_SCHEMA);
+        // Through the file and the loader, as `hopper simulate --policy` plays it.
+        let mut loaded = super::super::load(&crate::report::to_json(&doc), None).unwrap();
+        let robot = Robot::new(doc.robot.clone()).unwrap();
+        let res = super::super::play(
+            &mut *loaded.policy,
+            &robot,
+            &doc.terrain,
+            &doc.start,
+            &SimOptions::default(),
+            usize::MAX,
+        )
+        .unwrap();
+        assert_eq!((res.outcome.distance, res.outcome.cycles_completed), (doc.replay.distance, doc.replay.steps));
+        assert!(doc.replay.distance > 0.0, "{:?}", doc.replay);
+        let e = document(policy(vec![0.0; 8]), RobotParams::default(), Terrain::flat(), start, 0, training);
+        assert!(e.unwrap_err().to_string().contains("max_steps = 0"));
     }
 }

@@ -22,7 +22,7 @@ mod open_loop;
 
 pub use adaptive::{AdaptParam, AdaptRecord, AdaptSettings, Adaptive};
 pub use feedback::Greedy;
-pub use linear::Linear;
+pub use linear::{document as linear_document, Linear};
 pub use load::{load, Loaded, Recorded};
 pub use mlp::{MlpDoc, MlpStudent, MLP_SCHEMA};
 pub use model_predictive::{ControllerRecord, Lookahead, LookaheadMap, ModelPredictive, MpcSettings, Noise};

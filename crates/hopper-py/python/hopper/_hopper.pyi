@@ -371,6 +371,81 @@ def policy_info(text: str, run: Optional[int] = None) -> dict[str, Any]:
     recorded: ``robot`` (Robot), ``terrain`` (Terrain), ``start`` (``y0``, ``xdot0``) and
     ``distance`` (m, or None). ValueError naming the field for a bad file."""
 
+def play_linear(
+    policies: Sequence[Mapping[str, Any]],
+    robot: Robot,
+    terrains: Sequence[Terrain],
+    y0: float,
+    xdot0: float,
+    max_cycles: int,
+    threads: Optional[int] = None,
+) -> dict[str, Any]:
+    """Plays every linear policy of ``policies`` (each a ``hopper.linear/1`` file's ``policy``
+    table) on every terrain of ``terrains`` from (``y0`` m, ``xdot0`` m/s) for at most
+    ``max_cycles`` cycles, by the core's linear policy and its one play loop, in parallel on
+    ``threads`` threads with the GIL released: ``cycles`` (cycles completed, int64, policies ×
+    terrains), ``distance`` (m, the same shape) and ``status`` (lists of str). ValueError
+    naming the field for a bad policy."""
+
+def linear_document(
+    policy: Mapping[str, Any],
+    robot: Robot,
+    terrain: Terrain,
+    y0: float,
+    xdot0: float,
+    max_cycles: int,
+    training: Mapping[str, Any],
+) -> str:
+    """The ``hopper.linear/1`` document (the JSON text the core writes) of ``policy`` trained as
+    ``training`` records (``optimiser``, ``episodes``, ``settings``): its replay is the policy
+    played by ``robot`` on ``terrain`` from (``y0``, ``xdot0``) for at most ``max_cycles``
+    cycles, what ``hopper simulate --policy`` reproduces. ValueError naming the field."""
+
+#: Most RK4 stage points one ``SwingingLeg.response`` may take.
+HIP_RESPONSE_MAX_STAGES: int
+
+class HipTarget:
+    """Eq. 5 through a run of motor cycles as a function of time since the first began: held at
+    its start value (rate 0) before it, the last cycle going on after it, clipped to
+    ``[min_angle_rad, max_angle_rad]`` (rate 0 where clipped). ValueError naming a bad value."""
+
+    def __init__(
+        self,
+        frequencies_hz: Sequence[float],
+        amplitude_rad: float,
+        offset_rad: float,
+        phase_rad: float,
+        min_angle_rad: float,
+        max_angle_rad: float,
+    ) -> None: ...
+    def __call__(self, t: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """θd (rad) and θ̇d (rad/s) at the times ``t`` (s)."""
+
+class SwingingLeg:
+    """The leg of ``robot`` as a rigid pendulum about a held hip, its knee at the rest angle:
+    inertia and gravity torque from eq. 1's mass matrix and gravity term there."""
+
+    def __init__(self, robot: Robot) -> None: ...
+    @property
+    def inertia(self) -> float:
+        """Inertia about the hip, kg·m²."""
+    def gravity_torque(self, theta1: float) -> float:
+        """Gravity torque about the hip at hip angle ``theta1`` (rad), N·m."""
+    def stages(self, t: npt.NDArray[np.float64], kp: float, kd: float) -> int:
+        """RK4 stage points a response at times ``t`` through gains ``kp``, ``kd`` takes."""
+    def response(
+        self,
+        t: npt.NDArray[np.float64],
+        target: HipTarget,
+        kp: float,
+        kd: float,
+        delay_s: float,
+        theta0: float,
+    ) -> npt.NDArray[np.float64]:
+        """θ1 (rad) at the times ``t`` (s, increasing) of the leg driven by ``target`` through
+        gains ``kp`` (N·m/rad), ``kd`` (N·m·s/rad) and the delay ``delay_s`` (s), from rest at
+        ``theta0`` (rad) at ``t[0]``; fixed-step RK4, the GIL released."""
+
 def write_atomic(path: _Path, text: str, force: bool = False) -> None:
     """Writes the hopper document ``text`` to ``path`` as every hopper output is written: under
     the output's lock, over no file of another kind than ``text``'s schema unless ``force``

@@ -9,21 +9,23 @@ the body held, the leg is one rigid pendulum about the hip (the knee at its rest
 
 with J the leg's inertia about the hip and G the gravity torque, both from the robot's masses
 and lengths. θd is eq. 5 as the logged run defined it (:func:`hip_target`), held at its first value
-before the run began, and the leg starts at rest where it was first measured.
-:func:`identify` integrates this for trial values of (Kp, Kd, τ) and lets
-``scipy.optimize.least_squares`` minimise the error to the measured angle.
+before the run began, and the leg starts at rest where it was first measured. The pendulum, its
+eq. 5 input and its integration are the core's (``hopper_core::swing``, ``hopper_core::hip``,
+through ``_hopper.SwingingLeg`` and ``_hopper.HipTarget``); :func:`identify` has it integrated for
+trial values of (Kp, Kd, τ) and lets ``scipy.optimize.least_squares`` minimise the error to the
+measured angle.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .. import Robot
+from .. import Robot, _hopper
 
 #: The first line of every overlay ``identify`` writes: how a later run knows it may replace one.
 OVERLAY_HEADER = "# Fitted by python -m hopper.servo identify"
@@ -33,127 +35,23 @@ MAX_DELAY_S = 0.2
 KP_RANGE = (1e-3, 1e4)
 KD_RANGE = (1e-6, 1e2)
 DELAY_RANGE = (0.0, MAX_DELAY_S)
-#: Most RK4 stage points one simulation of a log may take (each a float in a handful of arrays):
-#: a log whose sample times would need more is refused up front, naming both numbers.
-MAX_STAGES = 4_000_000
+#: Most RK4 stage points one simulation of a log may take (the core's bound on one response): a
+#: log whose sample times would need more is refused up front, naming both numbers.
+MAX_STAGES = _hopper.HIP_RESPONSE_MAX_STAGES
 
 
-@dataclass(frozen=True)
-class Leg:
-    """The leg as a rigid pendulum about the hip: inertia ``j`` (kg·m²), and the gravity torque
-    ``-g·s1·(p·sin a1 + q·sin a2)`` (N·m) with ``a1 = s1·θ1`` and ``a2 = a1 − bend`` (rad)."""
-
-    j: float
-    p: float
-    q: float
-    s1: float
-    bend: float
-    g: float
-
-    @classmethod
-    def of(cls, robot: Robot) -> Leg:
-        """The leg of ``robot``, its knee at the rest angle."""
-        d = robot.to_dict()
-        geo, mass, knee, hip = d["geometry"], d["mass"], d["knee"], d["hip"]
-        l3, m1, m2 = geo["l3"], mass["m1"], mass["m2"]
-        c1, c2, i1, i2 = mass["c1"], mass["c2"], mass["i1"], mass["i2"]
-        s1 = 1.0 if hip["forward_positive"] else -1.0
-        s2 = 1.0 if knee["bends"] == "forward" else -1.0
-        bend = s2 * (math.pi - math.radians(knee["rest_deg"]))
-        j = m1 * c1 * c1 + i1 + m2 * (l3 * l3 + c2 * c2 + 2 * l3 * c2 * math.cos(bend)) + i2
-        return cls(j, m1 * c1 + m2 * l3, m2 * c2, s1, bend, d["ground"]["gravity"])
-
-    def gravity(self, theta1: float) -> float:
-        """Gravity torque about the hip at θ1 (rad), N·m."""
-        a1 = self.s1 * theta1
-        return -self.g * self.s1 * (self.p * math.sin(a1) + self.q * math.sin(a1 - self.bend))
-
-
-def hip_target(log: Any) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+def hip_target(log: Any) -> _hopper.HipTarget:
     """θd and θ̇d (rad, rad/s) of eq. 5 as the log's run defined it (its frequencies, A, B, φ0,
-    within its angle limits), as functions of time since the first sample, s; before it, held
-    at the first target with rate 0 (the servo was just enabled, the leg at rest).
+    within its angle limits), as functions of time since the first sample, s
+    (``_hopper.HipTarget``: call it with an array of times); before it, held at the first target
+    with rate 0 (the servo was just enabled, the leg at rest).
 
     The simulator drives the servo with this continuous target, so a servo that only gets its
     samples (held between them) shows a delay half a sample longer: the fit includes it."""
     st = log.settings
-    freqs = np.asarray(st["frequencies_hz"], float)
-    a, b, phi = st["amplitude_rad"], st["offset_rad"], st["phase_rad"]
-    lo, hi = st["min_angle_rad"], st["max_angle_rad"]
-    ends = np.cumsum(1.0 / freqs)
-    starts = ends - 1.0 / freqs
-
-    def target(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        k = np.clip(np.searchsorted(ends, t, side="right"), 0, len(freqs) - 1)
-        w = 2 * np.pi * freqs[k]
-        phase = np.where(t < 0, phi, w * (t - starts[k]) + phi)
-        theta = b + a * np.sin(phase)
-        rate = np.where(t < 0, 0.0, a * w * np.cos(phase))
-        inside = (theta >= lo) & (theta <= hi)
-        return np.clip(theta, lo, hi), np.where(inside, rate, 0.0)
-
-    return target
-
-
-def hip_response(
-    leg: Leg,
-    t: np.ndarray,
-    target: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
-    kp: float,
-    kd: float,
-    delay_s: float,
-    theta0: float,
-) -> np.ndarray:
-    """θ1 (rad) at the times ``t`` (s, increasing) of the leg driven by ``target`` (θd and θ̇d
-    as functions of time, see :func:`hip_target`) through gains ``kp`` (N·m/rad), ``kd``
-    (N·m·s/rad) and the delay ``delay_s`` (s), starting at rest at ``theta0`` (rad) at ``t[0]``.
-
-    Fixed-step RK4 with every stage's input evaluated up front (one numpy call, not one per
-    step); the step is at most half the sample spacing and small against the servo's own time
-    constants, so the integration error stays far below a position unit."""
-    t = np.asarray(t, float)
-    subs = _sub_steps(leg, t, kp, kd)
-    if 2 * int(subs.sum()) + 1 > MAX_STAGES:
-        raise ValueError(f"the log's sample times need {2 * int(subs.sum()) + 1} integration stages: the limit "
-                         f"is {MAX_STAGES} (a log of at most a few minutes at a steady rate)")
-    # Every RK4 stage time (the sub-steps' midpoints and ends) and the delayed input there.
-    ts = np.concatenate([t[:1]] + [np.linspace(t[i], t[i + 1], 2 * n + 1)[1:] for i, n in enumerate(subs)])
-    u, ud = target(ts - delay_s)
-    j, g = leg.j, leg.gravity
-
-    def acc(k: int, th: float, om: float) -> float:
-        return (kp * (u[k] - th) + kd * (ud[k] - om) + g(th)) / j
-
-    out = np.empty(len(t))
-    th, om = float(theta0), 0.0
-    out[0] = th
-    k = 0
-    for i, n in enumerate(subs):
-        h = (t[i + 1] - t[i]) / n
-        for _ in range(n):
-            a1 = acc(k, th, om)
-            om2 = om + 0.5 * h * a1
-            a2 = acc(k + 1, th + 0.5 * h * om, om2)
-            om3 = om + 0.5 * h * a2
-            a3 = acc(k + 1, th + 0.5 * h * om2, om3)
-            om4 = om + h * a3
-            a4 = acc(k + 2, th + h * om3, om4)
-            th += h * (om + 2 * om2 + 2 * om3 + om4) / 6
-            om += h * (a1 + 2 * a2 + 2 * a3 + a4) / 6
-            k += 2
-        out[i + 1] = th
-    return out
-
-
-def _sub_steps(leg: Leg, t: np.ndarray, kp: float, kd: float) -> np.ndarray:
-    """RK4 sub-steps between consecutive times ``t`` (s): each at most half the smallest
-    spacing and small against the servo's time constants at gains ``kp`` and ``kd``."""
-    fastest = max(math.sqrt(max(kp, 0.0) / leg.j), max(kd, 0.0) / leg.j, 1e-9)
-    dt = np.diff(t)
-    h_max = min(0.5 * float(np.min(dt)), 0.3 / fastest)
-    # In floats first: a wild spacing must not overflow the int conversion.
-    subs = np.maximum(1.0, np.ceil(dt / h_max))
-    return subs.astype(np.int64) if float(subs.sum()) <= MAX_STAGES else np.full(len(dt), MAX_STAGES, np.int64)
+    return _hopper.HipTarget([float(w) for w in st["frequencies_hz"]], float(st["amplitude_rad"]),
+                             float(st["offset_rad"]), float(st["phase_rad"]), float(st["min_angle_rad"]),
+                             float(st["max_angle_rad"]))
 
 
 @dataclass(frozen=True)
@@ -242,7 +140,7 @@ def identify(log: Any, robot: Robot | None = None) -> Fit:
     except ImportError:
         raise ImportError("identify needs scipy: pip install 'hopper-sim[identify]' (or scipy)") from None
     robot = robot if robot is not None else Robot()
-    leg = Leg.of(robot)
+    leg = _hopper.SwingingLeg(robot)
     t, measured = _log_arrays(log)
     target = hip_target(log)
     known = np.isfinite(measured)
@@ -251,13 +149,13 @@ def identify(log: Any, robot: Robot | None = None) -> Fit:
     delay0 = float(hip.get("delay_s", 0.0))
 
     # Bounded memory up front: the simulation at the stiffest gains searched must fit.
-    stages = 2 * int(_sub_steps(leg, t, KP_RANGE[1], KD_RANGE[1]).sum()) + 1
+    stages = leg.stages(t, KP_RANGE[1], KD_RANGE[1])
     if stages > MAX_STAGES:
         raise ValueError(f"the log's sample times need {stages} integration stages at the stiffest gains searched: "
                          f"the limit is {MAX_STAGES} (a log of at most a few minutes at a steady rate)")
 
     def residual(kp: float, kd: float, delay: float) -> np.ndarray:
-        sim = hip_response(leg, t, target, kp, kd, delay, measured[0])
+        sim = leg.response(t, target, kp, kd, delay, float(measured[0]))
         return (sim - measured)[known]
 
     def rms(r: np.ndarray) -> float:
