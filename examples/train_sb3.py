@@ -38,15 +38,16 @@ import hopper.gym
 import numpy as np
 
 HYPER: dict[str, dict[str, Any]] = {
-    # RL-Zoo's PPO for short-horizon control (its CartPole/LunarLander/MuJoCo entries share these
-    # orders of magnitude): 8 envs × 256 steps = 2,048 per update (about 40 episodes of this
-    # env), minibatches of 64, 10 epochs, γ 0.99 (a horizon of about 100 steps, past the 50 of an
-    # episode), GAE λ 0.95, Adam at 3e-4, clip 0.2, a little entropy for the discrete action.
+    # RL-Zoo's settings where it has not tuned an env (``normalize: true`` and SB3's PPO defaults,
+    # its mujoco-defaults; 8 envs as its MiniGrid and Minitaur entries), the rollout cut to 256
+    # steps an env (2,048 an update, about 40 episodes of this env), with its LunarLander entry's
+    # entropy bonus for the discrete action. γ 0.99 is a horizon of about 100 steps, past the 50
+    # of an episode.
     "ppo": {"n_envs": 8, "n_steps": 256, "batch_size": 64, "n_epochs": 10, "gamma": 0.99,
             "gae_lambda": 0.95, "learning_rate": 3e-4, "clip_range": 0.2, "ent_coef": 0.01},
-    # RL-Zoo's DQN for LunarLander (a discrete task of similar size): a 256 × 256 Q network,
-    # 50,000 transitions, one gradient step per env step in batches of 128, target net every
-    # 250 steps, ε from 1 to 0.1 over the first 12%.
+    # RL-Zoo's tuned DQN for LunarLander (and Acrobot): a 256 × 256 Q network, 50,000
+    # transitions, one gradient step per transition in batches of 128, target net every 250
+    # steps, ε from 1 to 0.1 over the first 12%; 4 envs (RL-Zoo: 1), learning from 1,000 on (0).
     "dqn": {"n_envs": 4, "learning_rate": 6.3e-4, "batch_size": 128, "buffer_size": 50_000,
             "learning_starts": 1_000, "gamma": 0.99, "target_update_interval": 250, "train_freq": 4,
             "gradient_steps": -1, "exploration_fraction": 0.12, "exploration_final_eps": 0.1,
@@ -320,7 +321,8 @@ def report(files: Sequence[str], refs: list[dict[str, Any]], figure: str | None)
     for algo in sorted({r["algo"] for r in runs}):
         group = [r for r in runs if r["algo"] == algo]
         n = min(len(r["curve"]) for r in group)
-        print(f"\n{algo.upper()}, mean over {len(group)} seeds at each evaluation:\n")
+        seeds = f"mean over {len(group)} seeds" if len(group) > 1 else f"seed {group[0]['seed']}"
+        print(f"\n{algo.upper()}, {seeds}, at each evaluation:\n")
         print("| leg steps trained | wall (s) | terrains ≤ 3 cm: median / mean leg steps | mean distance (m) "
               "| perturbed starts: median / mean | mean distance (m) |")
         print("|---|---|---|---|---|---|")
@@ -381,9 +383,10 @@ def draw(runs: list[dict[str, Any]], refs: list[dict[str, Any]], out: str) -> No
                 ax.plot([p["timesteps"] for p in r["curve"]], [p[key][stat] for p in r["curve"]],
                         color=colours.get(algo, "k"), alpha=0.35, lw=1)
             n = min(len(r["curve"]) for r in group)
+            label = f"mean of {len(group)} seeds" if len(group) > 1 else f"seed {group[0]['seed']}"
             ax.plot([group[0]["curve"][j]["timesteps"] for j in range(n)],
                     [np.mean([r["curve"][j][key][stat] for r in group]) for j in range(n)],
-                    color=colours.get(algo, "k"), lw=2.2, label=f"{algo.upper()}, mean of {len(group)} seeds")
+                    color=colours.get(algo, "k"), lw=2.2, label=f"{algo.upper()}, {label}")
         for name, row, c in lines:
             ax.axhline(row[key][stat], color=c, ls="--", lw=1, label=name)
         ax.set_title(title, fontsize=10)
