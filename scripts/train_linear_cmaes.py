@@ -97,8 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     check_out(a.out)
     from cmaes import CMA
 
-    train = [hopper.Terrain.random(seed=s, kind="mixed", max_height=a.max_height * (s % 5 + 1) / 5)
-             for s in a.train_seeds]
+    # The benchmark's own training terrains (`hopper_core::generalization::Protocol`).
+    first, last = a.train_seeds.start, a.train_seeds.stop - 1
+    train = hopper.benchmark_protocol(train_seeds=(first, last), max_height_m=a.max_height)["train_terrains"]
     rng = np.random.default_rng(a.seed)
     # Start from the best fixed frequency of the action set on training terrains, 2.7 Hz:
     # tanh(b) = 0.2.
@@ -116,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"generation {g}: best {fitness.max():.2f}, mean {fitness.mean():.2f} "
               f"({episodes} episodes, {time.time() - t0:.0f} s)", file=sys.stderr)
     settings = {k: str(v) if isinstance(v, Path) else v for k, v in vars(a).items() if k != "force"}
-    settings["train_seeds"] = f"{a.train_seeds.start}:{a.train_seeds.stop - 1}"
+    settings["train_seeds"] = f"{first}:{last}"
     training = {"optimiser": "CMA-ES (cmaes package)", "episodes": int(episodes), "settings": settings}
     text = document_text(opt.mean, train[0], training)
     _hopper.write_output(os.fspath(a.out), text.encode(), [_hopper.LINEAR_SCHEMA], a.force)
