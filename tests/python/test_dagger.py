@@ -77,6 +77,85 @@ def test_the_core_plays_the_argmax_of_the_trained_classifier(toy):
     assert (predicted == played).all(), f"{(predicted != played).sum()} of {len(played)} differ"
 
 
+def _controller_rule(cycles, nxt, progress, depth):
+    """The controller's rule over one state's scores (ActionScore::best): a scored action first,
+    then more next survivors, then a surviving first cycle, then more progress; ties low."""
+    key = [(depth > 1 and c + 1 >= depth, k, c > 0, p) for c, k, p in zip(cycles, nxt, progress)]
+    return max(range(len(key)), key=lambda a: (key[a], -a))
+
+
+def test_the_recorded_scores_rank_the_label_first_and_leave_the_labels_alone(toy):
+    d, _ = toy
+    for r in range(2):
+        arrays, meta = dg.load_round(d / "data" / f"round-{r}.npz")
+        assert meta["schema"] == dg.DATA_SCHEMA
+        c, k, p, y = arrays["score_cycles"], arrays["score_next"], arrays["score_progress_m"], arrays["labels"]
+        assert c.shape == k.shape == p.shape == (len(y), 10)
+        assert [_controller_rule(*row, 2) for row in zip(c, k, p)] == y.tolist()
+        # Failed first cycles and only they have no progress; depth 2 bounds the cycles.
+        assert ((c == 0) == np.isneginf(p)).all() and c.max() <= 2 and (k[c < 2] == 0).all()
+        # The regression target ranks the label first too.
+        v = dg.score_values(c, k, p, y, 2)
+        assert (v[np.arange(len(y)), y] == v.max(axis=1)).all() and (v[c == 0] == -1).all()
+    # The labels recorded with the scores are the controller's own choices, played alone from
+    # the same states, and its work is the rollouts' work.
+    r0, meta = dg.load_round(d / "data" / "round-0.npz")
+    p = hopper.benchmark_protocol(train_seeds=(0, 19), max_cycles=10)
+    plan = dg._plan(0, TOY["episodes"], TOY["seed"], p["train_seeds"], 0.25)
+    cycles = 0
+    for e, (t, _, _) in enumerate(plan):
+        terrain = hopper.Terrain.flat() if t < 0 else p["train_terrains"][t]
+        expert = _hopper.ModelPredictive(hopper.Robot(), terrain, meta["settings"]["expert_settings"])
+        assert expert.depth == 2
+        at = r0["episode"] == e
+        assert [expert.decide(k, s) for k, s in enumerate(r0["states"][at])] == r0["labels"][at].tolist()
+        cycles += expert.work()["cycles_simulated"]
+    assert cycles == meta["work"]["cycles_simulated"]
+
+
+@pytest.fixture(scope="module")
+def toy_scores(tmp_path_factory):
+    """The toy run trained on the controller's scores."""
+    d = tmp_path_factory.mktemp("dagger-scores")
+    res = dg.dagger(d / "student.json", data=d / "data", target="scores", **TOY)
+    return d, res
+
+
+def test_the_core_plays_the_argmax_of_the_trained_score_regressor(toy_scores):
+    d, res = toy_scores
+    reg = res["classifier"]
+    assert type(reg).__name__ == "MLPRegressor" and res["doc"]["training"]["settings"]["target"] == "scores"
+    obs, played = _rust_play(res["doc"]["policy"])
+    assert len(played) >= 1000 and len(set(played.tolist())) > 1
+    predicted = dg.student_actions(reg, obs)
+    assert (predicted == played).all(), f"{(predicted != played).sum()} of {len(played)} differ"
+    # A folder of the other target is refused naming the setting.
+    with pytest.raises(ValueError, match=r"settings.target = 'scores', this run asks 'action'"):
+        dg.dagger(d / "other.json", data=d / "data", **TOY)
+
+
+def test_a_first_schema_dataset_is_read_but_has_no_scores_to_train_on(toy, tmp_path, monkeypatch):
+    d, _ = toy
+    arrays, meta = dg.load_round(d / "data" / "round-0.npz")
+    # The first schema's writer: the same arrays without the scores, tagged /1, no target setting.
+    old = {k: v for k, v in arrays.items() if not k.startswith("score_")}
+    meta = {k: v for k, v in meta.items() if k not in ("schema", "digests")}
+    meta["settings"] = {k: v for k, v in meta["settings"].items() if k != "target"}
+    with monkeypatch.context() as m:
+        m.setattr(dg, "_FIELDS", dg._FIELDS_1)
+        m.setattr(dg, "DATA_SCHEMA", dg.DATA_SCHEMA_1)
+        (tmp_path / "data").mkdir()
+        dg.save_round(tmp_path / "data" / "round-0.npz", old, meta)
+    read, m = dg.load_round(tmp_path / "data" / "round-0.npz")
+    assert m["schema"] == "hopper.dagger-data/1" and set(read) == set(old)
+    assert all((read[k] == old[k]).all() for k in old)
+    with pytest.raises(ValueError, match=r"round-0.npz: schema = 'hopper.dagger-data/1' holds no scores"):
+        dg.dagger(tmp_path / "s.json", data=tmp_path / "data", target="scores", **dict(TOY, rounds=1))
+    # The classifier still trains on it: the folder's missing target ran as "action".
+    res = dg.dagger(tmp_path / "s.json", data=tmp_path / "data", **dict(TOY, rounds=1))
+    assert res["rounds"][0]["labels_per_s"] is None and res["labelled_states"] == len(old["labels"])
+
+
 @pytest.mark.parametrize("labels", [(2, 7), (0, 3, 5)])
 def test_binary_and_subset_classifiers_export_to_the_same_argmax(toy, labels):
     d, _ = toy

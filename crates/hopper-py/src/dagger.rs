@@ -33,7 +33,12 @@ use crate::robot::{Robot, Terrain};
 ///
 /// Returns a dict of per-cycle arrays, episodes in order: `episode`, `cycle` (int), `states`
 /// (n × 8), `observations` (n × (7 + len(ahead_m))), `labels` (int; empty without `expert`),
-/// `played` (int); per-episode arrays `steps`, `distance` (m) and the list `outcome` (`completed` or the failure); and `work`, a dict
+/// `played` (int); `score_cycles`, `score_next` (int) and `score_progress_m` (float, m), each
+/// n_labels × actions: how the expert's search ranked every action at each labelled state (the
+/// lookahead cycles its best branch survived, the actions surviving one more cycle after its
+/// best scored branch, that branch's progress from the state, −inf where the first cycle
+/// failed; `hopper_core::policy::model_predictive::ActionScore`, whose rule over them gives the
+/// label); per-episode arrays `steps`, `distance` (m) and the list `outcome` (`completed` or the failure); and `work`, a dict
 /// of the expert's `decisions`, `cycles_simulated`, `rhs_evals`.
 #[pyfunction]
 #[pyo3(signature = (robots, terrains, episodes, student = None, beta = 1.0, expert = true, settings = None, seed = 0, max_cycles = 50, ahead_m = vec![], jobs = None, progress = None))]
@@ -112,6 +117,8 @@ pub fn dagger_rollouts<'py>(
     }
     let out = out?;
     let width = 7 + ahead_m.len();
+    let actions = student.as_ref().map_or(settings.actions_hz.len(), |s| s.actions_hz.len());
+    let (mut score_cycles, mut score_next, mut score_progress) = (vec![], vec![], vec![]);
     let (mut episode, mut cycle, mut states, mut obs, mut labels, mut played) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
     let (mut decisions, mut cycles_simulated, mut rhs_evals) = (0u64, 0u64, 0u64);
@@ -123,12 +130,18 @@ pub fn dagger_rollouts<'py>(
             obs.extend_from_slice(&r.observations[k]);
         }
         labels.extend(r.labels.iter().map(|&a| a as i64));
+        for s in r.scores.iter().flatten() {
+            score_cycles.push(s.cycles as i64);
+            score_next.push(s.next_survivors as i64);
+            score_progress.push(s.progress_m);
+        }
         played.extend(r.played.iter().map(|&a| a as i64));
         decisions += r.labels.len() as u64;
         cycles_simulated += r.work.cycles_simulated;
         rhs_evals += r.work.rhs_evals;
     }
     let n = episode.len();
+    let labelled = labels.len();
     let d = PyDict::new(py);
     d.set_item("episode", episode.into_pyarray(py))?;
     d.set_item("cycle", cycle.into_pyarray(py))?;
@@ -136,6 +149,9 @@ pub fn dagger_rollouts<'py>(
     d.set_item("observations", obs.into_pyarray(py).reshape([n, width])?)?;
     d.set_item("labels", labels.into_pyarray(py))?;
     d.set_item("played", played.into_pyarray(py))?;
+    d.set_item("score_cycles", score_cycles.into_pyarray(py).reshape([labelled, actions])?)?;
+    d.set_item("score_next", score_next.into_pyarray(py).reshape([labelled, actions])?)?;
+    d.set_item("score_progress_m", score_progress.into_pyarray(py).reshape([labelled, actions])?)?;
     d.set_item("steps", out.iter().map(|r| r.steps as i64).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("distance", out.iter().map(|r| r.distance).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("outcome", out.iter().map(|r| r.outcome).collect::<Vec<_>>())?;

@@ -53,6 +53,12 @@ impl ModelPredictive {
         self.inner.settings().actions_hz.clone()
     }
 
+    /// Its lookahead levels: motor cycles simulated ahead of each decision.
+    #[getter]
+    fn depth(&self) -> usize {
+        self.inner.settings().depth
+    }
+
     /// Forgets the kept tree (a new episode begins).
     fn reset(&mut self) {
         self.inner.reset();

@@ -14,6 +14,7 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::mlp::{Mlp, MlpPolicy};
+use super::model_predictive::ActionScore;
 use super::{play, ModelPredictive, MpcSettings, Policy, View};
 use crate::dynamics::DIM;
 use crate::error::{check, CoreError};
@@ -56,6 +57,9 @@ pub struct Rollout {
     pub observations: Vec<Vec<f64>>,
     /// The expert's action index at each cycle's start (empty without an expert).
     pub labels: Vec<usize>,
+    /// How the expert's search ranked every action at each labelled state (one per label, in
+    /// the order of `actions_hz`; [`ActionScore::best`] of each is its label).
+    pub scores: Vec<Vec<ActionScore>>,
     /// The action index played at each cycle.
     pub played: Vec<usize>,
     /// Leg steps completed.
@@ -107,8 +111,9 @@ impl Policy for Mixer {
             (None, Some(s)) => s,
             (None, None) => unreachable!("rollout checks that it has an expert or a student"),
         };
-        if let Some(l) = label {
+        if let (Some(l), Some(e)) = (label, &self.expert) {
             self.out.labels.push(l);
+            self.out.scores.push(e.scores().to_vec());
         }
         self.out.played.push(a);
         Ok(self.actions_hz[a])
@@ -154,6 +159,7 @@ pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
             states: vec![],
             observations: vec![],
             labels: vec![],
+            scores: vec![],
             played: vec![],
             steps: 0,
             distance: 0.0,
@@ -217,6 +223,11 @@ mod tests {
         // β = 0: the student plays every cycle, the expert only labels.
         assert_eq!((&mixed.played, &mixed.states), (&alone.played, &alone.states));
         assert_eq!(mixed.labels.len(), mixed.states.len());
+        // Every label is the controller's rule over the scores recorded with it.
+        assert_eq!(mixed.scores.len(), mixed.labels.len());
+        for (s, &l) in mixed.scores.iter().zip(&mixed.labels) {
+            assert_eq!((s.len(), ActionScore::best(s, 2)), (10, l));
+        }
         let led = rollout(&spec(1.0, expert.clone())).unwrap();
         assert_eq!(led.played, led.labels, "β = 1: the expert plays every cycle");
         // Each recorded state is where simulate's cycles before it end.

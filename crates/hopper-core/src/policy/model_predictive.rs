@@ -188,6 +188,48 @@ pub struct ModelPredictive {
     work: DecisionWork,
     /// Each decision's own work, in order.
     per_decision: Vec<DecisionWork>,
+    /// How the last decision's search ranked each first action.
+    scores: Vec<ActionScore>,
+}
+
+/// How a decision's search ranked one first action: what the controller knew of it when it
+/// chose (the soft labels of `python -m hopper.dagger --target scores`). Only the branches the
+/// search visited count, so for an action it did not expand `cycles` is a lower bound, and
+/// `next_survivors` is one where its count stopped early (it could not beat the best).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActionScore {
+    /// Most lookahead cycles a branch starting with it survived, 0..=depth: 0 where its first
+    /// cycle failed; depth − 1 or more where one of its branches was scored (survived depth − 1
+    /// cycles); depth where some action survived one more cycle after one of those.
+    pub cycles: usize,
+    /// Most actions surviving one cycle after one of its scored branches (the controller's
+    /// count; 0 without a scored branch).
+    pub next_survivors: usize,
+    /// Progress of the hip of its best scored branch (most next survivors, then farthest), or of
+    /// its first cycle without one, from the decision's state, m; −∞ where its first cycle failed.
+    pub progress_m: f64,
+}
+
+impl ActionScore {
+    /// The controller's rule over a decision's `scores` at lookahead `depth`: an action with a
+    /// scored branch (`cycles ≥ depth − 1`) beats one without; among those, more
+    /// `next_survivors`, then more `progress_m`; among those without, a first cycle survived,
+    /// then more `progress_m`; ties to the lower index (action 0 when every first cycle fails).
+    /// Returns the index of the action it plays.
+    pub fn best(scores: &[ActionScore], depth: usize) -> usize {
+        let key = |s: &ActionScore| {
+            let scored = depth > 1 && s.cycles + 1 >= depth;
+            (scored, s.next_survivors, s.cycles > 0)
+        };
+        let mut best = 0;
+        for (a, s) in scores.iter().enumerate().skip(1) {
+            let (k, b) = (key(s), key(&scores[best]));
+            if k > b || (k == b && s.progress_m > scores[best].progress_m) {
+                best = a;
+            }
+        }
+        best
+    }
 }
 
 /// What a controller was and what its decisions cost: the `controller` of a simulation
@@ -237,6 +279,7 @@ impl ModelPredictive {
             resumed_after: None,
             work: DecisionWork::default(),
             per_decision: vec![],
+            scores: vec![],
         })
     }
 
@@ -293,6 +336,12 @@ impl ModelPredictive {
     pub fn prediction(&self) -> Option<&[f64; DIM]> {
         let (root, played) = self.kept.as_ref()?;
         root.kids[*played].as_ref()?.after.as_ref().map(|ep| ep.state())
+    }
+
+    /// How the last decision's search ranked each first action, in the order of `actions_hz`
+    /// (empty before the first decision); [`ActionScore::best`] of them is the action it chose.
+    pub fn scores(&self) -> &[ActionScore] {
+        &self.scores
     }
 
     /// Forgets the kept tree (a new episode begins).
@@ -438,6 +487,13 @@ impl ModelPredictive {
         let (n, depth, width) = (self.settings.actions_hz.len(), self.settings.depth, self.settings.expand);
         let firsts: Vec<(&[usize], usize)> = (0..n).map(|a| (&[][..], a)).collect();
         self.expand(root, &firsts)?;
+        let base = root.distance();
+        self.scores = (0..n)
+            .map(|a| {
+                let alive = kid(root, a).after.is_some();
+                ActionScore { cycles: alive as usize, next_survivors: 0, progress_m: kid(root, a).distance() - base }
+            })
+            .collect();
         // Surviving first actions, farthest first (the stable sort keeps lower frequencies first).
         let mut firsts: Vec<usize> = (0..n).filter(|&a| kid(root, a).after.is_some()).collect();
         firsts.sort_by(|&a, &b| kid(root, b).distance().total_cmp(&kid(root, a).distance()));
@@ -454,6 +510,8 @@ impl ModelPredictive {
             for path in scored.iter().take(width) {
                 for a in 0..n {
                     if kid(node_at(root, path), a).after.is_some() {
+                        let s = &mut self.scores[path[0]];
+                        s.cycles = s.cycles.max(path.len() + 1);
                         next.push([path.as_slice(), &[a]].concat());
                     }
                 }
@@ -466,10 +524,20 @@ impl ModelPredictive {
         // distance, then comes first. Visiting branches farthest first, a later one wins only
         // with strictly more survivors, so the count stops once it cannot get there.
         let mut best: Option<(usize, usize)> = None; // (first action, survivors)
+        let mut seen = vec![false; n];
         for path in &scored {
+            // Its action's first scored branch is its farthest: its progress until one has more
+            // next survivors.
+            let progress = node_at(root, path).distance() - base;
+            let s = &mut self.scores[path[0]];
+            if !seen[path[0]] {
+                seen[path[0]] = true;
+                (s.cycles, s.progress_m) = (s.cycles.max(depth - 1), progress);
+            }
             let need = best.map_or(0, |(_, s)| s + 1);
             if need > n {
-                break;
+                // Nothing can beat the best: the remaining branches are only recorded as scored.
+                continue;
             }
             // With `survivors` among the first `a` actions, the count visits every action up
             // to n + survivors − need even if all of them fail: one batch.
@@ -480,6 +548,10 @@ impl ModelPredictive {
                 self.expand(root, &wanted)?;
                 survivors += (a..=last).filter(|&b| kid(node_at(root, path), b).after.is_some()).count();
                 a = last + 1;
+            }
+            let s = &mut self.scores[path[0]];
+            if survivors > s.next_survivors {
+                (s.cycles, s.next_survivors, s.progress_m) = (depth, survivors, progress);
             }
             if survivors >= need {
                 best = Some((path[0], survivors));
@@ -615,6 +687,40 @@ mod tests {
         best.map(|(_, p)| p.0).or(order.first().copied()).unwrap_or(0)
     }
 
+    /// Every first action's [`ActionScore`] over the whole tree of depth 3 under `ep`, every
+    /// branch simulated and every survivor counted.
+    fn whole_tree_scores<'a>(ep: &Episode<&'a Robot, &'a Terrain>, hz: &[f64]) -> Vec<ActionScore> {
+        let step = |e: &Episode<&'a Robot, &'a Terrain>, w: f64| {
+            let mut e = e.clone();
+            (e.advance(w).is_ok() && !e.is_over()).then_some(e)
+        };
+        let base = ep.distance();
+        let mut out = vec![];
+        for &w1 in hz {
+            let Some(first) = step(ep, w1) else {
+                out.push(ActionScore { cycles: 0, next_survivors: 0, progress_m: f64::NEG_INFINITY });
+                continue;
+            };
+            let mut s = ActionScore { cycles: 1, next_survivors: 0, progress_m: first.distance() - base };
+            // Branches farthest first: the first with the most survivors is its best.
+            let mut seconds: Vec<_> = hz.iter().filter_map(|&w2| step(&first, w2)).collect();
+            seconds.sort_by(|p, q| q.distance().total_cmp(&p.distance()));
+            for (i, p) in seconds.iter().enumerate() {
+                let survivors = hz.iter().filter(|&&w3| step(p, w3).is_some()).count();
+                if i == 0 || survivors > s.next_survivors {
+                    let cycles = if survivors > 0 { 3 } else { 2 };
+                    s = ActionScore {
+                        cycles: cycles.max(s.cycles),
+                        next_survivors: survivors,
+                        progress_m: p.distance() - base,
+                    };
+                }
+            }
+            out.push(s);
+        }
+        out
+    }
+
     #[test]
     fn its_choice_is_the_brute_force_enumeration_of_the_same_tree() {
         let robot = robot();
@@ -627,6 +733,15 @@ mod tests {
         for k in 0..8 {
             let a = mpc.decide(k, ep.state()).unwrap();
             assert_eq!(a, brute_force(&ep, &hz, 2), "cycle {k}");
+            // Its scores rank its choice first, and say what the whole tree says of it.
+            let scores = mpc.scores();
+            assert_eq!(ActionScore::best(scores, 3), a, "cycle {k}: {scores:?}");
+            let truth = whole_tree_scores(&ep, &hz);
+            assert_eq!(scores[a], truth[a], "cycle {k}");
+            for (s, t) in scores.iter().zip(&truth) {
+                assert!(s.cycles <= t.cycles && s.next_survivors <= t.next_survivors, "cycle {k}: {s:?} {t:?}");
+                assert_eq!(s.cycles == 0, t.cycles == 0, "cycle {k}: a first cycle fails in both or neither");
+            }
             chosen.push(a);
             ep.advance(hz[a]).unwrap();
             if ep.is_over() {

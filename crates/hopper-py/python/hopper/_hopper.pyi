@@ -136,6 +136,9 @@ class ModelPredictive:
         """The index into ``actions_hz`` of cycle ``cycle``'s action from the observed state."""
     @property
     def actions_hz(self) -> list[float]: ...
+    @property
+    def depth(self) -> int:
+        """Its lookahead levels: motor cycles simulated ahead of each decision."""
     def reset(self) -> None:
         """Forgets the kept tree (a new episode begins)."""
     def work(self) -> dict[str, int]:
@@ -178,8 +181,10 @@ def dagger_rollouts(
     expert_index)`` episode played by the ``student`` network (a ``hopper.mlp/1`` ``policy`` as
     JSON) mixed with the controller (the expert's action where the cycle's draw is below
     ``beta``), every cycle-start state labelled with the expert's action; per-cycle arrays
-    ``episode``, ``cycle``, ``states``, ``observations``, ``labels``, ``played``, per-episode
-    ``steps``, ``distance``, ``outcome``, and the expert's ``work``."""
+    ``episode``, ``cycle``, ``states``, ``observations``, ``labels``, ``played``, the expert's
+    score of every action at each labelled state (``score_cycles``, ``score_next``,
+    ``score_progress_m``, n_labels × actions), per-episode ``steps``, ``distance``, ``outcome``,
+    and the expert's ``work``."""
 
 def write_output(path: _Path, contents: bytes, schemas: Sequence[str] = (), force: bool = False) -> None:
     """Writes ``contents`` to ``path`` as hopper writes outputs: locked, refusing a file that is

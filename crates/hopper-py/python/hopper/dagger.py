@@ -9,19 +9,25 @@ Bagnell 2011):
    y0 ∈ [0.02, 0.05] m × ẋ0 ∈ [0, 0.2] m/s (the benchmark's perturbed starts span the same box).
    Round 0 is the expert's own rollouts (behaviour cloning); in round i ≥ 1 each cycle plays the
    expert's action with probability β_i = ``beta_decay``^i, else the student of round i − 1.
-2. **Label** every visited cycle-start state with the controller's action. The rollouts and the
-   labels run in Rust, in parallel with the GIL released (:func:`hopper._hopper.dagger_rollouts`),
-   the expert at the lookahead tolerance ``expert_rtol`` (recorded).
-3. **Aggregate** every round's states, and **retrain** a scikit-learn ``MLPClassifier``
-   (``hidden`` units, ReLU, inputs standardised by the dataset's mean and standard deviation,
-   ``random_state`` = the seed, single-threaded BLAS) on them.
+2. **Label** every visited cycle-start state with the controller's action, and record its score
+   of every action there (how many lookahead cycles the action's best branch survived, how many
+   actions survive one more cycle after it, its predicted progress). The rollouts and the labels
+   run in Rust, in parallel with the GIL released (:func:`hopper._hopper.dagger_rollouts`), the
+   expert at the lookahead tolerance ``expert_rtol`` (recorded).
+3. **Aggregate** every round's states, and **retrain** on them (``hidden`` units, ReLU, inputs
+   standardised by the dataset's mean and standard deviation, ``random_state`` = the seed,
+   single-threaded BLAS): with ``target="action"`` a scikit-learn ``MLPClassifier`` on the
+   controller's action, with ``target="scores"`` an ``MLPRegressor`` with one output per action
+   on :func:`score_values` (the controller's scores as one number an action, failing actions
+   strongly negative), played by its argmax.
 4. **Export** it as a ``hopper.mlp/1`` file (docs/schemas.md), which the core plays in Rust:
    ``hopper simulate --policy student.json``, the Gymnasium env, the benchmark.
 
 Every round's dataset is saved in the ``data`` folder (``round-N.npz``, schema
-``hopper.dagger-data/1``: the observations, states, labels, actions played, the episodes' starts
-and scores, and ``meta``, a JSON text of the settings, the round and a SHA-256 digest of every
-array) with the student of that round (``student-round-N.json``; round 0's is the behaviour-
+``hopper.dagger-data/2``: the observations, states, labels, the controller's scores of every
+action, actions played, the episodes' starts and outcomes, and ``meta``, a JSON text of the
+settings, the round and a SHA-256 digest of every array; ``/1`` files, without the scores, are
+still read) with the student of that round (``student-round-N.json``; round 0's is the behaviour-
 cloning student). Run again with the same settings, it reuses every round already there after
 checking its digests (a damaged file is refused naming the field) and its settings (another run's
 folder is refused naming the setting); ``force`` recomputes them. The same seed gives the same
@@ -56,8 +62,15 @@ from ._hopper import Robot, Terrain
 MLP_SCHEMA = "hopper.mlp/1"
 """Schema tag of the student files it writes (``hopper_core::policy::mlp``)."""
 
-DATA_SCHEMA = "hopper.dagger-data/1"
+DATA_SCHEMA = "hopper.dagger-data/2"
 """Schema tag of a round's dataset (the ``schema`` of its ``meta``)."""
+
+DATA_SCHEMA_1 = "hopper.dagger-data/1"
+"""The first dataset schema, without the controller's scores: still read (``target="action"``)."""
+
+TARGETS = ("action", "scores")
+"""What a student is trained on: the controller's action (a classifier) or its scores of every
+action (a regressor, :func:`score_values`)."""
 
 DEFAULT_AHEAD_M = (0.1, 0.2, 0.3, 0.4, 0.5)
 """The look-ahead points of the env's default observation, m."""
@@ -68,9 +81,15 @@ NEVER = -sys.float_info.max
 # The arrays of a round's dataset, in digest order: per cycle, then per episode.
 _CYCLE_FIELDS = ("observations", "states", "labels", "played", "episode", "cycle")
 _EPISODE_FIELDS = ("episode_terrain_seed", "episode_y0", "episode_xdot0", "episode_steps", "episode_distance")
-_FIELDS = _CYCLE_FIELDS + _EPISODE_FIELDS
+_FIELDS_1 = _CYCLE_FIELDS + _EPISODE_FIELDS
+# Per labelled state and action (schema 2 on).
+_SCORE_FIELDS = ("score_cycles", "score_next", "score_progress_m")
+_FIELDS = _FIELDS_1 + _SCORE_FIELDS
 
 RobotsFn = Callable[[int, int], "tuple[Robot, Robot]"]
+
+# Settings added after the first datasets were written, and the value those ran with.
+_ADDED_SETTINGS = {"target": "action"}
 
 
 def _sha256(data: bytes) -> str:
@@ -127,7 +146,8 @@ def save_round(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], meta
 
 def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Reads a round's dataset and checks it: ValueError naming the field whose digest fails
-    (``labels``, ``meta``), or saying what the file is when it is not a dataset."""
+    (``labels``, ``meta``), or saying what the file is when it is not a dataset. A
+    ``hopper.dagger-data/1`` file is read the same, without the ``score_*`` arrays."""
     p = Path(path)
     try:
         z = np.load(p, allow_pickle=False)
@@ -141,10 +161,10 @@ def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
         if _sha256(text.encode()) != str(z["meta_digest"][()]):
             raise ValueError(f"{p}: meta: does not match its digest (the file was changed)")
         meta = json.loads(text)
-        if meta.get("schema") != DATA_SCHEMA:
-            raise ValueError(f"{p}: schema = {meta.get('schema')!r}: expected {DATA_SCHEMA}")
+        if meta.get("schema") not in (DATA_SCHEMA, DATA_SCHEMA_1):
+            raise ValueError(f"{p}: schema = {meta.get('schema')!r}: expected {DATA_SCHEMA} (or {DATA_SCHEMA_1})")
         arrays = {}
-        for f in _FIELDS:
+        for f in _FIELDS if meta["schema"] == DATA_SCHEMA else _FIELDS_1:
             if f not in names:
                 raise ValueError(f"{p}: {f}: missing")
             a = z[f]
@@ -157,19 +177,27 @@ def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
 def export(clf: Any, mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[float],
            actions_hz: Sequence[float]) -> dict[str, Any]:
     """The ``policy`` of a ``hopper.mlp/1`` file from a fitted ``MLPClassifier`` whose classes
-    are action indices: each ``coefs_`` matrix transposed (the file is one row per output unit);
-    an action the classifier never saw gets zero weights and the bias :data:`NEVER`; with two
-    classes (scikit-learn's single logistic unit ``z``) the first class gets the logit 0 and the
-    second ``z``, so the argmax is scikit-learn's ``predict``."""
-    if getattr(clf, "out_activation_", None) not in ("softmax", "logistic"):
-        raise ValueError("export: expected a fitted MLPClassifier")
+    are action indices, or an ``MLPRegressor`` with one output per action: each ``coefs_``
+    matrix transposed (the file is one row per output unit). For a classifier, an action it
+    never saw gets zero weights and the bias :data:`NEVER`; with two classes (scikit-learn's
+    single logistic unit ``z``) the first class gets the logit 0 and the second ``z``, so the
+    argmax is scikit-learn's ``predict``. A regressor's outputs are the file's, so the core plays
+    the argmax of its ``predict``."""
+    kind = getattr(clf, "out_activation_", None)
+    if kind not in ("softmax", "logistic", "identity"):
+        raise ValueError("export: expected a fitted MLPClassifier or MLPRegressor")
     if clf.activation != "relu":
         raise ValueError(f"activation = {clf.activation!r}: the core plays relu networks")
+    layers = [{"weights": w.T.tolist(), "biases": b.tolist()} for w, b in zip(clf.coefs_[:-1], clf.intercepts_[:-1])]
+    w, b = clf.coefs_[-1], clf.intercepts_[-1]
+    if kind == "identity":
+        if w.shape[1] != len(actions_hz):
+            raise ValueError(f"export: the regressor has {w.shape[1]} outputs, needs one per action: {len(actions_hz)}")
+        layers.append({"weights": w.T.tolist(), "biases": b.tolist()})
+        return _policy(layers, mean, scale, ahead_m, actions_hz)
     classes = [int(c) for c in clf.classes_]
     if any(not 0 <= c < len(actions_hz) for c in classes):
         raise ValueError(f"classes_ = {classes}: must be action indices below {len(actions_hz)}")
-    layers = [{"weights": w.T.tolist(), "biases": b.tolist()} for w, b in zip(clf.coefs_[:-1], clf.intercepts_[:-1])]
-    w, b = clf.coefs_[-1], clf.intercepts_[-1]
     hidden = w.shape[0]
     rows = [[0.0] * hidden for _ in actions_hz]
     biases = [NEVER] * len(actions_hz)
@@ -181,6 +209,11 @@ def export(clf: Any, mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[floa
         for j, c in enumerate(classes):
             rows[c], biases[c] = w[:, j].tolist(), float(b[j])
     layers.append({"weights": rows, "biases": biases})
+    return _policy(layers, mean, scale, ahead_m, actions_hz)
+
+
+def _policy(layers: list[dict[str, Any]], mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[float],
+            actions_hz: Sequence[float]) -> dict[str, Any]:
     return {
         "ahead_m": [float(d) for d in ahead_m],
         "input_mean": [float(v) for v in mean],
@@ -191,27 +224,65 @@ def export(clf: Any, mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[floa
     }
 
 
+def score_values(cycles: np.ndarray, nxt: np.ndarray, progress_m: np.ndarray, labels: np.ndarray,
+                 depth: int, progress_weight: float = 0.1) -> np.ndarray:
+    """The controller's scores of every action (n × actions: ``score_cycles``, ``score_next``,
+    ``score_progress_m`` of a dataset) as one value an action, the regression target of
+    ``target="scores"``: −1 where the action's first cycle fails; 0 where it survives it but
+    no branch under it was scored (it did not last depth − 1 cycles, or the search did not
+    expand it); 0.25 where a branch under it was scored but no action survived the cycle after
+    it; 0.75 + 0.25 · (actions surviving the cycle after its best branch) / actions where one
+    did (it survived the whole lookahead). Every surviving action loses ``progress_weight`` ·
+    min(1, shortfall / 0.1 m), its predicted progress's shortfall behind the controller's choice
+    (``labels``), so the choice has the largest value of its state (ties aside)."""
+    cycles, nxt = np.asarray(cycles), np.asarray(nxt)
+    n = cycles.shape[1]
+    scored = cycles >= max(depth - 1, 1)
+    v = np.where(cycles == 0, -1.0, np.where(scored, np.where(nxt > 0, 0.75 + 0.25 * nxt / n, 0.25), 0.0))
+    progress = np.asarray(progress_m, dtype=float)
+    chosen = progress[np.arange(len(progress)), np.asarray(labels)][:, None]
+    with np.errstate(invalid="ignore"):
+        shortfall = np.clip((chosen - progress) / 0.1, 0.0, 1.0)
+    alive = cycles > 0
+    v[alive] -= progress_weight * np.nan_to_num(shortfall, nan=1.0)[alive]
+    return v
+
+
+def student_actions(model: Any, x: np.ndarray) -> np.ndarray:
+    """The action indices a fitted student (:func:`fit`'s model, with its ``input_mean`` and
+    ``input_scale``) plays at raw observations ``x``: the classifier's ``predict``, or the
+    argmax of the regressor's outputs (ties to the lower index, as the core plays it)."""
+    z = (np.asarray(x) - model.input_mean) / model.input_scale
+    if getattr(model, "out_activation_", None) == "identity":
+        return np.argmax(model.predict(z), axis=1)
+    return np.asarray(model.predict(z))
+
+
 def fit(
     x: np.ndarray, y: np.ndarray, hidden: Sequence[int], seed: int, max_iter: int
 ) -> tuple[Any, np.ndarray, np.ndarray]:
-    """Standardises ``x`` (mean, standard deviation; 1 where it is 0) and fits an
-    ``MLPClassifier`` on one BLAS thread, ``random_state`` = ``seed``. Returns it, the mean and
-    the scale. ValueError when the labels hold a single action."""
+    """Standardises ``x`` (mean, standard deviation; 1 where it is 0) and fits, on one BLAS
+    thread with ``random_state`` = ``seed``, an ``MLPClassifier`` on the action indices ``y``
+    (one dimension) or an ``MLPRegressor`` on the values ``y`` (n × actions,
+    :func:`score_values`). Returns it (with ``input_mean`` and ``input_scale`` set), the mean
+    and the scale. ValueError when the labels hold a single action."""
     try:
         from sklearn.exceptions import ConvergenceWarning
-        from sklearn.neural_network import MLPClassifier
+        from sklearn.neural_network import MLPClassifier, MLPRegressor
         from threadpoolctl import threadpool_limits
     except ImportError as e:
         raise ImportError(f"hopper.dagger needs scikit-learn: pip install \"hopper-sim[dagger]\" ({e})") from None
-    if len(np.unique(y)) < 2:
+    if y.ndim == 1 and len(np.unique(y)) < 2:
         raise ValueError(f"labels: the expert chose one action only ({int(y[0])}) in {len(y)} states; roll out more")
     mean = x.mean(axis=0)
     scale = x.std(axis=0)
     scale[~(scale > 1e-12)] = 1.0
-    clf = MLPClassifier(hidden_layer_sizes=tuple(hidden), activation="relu", random_state=seed, max_iter=max_iter)
+    kind = MLPClassifier if y.ndim == 1 else MLPRegressor
+    clf = kind(hidden_layer_sizes=tuple(hidden), activation="relu", random_state=seed, max_iter=max_iter)
     with threadpool_limits(1), warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         clf.fit((x - mean) / scale, y)
+    clf.input_mean, clf.input_scale = mean, scale
     return clf, mean, scale
 
 
@@ -285,6 +356,8 @@ def dagger(
     flat_share: float = 0.25,
     hidden: Sequence[int] = (64, 64),
     max_iter: int = 200,
+    target: str = "action",
+    progress_weight: float = 0.1,
     data: str | os.PathLike[str] | None = None,
     force: bool = False,
     jobs: int | None = None,
@@ -297,12 +370,14 @@ def dagger(
     ``rounds`` rounds (round 0: behaviour cloning) of ``episodes`` rollouts each, at most
     ``max_cycles`` cycles; ``ahead_m`` the look-ahead points (default 0.1–0.5 m; ``blind``: none);
     ``expert_rtol`` the controller's lookahead tolerance (None: the robot's own) and
-    ``mpc_settings`` more of its TOML settings (``depth = 2``); ``data`` the folder of the
+    ``mpc_settings`` more of its TOML settings (``depth = 2``); ``target`` what the student
+    learns (:data:`TARGETS`; ``progress_weight`` is :func:`score_values`'s); ``data`` the folder of the
     rounds' datasets (default: ``out`` without ``.json``, plus ``.dagger``). Returns a dict of
     ``rounds`` (per round: ``round``, ``beta``, ``episodes``, ``labels``, ``mean_steps``,
     ``mean_distance`` of the rollouts, ``labels_per_s`` (None when reused), ``student``: its
     file), ``labelled_states``, ``out``, ``doc`` (the file as a dict) and ``classifier`` (the
-    fitted ``MLPClassifier``, with ``input_mean`` and ``input_scale``).
+    fitted ``MLPClassifier`` or ``MLPRegressor``, with ``input_mean`` and ``input_scale``;
+    :func:`student_actions` plays it).
     ValueError naming the argument for a bad one; OSError for a file it may not replace.
     """
     rounds = _check_int("rounds", rounds, 1, 10)
@@ -315,6 +390,9 @@ def dagger(
     if expert_rtol is not None:
         expert_rtol = _check_float("expert_rtol", expert_rtol, lambda v: 0 < v < 1, "must be in (0, 1)")
     hidden = [_check_int(f"hidden[{i}]", h, 1, 4096) for i, h in enumerate(hidden)]
+    if target not in TARGETS:
+        raise ValueError(f"target = {target!r}: must be one of {', '.join(TARGETS)}")
+    progress_weight = _check_float("progress_weight", progress_weight, lambda v: 0 <= v <= 0.25, "must be in [0, 0.25]")
     if not hidden:
         raise ValueError("hidden = []: needs at least one hidden layer")
     if blind:
@@ -332,7 +410,8 @@ def dagger(
     protocol = benchmark_protocol(train_seeds=train_seeds, max_height_m=max_height_m, max_cycles=max_cycles)
     settings_toml = "" if expert_rtol is None else f"rtol = {expert_rtol!r}\n"
     settings_toml += mpc_settings or ""
-    actions_hz = _hopper.ModelPredictive(robot, Terrain.flat(), settings_toml or None).actions_hz
+    expert = _hopper.ModelPredictive(robot, Terrain.flat(), settings_toml or None)
+    actions_hz, depth = expert.actions_hz, expert.depth
     terrains = [Terrain.flat(), *protocol["train_terrains"]]
     index_of = {s: i + 1 for i, s in enumerate(protocol["train_seeds"])}
     settings = {
@@ -349,10 +428,13 @@ def dagger(
         "ahead_m": ahead,
         "hidden_layer_sizes": hidden,
         "max_iter": max_iter,
+        "target": target,
         "robot": _sha256(robot.to_json().encode()),
         "robots": "per episode (meta.robots)" if robots is not None else "robot",
         "starts": "y0 ~ U[0.02, 0.05] m, xdot0 ~ U[0, 0.2] m/s, rounded to 0.1 mm and 0.1 mm/s",
     }
+    if target == "scores":
+        settings["progress_weight"] = progress_weight
     data_dir.mkdir(parents=True, exist_ok=True)
     xs: list[np.ndarray] = []
     ys: list[np.ndarray] = []
@@ -385,12 +467,17 @@ def dagger(
                 arrays, meta = load_round(path)
             except ValueError as e:
                 raise ValueError(f"{e}; --force recomputes the round") from None
+            if target == "scores" and meta["schema"] != DATA_SCHEMA:
+                raise ValueError(f"{path}: schema = {meta['schema']!r} holds no scores for target = 'scores': "
+                                 "--force recomputes the round, or train with --target action")
             for key in ("round", "beta", "settings", "student", "robots"):
                 if key == "settings":
                     for k, v in settings.items():
-                        if meta["settings"].get(k) != v:
+                        # A folder written before a setting existed ran with its default.
+                        have = meta["settings"].get(k, _ADDED_SETTINGS.get(k))
+                        if have != v:
                             raise ValueError(
-                                f"{path}: settings.{k} = {meta['settings'].get(k)!r}, this run asks {v!r}: "
+                                f"{path}: settings.{k} = {have!r}, this run asks {v!r}: "
                                 "give another --data folder, or --force to recompute"
                             )
                 elif meta.get(key) != meta_want[key]:
@@ -428,13 +515,18 @@ def dagger(
                 "episode_xdot0": np.array([x for _, _, x in plan]),
                 "episode_steps": r["steps"],
                 "episode_distance": r["distance"],
+                **{f: r[f] for f in _SCORE_FIELDS},
             }
             work = dict(r["work"])
             digest = save_round(path, arrays, dict(meta_want, work=work), force=force)
             rate = len(arrays["labels"]) / secs if secs > 0 else None
         digests.append(digest)
         xs.append(arrays["observations"])
-        ys.append(arrays["labels"])
+        if target == "scores":
+            ys.append(score_values(arrays["score_cycles"], arrays["score_next"], arrays["score_progress_m"],
+                                   arrays["labels"], depth, progress_weight))
+        else:
+            ys.append(arrays["labels"])
         x, y = np.concatenate(xs), np.concatenate(ys)
         student_path = data_dir / f"student-round-{rnd}.json"
         saved = None if rate is not None or force or rnd + 1 == rounds else _saved_student(data_dir, rnd, len(y))
@@ -444,10 +536,12 @@ def dagger(
             clf, mean, scale = fit(x, y, hidden, seed, max_iter)
             student = export(clf, mean, scale, ahead, actions_hz)
             replay = _replay(student, robot, protocol)
+            fitted = dict(settings, round_digests=list(digests), iterations=int(clf.n_iter_))
+            if target == "action":
+                fitted["classes"] = [int(c) for c in clf.classes_]
             training = {
-                "library": f"scikit-learn {_sklearn_version()} MLPClassifier",
-                "settings": dict(settings, round_digests=list(digests), classes=[int(c) for c in clf.classes_],
-                                 iterations=int(clf.n_iter_)),
+                "library": f"scikit-learn {_sklearn_version()} {type(clf).__name__}",
+                "settings": fitted,
                 "labelled_states": int(len(y)),
                 "rounds": rnd + 1,
             }
@@ -475,7 +569,6 @@ def dagger(
             )
     text = _doc_text(doc)
     _hopper.write_output(os.fspath(out), text.encode(), [MLP_SCHEMA], force)
-    clf.input_mean, clf.input_scale = mean, scale
     return {"rounds": report, "labelled_states": int(len(y)), "out": os.fspath(out), "doc": doc, "classifier": clf}
 
 
@@ -599,7 +692,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="share of rollouts on flat ground (0.25)")
     p.add_argument("--hidden", type=str, default="64,64", help="hidden layer sizes (64,64)")
     p.add_argument("--max-iter", type=_args.int_in("--max-iter", 1, 100_000), default=200,
-                   help="MLPClassifier max_iter (200)")
+                   help="the network's max_iter (200)")
+    p.add_argument("--target", choices=TARGETS, default="action",
+                   help="train on the controller's action (a classifier) or its scores of every action (a regressor)")
+    p.add_argument("--progress-weight", type=_args.finite("--progress-weight"), default=0.1,
+                   help="--target scores: the value lost by 10 cm of progress behind the controller's choice (0.1)")
     p.add_argument("--data", type=str, default=None, help="folder of the rounds' datasets (OUT.dagger)")
     p.add_argument("--force", action="store_true", help="replace files of another kind, recompute rounds already there")
     p.add_argument("--jobs", type=_args.int_in("--jobs", 1, 256), default=None)
@@ -633,7 +730,8 @@ def _main(argv: list[str] | None = None) -> int:
         ahead_m=None if a.ahead is None else _floats("--ahead", a.ahead), seed=a.seed,
         beta_decay=a.beta_decay, expert_rtol=a.expert_rtol, mpc_settings=mpc,
         train_seeds=(a.train_seeds[0], a.train_seeds[-1]), max_height_m=a.max_height, max_cycles=a.max_cycles,
-        flat_share=a.flat_share, hidden=hidden, max_iter=a.max_iter, data=a.data, force=a.force, jobs=a.jobs,
+        flat_share=a.flat_share, hidden=hidden, max_iter=a.max_iter, target=a.target,
+        progress_weight=a.progress_weight, data=a.data, force=a.force, jobs=a.jobs,
     )
     print(json.dumps({"out": res["out"], "labelled_states": res["labelled_states"],
                       "rounds": [{k: v for k, v in r.items() if k != "work"} for r in res["rounds"]]}))
