@@ -42,3 +42,27 @@ def test_bad_arguments_are_named() -> None:
         hopper.study_robustness(policies="c.json", mpc=False)
     with pytest.raises(ValueError, match="max_steps"):
         hopper.study_robustness(max_steps=0, mpc=False, test_seeds=(1000, 1000))
+
+
+def test_the_python_study_with_adapt_is_the_cli_document(tmp_path: Path, hopper_bin: Path) -> None:
+    (tmp_path / "v.toml").write_text(VARIANTS)
+    (tmp_path / "mpc.toml").write_text("depth = 1\n")
+    (tmp_path / "adapt.toml").write_text('parameters = ["hip_gain_scale"]\n')
+    common = ["--variants", "v.toml", "--mpc", "mpc.toml", "--test-seeds", "1000:1000", "--max-steps", "3", "--no-mpc"]
+    for flag, adapt, out in ((["--adapt", "adapt.toml"], tmp_path / "adapt.toml", "a.json"),
+                             (["--adapt"], True, "d.json")):
+        p = run_cli(hopper_bin, "study", "robustness", *common, *flag, "--out", out, cwd=tmp_path)
+        assert p.returncode == 0, p.stderr
+        cli = json.loads((tmp_path / out).read_text())
+        py = hopper.study_robustness(variants=tmp_path / "v.toml", mpc_settings=tmp_path / "mpc.toml", mpc=False,
+                                     test_seeds=(1000, 1000), max_steps=3, jobs=2, adapt=adapt)
+        assert py == cli
+        rows = py["variants"][1]["rows"]
+        assert [r["policy"] for r in rows] == ["fixed 2.7 Hz", "adapting model-predictive (depth 1, from the nominal robot)"]
+        fitted = rows[1]["adaptation"]["parameters"]
+        assert fitted == (["hip_gain_scale"] if adapt is not True else
+                          ["friction_scale", "hip_gain_scale", "hip_delay_s", "mass_scale"])
+    # The weak hip is found from the cycles: the median last estimate is near 0.7.
+    assert abs(rows[1]["adaptation"]["final_estimate_median"][1] - 0.7) < 0.1
+    with pytest.raises(TypeError, match="adapt"):
+        hopper.study_robustness(adapt=1, mpc=False, test_seeds=(1000, 1000), max_steps=1)

@@ -4,7 +4,7 @@
 use pyo3::prelude::*;
 
 use hopper_core::generalization::Protocol;
-use hopper_core::policy::MpcSettings;
+use hopper_core::policy::{AdaptSettings, MpcSettings};
 use hopper_core::robustness::{Contender, Plan, Study, Variants, FLOOR_HZ};
 
 use crate::convert::jobs as jobs_arg;
@@ -14,11 +14,13 @@ use crate::robot::{robot_params, Robot};
 
 /// The `hopper.robustness/1` document, as JSON, of the policy files `policies` (label, text),
 /// the fixed 2.7 Hz floor and, with `mpc`, the model-predictive controller of settings
-/// `mpc_toml` (TOML; `None`: the defaults) on every variant of `variants_toml` (TOML; `None`:
-/// the default set) over `robot` (default: the default preset), on test terrains
-/// `test_seeds` and the benchmark's perturbed starts, `max_steps` cycles each.
+/// `mpc_toml` (TOML; `None`: the defaults) and, with `adapt`, the adapting controller of those
+/// settings and adaptation settings `adapt_toml` (TOML; `None`: the defaults), as
+/// `--adapt [adapt.toml]`, on every variant of `variants_toml` (TOML; `None`: the default set)
+/// over `robot` (default: the default preset), on test terrains `test_seeds` and the
+/// benchmark's perturbed starts, `max_steps` cycles each.
 #[pyfunction]
-#[pyo3(signature = (robot = None, variants_toml = None, policies = vec![], mpc = true, mpc_toml = None, test_seeds = (1000, 1099), max_height = 0.05, max_steps = 50, jobs = None))]
+#[pyo3(signature = (robot = None, variants_toml = None, policies = vec![], mpc = true, mpc_toml = None, adapt = false, adapt_toml = None, test_seeds = (1000, 1099), max_height = 0.05, max_steps = 50, jobs = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn study_robustness(
     py: Python<'_>,
@@ -27,6 +29,8 @@ pub fn study_robustness(
     policies: Vec<(String, String)>,
     mpc: bool,
     mpc_toml: Option<String>,
+    adapt: bool,
+    adapt_toml: Option<String>,
     test_seeds: (u64, u64),
     max_height: f64,
     max_steps: usize,
@@ -41,12 +45,19 @@ pub fn study_robustness(
     let mut contenders: Vec<Contender> =
         policies.into_iter().map(|(name, text)| Contender::File { name, text }).collect();
     contenders.push(Contender::Fixed(FLOOR_HZ));
+    let settings: MpcSettings = match &mpc_toml {
+        Some(text) => hopper_core::error::parse_toml("mpc", text)?,
+        None => MpcSettings::default(),
+    };
     if mpc {
-        let settings: MpcSettings = match &mpc_toml {
-            Some(text) => hopper_core::error::parse_toml("mpc", text)?,
-            None => MpcSettings::default(),
+        contenders.push(Contender::ModelPredictive(settings.clone()));
+    }
+    if adapt {
+        let a: AdaptSettings = match &adapt_toml {
+            Some(text) => hopper_core::error::parse_toml("adapt", text)?,
+            None => AdaptSettings::default(),
         };
-        contenders.push(Contender::ModelPredictive(settings));
+        contenders.push(Contender::Adaptive(settings, a));
     }
     let protocol = Protocol { test_seeds: [test_seeds.0, test_seeds.1], max_height, max_steps, ..Protocol::default() };
     let plan = guarded(|| Plan::new(Study { nominal, variants, contenders, protocol }))?;

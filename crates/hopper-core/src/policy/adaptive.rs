@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use crate::dynamics::DIM;
 use crate::error::{check, CoreError};
 use crate::params::RobotParams;
-use crate::sim::{Episode, Robot, SimOptions};
+use crate::sim::{Episode, Robot, SimOptions, Start};
 use crate::terrain::Terrain;
 
 use super::{DecisionWork, ModelPredictive, MpcSettings, Policy, View};
@@ -116,6 +116,10 @@ impl AdaptParam {
 /// (m, rad, m/s, rad/s): a residual entry is the gap divided by it.
 pub const RESIDUAL_SCALE: [f64; DIM] = [0.005, 0.005, 0.02, 0.02, 0.05, 0.05, 0.5, 0.5];
 
+/// Mean squared residual per entry (in units of [`RESIDUAL_SCALE`]) below which a fit stops
+/// iterating: a thousandth of a typical scale, RMS.
+pub const CONVERGED: f64 = 1e-6;
+
 /// Residual of one transition its re-simulation could not finish (the model refused the state
 /// or the cycle), per entry.
 const FAILED_RESIDUAL: f64 = 100.0;
@@ -128,14 +132,26 @@ pub struct AdaptSettings {
     pub parameters: Vec<AdaptParam>,
     /// Transitions the fit uses: the last `window` cycles (default 4).
     pub window: usize,
-    /// Transitions it waits for before the first fit (default 2).
+    /// Transitions it waits for before the first fit (default 1: it fits before the second
+    /// cycle, from the first).
     pub min_cycles: usize,
-    /// Levenberg–Marquardt iterations per decision, warm-started from the last estimate
-    /// (default 2).
+    /// Levenberg–Marquardt iterations per decision at most, warm-started from the last
+    /// estimate; a fit stops early once the window's mean squared residual per entry is below
+    /// [`CONVERGED`] (default 6).
     pub iterations: usize,
     /// Weight of the prior toward the nominal robot, per typical change of a parameter
     /// (default 0.3).
     pub prior_weight: f64,
+    /// Restart points of a fit, in typical changes of one parameter away from the nominal
+    /// robot ([`AdaptParam::typical`]): where the window's mean squared residual per entry at
+    /// the current estimate is above `restart_above`, the cost (prior included) is evaluated at
+    /// the nominal robot and at each offset of each fitted parameter alone, and the
+    /// Levenberg–Marquardt steps start from the cheapest of these and the current estimate
+    /// (default −2.5, −1.25, 1.25, 2.5; `[]` never restarts).
+    pub restarts: Vec<f64>,
+    /// Mean squared residual per entry (in units of [`RESIDUAL_SCALE`]) above which a fit
+    /// looks for a restart point (default 1: the gap is a typical scale per entry).
+    pub restart_above: f64,
 }
 
 impl Default for AdaptSettings {
@@ -143,9 +159,11 @@ impl Default for AdaptSettings {
         AdaptSettings {
             parameters: AdaptParam::ALL.to_vec(),
             window: 4,
-            min_cycles: 2,
-            iterations: 2,
+            min_cycles: 1,
+            iterations: 6,
             prior_weight: 0.3,
+            restarts: vec![-2.5, -1.25, 1.25, 2.5],
+            restart_above: 1.0,
         }
     }
 }
@@ -171,7 +189,15 @@ impl AdaptSettings {
             return Err(CoreError::invalid("adapt.iterations", self.iterations, "must be in 1..=20"));
         }
         let w = self.prior_weight;
-        check("adapt.prior_weight", w, w.is_finite() && (0.0..=100.0).contains(&w), "must be in [0, 100]")
+        check("adapt.prior_weight", w, w.is_finite() && (0.0..=100.0).contains(&w), "must be in [0, 100]")?;
+        if self.restarts.len() > 16 {
+            return Err(CoreError::invalid("adapt.restarts", self.restarts.len(), "at most 16 offsets"));
+        }
+        for &o in &self.restarts {
+            check("adapt.restarts", o, o.is_finite() && o.abs() <= 100.0, "offsets must be in [-100, 100]")?;
+        }
+        let t = self.restart_above;
+        check("adapt.restart_above", t, t.is_finite() && t >= 0.0, "must be finite and ≥ 0")
     }
 }
 
@@ -179,8 +205,9 @@ impl AdaptSettings {
 #[derive(Debug, Clone)]
 struct Transition {
     start: [f64; DIM],
-    /// The frequency of the cycle before it, Hz (a lagging servo still follows it).
-    before_hz: f64,
+    /// The frequency of the cycle before it, Hz (a lagging servo still follows it); `None` for
+    /// the first cycle, which starts from the start pose.
+    before_hz: Option<f64>,
     omega_hz: f64,
     end: [f64; DIM],
 }
@@ -227,8 +254,9 @@ pub struct Adaptive {
     terrain: Arc<Terrain>,
     estimate: Vec<f64>,
     window: Vec<Transition>,
-    /// The state observed at the last decision, the frequency played before it and from it.
-    last: Option<([f64; DIM], f64, f64)>,
+    /// The state observed at the last decision, the frequency played before it (`None` at the
+    /// start pose) and from it.
+    last: Option<([f64; DIM], Option<f64>, f64)>,
     /// The frequency played last, Hz.
     played_hz: Option<f64>,
     noise: Option<(ChaCha8Rng, [Normal<f64>; DIM])>,
@@ -341,9 +369,14 @@ impl Adaptive {
             }
         }
         let omega_hz = self.inner.decide_hz(cycle, &y)?;
-        // The first cycle starts from the start pose (θ̇1 set by its frequency), not from a state
-        // a model resumes: it does not enter the window.
-        self.last = self.played_hz.map(|before| (y, before, omega_hz));
+        // The first cycle starts from the start pose (θ̇1 set by its frequency): it is
+        // re-simulated from that pose. A decision mid-run with nothing played before it does
+        // not know the servo's last command and does not enter the window.
+        self.last = match (cycle, self.played_hz) {
+            (0, _) => Some((y, None, omega_hz)),
+            (_, Some(before)) => Some((y, Some(before), omega_hz)),
+            (_, None) => None,
+        };
         self.played_hz = Some(omega_hz);
         Ok(omega_hz)
     }
@@ -354,9 +387,19 @@ impl Adaptive {
         let robot = Robot::new(self.robot_of(theta))?;
         let mut r = DVector::zeros(DIM * self.window.len());
         for (k, tr) in self.window.iter().enumerate() {
-            let end = match Episode::resume(&robot, &*self.terrain, tr.start, SimOptions::default()) {
+            let episode = match tr.before_hz {
+                Some(_) => Episode::resume(&robot, &*self.terrain, tr.start, SimOptions::default()),
+                None => Episode::new(
+                    &robot,
+                    &*self.terrain,
+                    start_of(&robot, &self.terrain, &tr.start),
+                    SimOptions::default(),
+                ),
+            };
+            let end = match episode {
                 Ok(mut ep) => {
-                    let ok = ep.set_previous_cycle(tr.before_hz).is_ok() && ep.advance(tr.omega_hz).is_ok();
+                    let told = tr.before_hz.is_none_or(|hz| ep.set_previous_cycle(hz).is_ok());
+                    let ok = told && ep.advance(tr.omega_hz).is_ok();
                     let c = ep.counters();
                     self.cycles_simulated += 1;
                     self.rhs_evals += c.rhs_evals;
@@ -394,7 +437,25 @@ impl Adaptive {
         Ok(j)
     }
 
-    /// Levenberg–Marquardt on the window from the current estimate; records the fit.
+    /// The restart points of a fit: the nominal robot `prior`, then each fitted parameter
+    /// alone at each offset of `restarts` (in typical changes, kept in its bounds), in order.
+    fn restart_points(&self, prior: &DVector<f64>) -> Vec<DVector<f64>> {
+        let mut points = vec![prior.clone()];
+        for (i, p) in self.settings.parameters.iter().enumerate() {
+            let (lo, hi) = p.bounds();
+            for &o in &self.settings.restarts {
+                let mut t = prior.clone();
+                t[i] = (prior[i] + o * p.typical()).clamp(lo, hi);
+                if !points.contains(&t) {
+                    points.push(t);
+                }
+            }
+        }
+        points
+    }
+
+    /// Levenberg–Marquardt on the window from the current estimate (or a restart point);
+    /// records the fit.
     fn fit(&mut self, cycle: usize) -> Result<(), CoreError> {
         let params = self.settings.parameters.clone();
         let n = params.len();
@@ -405,10 +466,19 @@ impl Adaptive {
         let prior_cost = |t: &DVector<f64>| w2 * (t - &prior).component_div(&typical).norm_squared();
         let mut r = self.residuals(theta.as_slice())?;
         let mut cost = r.norm_squared();
+        if cost > self.settings.restart_above * r.len() as f64 {
+            for t in self.restart_points(&prior) {
+                let rt = self.residuals(t.as_slice())?;
+                let ct = rt.norm_squared();
+                if ct + prior_cost(&t) < cost + prior_cost(&theta) {
+                    (theta, r, cost) = (t, rt, ct);
+                }
+            }
+        }
         let mut lambda = 1e-2;
         let mut jac = None;
         for _ in 0..self.settings.iterations {
-            if cost == 0.0 {
+            if cost <= CONVERGED * r.len() as f64 {
                 break;
             }
             let j = self.jacobian(theta.as_slice(), &r)?;
@@ -454,6 +524,14 @@ impl Adaptive {
         });
         Ok(())
     }
+}
+
+/// The start of an episode whose first observed state is `y` over `terrain` on `robot`: the
+/// model-predictive controller's own reading of the start pose (`y0` above the ground at the
+/// hip, `ẋ0`).
+fn start_of(robot: &Robot, terrain: &Terrain, y: &[f64; DIM]) -> Start {
+    let base = terrain.height(0.0) + robot.model().l_nom;
+    Start { y0: (y[1] - base).max(1e-6), xdot0: y[4].clamp(-10.0, 10.0) }
 }
 
 impl Policy for Adaptive {
@@ -510,6 +588,80 @@ mod tests {
     }
 
     #[test]
+    fn it_recovers_a_20_ms_delay_from_its_first_cycles() {
+        let mut plant = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        plant.hip.delay_s = 0.02;
+        let (r, c) = play(&plant, AdaptParam::ALL.to_vec(), 4);
+        assert_eq!(r.outcome.cycles_completed, 4, "{:?}", r.outcome);
+        let fits = c.record().fits;
+        // The first fit comes before the second cycle, from the first one (the start pose
+        // re-simulated), and all four parameters are fitted.
+        assert_eq!(fits[0].cycle, 1, "{fits:?}");
+        let est = c.estimate();
+        assert!((est[2] - 0.02).abs() < 0.002, "delay {} s, fits {fits:?}", est[2]);
+        assert!((est[1] - 1.0).abs() < 0.05 && (est[0] - 1.0).abs() < 0.05, "{est:?}");
+    }
+
+    /// The controller after `cycles` cycles of `plant` on flat ground, its window full.
+    fn observed(plant: &RobotParams, adapt: AdaptSettings, cycles: usize) -> Adaptive {
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let mpc = MpcSettings { depth: 1, ..MpcSettings::default() };
+        let fixed = AdaptSettings { min_cycles: adapt.window, ..adapt };
+        let mut c = Adaptive::new(mpc, fixed, nominal, Terrain::flat()).unwrap();
+        let robot = Robot::new(plant.clone()).unwrap();
+        let flat = Terrain::flat();
+        let mut ep = Episode::new(&robot, &flat, Start::default(), SimOptions::default()).unwrap();
+        for k in 0..cycles {
+            let w = c.decide_hz(k, ep.state()).unwrap();
+            ep.advance(w).unwrap();
+        }
+        c
+    }
+
+    #[test]
+    fn a_fit_far_off_restarts_nearer_the_robot() {
+        let mut plant = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        plant.hip.kp *= 0.7;
+        plant.hip.kd *= 0.7;
+        // One iteration from gains twice the nominal: without restarts it stays far off, with
+        // them it starts from a point of the grid and ends near 0.7.
+        let fit_from_far = |restarts: Vec<f64>| {
+            let adapt = AdaptSettings {
+                parameters: vec![AdaptParam::HipGainScale],
+                window: 3,
+                iterations: 1,
+                restarts,
+                ..AdaptSettings::default()
+            };
+            let mut c = observed(&plant, adapt, 4);
+            assert_eq!(c.window.len(), 3);
+            c.estimate = vec![2.0];
+            c.fit(3).unwrap();
+            c.estimate[0]
+        };
+        let (without, with) = (fit_from_far(vec![]), fit_from_far(AdaptSettings::default().restarts));
+        assert!((with - 0.7).abs() < 0.05, "{with}");
+        assert!((without - 0.7).abs() > 0.3, "{without}");
+    }
+
+    #[test]
+    fn restart_points_are_the_nominal_robot_and_each_parameter_alone_in_its_bounds() {
+        let adapt = AdaptSettings { restarts: vec![-2.5, 1.25, 20.0], ..AdaptSettings::default() };
+        let c =
+            Adaptive::new(MpcSettings::default(), adapt, RobotParams::preset(DEFAULT_PRESET).unwrap(), Terrain::flat())
+                .unwrap();
+        let prior = DVector::from_column_slice(&[1.0, 1.0, 0.0, 1.0]);
+        let points: Vec<Vec<f64>> = c.restart_points(&prior).iter().map(|p| p.as_slice().to_vec()).collect();
+        assert_eq!(points[0], vec![1.0, 1.0, 0.0, 1.0]);
+        // Friction at 0.75, 1.125 and its upper bound 2; the delay at 0 (the nominal point
+        // again, left out), 12.5 ms and its bound 0.1 s.
+        assert!(points.contains(&vec![0.75, 1.0, 0.0, 1.0]) && points.contains(&vec![2.0, 1.0, 0.0, 1.0]));
+        assert!(points.contains(&vec![1.0, 1.0, 0.0125, 1.0]) && points.contains(&vec![1.0, 1.0, 0.1, 1.0]));
+        assert!(points.contains(&vec![1.0, 1.0, 0.0, 0.75]) && points.contains(&vec![1.0, 1.0, 0.0, 1.5]));
+        assert_eq!(points.len(), 1 + 3 + 3 + 2 + 3, "{points:?}");
+    }
+
+    #[test]
     fn on_the_robot_it_models_it_is_the_fixed_model_controller() {
         let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
         let (r, c) = play(&nominal, AdaptParam::ALL.to_vec(), 5);
@@ -535,6 +687,12 @@ mod tests {
         assert!(bad(AdaptSettings { parameters: twice, ..AdaptSettings::default() }).contains("mass_scale"));
         let nan = AdaptSettings { prior_weight: f64::NAN, ..AdaptSettings::default() };
         assert!(bad(nan).contains("adapt.prior_weight = NaN"));
+        let inf = AdaptSettings { restarts: vec![1.0, f64::INFINITY], ..AdaptSettings::default() };
+        assert!(bad(inf).contains("adapt.restarts = inf"));
+        let many = AdaptSettings { restarts: vec![1.0; 17], ..AdaptSettings::default() };
+        assert!(bad(many).contains("adapt.restarts = 17"));
+        let below = AdaptSettings { restart_above: -1.0, ..AdaptSettings::default() };
+        assert!(bad(below).contains("adapt.restart_above = -1"));
         let e = crate::error::parse_toml::<AdaptSettings>("adapt", "parameters = [\"colour\"]").unwrap_err();
         assert!(e.to_string().contains("colour"), "{e}");
     }

@@ -200,6 +200,7 @@ def study_robustness(
     max_height: float = 0.05,
     max_steps: int = 50,
     jobs: int | None = None,
+    adapt: bool | str | os.PathLike[str] = False,
 ) -> dict[str, Any]:
     """``hopper study robustness`` (docs/robustness.md): the ``hopper.robustness/1`` document as a dict.
 
@@ -208,7 +209,9 @@ def study_robustness(
     controller (settings from the TOML file ``mpc_settings``) planning on ``robot``, each on
     every variant of the TOML file ``variants`` (default: the embedded set), on the test
     terrains of seeds ``test_seeds`` (both included) and the benchmark's perturbed starts,
-    ``max_steps`` cycles each. The same inputs give the CLI's ``--out`` file.
+    ``max_steps`` cycles each. ``adapt`` adds the adapting controller (``--adapt``): ``True``
+    with the default adaptation settings, a path for an adapt.toml (``--adapt FILE``). The
+    same inputs give the CLI's ``--out`` file.
     """
     def text(p: str | os.PathLike[str]) -> str:
         return Path(p).read_text(encoding="utf-8")
@@ -216,6 +219,9 @@ def study_robustness(
     if isinstance(policies, (str, os.PathLike)):
         raise TypeError("policies: expected a sequence of paths, got one path")
     files = [(Path(p).name, text(p)) for p in policies]
+    if not isinstance(adapt, (bool, str, os.PathLike)):
+        raise TypeError(f"adapt: expected a bool or a path, got {type(adapt).__name__}")
+    adapt_toml = None if isinstance(adapt, bool) else text(adapt)
     a, b = test_seeds
     for name, v in (("test_seeds", a), ("test_seeds", b), ("max_steps", max_steps)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
@@ -228,6 +234,8 @@ def study_robustness(
         files,
         bool(mpc),
         None if mpc_settings is None else text(mpc_settings),
+        adapt is not False,
+        adapt_toml,
         (int(a), int(b)),
         float(max_height),
         int(max_steps),

@@ -241,6 +241,8 @@ def study_robustness(
     policies: Sequence[tuple[str, str]] = ...,
     mpc: bool = True,
     mpc_toml: Optional[str] = None,
+    adapt: bool = False,
+    adapt_toml: Optional[str] = None,
     test_seeds: tuple[int, int] = (1000, 1099),
     max_height: float = 0.05,
     max_steps: int = 50,
