@@ -58,7 +58,8 @@ def test_the_python_study_with_adapt_is_the_cli_document(tmp_path: Path, hopper_
                                      test_seeds=(1000, 1000), max_steps=3, jobs=2, adapt=adapt)
         assert py == cli
         rows = py["variants"][1]["rows"]
-        assert [r["policy"] for r in rows] == ["fixed 2.7 Hz", "adapting model-predictive (depth 1, from the nominal robot)"]
+        policies = [r["policy"] for r in rows]
+        assert policies == ["fixed 2.7 Hz", "adapting model-predictive (depth 1, from the nominal robot)"]
         fitted = rows[1]["adaptation"]["parameters"]
         assert fitted == (["hip_gain_scale"] if adapt is not True else
                           ["friction_scale", "hip_gain_scale", "hip_delay_s", "mass_scale"])
