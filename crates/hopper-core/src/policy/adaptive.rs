@@ -6,10 +6,13 @@
 //! re-fits a few parameters of its model (the ground's friction, the hip servo's gains and
 //! delay, a mass scale; [`AdaptParam`]) by Levenberg–Marquardt least squares: each transition is
 //! re-simulated on the candidate model from its observed start with its played frequency
-//! ([`Episode::resume`]), and the residual is the gap between that end state and the observed
-//! one, each entry divided by a typical scale ([`RESIDUAL_SCALE`]). The Jacobian is by forward
-//! differences; a weak prior pulls every parameter toward the nominal robot, so a parameter the
-//! cycles do not inform stays where it was. The search then plans on the fitted model.
+//! ([`Episode::resume`]; the first cycle from the start pose, [`Episode::new`]), and the
+//! residual is the gap between that end state and the observed one, each entry divided by a
+//! typical scale ([`RESIDUAL_SCALE`]). The Jacobian is by forward differences; a weak prior
+//! pulls every parameter toward the nominal robot, so a parameter the cycles do not inform stays
+//! where it was. A fit far off at the current estimate first restarts from the cheapest of a
+//! few points (the nominal robot, each parameter moved alone; [`AdaptSettings::restarts`]), and
+//! iterates until converged ([`CONVERGED`]). The search then plans on the fitted model.
 //!
 //! Which parameters the cycles inform is what the Jacobian's singular values say: every fit
 //! records them ([`Fit`]), in units of residual per typical change of a parameter
