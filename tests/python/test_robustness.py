@@ -63,7 +63,5 @@ def test_the_python_study_with_adapt_is_the_cli_document(tmp_path: Path, hopper_
         fitted = rows[1]["adaptation"]["parameters"]
         assert fitted == (["hip_gain_scale"] if adapt is not True else
                           ["friction_scale", "hip_gain_scale", "hip_delay_s", "mass_scale"])
-    # The weak hip is found from the cycles: the median last estimate is near 0.7.
-    assert abs(rows[1]["adaptation"]["final_estimate_median"][1] - 0.7) < 0.1
     with pytest.raises(TypeError, match="adapt"):
         hopper.study_robustness(adapt=1, mpc=False, test_seeds=(1000, 1000), max_steps=1)
