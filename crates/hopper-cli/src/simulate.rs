@@ -59,8 +59,10 @@ pub struct Args {
     #[arg(long, value_name = "N", requires = "mpc")]
     jobs: Option<usize>,
     /// The controller's model adapts (docs/robustness.md): before each cycle it re-fits
-    /// friction, the hip's gains and delay and a mass scale to the last cycles it observed.
-    /// Settings from adapt.toml (parameters, window, min_cycles, iterations, prior_weight).
+    /// friction, the hip's gains and delay and a mass scale to the last cycles it observed,
+    /// planning over an ensemble of robots until the fit is confident. Settings from
+    /// adapt.toml (parameters, window, min_cycles, iterations, prior_weight, restarts,
+    /// restart_above, [ensemble]).
     #[arg(long, value_name = "adapt.toml", num_args = 0..=1, default_missing_value = "", requires = "mpc")]
     adapt: Option<String>,
     /// Foot clearance above the ground at the start apex, m (default 0.03).
@@ -239,7 +241,13 @@ fn run_controller(a: Args) -> CliResult<()> {
                 let v: Vec<String> = f.singular_values.iter().map(|v| format!("{v:.3}")).collect();
                 format!("; last fit's singular values {}", v.join(", "))
             });
-            println!("adapted: {} fits, estimate {}{sv}", r.fits.len(), est.join(", "));
+            let by: Vec<String> = r.ensemble_cycles.iter().map(|c| c.to_string()).collect();
+            println!(
+                "adapted: {} fits, estimate {}{sv}; the ensemble chose cycle(s) [{}]",
+                r.fits.len(),
+                est.join(", "),
+                by.join(", ")
+            );
             Some(r)
         }
         Controller::Fixed(_) => None,

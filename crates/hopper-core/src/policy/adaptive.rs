@@ -14,6 +14,14 @@
 //! few points (the nominal robot, each parameter moved alone; [`AdaptSettings::restarts`]), and
 //! iterates until converged ([`CONVERGED`]). The search then plans on the fitted model.
 //!
+//! While the fit is young the controller plans robustly instead ([`EnsembleSettings`]): each
+//! first action is scored on every member of an ensemble of plausible robots (the current
+//! estimate and robots drawn from a robot distribution, [`crate::distribution`]) by how many
+//! actions survive one more cycle after it, and the action whose worst member is best is played
+//! (then the sum over members, then their progress). Once the fit is confident (its window holds
+//! `confident_cycles` transitions and its mean squared residual per entry is at most
+//! `confident_residual`) it plans on the fitted model for the rest of the episode.
+//!
 //! Which parameters the cycles inform is what the Jacobian's singular values say: every fit
 //! records them ([`Fit`]), in units of residual per typical change of a parameter
 //! ([`AdaptParam::typical`]). A zero residual leaves the estimate where it is, so on the robot it
@@ -27,6 +35,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
+use crate::distribution::{Parameter, RobotDistribution, Spread};
 use crate::dynamics::DIM;
 use crate::error::{check, CoreError};
 use crate::params::RobotParams;
@@ -127,6 +136,122 @@ pub const CONVERGED: f64 = 1e-6;
 /// or the cycle), per entry.
 const FAILED_RESIDUAL: f64 = 100.0;
 
+/// Planning robustly while the fit is young (the `[ensemble]` table of a `--adapt` file; every
+/// key optional).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnsembleSettings {
+    /// Robots drawn from the distribution `parameter` as members beside the current estimate
+    /// (default 7; 0: no ensemble, the planner decides every cycle on the current estimate).
+    pub members: usize,
+    /// Seed of the draws: member `i` is robot `i` of this seed
+    /// ([`RobotDistribution::sample`] around the nominal robot; default 0).
+    pub seed: u64,
+    /// Transitions the fit's window must hold before it can be confident (default 1).
+    pub confident_cycles: usize,
+    /// Mean squared residual per entry (in units of [`RESIDUAL_SCALE`]) at the fit's estimate
+    /// at or below which the fit is confident (default 0.1: about a third of a typical scale
+    /// per entry, RMS). Once confident, the controller plans on the fitted model until the
+    /// episode ends.
+    pub confident_residual: f64,
+    /// The robot distribution the members are drawn from, a distribution file's
+    /// `[[parameter]]` tables (`[[ensemble.parameter]]`; default: the ranges of
+    /// `examples/robots/distribution.toml`: masses ×0.9–1.1, knee spring ×0.8–1, friction
+    /// ×0.7–1, hip gains ×0.7–1, hip delay 0–20 ms, each uniform).
+    pub parameter: Vec<Parameter>,
+}
+
+impl Default for EnsembleSettings {
+    fn default() -> Self {
+        let scale = |keys: &[&str], lo: f64, hi: f64| Parameter {
+            keys: keys.iter().map(|k| k.to_string()).collect(),
+            scale: Some(Spread::Uniform([lo, hi])),
+            value: None,
+        };
+        EnsembleSettings {
+            members: 7,
+            seed: 0,
+            confident_cycles: 1,
+            confident_residual: 0.1,
+            parameter: vec![
+                scale(&["mass.mb", "mass.m1", "mass.m2", "mass.i1", "mass.i2"], 0.9, 1.1),
+                scale(&["knee.k"], 0.8, 1.0),
+                scale(&["ground.mu_stick", "ground.mu_slide"], 0.7, 1.0),
+                scale(&["hip.kp", "hip.kd"], 0.7, 1.0),
+                Parameter { keys: vec!["hip.delay_s".into()], scale: None, value: Some(Spread::Uniform([0.0, 0.02])) },
+            ],
+        }
+    }
+}
+
+impl EnsembleSettings {
+    /// Checks the settings against `nominal` (the distribution's robots must be valid);
+    /// errors name the field (`adapt.ensemble.members`).
+    pub fn validate(&self, nominal: &RobotParams) -> Result<(), CoreError> {
+        if self.members > 64 {
+            return Err(CoreError::invalid("adapt.ensemble.members", self.members, "must be in 0..=64"));
+        }
+        if !(1..=50).contains(&self.confident_cycles) {
+            return Err(CoreError::invalid(
+                "adapt.ensemble.confident_cycles",
+                self.confident_cycles,
+                "must be in 1..=50 cycles",
+            ));
+        }
+        let r = self.confident_residual;
+        check("adapt.ensemble.confident_residual", r, r.is_finite() && r >= 0.0, "must be finite and ≥ 0")?;
+        if self.members > 0 {
+            RobotDistribution { parameter: self.parameter.clone() }
+                .validate(nominal)
+                .map_err(|e| CoreError::invalid("adapt.ensemble.parameter", "…", &e.to_string()))?;
+        }
+        Ok(())
+    }
+}
+
+/// How one ensemble member saw one first action: how many actions survived one more cycle after
+/// it (`None` where its own cycle failed) and the hip's progress over it, m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MemberScore {
+    /// Actions surviving the next cycle after it; `None`: the action's own cycle failed.
+    pub survivors: Option<usize>,
+    /// Progress of the hip over the action's cycle, m (0 where it failed).
+    pub progress_m: f64,
+}
+
+impl MemberScore {
+    /// Its value in the ensemble's rule: 0 for a failed cycle, else 1 + the survivors.
+    fn value(&self) -> usize {
+        self.survivors.map_or(0, |s| s + 1)
+    }
+}
+
+/// One member's scores of every first action and the state it predicts after each (`None`
+/// where that cycle fails).
+type MemberRow = (Vec<MemberScore>, Vec<Option<[f64; DIM]>>);
+
+/// The ensemble's choice from `scores` (one row per member, one score per action): the action
+/// whose worst member's value is largest (0 for a failed cycle, else 1 + the actions surviving
+/// one more cycle), then the largest sum of values over members, then the largest sum of
+/// progress over the members where it survived; ties to the lower index.
+pub fn ensemble_choice(scores: &[Vec<MemberScore>]) -> usize {
+    let n = scores.first().map_or(0, |r| r.len());
+    let key = |a: usize| {
+        let min = scores.iter().map(|r| r[a].value()).min().unwrap_or(0);
+        let sum: usize = scores.iter().map(|r| r[a].value()).sum();
+        let progress: f64 = scores.iter().filter(|r| r[a].survivors.is_some()).map(|r| r[a].progress_m).sum();
+        (min, sum, progress)
+    };
+    let mut best = 0;
+    for a in 1..n {
+        let (k, b) = (key(a), key(best));
+        if (k.0, k.1) > (b.0, b.1) || ((k.0, k.1) == (b.0, b.1) && k.2 > b.2) {
+            best = a;
+        }
+    }
+    best
+}
+
 /// How the controller adapts (a `--adapt` TOML file; every key optional).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -155,6 +280,8 @@ pub struct AdaptSettings {
     /// Mean squared residual per entry (in units of [`RESIDUAL_SCALE`]) above which a fit
     /// looks for a restart point (default 1: the gap is a typical scale per entry).
     pub restart_above: f64,
+    /// Planning robustly while the fit is young ([`EnsembleSettings`]).
+    pub ensemble: EnsembleSettings,
 }
 
 impl Default for AdaptSettings {
@@ -167,6 +294,7 @@ impl Default for AdaptSettings {
             prior_weight: 0.3,
             restarts: vec![-2.5, -1.25, 1.25, 2.5],
             restart_above: 1.0,
+            ensemble: EnsembleSettings::default(),
         }
     }
 }
@@ -247,6 +375,10 @@ pub struct AdaptRecord {
     pub fits: Vec<Fit>,
     /// Motor cycles re-simulated by the fits.
     pub cycles_simulated: u64,
+    /// The cycles (0-based) whose action the ensemble chose, before the fit was confident.
+    pub ensemble_cycles: Vec<usize>,
+    /// Motor cycles the ensemble's members simulated.
+    pub ensemble_cycles_simulated: u64,
 }
 
 /// The model-predictive controller whose model adapts to the cycles it observes.
@@ -266,6 +398,14 @@ pub struct Adaptive {
     fits: Vec<Fit>,
     cycles_simulated: u64,
     rhs_evals: u64,
+    /// The ensemble's drawn members (the current estimate joins them at each decision).
+    members: Vec<Robot>,
+    /// Whether the fit has been confident this episode.
+    confident: bool,
+    /// Whether the last cycle's action was the ensemble's, and what its first member predicted.
+    by_ensemble: Option<Option<[f64; DIM]>>,
+    ensemble_cycles: Vec<usize>,
+    ensemble_work: DecisionWork,
 }
 
 impl Adaptive {
@@ -280,6 +420,11 @@ impl Adaptive {
     ) -> Result<Self, CoreError> {
         adapt.validate()?;
         let nominal = nominal.resolved()?;
+        adapt.ensemble.validate(&nominal)?;
+        let dist = RobotDistribution { parameter: adapt.ensemble.parameter.clone() };
+        let members = (0..adapt.ensemble.members as u64)
+            .map(|i| Robot::new(with_tolerance(dist.sample(&nominal, adapt.ensemble.seed, i)?, settings.rtol)))
+            .collect::<Result<Vec<_>, _>>()?;
         let noise = settings.noise.as_ref().map(|n| {
             let normal = |s: f64| Normal::new(0.0, s).expect("a validated, finite sigma");
             let (p, v, a, r) =
@@ -301,6 +446,11 @@ impl Adaptive {
             fits: vec![],
             cycles_simulated: 0,
             rhs_evals: 0,
+            members,
+            confident: false,
+            by_ensemble: None,
+            ensemble_cycles: vec![],
+            ensemble_work: DecisionWork::default(),
         })
     }
 
@@ -336,13 +486,19 @@ impl Adaptive {
             estimate: self.estimate.clone(),
             fits: self.fits.clone(),
             cycles_simulated: self.cycles_simulated,
+            ensemble_cycles: self.ensemble_cycles.clone(),
+            ensemble_cycles_simulated: self.ensemble_work.cycles_simulated,
         }
     }
 
-    /// What the planner predicted for the end of the cycle it last decided
-    /// ([`ModelPredictive::prediction`]).
+    /// What the controller predicted for the end of the cycle it last decided: the planner's
+    /// prediction ([`ModelPredictive::prediction`]), or where the ensemble chose, its first
+    /// member's (the current estimate).
     pub fn prediction(&self) -> Option<&[f64; DIM]> {
-        self.inner.prediction()
+        match &self.by_ensemble {
+            Some(p) => p.as_ref(),
+            None => self.inner.prediction(),
+        }
     }
 
     /// The frequency of cycle `cycle`, Hz, from the observed state `y`: the window takes the
@@ -357,6 +513,7 @@ impl Adaptive {
         if cycle == 0 {
             self.window.clear();
             (self.last, self.played_hz) = (None, None);
+            (self.confident, self.by_ensemble) = (false, None);
         }
         if let Some((start, before_hz, omega_hz)) = self.last.take() {
             self.window.push(Transition { start, before_hz, omega_hz, end: y });
@@ -371,7 +528,21 @@ impl Adaptive {
                 self.inner.set_model(self.robot_of(&self.estimate))?;
             }
         }
-        let omega_hz = self.inner.decide_hz(cycle, &y)?;
+        if !self.confident {
+            self.confident = self.is_confident();
+        }
+        if let (Some(_), Some(hz)) = (self.by_ensemble.take(), self.played_hz) {
+            self.inner.played_elsewhere(hz);
+        }
+        let omega_hz = if self.confident || self.members.is_empty() {
+            self.inner.decide_hz(cycle, &y)?
+        } else {
+            let scores = self.ensemble_scores(cycle, &y)?;
+            let a = ensemble_choice(&scores.iter().map(|m| m.0.clone()).collect::<Vec<_>>());
+            self.by_ensemble = Some(scores[0].1[a]);
+            self.ensemble_cycles.push(cycle);
+            self.inner.settings().actions_hz[a]
+        };
         // The first cycle starts from the start pose (θ̇1 set by its frequency): it is
         // re-simulated from that pose. A decision mid-run with nothing played before it does
         // not know the servo's last command and does not enter the window.
@@ -382,6 +553,67 @@ impl Adaptive {
         };
         self.played_hz = Some(omega_hz);
         Ok(omega_hz)
+    }
+
+    /// Whether the last fit is confident: its window holds at least `confident_cycles`
+    /// transitions and its mean squared residual per entry is at most `confident_residual`.
+    fn is_confident(&self) -> bool {
+        let e = &self.settings.ensemble;
+        let n = self.window.len();
+        match self.fits.last() {
+            Some(f) => n >= e.confident_cycles && f.cost <= e.confident_residual * (DIM * n) as f64,
+            None => false,
+        }
+    }
+
+    /// Every ensemble member's score of every first action from the observed state `y` at
+    /// cycle `cycle`, and the state it predicts after each (`None` where that cycle fails):
+    /// the current estimate's robot first, then the drawn members. Each member starts as the
+    /// planner does (the start pose at cycle 0, else resumed at `y` told the last frequency)
+    /// over the planner's view of the ground.
+    fn ensemble_scores(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<Vec<MemberRow>, CoreError> {
+        let view = self.inner.view(y[0])?;
+        let hz = self.inner.settings().actions_hz.clone();
+        let estimate = Robot::new(with_tolerance(self.robot_of(&self.estimate), self.inner.settings().rtol))?;
+        let opts = SimOptions::default();
+        let mut out = vec![];
+        let mut work = DecisionWork::default();
+        for robot in std::iter::once(&estimate).chain(&self.members) {
+            let start = if cycle == 0 {
+                Episode::new(robot, &*view, start_of(robot, &view, y), opts)
+            } else {
+                Episode::resume(robot, &*view, *y, opts).and_then(|mut ep| {
+                    if let Some(hz) = self.played_hz {
+                        ep.set_previous_cycle(hz)?;
+                    }
+                    Ok(ep)
+                })
+            };
+            let Ok(start) = start else {
+                let failed = MemberScore { survivors: None, progress_m: 0.0 };
+                out.push((vec![failed; hz.len()], vec![None; hz.len()]));
+                continue;
+            };
+            let (mut scores, mut predicted) = (vec![], vec![]);
+            for &w in &hz {
+                match step(&start, w, &mut work) {
+                    Some(first) => {
+                        let survivors = hz.iter().filter(|&&w2| step(&first, w2, &mut work).is_some()).count();
+                        let progress_m = first.distance() - start.distance();
+                        scores.push(MemberScore { survivors: Some(survivors), progress_m });
+                        predicted.push(Some(*first.state()));
+                    }
+                    None => {
+                        scores.push(MemberScore { survivors: None, progress_m: 0.0 });
+                        predicted.push(None);
+                    }
+                }
+            }
+            out.push((scores, predicted));
+        }
+        self.ensemble_work.cycles_simulated += work.cycles_simulated;
+        self.ensemble_work.rhs_evals += work.rhs_evals;
+        Ok(out)
     }
 
     /// The residuals of the window on the robot of estimate `theta`, each transition's eight
@@ -529,6 +761,30 @@ impl Adaptive {
     }
 }
 
+/// One cycle at `omega_hz` Hz after `e`, its work counted in `work`: the episode after it, or
+/// `None` where it failed.
+fn step<'a>(
+    e: &Episode<&'a Robot, &'a Terrain>,
+    omega_hz: f64,
+    work: &mut DecisionWork,
+) -> Option<Episode<&'a Robot, &'a Terrain>> {
+    let mut e = e.clone();
+    let rhs = e.counters().rhs_evals;
+    let ok = e.advance(omega_hz).is_ok() && !e.is_over();
+    work.cycles_simulated += 1;
+    work.rhs_evals += e.counters().rhs_evals - rhs;
+    ok.then_some(e)
+}
+
+/// `p` with the planner's lookahead tolerance `rtol` applied as [`ModelPredictive::new`] does.
+fn with_tolerance(mut p: RobotParams, rtol: Option<f64>) -> RobotParams {
+    if let Some(r) = rtol {
+        p.solver.atol *= r / p.solver.rtol;
+        p.solver.rtol = r;
+    }
+    p
+}
+
 /// The start of an episode whose first observed state is `y` over `terrain` on `robot`: the
 /// model-predictive controller's own reading of the start pose (`y0` above the ground at the
 /// hip, `ẋ0`).
@@ -548,12 +804,12 @@ impl Policy for Adaptive {
         None
     }
 
-    /// The planner's lookahead work plus the fits' re-simulations.
+    /// The planner's lookahead work plus the fits' re-simulations and the ensemble's cycles.
     fn work(&self) -> DecisionWork {
         let w = self.inner.work();
         DecisionWork {
-            cycles_simulated: w.cycles_simulated + self.cycles_simulated,
-            rhs_evals: w.rhs_evals + self.rhs_evals,
+            cycles_simulated: w.cycles_simulated + self.cycles_simulated + self.ensemble_work.cycles_simulated,
+            rhs_evals: w.rhs_evals + self.rhs_evals + self.ensemble_work.rhs_evals,
         }
     }
 }
@@ -568,7 +824,9 @@ mod tests {
     fn play(plant: &RobotParams, params: Vec<AdaptParam>, cycles: usize) -> (crate::SimResult, Adaptive) {
         let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
         let terrain = Terrain::flat();
-        let adapt = AdaptSettings { parameters: params, iterations: 3, ..AdaptSettings::default() };
+        // Without the ensemble: these tests are of the fit (the ensemble's own tests are below).
+        let ensemble = EnsembleSettings { members: 0, ..EnsembleSettings::default() };
+        let adapt = AdaptSettings { parameters: params, iterations: 3, ensemble, ..AdaptSettings::default() };
         let mpc = MpcSettings { depth: 2, ..MpcSettings::default() };
         let mut c = Adaptive::new(mpc, adapt, nominal, terrain.clone()).unwrap();
         let robot = Robot::new(plant.clone()).unwrap();
@@ -609,7 +867,8 @@ mod tests {
     fn observed(plant: &RobotParams, adapt: AdaptSettings, cycles: usize) -> Adaptive {
         let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
         let mpc = MpcSettings { depth: 1, ..MpcSettings::default() };
-        let fixed = AdaptSettings { min_cycles: adapt.window, ..adapt };
+        let ensemble = EnsembleSettings { members: 0, ..EnsembleSettings::default() };
+        let fixed = AdaptSettings { min_cycles: adapt.window, ensemble, ..adapt };
         let mut c = Adaptive::new(mpc, fixed, nominal, Terrain::flat()).unwrap();
         let robot = Robot::new(plant.clone()).unwrap();
         let flat = Terrain::flat();
@@ -681,7 +940,154 @@ mod tests {
     }
 
     #[test]
+    fn the_ensembles_rule_takes_the_best_worst_member_then_the_sum_then_progress() {
+        let s = |survivors: Option<usize>, progress_m: f64| MemberScore { survivors, progress_m };
+        // Action 0: many survivors on one member, none on the other; action 1: a few on both.
+        let rows = vec![vec![s(Some(9), 0.1), s(Some(2), 0.0)], vec![s(Some(0), 0.3), s(Some(2), 0.0)]];
+        assert_eq!(ensemble_choice(&rows), 1);
+        // A failed cycle is worse than a cycle with no survivor after it.
+        let rows = vec![vec![s(None, 0.0), s(Some(0), -0.1)], vec![s(Some(5), 0.2), s(Some(0), -0.1)]];
+        assert_eq!(ensemble_choice(&rows), 1);
+        // Equal worst members: the larger sum; equal sums: the larger progress, else the lower index.
+        let rows = vec![vec![s(Some(3), 0.0), s(Some(3), 0.0)], vec![s(Some(3), 0.0), s(Some(4), 0.0)]];
+        assert_eq!(ensemble_choice(&rows), 1);
+        let rows = vec![vec![s(Some(3), 0.1), s(Some(3), 0.2), s(Some(3), 0.1)]];
+        assert_eq!(ensemble_choice(&rows), 1);
+        let rows = vec![vec![s(None, 0.0), s(None, 0.0)]];
+        assert_eq!(ensemble_choice(&rows), 0);
+    }
+
+    /// Small ensemble settings: two drawn members, seed 3.
+    fn small_ensemble() -> EnsembleSettings {
+        EnsembleSettings { members: 2, seed: 3, ..EnsembleSettings::default() }
+    }
+
+    #[test]
+    fn the_ensembles_choice_is_the_brute_force_over_its_members() {
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let hz = vec![1.9, 2.3, 2.7, 3.1, 3.3];
+        let mpc = MpcSettings { actions_hz: hz.clone(), depth: 1, expand: 1, ..MpcSettings::default() };
+        let ensemble = small_ensemble();
+        let adapt = AdaptSettings { ensemble: ensemble.clone(), ..AdaptSettings::default() };
+        let terrain = Terrain::flat();
+        let start = Start { y0: 0.02, xdot0: 0.1 };
+        let mut c = Adaptive::new(mpc, adapt, nominal.clone(), terrain.clone()).unwrap();
+        let y = *Episode::new(&Robot::new(nominal.clone()).unwrap(), &terrain, start, SimOptions::default())
+            .unwrap()
+            .state();
+        let chosen = c.decide_hz(0, &y).unwrap();
+        assert_eq!(c.record().ensemble_cycles, vec![0]);
+        // The members by hand: the nominal robot (the estimate before a fit), then robots 0 and 1
+        // of seed 3 of the distribution.
+        let dist = RobotDistribution { parameter: ensemble.parameter.clone() };
+        let mut robots = vec![nominal.clone()];
+        robots.extend((0..2).map(|i| dist.sample(&nominal, 3, i).unwrap()));
+        fn survive<'a>(ep: &Episode<&'a Robot, &'a Terrain>, w: f64) -> Option<Episode<&'a Robot, &'a Terrain>> {
+            let mut e = ep.clone();
+            (e.advance(w).is_ok() && !e.is_over()).then_some(e)
+        }
+        // Every first action and every second one on every member.
+        let mut values = vec![]; // [member][action]: 0 failed, else 1 + survivors
+        let mut progress = vec![];
+        for p in &robots {
+            let r = Robot::new(p.clone()).unwrap();
+            let ep = Episode::new(&r, &terrain, start, SimOptions::default()).unwrap();
+            let firsts: Vec<_> = hz.iter().map(|&w| survive(&ep, w)).collect();
+            values.push(
+                firsts
+                    .iter()
+                    .map(|f| f.as_ref().map_or(0, |f| 1 + hz.iter().filter(|&&w| survive(f, w).is_some()).count()))
+                    .collect::<Vec<_>>(),
+            );
+            progress.push(firsts.iter().map(|f| f.as_ref().map(|f| f.distance())).collect::<Vec<_>>());
+        }
+        // The members disagree somewhere, so the rule has something to decide.
+        assert!(values.iter().any(|v| v != &values[0]), "{values:?}");
+        let key = |a: usize| {
+            let min = values.iter().map(|v| v[a]).min().unwrap();
+            let sum: usize = values.iter().map(|v| v[a]).sum();
+            let prog: f64 = progress.iter().filter_map(|p| p[a]).sum();
+            (min, sum, prog)
+        };
+        let mut best = 0;
+        for a in 0..hz.len() {
+            let (k, b) = (key(a), key(best));
+            if (k.0, k.1, k.2) > (b.0, b.1, b.2) {
+                best = a;
+            }
+        }
+        assert_eq!(chosen, hz[best], "values {values:?}");
+        // Its prediction is the first member's (the estimate's) state after the chosen cycle.
+        let r = Robot::new(nominal.clone()).unwrap();
+        let ep = Episode::new(&r, &terrain, start, SimOptions::default()).unwrap();
+        let after = survive(&ep, chosen).map(|e| *e.state());
+        assert_eq!(c.prediction().copied(), after);
+    }
+
+    #[test]
+    fn it_plans_on_the_fitted_model_once_the_fit_is_confident() {
+        let mut plant = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        plant.hip.delay_s = 0.02;
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let terrain = Terrain::flat();
+        let run = |ensemble: EnsembleSettings| {
+            let adapt = AdaptSettings { ensemble, iterations: 3, ..AdaptSettings::default() };
+            let mpc = MpcSettings { depth: 2, ..MpcSettings::default() };
+            let mut c = Adaptive::new(mpc, adapt, nominal.clone(), terrain.clone()).unwrap();
+            let robot = Robot::new(plant.clone()).unwrap();
+            let r = super::super::play(&mut c, &robot, &terrain, &Start::default(), &SimOptions::default(), 5).unwrap();
+            assert_eq!(r.outcome.cycles_completed, 5, "{:?}", r.outcome);
+            c
+        };
+        // The stated criterion, read off the fits: the first cycle whose fit (before it) has
+        // `confident_cycles` transitions in its window and a mean squared residual per entry at
+        // most `confident_residual`; every cycle before it is the ensemble's.
+        let expected = |c: &Adaptive, e: &EnsembleSettings| {
+            let fits = &c.record().fits;
+            let first = fits.iter().find(|f| {
+                let n = f.cycle.min(c.settings.window);
+                n >= e.confident_cycles && f.cost <= e.confident_residual * (DIM * n) as f64
+            });
+            (0..first.map_or(5, |f| f.cycle)).collect::<Vec<_>>()
+        };
+        let default = small_ensemble();
+        let c = run(default.clone());
+        let cycles = c.record().ensemble_cycles;
+        assert_eq!(cycles, expected(&c, &default));
+        // The fit became confident within the five cycles (a one-cycle fit far off is not:
+        // the ensemble decides again), and the planner decided the rest on the fitted model.
+        assert!(!cycles.is_empty() && cycles.len() < 5, "{:?}", c.record().fits);
+        assert_eq!(c.planner().decisions(), 5 - cycles.len() as u64);
+        assert!((c.planner().model().params().hip.delay_s - 0.02).abs() < 0.002);
+        // Three transitions wanted: at least cycles 0–2 are the ensemble's.
+        let three = EnsembleSettings { confident_cycles: 3, ..small_ensemble() };
+        let c = run(three.clone());
+        let cycles = c.record().ensemble_cycles;
+        assert_eq!(cycles, expected(&c, &three));
+        assert!(cycles.starts_with(&[0, 1, 2]), "{cycles:?}");
+        assert_eq!(c.planner().decisions(), 5 - cycles.len() as u64);
+        // A residual of 0 is never reached on a mismatched start: the ensemble decides throughout.
+        let never = EnsembleSettings { confident_residual: 0.0, ..small_ensemble() };
+        let c = run(never);
+        assert_eq!(c.record().ensemble_cycles, vec![0, 1, 2, 3, 4]);
+        assert_eq!(c.planner().decisions(), 0);
+        assert!(c.record().ensemble_cycles_simulated >= 5 * 3 * 10);
+    }
+
+    #[test]
     fn bad_settings_are_named() {
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let bad_e = |e: EnsembleSettings| e.validate(&nominal).unwrap_err().to_string();
+        assert!(bad_e(EnsembleSettings { members: 65, ..EnsembleSettings::default() })
+            .contains("adapt.ensemble.members = 65"));
+        assert!(bad_e(EnsembleSettings { confident_cycles: 0, ..EnsembleSettings::default() })
+            .contains("adapt.ensemble.confident_cycles = 0"));
+        let nan = EnsembleSettings { confident_residual: f64::NAN, ..EnsembleSettings::default() };
+        assert!(bad_e(nan).contains("adapt.ensemble.confident_residual = NaN"));
+        let text = "[ensemble]\nmembers = 3\n[[ensemble.parameter]]\nkeys = [\"hip.colour\"]\nscale = { uniform = [0.5, 1.0] }\n";
+        let e: AdaptSettings = crate::error::parse_toml("adapt", text).unwrap();
+        assert_eq!(e.ensemble.members, 3);
+        assert!(bad_e(e.ensemble).contains("hip.colour"));
         let bad = |s: AdaptSettings| s.validate().unwrap_err().to_string();
         assert!(bad(AdaptSettings { window: 0, ..AdaptSettings::default() }).contains("adapt.window = 0"));
         assert!(bad(AdaptSettings { min_cycles: 9, ..AdaptSettings::default() }).contains("adapt.min_cycles = 9"));

@@ -314,6 +314,14 @@ impl ModelPredictive {
         Ok(())
     }
 
+    /// The last cycle was played at `omega_hz` Hz by a decision other than this planner's (the
+    /// adapting controller's ensemble, [`super::Adaptive`]): the kept tree is forgotten and the
+    /// next decision resumes its model at the state it observes, told that frequency.
+    pub fn played_elsewhere(&mut self, omega_hz: f64) {
+        self.kept = None;
+        self.resumed_after = Some(omega_hz);
+    }
+
     /// Decisions taken so far.
     pub fn decisions(&self) -> u64 {
         self.per_decision.len() as u64
@@ -379,7 +387,7 @@ impl ModelPredictive {
 
     /// The ground as seen from a hip at `x` m: the whole terrain, or its edges up to
     /// `preview_m` ahead with the last level seen beyond.
-    fn view(&self, x: f64) -> Result<Arc<Terrain>, CoreError> {
+    pub(crate) fn view(&self, x: f64) -> Result<Arc<Terrain>, CoreError> {
         let Some(p) = self.settings.preview_m else { return Ok(self.terrain.clone()) };
         let seen: Vec<Step> = self.terrain.steps.iter().take_while(|s| s.x <= x + p).cloned().collect();
         if seen.len() == self.terrain.steps.len() {
