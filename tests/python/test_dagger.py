@@ -198,7 +198,7 @@ def test_a_seed_gives_the_same_datasets_and_student_bytes(toy, tmp_path):
 def test_a_student_file_replays_in_the_cli_and_the_env(toy, hopper_bin, tmp_path):
     d, res = toy
     doc = json.loads((d / "student.json").read_text())
-    assert doc["schema"] == "hopper.mlp/1" and doc["training"]["rounds"] == 2
+    assert doc["schema"] == "hopper.mlp/2" and doc["training"]["rounds"] == 2
     proc = run_cli(hopper_bin, "simulate", "--policy", str(d / "student.json"), "--out", "s.json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     sim = json.loads((tmp_path / "s.json").read_text())

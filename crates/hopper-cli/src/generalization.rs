@@ -49,7 +49,7 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 100)]
     retrain_terrains: usize,
     /// A policy file to add as a row, [NAME=]FILE (any kind `hopper simulate --policy` reads:
-    /// linear, campaign, hopper.mlp/1); the row is NAME, or the file's stem. Repeatable;
+    /// linear, campaign, hopper.mlp/2 or /1); the row is NAME, or the file's stem. Repeatable;
     /// `--linear` is the same flag.
     #[arg(long, alias = "linear", value_name = "[NAME=]FILE")]
     policy: Vec<String>,

@@ -25,7 +25,7 @@ use crate::robot::{Robot, Terrain};
 /// over `terrains[terrain_index]` from an apex `y0` m high at `xdot0` m/s, for `max_cycles`
 /// cycles at most. With `expert`, the controller of TOML `settings` (None: the defaults),
 /// planning on `robots[expert_index]`, labels every cycle-start state; `student` (the JSON
-/// text of a `hopper.mlp/1` file's `policy`, None: the expert plays) plays each cycle unless
+/// text of a `hopper.mlp/2` file's `policy`, None: the expert plays) plays each cycle unless
 /// the cycle's draw (stream = the episode's index of seed `seed`) is below `beta`. The
 /// observations recorded read the ground `ahead_m` m ahead. Episodes run on `jobs` threads
 /// (None: one per core); `progress` (a label) shows a bar on stderr. The result does not

@@ -190,6 +190,7 @@ mod tests {
             ahead_m: vec![],
             input_mean: vec![0.0; 7],
             input_scale: vec![1.0; 7],
+            input_clip: None,
             hidden_activation: "relu".into(),
             layers: vec![MlpLayer {
                 weights: vec![vec![0.0; 7]; n],

@@ -3,7 +3,7 @@
 
 use serde::Deserialize;
 
-use super::mlp::MLP_SCHEMA;
+use super::mlp::{MLP_SCHEMA, MLP_SCHEMA_V1};
 use super::Policy;
 use crate::campaign::{CampaignDoc, CampaignUse, PolicyKind, CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V1};
 use crate::error::CoreError;
@@ -65,11 +65,12 @@ const READERS: &[(&str, Reader)] = &[
     (CAMPAIGN_SCHEMA_V1, campaign),
     (LINEAR_SCHEMA, super::linear::read),
     (MLP_SCHEMA, super::mlp::read),
+    (MLP_SCHEMA_V1, super::mlp::read),
 ];
 
 /// Reads the policy of a policy file's `text`, run `run` of a campaign (`None`: its best run),
 /// by the file's `schema` tag: a `hopper.campaign/2` (or older `/1`) file (open-loop or feedback, as its
-/// `config.policy` says), a `hopper.linear/1` one or a `hopper.mlp/1` one. Errors name the field and its value
+/// `config.policy` says), a `hopper.linear/1` one or a `hopper.mlp/2` (or `/1`) one. Errors name the field and its value
 /// (`schema = "hopper.sweep/1"`, `run = 7`).
 pub fn load(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
     /// The tag alone; the kind's reader reads the rest.
@@ -181,7 +182,9 @@ mod tests {
         let e = load(r#"{"schema": "hopper.sweep/1", "rows": []}"#, None).err().unwrap().to_string();
         assert!(
             e.contains(r#"schema = "hopper.sweep/1""#)
-                && e.contains("hopper.campaign/2 or hopper.campaign/1 or hopper.linear/1 or hopper.mlp/1"),
+                && e.contains(
+                    "hopper.campaign/2 or hopper.campaign/1 or hopper.linear/1 or hopper.mlp/2 or hopper.mlp/1"
+                ),
             "{e}"
         );
         let e = load(r#"{"rows": []}"#, None).err().unwrap().to_string();

@@ -1,10 +1,13 @@
 //! A small neural network (a multilayer perceptron) over the [`Observation`], played as its
-//! `hopper.mlp/1` file records it: the students distilled from the model-predictive controller
-//! (`python -m hopper.dagger`).
+//! `hopper.mlp/2` file records it: the students distilled from the model-predictive controller
+//! (`python -m hopper.dagger`) and policies exported from a reinforcement-learning library
+//! (`python -m hopper.sb3_export`). `hopper.mlp/1` files (ReLU, no input clip) are still read.
 //!
 //! The forward pass, per cycle: the observation `o` (its `ahead_m` look-ahead points; none for a
-//! blind student) is standardised, `x_j = (o_j − input_mean_j) / input_scale_j`; each hidden
-//! layer computes `h ← relu(W h + b)`; the last layer gives one logit per entry of `actions_hz`,
+//! blind student) is standardised, `x_j = (o_j − input_mean_j) / input_scale_j`, and, where the
+//! file gives an `input_clip` `c`, clipped to `[−c, c]` (as SB3's `VecNormalize` does); each
+//! hidden layer computes `h ← f(W h + b)`, `f` the file's `hidden_activation` (`relu` or
+//! `tanh`); the last layer gives one logit per entry of `actions_hz`,
 //! `z = W h + b`, and the policy plays the frequency of the largest logit (ties to the lower
 //! index). `W` is stored row-major, one row per output unit (`weights[i][j]` multiplies input
 //! `j` of output `i`); a trainer whose library stores it input-major (scikit-learn's `coefs_`)
@@ -23,7 +26,9 @@ use crate::sim::Start;
 use crate::terrain::Terrain;
 
 /// Schema tag of an MLP-policy document.
-pub const MLP_SCHEMA: &str = "hopper.mlp/1";
+pub const MLP_SCHEMA: &str = "hopper.mlp/2";
+/// The first MLP-policy tag (ReLU hidden layers, no input clip, DAgger's `training`): still read.
+pub const MLP_SCHEMA_V1: &str = "hopper.mlp/1";
 
 /// Most layers and most units in one layer: a bound on what a file may ask the core to allocate.
 const MAX_LAYERS: usize = 16;
@@ -49,7 +54,11 @@ pub struct MlpPolicy {
     pub input_mean: Vec<f64>,
     /// Scale each centred entry is divided by, in its unit; finite and positive.
     pub input_scale: Vec<f64>,
-    /// Activation of every hidden layer: `relu` (the output layer has none).
+    /// Where each standardised entry is clipped, `[−input_clip, input_clip]` (dimensionless;
+    /// finite and positive; `None`: not clipped).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_clip: Option<f64>,
+    /// Activation of every hidden layer: `relu` or `tanh` (the output layer has none).
     pub hidden_activation: String,
     /// The layers, input to output; the last has one unit per action.
     pub layers: Vec<MlpLayer>,
@@ -57,25 +66,66 @@ pub struct MlpPolicy {
     pub actions_hz: Vec<f64>,
 }
 
-/// How a network was trained, as its trainer records it.
+/// How a network was trained, as its trainer records it: by imitation (`labelled_states`,
+/// `rounds`) or by reinforcement learning (`algorithm`, `cycles`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MlpTraining {
     /// The library and model, in words (`scikit-learn 1.5.2 MLPClassifier`).
     pub library: String,
+    /// The learning algorithm, in words (`PPO`), where the trainer names one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub algorithm: Option<String>,
     /// The trainer's settings, for the record.
     pub settings: serde_json::Map<String, serde_json::Value>,
-    /// States labelled by the expert and trained on.
-    pub labelled_states: u64,
+    /// States labelled by the expert and trained on (imitation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub labelled_states: Option<u64>,
     /// DAgger rounds (1: behaviour cloning alone).
-    pub rounds: u64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rounds: Option<u64>,
+    /// Environment steps (motor cycles) trained on, over all environments (reinforcement learning).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<u64>,
 }
 
-/// A `hopper.mlp/1` document: a network, where it was recorded, and (optionally) its replay.
+/// Observations recorded by the trainer with the action its own library chose for each
+/// (`hopper.mlp/2`): a reader's play of the network must choose the same.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MlpLibraryActions {
+    /// How the actions were computed, in words (`stable-baselines3 2.4.0 PPO.predict(deterministic=True)`).
+    pub library: String,
+    /// Where the observations were recorded, in words.
+    pub recorded_on: String,
+    /// The observation vectors, as [`Observation::observe`] writes them (its units).
+    pub observations: Vec<Vec<f64>>,
+    /// The library's action for each, an index into `actions_hz`.
+    pub actions: Vec<usize>,
+    /// The episodes they are the cycle-start observations of, in order.
+    pub episodes: Vec<MlpRecordedEpisode>,
+}
+
+/// One recorded episode: the library's policy played on a benchmark training terrain.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MlpRecordedEpisode {
+    /// The benchmark training terrain's generator seed (`hopper.benchmark_protocol`).
+    pub terrain_seed: u64,
+    /// Start height of the foot, m.
+    pub y0: f64,
+    /// Start forward speed, m/s.
+    pub xdot0: f64,
+    /// Cycles it played (the observations it contributes, the failing cycle's included).
+    pub cycles: usize,
+}
+
+/// A `hopper.mlp/2` (or `/1`) document: a network, where it was recorded, (optionally) its
+/// replay and the actions its training library chose on recorded observations.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MlpDoc {
-    /// Always [`MLP_SCHEMA`].
+    /// [`MLP_SCHEMA`] (or [`MLP_SCHEMA_V1`]).
     pub schema: String,
     /// The hopper version that wrote it.
     pub version: String,
@@ -94,21 +144,115 @@ pub struct MlpDoc {
     /// The policy played on `terrain` from `start`, where the trainer recorded it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub replay: Option<GreedyResult>,
+    /// The training library's own actions on recorded observations (`hopper.mlp/2`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub library_actions: Option<MlpLibraryActions>,
 }
 
 impl MlpDoc {
-    /// Parses and checks an MLP-policy document (schema, network, `max_steps` in 1..=100000).
-    /// Errors name the field (`policy.layers[1].weights[3]`).
+    /// Parses and checks an MLP-policy document (schema, network, `max_steps` in 1..=100000,
+    /// the recorded library actions' shapes; a `/1` file has what `/1` had: ReLU, no input
+    /// clip, DAgger's `training`, no library actions). Errors name the field
+    /// (`policy.layers[1].weights[3]`).
     pub fn from_json(text: &str) -> Result<Self, CoreError> {
         let doc: MlpDoc = serde_json::from_str(text).map_err(|e| CoreError::parse("mlp policy", e))?;
-        if doc.schema != MLP_SCHEMA {
-            return Err(CoreError::invalid("schema", &doc.schema, &format!("expected {MLP_SCHEMA}")));
+        if doc.schema != MLP_SCHEMA && doc.schema != MLP_SCHEMA_V1 {
+            return Err(CoreError::invalid(
+                "schema",
+                &doc.schema,
+                &format!("expected {MLP_SCHEMA} or {MLP_SCHEMA_V1}"),
+            ));
         }
-        doc.policy.network()?;
+        let net = doc.policy.network()?;
+        if doc.schema == MLP_SCHEMA_V1 {
+            doc.check_v1()?;
+        }
         if doc.max_steps == 0 || doc.max_steps > 100_000 {
             return Err(CoreError::invalid("max_steps", doc.max_steps, "must be in 1..=100000"));
         }
+        if let Some(rec) = &doc.library_actions {
+            if rec.observations.len() != rec.actions.len() {
+                return Err(CoreError::invalid(
+                    "library_actions.actions",
+                    format!("{} entries", rec.actions.len()),
+                    &format!("needs one per observation: {}", rec.observations.len()),
+                ));
+            }
+            let cycles: usize = rec.episodes.iter().map(|e| e.cycles).sum();
+            if cycles != rec.observations.len() {
+                return Err(CoreError::invalid(
+                    "library_actions.episodes",
+                    format!("{cycles} cycles in all"),
+                    &format!("needs one per observation: {}", rec.observations.len()),
+                ));
+            }
+            let n = net.observation.len();
+            for (k, (o, &a)) in rec.observations.iter().zip(&rec.actions).enumerate() {
+                if o.len() != n {
+                    return Err(CoreError::invalid(
+                        &format!("library_actions.observations[{k}]"),
+                        format!("{} entries", o.len()),
+                        &format!("needs one per observation entry: {n}"),
+                    ));
+                }
+                for (j, &v) in o.iter().enumerate() {
+                    check(&format!("library_actions.observations[{k}][{j}]"), v, true, "")?;
+                }
+                if a >= doc.policy.actions_hz.len() {
+                    return Err(CoreError::invalid(
+                        &format!("library_actions.actions[{k}]"),
+                        a,
+                        &format!("must index actions_hz: 0..{}", doc.policy.actions_hz.len()),
+                    ));
+                }
+            }
+        }
         Ok(doc)
+    }
+
+    /// A `hopper.mlp/1` file holds only what that tag had.
+    fn check_v1(&self) -> Result<(), CoreError> {
+        let why = format!("a {MLP_SCHEMA_V1} file has none (write {MLP_SCHEMA})");
+        if let Some(c) = self.policy.input_clip {
+            return Err(CoreError::invalid("policy.input_clip", c, &why));
+        }
+        if self.policy.hidden_activation != "relu" {
+            return Err(CoreError::invalid(
+                "policy.hidden_activation",
+                &self.policy.hidden_activation,
+                &format!("a {MLP_SCHEMA_V1} file's is \"relu\" (write {MLP_SCHEMA})"),
+            ));
+        }
+        let t = &self.training;
+        if t.labelled_states.is_none() || t.rounds.is_none() {
+            let field = if t.labelled_states.is_none() { "training.labelled_states" } else { "training.rounds" };
+            return Err(CoreError::invalid(field, "missing", &format!("a {MLP_SCHEMA_V1} file records it")));
+        }
+        for (field, present) in [
+            ("training.algorithm", t.algorithm.is_some()),
+            ("training.cycles", t.cycles.is_some()),
+            ("library_actions", self.library_actions.is_some()),
+        ] {
+            if present {
+                return Err(CoreError::invalid(field, "present", &why));
+            }
+        }
+        Ok(())
+    }
+
+    /// The indices of the recorded observations where the network's action differs from the
+    /// library's (empty: it plays as the library did; also empty where none are recorded).
+    pub fn library_mismatches(&self) -> Result<Vec<usize>, CoreError> {
+        let net = self.policy.network()?;
+        let Some(rec) = &self.library_actions else { return Ok(vec![]) };
+        Ok(rec
+            .observations
+            .iter()
+            .zip(&rec.actions)
+            .enumerate()
+            .filter(|(_, (o, &a))| net.action(o) != a)
+            .map(|(k, _)| k)
+            .collect())
     }
 }
 
@@ -133,8 +277,13 @@ impl MlpPolicy {
         for (j, &s) in self.input_scale.iter().enumerate() {
             check(&format!("policy.input_scale[{j}]"), s, s > 0.0, "must be finite and positive")?;
         }
-        if self.hidden_activation != "relu" {
-            return Err(CoreError::invalid("policy.hidden_activation", &self.hidden_activation, "must be \"relu\""));
+        let activation = match self.hidden_activation.as_str() {
+            "relu" => Activation::Relu,
+            "tanh" => Activation::Tanh,
+            other => return Err(CoreError::invalid("policy.hidden_activation", other, "must be \"relu\" or \"tanh\"")),
+        };
+        if let Some(c) = self.input_clip {
+            check("policy.input_clip", c, c > 0.0, "must be finite and positive")?;
         }
         crate::sim::check_policy(&self.actions_hz)
             .map_err(|e| CoreError::invalid("policy.actions_hz", format!("{:?}", self.actions_hz), &e.to_string()))?;
@@ -193,8 +342,24 @@ impl MlpPolicy {
             layers.push(Dense { inputs, weights: layer.weights.concat(), biases: layer.biases.clone() });
             inputs = outputs;
         }
-        Ok(Mlp { observation, mean: self.input_mean.clone(), scale: self.input_scale.clone(), layers })
+        Ok(Mlp {
+            observation,
+            mean: self.input_mean.clone(),
+            scale: self.input_scale.clone(),
+            clip: self.input_clip,
+            activation,
+            layers,
+        })
     }
+}
+
+/// A hidden layer's activation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Activation {
+    /// `max(0, v)`.
+    Relu,
+    /// `tanh(v)`.
+    Tanh,
 }
 
 /// A checked layer: its weights flattened row-major.
@@ -219,6 +384,8 @@ pub struct Mlp {
     observation: Observation,
     mean: Vec<f64>,
     scale: Vec<f64>,
+    clip: Option<f64>,
+    activation: Activation,
     layers: Vec<Dense>,
 }
 
@@ -232,11 +399,17 @@ impl Mlp {
     /// action.
     pub fn logits(&self, obs: &[f64]) -> Vec<f64> {
         let mut h: Vec<f64> = obs.iter().zip(&self.mean).zip(&self.scale).map(|((o, m), s)| (o - m) / s).collect();
+        if let Some(c) = self.clip {
+            h.iter_mut().for_each(|v| *v = v.clamp(-c, c));
+        }
         let last = self.layers.len() - 1;
         for (l, layer) in self.layers.iter().enumerate() {
             h = layer.apply(&h);
             if l < last {
-                h.iter_mut().for_each(|v| *v = v.max(0.0));
+                match self.activation {
+                    Activation::Relu => h.iter_mut().for_each(|v| *v = v.max(0.0)),
+                    Activation::Tanh => h.iter_mut().for_each(|v| *v = v.tanh()),
+                }
             }
         }
         h
@@ -290,7 +463,7 @@ impl Policy for MlpStudent {
     }
 }
 
-/// A `hopper.mlp/1` file: its network, for its `max_steps` cycles. It holds one policy, so a run
+/// A `hopper.mlp/2` (or `/1`) file: its network, for its `max_steps` cycles. It holds one policy, so a run
 /// may not be asked for.
 pub(super) fn read(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
     if let Some(r) = run {
@@ -326,6 +499,7 @@ mod tests {
             ahead_m: vec![],
             input_mean: vec![0.0, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
             input_scale: vec![1.0; 7],
+            input_clip: None,
             hidden_activation: "relu".into(),
             layers: vec![
                 MlpLayer { weights: hidden, biases: vec![0.0, 0.0] },
@@ -346,11 +520,14 @@ mod tests {
             policy,
             training: MlpTraining {
                 library: "by hand".into(),
+                algorithm: None,
                 settings: Default::default(),
-                labelled_states: 0,
-                rounds: 0,
+                labelled_states: Some(0),
+                rounds: Some(0),
+                cycles: None,
             },
             replay: None,
+            library_actions: None,
         }
     }
 
@@ -406,11 +583,109 @@ mod tests {
         p.input_mean.push(0.0);
         assert!(refused(p).starts_with("policy.input_mean = 8 entries"));
         let mut p = policy();
-        p.hidden_activation = "tanh".into();
-        assert!(refused(p).starts_with("policy.hidden_activation = tanh"));
+        p.hidden_activation = "sigmoid".into();
+        assert!(refused(p).starts_with("policy.hidden_activation = sigmoid"));
+        let mut p = policy();
+        p.input_clip = Some(-1.0);
+        assert!(refused(p).starts_with("policy.input_clip = -1"));
         let e = MlpDoc::from_json(&text.replace("[1.0,0.0]]", "[1e999,0.0]]")).unwrap_err().to_string();
         assert!(e.starts_with("mlp policy: "), "{e}");
         let e = MlpDoc::from_json(&text.replace(MLP_SCHEMA, "hopper.mlp/0")).unwrap_err().to_string();
         assert!(e.starts_with("schema = hopper.mlp/0"), "{e}");
+    }
+
+    /// The committed SB3 exports (`examples/policies/ppo*.json`, written by `python -m
+    /// hopper.sb3_export`): the network as the core plays it picks the library's own action on
+    /// every one of the 1,000 or more states the exporter recorded.
+    #[test]
+    fn the_committed_sb3_exports_play_what_the_library_chose() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/policies");
+        let mut files: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("ppo"))
+            .collect();
+        files.sort();
+        assert!(!files.is_empty(), "no ppo*.json in {}", dir.display());
+        for f in files {
+            let doc = MlpDoc::from_json(&std::fs::read_to_string(&f).unwrap()).unwrap();
+            assert_eq!((doc.schema.as_str(), doc.policy.hidden_activation.as_str()), (MLP_SCHEMA, "tanh"));
+            let rec = doc.library_actions.as_ref().unwrap();
+            assert!(rec.actions.len() >= 1000, "{}: {} states", f.display(), rec.actions.len());
+            assert!(rec.actions.iter().any(|&a| a != rec.actions[0]), "{}: one action only", f.display());
+            assert_eq!(doc.library_mismatches().unwrap(), Vec::<usize>::new(), "{}", f.display());
+        }
+    }
+
+    #[test]
+    fn tanh_and_the_input_clip_shape_the_logits() {
+        let mut p = policy();
+        p.hidden_activation = "tanh".into();
+        let mut obs = vec![0.0; 7];
+        obs[1] = 0.3; // x = 0.25: tanh(0.25) = 0.2449…
+        assert_eq!(p.network().unwrap().logits(&obs), [0.0, 0.25f64.tanh()]);
+        obs[1] = -1.0; // tanh keeps the sign that relu clips: action 0 now wins
+        let net = p.network().unwrap();
+        assert_eq!(net.logits(&obs), [0.0, (-1.05f64).tanh()]);
+        assert_eq!(net.action(&obs), 0);
+        p.input_clip = Some(0.1); // x = -1.05 clipped to -0.1 before the layer
+        assert_eq!(p.network().unwrap().logits(&obs), [0.0, (-0.1f64).tanh()]);
+        obs[1] = 5.0;
+        assert_eq!(p.network().unwrap().logits(&obs), [0.0, 0.1f64.tanh()]);
+    }
+
+    #[test]
+    fn a_v1_file_is_read_with_what_v1_had_and_library_actions_are_checked() {
+        let mut d = doc(policy());
+        d.schema = MLP_SCHEMA_V1.into();
+        let text = to_json(&d);
+        assert_eq!(super::super::load(&text, None).unwrap().kind, "mlp");
+        // The committed DAgger student, written by the real trainer at /1, still plays.
+        let student =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/policies/student-blind.json");
+        let old = MlpDoc::from_json(&std::fs::read_to_string(student).unwrap()).unwrap();
+        assert_eq!((old.schema.as_str(), old.training.rounds.is_some()), (MLP_SCHEMA_V1, true));
+        let refused = |d: &MlpDoc| MlpDoc::from_json(&to_json(d)).unwrap_err().to_string();
+        let mut v1 = d.clone();
+        v1.policy.hidden_activation = "tanh".into();
+        assert!(refused(&v1).starts_with("policy.hidden_activation = tanh: a hopper.mlp/1 file's is \"relu\""));
+        let mut v1 = d.clone();
+        v1.policy.input_clip = Some(10.0);
+        assert!(refused(&v1).starts_with("policy.input_clip = 10: a hopper.mlp/1 file has none"));
+        let mut v1 = d.clone();
+        v1.training.rounds = None;
+        assert!(refused(&v1).starts_with("training.rounds = missing"));
+        let mut v1 = d.clone();
+        v1.training.cycles = Some(5);
+        assert!(refused(&v1).starts_with("training.cycles = present"));
+        // A /2 file: the library's actions are what the network plays, or the mismatches say where.
+        let mut d2 = doc(policy());
+        let (mut slow, mut fast) = (vec![0.0; 7], vec![0.0; 7]);
+        slow[1] = -0.2;
+        fast[1] = 0.4;
+        d2.library_actions = Some(MlpLibraryActions {
+            library: "by hand".into(),
+            recorded_on: "two states".into(),
+            observations: vec![slow.clone(), fast.clone(), fast.clone()],
+            actions: vec![0, 1, 0],
+            episodes: vec![MlpRecordedEpisode { terrain_seed: 0, y0: 0.03, xdot0: 0.0, cycles: 3 }],
+        });
+        let read = MlpDoc::from_json(&to_json(&d2)).unwrap();
+        assert_eq!(read.library_mismatches().unwrap(), [2]);
+        let mut bad = d2.clone();
+        bad.library_actions.as_mut().unwrap().actions[1] = 2;
+        assert!(refused(&bad).starts_with("library_actions.actions[1] = 2"));
+        let mut bad = d2.clone();
+        bad.library_actions.as_mut().unwrap().observations[2].pop();
+        assert!(refused(&bad).starts_with("library_actions.observations[2] = 6 entries"));
+        let mut bad = d2.clone();
+        bad.library_actions.as_mut().unwrap().actions.pop();
+        assert!(refused(&bad).starts_with("library_actions.actions = 2 entries"));
+        let mut bad = d2.clone();
+        bad.library_actions.as_mut().unwrap().episodes[0].cycles = 2;
+        assert!(refused(&bad).starts_with("library_actions.episodes = 2 cycles in all"));
+        let mut v1 = d2;
+        v1.schema = MLP_SCHEMA_V1.into();
+        assert!(refused(&v1).starts_with("library_actions = present"));
     }
 }

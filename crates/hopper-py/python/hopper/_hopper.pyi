@@ -178,7 +178,7 @@ def dagger_rollouts(
     progress: Optional[str] = None,
 ) -> dict[str, Any]:
     """DAgger's rollouts (:mod:`hopper.dagger`): each ``(terrain_index, y0, xdot0, plant_index,
-    expert_index)`` episode played by the ``student`` network (a ``hopper.mlp/1`` ``policy`` as
+    expert_index)`` episode played by the ``student`` network (a ``hopper.mlp/2`` ``policy`` as
     JSON) mixed with the controller (the expert's action where the cycle's draw is below
     ``beta``), every cycle-start state labelled with the expert's action; per-cycle arrays
     ``episode``, ``cycle``, ``states``, ``observations``, ``labels``, ``played``, the expert's

@@ -20,7 +20,7 @@ Bagnell 2011):
    controller's action, with ``target="scores"`` an ``MLPRegressor`` with one output per action
    on :func:`score_values` (the controller's scores as one number an action, failing actions
    strongly negative), played by its argmax.
-4. **Export** it as a ``hopper.mlp/1`` file (docs/schemas.md), which the core plays in Rust:
+4. **Export** it as a ``hopper.mlp/2`` file (docs/schemas.md), which the core plays in Rust:
    ``hopper simulate --policy student.json``, the Gymnasium env, the benchmark.
 
 Every round's dataset is saved in the ``data`` folder (``round-N.npz``, schema
@@ -59,8 +59,11 @@ import numpy as np
 from . import _args, _hopper, benchmark_protocol
 from ._hopper import Robot, Terrain
 
-MLP_SCHEMA = "hopper.mlp/1"
+MLP_SCHEMA = "hopper.mlp/2"
 """Schema tag of the student files it writes (``hopper_core::policy::mlp``)."""
+
+MLP_SCHEMA_V1 = "hopper.mlp/1"
+"""The first student tag: still read (and replaced in place)."""
 
 DATA_SCHEMA = "hopper.dagger-data/2"
 """Schema tag of a round's dataset (the ``schema`` of its ``meta``)."""
@@ -176,7 +179,7 @@ def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
 
 def export(clf: Any, mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[float],
            actions_hz: Sequence[float]) -> dict[str, Any]:
-    """The ``policy`` of a ``hopper.mlp/1`` file from a fitted ``MLPClassifier`` whose classes
+    """The ``policy`` of a ``hopper.mlp/2`` file from a fitted ``MLPClassifier`` whose classes
     are action indices, or an ``MLPRegressor`` with one output per action: each ``coefs_``
     matrix transposed (the file is one row per output unit). For a classifier, an action it
     never saw gets zero weights and the bias :data:`NEVER`; with two classes (scikit-learn's
@@ -365,7 +368,7 @@ def dagger(
     robots: RobotsFn | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Trains a student by DAgger (the module's doc) and writes it to ``out`` (``hopper.mlp/1``).
+    """Trains a student by DAgger (the module's doc) and writes it to ``out`` (``hopper.mlp/2``).
 
     ``rounds`` rounds (round 0: behaviour cloning) of ``episodes`` rollouts each, at most
     ``max_cycles`` cycles; ``ahead_m`` the look-ahead points (default 0.1–0.5 m; ``blind``: none);
@@ -547,7 +550,7 @@ def dagger(
             }
             doc = _mlp_doc(student, robot, protocol, training, replay)
             student_text = json.dumps(student, separators=(",", ":"))
-            _hopper.write_output(os.fspath(student_path), _doc_text(doc).encode(), [MLP_SCHEMA], force)
+            _hopper.write_output(os.fspath(student_path), _doc_text(doc).encode(), [MLP_SCHEMA, MLP_SCHEMA_V1], force)
         row = {
             "round": rnd,
             "beta": beta,
@@ -568,7 +571,7 @@ def dagger(
                 file=sys.stderr,
             )
     text = _doc_text(doc)
-    _hopper.write_output(os.fspath(out), text.encode(), [MLP_SCHEMA], force)
+    _hopper.write_output(os.fspath(out), text.encode(), [MLP_SCHEMA, MLP_SCHEMA_V1], force)
     return {"rounds": report, "labelled_states": int(len(y)), "out": os.fspath(out), "doc": doc, "classifier": clf}
 
 
@@ -587,14 +590,14 @@ def _saved_student(data_dir: Path, rnd: int, labelled: int) -> tuple[dict[str, A
 
 
 def _check_out(path: Path, force: bool) -> None:
-    """Refuses, before any work, an ``out`` holding something other than a ``hopper.mlp/1`` file."""
+    """Refuses, before any work, an ``out`` holding something other than a ``hopper.mlp`` file."""
     if force or not path.exists() or (path.is_file() and path.stat().st_size == 0):
         return
     try:
         tag = json.loads(path.read_text(encoding="utf-8")).get("schema")
     except (OSError, ValueError, UnicodeDecodeError, AttributeError):
         tag = None
-    if tag != MLP_SCHEMA:
+    if tag not in (MLP_SCHEMA, MLP_SCHEMA_V1):
         what = f"a {tag!r} document" if tag else "a file hopper.dagger did not write"
         raise OSError(f"{path}: holds {what}, and this writes a {MLP_SCHEMA} file: "
                       "give another file, or --force to replace it")
@@ -623,7 +626,7 @@ def evaluate(
     max_cycles: int = 50,
     jobs: int | None = None,
 ) -> dict[str, Any]:
-    """A ``hopper.mlp/1`` file played on the benchmark's test terrains (from its start) and
+    """A ``hopper.mlp/2`` file played on the benchmark's test terrains (from its start) and
     perturbed starts (flat ground), on its own robot: per episode ``steps`` and ``distance``
     (m), and statistics (``median_steps``, ``mean_steps``, ``mean_distance``, ``n``) for the
     terrains up to 3 cm (``terrains_0_3cm``), per height bin of the benchmark (``bins``) and
@@ -671,7 +674,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="python -m hopper.dagger",
         description="Distil the model-predictive controller into a small network by DAgger (docs/generalization.md).",
     )
-    p.add_argument("--out", help="the student's hopper.mlp/1 file (written atomically)")
+    p.add_argument("--out", help="the student's hopper.mlp/2 file (written atomically)")
     p.add_argument("--rounds", type=_args.int_in("--rounds", 1, 10), default=5,
                    help="DAgger rounds, round 0 = behaviour cloning (5)")
     p.add_argument("--episodes", type=_args.int_in("--episodes", 1, 100_000), default=100,
