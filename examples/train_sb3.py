@@ -77,17 +77,18 @@ def omegas_of(actions: np.ndarray, continuous: bool) -> np.ndarray:
 class Evaluator:
     """The benchmark's test episodes (every test terrain from its start, then the perturbed starts
     on flat ground), stepped together through ``hopper._hopper.Episodes`` (the vector env's
-    stepper), at most ``max_cycles`` cycles each. Leg steps are the cycles completed without a
+    stepper) on the nominal robot, at most ``max_cycles`` cycles each, the observation reading
+    the ground at ``ahead`` (m). Leg steps are the cycles completed without a
     failure; distance is the episode's final ``distance`` (m)."""
 
-    def __init__(self, protocol: dict[str, Any], continuous: bool) -> None:
+    def __init__(self, protocol: dict[str, Any], continuous: bool, ahead: Sequence[float]) -> None:
         self.protocol, self.continuous = protocol, continuous
         start = protocol["start"]
         flat = hopper.Terrain.flat()
         self.episodes = [(t, start["y0"], start["xdot0"]) for t in protocol["test_terrains"]]
         self.episodes += [(flat, y0, x0) for y0, x0 in protocol["starts"]]
         self.n_terrains = len(protocol["test_terrains"])
-        self.stepper = hopper._hopper.Episodes(len(self.episodes), list(hopper.gym.DEFAULT_AHEAD_M), threads=1)
+        self.stepper = hopper._hopper.Episodes(len(self.episodes), list(ahead), threads=1)
 
     def play(self, act: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Leg steps and distance (m) of every episode under ``act`` (a batch of observations to
@@ -131,17 +132,23 @@ class Evaluator:
                 "terrain_steps": steps[:k].tolist(), "start_steps": steps[k:].tolist()}
 
 
-def make_vec_env(protocol: dict[str, Any], n_envs: int, seed: int, continuous: bool) -> Any:
+def make_vec_env(protocol: dict[str, Any], n_envs: int, seed: int, continuous: bool, ahead: Sequence[float],
+                 robot_distribution: str | None) -> Any:
     """``n_envs`` slots of ``HopVectorEnv`` as an SB3 ``VecEnv``: each episode on a training
     terrain drawn by a generator seeded with ``seed``, reset as soon as it ends (SB3's
-    convention: ``terminal_observation`` and ``TimeLimit.truncated`` in the info)."""
+    convention: ``terminal_observation`` and ``TimeLimit.truncated`` in the info). The
+    observation reads the ground at ``ahead`` (m; empty: blind); with ``robot_distribution`` (a
+    ``hopper.RobotDistribution`` TOML) each episode plays on a robot drawn from it, slot ``i``'s
+    draws seeded by ``seed + i``."""
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
     class BenchmarkVecEnv(VecEnv):
         def __init__(self) -> None:
-            self.vec = hopper.gym.HopVectorEnv(n_envs, threads=1, continuous=continuous,
+            self.vec = hopper.gym.HopVectorEnv(n_envs, threads=1, continuous=continuous, ahead=list(ahead),
                                                y0=protocol["start"]["y0"], xdot0=protocol["start"]["xdot0"],
-                                               max_steps=protocol["max_cycles"])
+                                               max_steps=protocol["max_cycles"], robot_distribution=robot_distribution)
+            # Seeds each slot's own generator (the robots it draws); terrains come from ``rng``.
+            self.vec.reset(seed=seed)
             super().__init__(n_envs, self.vec.single_observation_space, self.vec.single_action_space)
             self.terrains = protocol["train_terrains"]
             self.rng = np.random.default_rng(seed)
@@ -203,13 +210,15 @@ def train(a: argparse.Namespace) -> None:
     torch.set_num_threads(a.torch_threads)
     protocol = hopper.benchmark_protocol(train_seeds=a.train_seeds, test_seeds=a.test_seeds)
     continuous = a.continuous
-    check_env(hopper.gym.HopEnv(continuous=continuous, terrain=protocol["train_terrains"][0]), warn=True)
+    ahead = [] if a.blind else list(hopper.gym.DEFAULT_AHEAD_M)
+    check_env(hopper.gym.HopEnv(continuous=continuous, ahead=ahead, terrain=protocol["train_terrains"][0]), warn=True)
     hyper = dict(HYPER[a.algo])
     n_envs = hyper.pop("n_envs")
     if a.n_envs is not None:
         n_envs = a.n_envs
-    venv = VecNormalize(VecMonitor(make_vec_env(protocol, n_envs, a.seed, continuous)), gamma=hyper["gamma"])
-    evaluator = Evaluator(protocol, continuous)
+    venv = VecNormalize(VecMonitor(make_vec_env(protocol, n_envs, a.seed, continuous, ahead, a.robot_distribution)),
+                        gamma=hyper["gamma"])
+    evaluator = Evaluator(protocol, continuous, ahead)
     floor_i = hopper.gym.PAPER_ACTIONS_HZ.index(a.floor_hz)
     floor_action = np.float32(a.floor_hz - 2.5) if continuous else floor_i
     floor = evaluator.score(lambda o: np.full((len(o), 1) if continuous else len(o), floor_action))
@@ -228,12 +237,28 @@ def train(a: argparse.Namespace) -> None:
             return
         doc = {"algo": a.algo, "seed": a.seed, "continuous": continuous, "timesteps": a.timesteps,
                "n_envs": n_envs, "hyper": hyper, "train_seeds": list(a.train_seeds), "test_seeds": list(a.test_seeds),
-               "torch_threads": a.torch_threads, "done": done, "wall_s": time.perf_counter() - t0,
+               "torch_threads": a.torch_threads, "ahead_m": ahead, "robot_distribution": a.robot_distribution,
+               "done": done, "wall_s": time.perf_counter() - t0,
                "eval_s": eval_s, "fixed": {"hz": a.floor_hz, **floor}, "curve": points}
         tmp = f"{a.out}.tmp"
         with open(tmp, "w") as f:
             json.dump(doc, f, indent=1)
         os.replace(tmp, a.out)
+
+    def save_model() -> None:
+        """The model (SB3's zip) and the normalisation (VecNormalize's pickle) under ``--save``,
+        each written beside and renamed into place, for ``python -m hopper.sb3_export``."""
+        if not a.save:
+            return
+        os.makedirs(a.save, exist_ok=True)
+        model.save(os.path.join(a.save, "model.tmp.zip"))
+        os.replace(os.path.join(a.save, "model.tmp.zip"), os.path.join(a.save, "model.zip"))
+        venv.save(os.path.join(a.save, "vecnormalize.tmp.pkl"))
+        os.replace(os.path.join(a.save, "vecnormalize.tmp.pkl"), os.path.join(a.save, "vecnormalize.pkl"))
+        with open(os.path.join(a.save, "run.json"), "w") as f:
+            json.dump({"algo": a.algo, "seed": a.seed, "timesteps": int(model.num_timesteps), "n_envs": n_envs,
+                       "hyper": hyper, "train_seeds": list(a.train_seeds), "ahead_m": ahead,
+                       "robot_distribution": a.robot_distribution, "wall_s": time.perf_counter() - t0}, f, indent=1)
 
     def point(timesteps: int, episodes: int) -> None:
         nonlocal eval_s
@@ -252,6 +277,7 @@ def train(a: argparse.Namespace) -> None:
               f"{s['mean_steps']:4.1f} leg steps, {s['mean_distance']:6.3f} m; perturbed starts "
               f"{p['median_steps']:4.1f} / {p['mean_steps']:4.1f}, {p['mean_distance']:6.3f} m", flush=True)
         save(False)
+        save_model()
 
     class Curve(BaseCallback):
         def __init__(self) -> None:
@@ -269,6 +295,7 @@ def train(a: argparse.Namespace) -> None:
     if points[-1]["timesteps"] != model.num_timesteps:
         point(model.num_timesteps, int(venv.venv.venv.picks.sum()))
     save(True)
+    save_model()
     last = points[-1]
     print(f"{a.algo} seed {a.seed} after {model.num_timesteps} leg steps: {time.perf_counter() - t0:.0f} s "
           f"({eval_s:.0f} s of it evaluating); terrains <= 3 cm {last['terrains_0_3cm']}", flush=True)
@@ -414,6 +441,12 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--torch-threads", type=int, default=1)
     p.add_argument("--out", default=None, help="write the run's curve here (JSON)")
+    p.add_argument("--save", default=None, metavar="DIR",
+                   help="write the model (model.zip), its VecNormalize statistics (vecnormalize.pkl) and the "
+                        "run's settings (run.json) here, at every evaluation and at the end")
+    p.add_argument("--blind", action="store_true", help="no ground_ahead_* in the observation")
+    p.add_argument("--robot-distribution", default=None, metavar="DIST.toml",
+                   help="domain randomisation: each training episode on a robot drawn from this distribution")
     p.add_argument("--report", nargs="+", metavar="RUN.json", help="print the tables of these runs instead")
     p.add_argument("--figure", default=None, help="with --report: draw the curves here (PNG)")
     p.add_argument("--benchmark", default=None, metavar="GEN.json",
