@@ -20,8 +20,13 @@ statistics frozen, plays the benchmark's test set: each test terrain (``--test-s
 vector of episodes. The curve (median / mean leg steps and mean distance on the terrains up to
 3 cm, per height bin and from the perturbed starts, with the wall time) is printed and written
 to ``--out`` after every point, so an interrupted run keeps its curve. ``--report`` prints the
-markdown tables of several such files; ``--figure`` draws their curves. Not part of the test
-suite (torch is large).
+markdown tables of several such files; ``--figure`` draws their curves. ``--save DIR`` keeps the
+model (``DIR/model.zip``), its ``VecNormalize`` statistics (``DIR/vecnormalize.pkl``) and the
+run's settings (``DIR/run.json``) at every evaluation and at the end, for ``python -m
+hopper.sb3_export DIR/model.zip DIR/vecnormalize.pkl --run DIR/run.json --out policy.json``.
+``--blind`` drops the ``ground_ahead_*`` inputs (training and test); ``--robot-distribution
+DIST.toml`` trains each episode on a robot drawn from it (domain randomisation; the test set
+stays on the nominal robot). Not part of the test suite (torch is large).
 """
 
 from __future__ import annotations
