@@ -40,7 +40,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent / "peers"))
 import scipy_hopper  # noqa: E402
 
-SCHEMA = "hopper.work_precision/1"
+SCHEMA = "hopper.work-precision/2"
+OLDER_SCHEMAS = ("hopper.work_precision/1",)  # the same keys under the old tag separator, still redrawn
 POLICY = [2.7] * 27  # 10.0 s at 2.7 Hz, compare.py's run
 RTOLS = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
 MUJOCO_DTS = [1e-3 / 2**k for k in range(7)]  # 1e-3 … 1.5625e-5 s
@@ -308,6 +309,14 @@ def figure(doc: dict[str, Any], out: Path) -> None:
             raise
 
 
+def read(path: Path) -> dict:
+    """A measurement file of this script (``SCHEMA`` or one of ``OLDER_SCHEMAS``); ValueError if not."""
+    doc = json.loads(path.read_text())
+    if doc.get("schema") != SCHEMA and doc.get("schema") not in OLDER_SCHEMAS:
+        raise ValueError(f"{path}: schema {doc.get('schema')!r} is not {SCHEMA!r}")
+    return doc
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=10, help="best of this many runs for hopper and MuJoCo (10)")
@@ -324,9 +333,10 @@ def main() -> int:
     if not a.budget > 0:
         ap.error(f"--budget must be positive, got {a.budget}")
     if a.replot:
-        doc = json.loads(a.out.with_suffix(".json").read_text())
-        if doc.get("schema") != SCHEMA:
-            ap.error(f"{a.out.with_suffix('.json')}: schema {doc.get('schema')!r} is not {SCHEMA!r}")
+        try:
+            doc = read(a.out.with_suffix(".json"))
+        except ValueError as e:
+            ap.error(str(e))
     else:
         doc = measure(repeat=a.repeat, scipy_repeat=a.scipy_repeat, budget_s=a.budget)
         a.out.parent.mkdir(parents=True, exist_ok=True)

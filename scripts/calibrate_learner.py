@@ -47,7 +47,7 @@ def main() -> int:
     best = min(rows, key=lambda r: r["score"])
     print(f"best: α = {best['alpha']}, γ = {best['gamma']}, ε = {best['epsilon']} (score {best['score']:.2f})")
     a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps({"schema": "hopper.learner_calibration/1", "preset": a.preset, "seeds": a.seeds,
+    a.out.write_text(json.dumps({"schema": "hopper.learner-calibration/2", "preset": a.preset, "seeds": a.seeds,
                                  "target": {"steps": TARGET_STEPS, "distance": TARGET_DISTANCE}, "rows": rows,
                                  "best": best}, indent=1) + "\n")
     return 0

@@ -230,7 +230,7 @@ def cmd_export(a: argparse.Namespace) -> int:
     points = [[r["margins"][k] for k in OBJECTIVES] for r in rows]
     history = [{"trials": n, "hypervolume": hypervolume(points[:n])}
                for n in list(range(100, len(points) + 1, 100)) + ([len(points)] if len(points) % 100 else [])]
-    doc = {"schema": "hopper.fidelity_search/1", "random": study.user_attrs.get("random"),
+    doc = {"schema": "hopper.fidelity-search/2", "random": study.user_attrs.get("random"),
            "objectives": list(OBJECTIVES), "reference": list(REFERENCE), "hypervolume": history,
            "pareto": [rows[i]["number"] for i in pareto(points)], "trials": rows}
     write_json(a.out, doc)
@@ -279,7 +279,7 @@ def cmd_validate(a: argparse.Namespace) -> int:
         robust = {k: all(e["met"][k] for e in sets) for k in sets[0]["met"]}
         out.append({"name": name, "overrides": ov, "random": a.random, "sets": sets,
                     "met_in_every_set": robust, "claims_met_robustly": sum(robust.values())})
-    write_json(a.out, {"schema": "hopper.fidelity_validation/1", "random": a.random, "sets": a.sets,
+    write_json(a.out, {"schema": "hopper.fidelity-validation/2", "random": a.random, "sets": a.sets,
                        "resamples": a.resamples, "candidates": out})
     return 0
 

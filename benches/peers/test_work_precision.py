@@ -66,3 +66,14 @@ def test_mujoco_first_flight_agrees_and_an_unstable_run_has_no_errors():
     assert stable["completed"] and stable["against_own_finest"]["dt"] == 5e-4
     # The first flight is the same free fall in both: the interpolated touchdown agrees well within a step.
     assert abs(stable["touchdowns_s"][0] - d["reference"]["touchdowns_s"][0]) < 5e-4
+
+
+def test_the_committed_measurement_of_the_older_tag_is_read(tmp_path):
+    committed = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                             "docs", "figures", "work_precision.json")
+    doc = W.read(W.Path(committed))
+    assert doc["schema"] in W.OLDER_SCHEMAS and W.contenders(doc)["hopper"]
+    other = tmp_path / "other.json"
+    other.write_text('{"schema": "hopper.sweep/1"}')
+    with pytest.raises(ValueError, match="hopper.sweep/1"):
+        W.read(other)

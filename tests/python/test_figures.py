@@ -55,7 +55,7 @@ def return_map_doc():
                 }
             )
     return {
-        "schema": "hopper.return_map/1",
+        "schema": _hopper.RETURN_MAP_SCHEMA,
         "version": "0.1.0",
         "robot": ROBOT,
         "grid": {"y0": [0.02, 0.03, 0.04, 0.05], "xdot0": [0.0], "omega": [1.5, 2.0, 2.5, 3.0]},
@@ -255,6 +255,24 @@ def test_return_map_points_per_gait(tmp_path):
         np.testing.assert_allclose(pts_b, [[r["y0"], r["omega"]] for r in rows])
     identity = _by_label(ax_a.lines)["$y_1 = y_0$"]
     np.testing.assert_allclose(identity.get_xdata(), identity.get_ydata())
+
+
+FIXTURES = Path(__file__).resolve().parents[2] / "crates" / "hopper-cli" / "tests" / "e2e" / "fixtures"
+
+
+def test_return_maps_of_the_older_and_the_current_tag_draw_alike(tmp_path):
+    # return-map.json: written by the binary from before the tags took the hyphen (its README).
+    old = json.loads((FIXTURES / "return-map.json").read_text())
+    assert old["schema"] == "hopper.return_map/1" and _hopper.OLDER_SCHEMAS[old["schema"]] == _hopper.RETURN_MAP_SCHEMA
+    new = hopper.return_map([0.03, 0.05], [0.0, 0.2], [2.5, 2.7], jobs=1).to_json()
+    assert json.loads(new) == {**old, "schema": _hopper.RETURN_MAP_SCHEMA}
+    assert figures.figures_for(old) == figures.figures_for(json.loads(new))
+    drawn = [figures.return_map(d).axes[0].collections for d in (old, new)]
+    assert [c.get_offsets().tolist() for c in drawn[0]] == [c.get_offsets().tolist() for c in drawn[1]]
+    over = tmp_path / "map.json"
+    over.write_text((FIXTURES / "return-map.json").read_text())
+    hopper.return_map([0.03], [0.0], [2.5], jobs=1).save(over)  # its own kind: no force needed
+    assert json.loads(over.read_text())["schema"] == _hopper.RETURN_MAP_SCHEMA
 
 
 def test_return_map_into_given_axes_and_xdot0_filter(tmp_path):

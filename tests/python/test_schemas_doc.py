@@ -22,3 +22,11 @@ def test_every_schema_tag_has_its_row() -> None:
     tags = _tags_in_code()
     assert len(tags) >= 10 and "hopper.sim/1" in tags, tags
     assert tags == documented, f"in the code only: {tags - documented}; in the table only: {documented - tags}"
+
+
+def test_every_tag_written_separates_its_words_by_hyphens() -> None:
+    scripts = "".join(p.read_text() for d in ("scripts", "benches") for p in (ROOT / d).glob("*.py"))
+    written = set(re.findall(r'(?:^SCHEMA = |"schema": )"(hopper\.[^"]+)"', scripts, flags=re.M))
+    assert {"hopper.work-precision/2", "hopper.fidelity-search/2"} <= written, written
+    for tag in _tags_in_code() | written:
+        assert re.fullmatch(r"hopper\.[a-z]+(-[a-z]+)*/[1-9][0-9]*", tag), tag

@@ -14,14 +14,14 @@ use crate::terrain::Terrain;
 /// Schema tag of a simulation document.
 pub const SIM_SCHEMA: &str = "hopper.sim/1";
 
-/// Schema tag of a return-map document.
-pub const RETURN_MAP_SCHEMA: &str = "hopper.return_map/1";
+/// Schema tag of a return-map document (revision 1 was `hopper.return_map/1`, the same keys).
+pub const RETURN_MAP_SCHEMA: &str = "hopper.return-map/2";
 
 /// Schema tag of a fixed-frequency sweep document.
 pub const SWEEP_SCHEMA: &str = "hopper.sweep/1";
 
-/// Schema tag of a fixed-point document.
-pub const FIXED_POINTS_SCHEMA: &str = "hopper.fixed_points/1";
+/// Schema tag of a fixed-point document (revision 1 was `hopper.fixed_points/1`, the same keys).
+pub const FIXED_POINTS_SCHEMA: &str = "hopper.fixed-points/2";
 
 /// Schema tag of a study document (`hopper study …`).
 pub const STUDY_SCHEMA: &str = "hopper.study/1";
@@ -43,6 +43,16 @@ pub const SCHEMAS: [(&str, &str); 10] = [
     ("GENERALIZATION_SCHEMA", crate::generalization::GENERALIZATION_SCHEMA),
     ("ROBUSTNESS_SCHEMA", crate::robustness::ROBUSTNESS_SCHEMA),
 ];
+
+/// The older schema tags hopper still reads, each with the current tag of its kind: a file of
+/// the older tag is read (and replaced by a writer of that kind) as one of the current tag.
+pub const OLDER_SCHEMAS: [(&str, &str); 2] =
+    [("hopper.return_map/1", RETURN_MAP_SCHEMA), ("hopper.fixed_points/1", FIXED_POINTS_SCHEMA)];
+
+/// The current tag of the kind `tag` is a revision of ([`OLDER_SCHEMAS`]), or `tag` itself.
+pub fn current_schema(tag: &str) -> &str {
+    OLDER_SCHEMAS.iter().find(|(old, _)| *old == tag).map_or(tag, |(_, current)| current)
+}
 
 /// The header line of a trajectory CSV ([`trajectory_csv`]).
 pub const TRAJECTORY_CSV_HEADER: &str = "t,x,y,theta1,theta2,xdot,ydot,theta1dot,theta2dot,foot_x,foot_y,mode";
@@ -77,7 +87,7 @@ pub fn sim_document(
     })
 }
 
-/// The `hopper.return_map/1` document of the grid `y0s` (m) × `xdot0s` (m/s) × `omegas` (Hz).
+/// The `hopper.return-map/2` document of the grid `y0s` (m) × `xdot0s` (m/s) × `omegas` (Hz).
 ///
 /// `rows` are the grid's points in that nesting order, `y0` outermost and `omega` innermost, as
 /// [`return_map_grid`] lists them; `robot` is the resolved parameters the rows were run with.
@@ -98,7 +108,7 @@ pub fn return_map_document(
 }
 
 /// The points `(y0, xdot0, omega)` of a return-map grid, `y0` outermost and `omega` innermost:
-/// the order of a `hopper.return_map/1` document's rows. A grid whose document would not fit in
+/// the order of a `hopper.return-map/2` document's rows. A grid whose document would not fit in
 /// memory ([`crate::limits`]) is refused.
 pub fn return_map_grid(y0s: &[f64], xdot0s: &[f64], omegas: &[f64]) -> Result<Vec<(f64, f64, f64)>, CoreError> {
     let points = y0s.len() as f64 * xdot0s.len() as f64 * omegas.len() as f64;
@@ -135,7 +145,7 @@ pub fn sweep_document(
 }
 
 /// The Newton starts `[y0, xdot0]` (m, m/s) of a fixed-point search at `omegas` frequencies,
-/// `y0` outermost: the order of a `hopper.fixed_points/1` document's `starts`. A search that
+/// `y0` outermost: the order of a `hopper.fixed-points/2` document's `starts`. A search that
 /// could find more fixed points than fit in memory ([`crate::limits`]) is refused.
 pub fn fixed_point_starts(y0s: &[f64], xdot0s: &[f64], omegas: usize) -> Result<Vec<[f64; 2]>, CoreError> {
     let searches = y0s.len() as f64 * xdot0s.len() as f64 * omegas as f64;
@@ -143,7 +153,7 @@ pub fn fixed_point_starts(y0s: &[f64], xdot0s: &[f64], omegas: usize) -> Result<
     Ok(y0s.iter().flat_map(|&y| xdot0s.iter().map(move |&x| [y, x])).collect())
 }
 
-/// The `hopper.fixed_points/1` document: the fixed points found from `starts`, frequency by
+/// The `hopper.fixed-points/2` document: the fixed points found from `starts`, frequency by
 /// frequency in the order searched.
 pub fn fixed_points_document(robot: &RobotParams, starts: &[[f64; 2]], rows: &[FixedPoint]) -> Value {
     json!({
@@ -398,6 +408,19 @@ mod tests {
         assert_eq!(g[11], (0.02, 0.3, 3.0));
         let s = fixed_point_starts(&[0.02, 0.04], &[0.0, 0.3], 1).unwrap();
         assert_eq!(s, vec![[0.02, 0.0], [0.02, 0.3], [0.04, 0.0], [0.04, 0.3]]);
+    }
+
+    #[test]
+    fn older_tags_read_as_the_current_tag_of_their_kind() {
+        assert_eq!(current_schema("hopper.return_map/1"), RETURN_MAP_SCHEMA);
+        assert_eq!(current_schema("hopper.fixed_points/1"), FIXED_POINTS_SCHEMA);
+        assert_eq!(current_schema(SIM_SCHEMA), SIM_SCHEMA);
+        assert_eq!(current_schema("hopper.nonsense/1"), "hopper.nonsense/1");
+        for (old, current) in OLDER_SCHEMAS {
+            assert!(SCHEMAS.iter().any(|(_, tag)| *tag == current), "{old} maps to {current}, not written");
+            let kind = |tag: &str| tag.split('/').next().unwrap().replace('_', "-");
+            assert_eq!(kind(old), kind(current), "{old} is not a revision of {current}");
+        }
     }
 
     #[test]

@@ -26,6 +26,16 @@ impl FileKind {
     pub fn document(tag: &str) -> Self {
         FileKind::Document(tag.to_string())
     }
+
+    /// The kind as its current revision: a document of an older tag hopper still reads as
+    /// the current tag of its kind (`hopper.return_map/1` as `hopper.return-map/2`,
+    /// [`hopper_core::report::current_schema`]); any other kind as it is.
+    pub fn current(&self) -> Self {
+        match self {
+            FileKind::Document(tag) => FileKind::document(hopper_core::report::current_schema(tag)),
+            other => other.clone(),
+        }
+    }
 }
 
 impl fmt::Display for FileKind {
@@ -98,7 +108,8 @@ pub fn kind_of(path: &Path) -> io::Result<Option<FileKind>> {
 }
 
 /// Checks that `path` may be replaced by a writer of the kinds `writes`: it may when there is
-/// no file (or an empty one), when it holds one of those kinds, or with `force`. The error
+/// no file (or an empty one), when it holds one of those kinds (an older revision of a
+/// document kind counts as that kind, [`FileKind::current`]), or with `force`. The error
 /// names what the file holds and what the writer writes; a file that cannot be read to tell its
 /// kind is refused too.
 pub fn check_replace(path: &Path, writes: &[FileKind], force: bool) -> Result<(), String> {
@@ -108,7 +119,7 @@ pub fn check_replace(path: &Path, writes: &[FileKind], force: bool) -> Result<()
     let wrote = writes.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(" or ");
     match kind_of(path) {
         Ok(None) => Ok(()),
-        Ok(Some(kind)) if writes.contains(&kind) => Ok(()),
+        Ok(Some(kind)) if writes.contains(&kind) || writes.contains(&kind.current()) => Ok(()),
         Ok(Some(kind)) => {
             Err(format!("holds {kind}, and this command writes {wrote}: give another file, or --force to replace it"))
         }

@@ -19,7 +19,7 @@ use crate::robot::{robot_params, Robot, Terrain};
 /// Longest sweep, in motor cycles (as `hopper sweep --cycles`).
 const MAX_SWEEP_CYCLES: usize = 100_000;
 
-/// One analysis document (`hopper.return_map/1`, `hopper.sweep/1`, `hopper.fixed_points/1`).
+/// One analysis document (`hopper.return-map/2`, `hopper.sweep/1`, `hopper.fixed-points/2`).
 #[pyclass(module = "hopper._hopper", frozen)]
 pub struct Document {
     doc: serde_json::Value,

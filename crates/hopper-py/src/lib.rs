@@ -34,6 +34,12 @@ fn _hopper(m: &Bound<'_, PyModule>) -> PyResult<()> {
     for (name, tag) in hopper_core::report::SCHEMAS {
         m.add(name, tag)?;
     }
+    // The older tags still read, each with the current tag of its kind: {old: current}.
+    let older = pyo3::types::PyDict::new(m.py());
+    for (old, current) in hopper_core::report::OLDER_SCHEMAS {
+        older.set_item(old, current)?;
+    }
+    m.add("OLDER_SCHEMAS", older)?;
     // Every campaign tag read back (the newest first): older files are still replayed.
     m.add("CAMPAIGN_SCHEMAS", hopper_core::campaign::CAMPAIGN_SCHEMAS.to_vec())?;
     // The paper's ten hip frequencies (Hz), one list for the learner, the scorecard and the gym.

@@ -11,7 +11,7 @@ fn analyses_write_their_documents() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let m = read_json(&dir.path().join("m.json"));
-    assert_eq!(m["schema"], "hopper.return_map/1");
+    assert_eq!(m["schema"], "hopper.return-map/2");
     let rows = m["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2 * 3);
     for r in rows {
@@ -282,6 +282,38 @@ fn bad_generalization_flags_exit_2_naming_the_field() {
         assert_eq!(o.status.code(), Some(2), "{flags:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(needle), "{flags:?}: {:?} lacks {needle:?}", stderr(&o));
         assert!(!dir.path().join("g.json").exists());
+    }
+}
+
+/// The return-map and fixed-point files of the binary from before the tags took the hyphen
+/// (`fixtures/README.md`) are the same documents under the old tag: the new binary writes the
+/// same bytes with the new tag, and replaces the old file without `--force` (its own kind).
+#[test]
+fn return_map_and_fixed_point_files_of_the_older_tags_are_their_kind() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixtures = fixtures();
+    let runs: [(&[&str], &str, &str, &str); 2] = [
+        (
+            &["return-map", "--y0", "0.03,0.05", "--xdot", "0,0.2", "--omega", "2.5,2.7"],
+            "return-map.json",
+            "hopper.return_map/1",
+            "hopper.return-map/2",
+        ),
+        (
+            &["fixed-points", "--omega", "2.5,2.7", "--y0", "0.03", "--xdot", "0"],
+            "fixed-points.json",
+            "hopper.fixed_points/1",
+            "hopper.fixed-points/2",
+        ),
+    ];
+    for (args, name, old, new) in runs {
+        let before = std::fs::read_to_string(fixtures.join(name)).unwrap();
+        assert_eq!(read_json(&fixtures.join(name))["schema"], old);
+        std::fs::write(dir.path().join(name), &before).unwrap();
+        let o = hopper(dir.path(), &[args, &["--jobs", "2", "--out", name]].concat());
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let ours = std::fs::read_to_string(dir.path().join(name)).unwrap();
+        assert_eq!(ours, before.replace(&format!("\"{old}\""), &format!("\"{new}\"")), "{name}");
     }
 }
 

@@ -54,7 +54,7 @@ class _Document:
 
 @dataclass(frozen=True, eq=False)
 class ReturnMap(_Document):
-    """The one-cycle return map (``hopper.return_map/1``), one entry per grid point.
+    """The one-cycle return map (``hopper.return-map/2``), one entry per grid point.
 
     Numpy arrays: start apex ``y0`` (foot clearance, m), ``xdot0`` (m/s) and ``omega`` (Hz); next
     apex ``y1`` (m) and ``xdot1`` (m/s), NaN where the cycle did not reach one; ``gait`` of the
@@ -103,7 +103,7 @@ class Sweep(_Document):
 
 @dataclass(frozen=True, eq=False)
 class FixedPoints(_Document):
-    """Fixed points of the one-cycle map (``hopper.fixed_points/1``); a sequence of dicts.
+    """Fixed points of the one-cycle map (``hopper.fixed-points/2``); a sequence of dicts.
 
     Each point: ``omega`` (Hz), apex ``y`` (m) and ``xdot`` (m/s), ``gait`` (1, 2 or None),
     ``jacobian`` of (y, ẋ) → (y1, ẋ1) (2×2 numpy array), its ``eigenvalues`` (complex numpy array),

@@ -16,6 +16,8 @@ __version__: str
 SIM_SCHEMA: str
 CAMPAIGN_SCHEMA: str
 CAMPAIGN_SCHEMAS: list[str]
+# The older tags still read, each with the current tag of its kind (hopper.return_map/1: hopper.return-map/2).
+OLDER_SCHEMAS: dict[str, str]
 RETURN_MAP_SCHEMA: str
 SWEEP_SCHEMA: str
 FIXED_POINTS_SCHEMA: str
@@ -214,7 +216,7 @@ def simulate(
 # --- analyses ----------------------------------------------------------------------------------
 
 class Document:
-    """An analysis document (``hopper.return_map/1``, ``hopper.sweep/1``, ``hopper.fixed_points/1``)."""
+    """An analysis document (``hopper.return-map/2``, ``hopper.sweep/1``, ``hopper.fixed-points/2``)."""
 
     @property
     def schema(self) -> str: ...

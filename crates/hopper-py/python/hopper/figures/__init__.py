@@ -12,7 +12,7 @@ with the Agg canvas, so this module works headless and leaves the user's pyplot 
 ==========================  =======================  ======================================
 function                    document                 paper
 ==========================  =======================  ======================================
-:func:`return_map`          ``hopper.return_map/1``  Fig. 3: y1 and ω against y0, by gait
+:func:`return_map`          ``hopper.return-map/2``  Fig. 3: y1 and ω against y0, by gait
 :func:`stick_figure`        ``hopper.sim/1``         Fig. 4: stick figures over the terrain
 :func:`learning_curves`     ``hopper.campaign/2``    Fig. 5: distance and leg steps per episode
 :func:`learning_process`    ``hopper.campaign/2``    Fig. 6: ω of every leg step and episode

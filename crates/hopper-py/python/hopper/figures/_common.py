@@ -32,6 +32,12 @@ STUDY = _hopper.STUDY_SCHEMA
 SERVO_LOG = LOG_SCHEMA
 GENERALIZATION = _hopper.GENERALIZATION_SCHEMA
 GENERALIZATIONS = (GENERALIZATION, "hopper.generalization/3")  # the older benchmark files draw too
+OLDER = dict(_hopper.OLDER_SCHEMAS)  # an older tag still read: the current tag of its kind
+
+
+def current(tag: Any) -> Any:
+    """The current tag of the kind ``tag`` is an older revision of (``OLDER``), else ``tag``."""
+    return OLDER.get(tag, tag) if isinstance(tag, str) else tag
 
 GAIT_COLOURS = {1: "tab:blue", 2: "tab:red"}
 _SAVE_SUFFIXES = {".png", ".svg", ".pdf", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp"}
@@ -63,7 +69,7 @@ def load(doc: Any) -> dict[str, Any]:
 
 def _doc(doc: Any, schema: str) -> dict[str, Any]:
     d = load(doc)
-    found = d.get("schema")
+    found = current(d.get("schema"))
     if found != schema and not (schema == CAMPAIGN and found in CAMPAIGNS) and not (
         schema == GENERALIZATION and found in GENERALIZATIONS
     ):

@@ -13,7 +13,19 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from ._common import CAMPAIGNS, GENERALIZATIONS, RETURN_MAP, SERVO_LOG, SIM, STUDY, SWEEP, FigureError, _doc, load
+from ._common import (
+    CAMPAIGNS,
+    GENERALIZATIONS,
+    RETURN_MAP,
+    SERVO_LOG,
+    SIM,
+    STUDY,
+    SWEEP,
+    FigureError,
+    _doc,
+    current,
+    load,
+)
 from .animation import animate
 from .curves import learning_curves
 from .heights import step_heights
@@ -38,7 +50,7 @@ SCHEMAS: dict[str, list[tuple[str, Callable[..., Figure]]]] = {
 
 def figures_for(doc: Mapping[str, Any]) -> list[tuple[str, Callable[..., Figure]]]:
     """The (name, function) of every figure for the document's ``"schema"``; FigureError if none."""
-    schema = doc.get("schema")
+    schema = current(doc.get("schema"))
     if schema not in SCHEMAS:
         known = ", ".join(sorted(SCHEMAS))
         raise FigureError(f"unknown schema {schema!r} (known: {known})")

@@ -11,7 +11,7 @@ from ._common import GAIT_COLOURS, RETURN_MAP, _axes, _doc, _finish, _legend
 
 
 def return_map(doc: Any, *, xdot0: float | None = None, ax: Any = None, out: Any = None) -> Figure:
-    """Fig. 3: single-step dynamics from a ``hopper.return_map/1`` document.
+    """Fig. 3: single-step dynamics from a ``hopper.return-map/2`` document.
 
     Panel (a): the apex height after one cycle ``y1`` (m) against the start apex height ``y0`` (m)
     with the line ``y1 = y0``; panel (b): the hip frequency ω (Hz) against ``y0`` (m). Only rows
