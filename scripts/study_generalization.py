@@ -3,7 +3,7 @@
 
 The benchmark itself is the CLI's (`hopper study generalization`, issue 13's protocol). Its one
 method that needs a Python package, the linear policy trained by CMA-ES, is trained first by
-`scripts/train_linear_cmaes.py`, which writes a `hopper.linear/1` file; the study reads it with
+`scripts/train_linear_cmaes.py`, which writes a `hopper.linear/2` file; the study reads it with
 `--policy` and plays it like every other method (so does any other policy file):
 
     python scripts/train_linear_cmaes.py --generations 40 --batch 20 --out linear.json

@@ -96,9 +96,9 @@ def test_documents_save_under_the_writers_rule(tmp_path: Path) -> None:
     before = {p: p.read_bytes() for p in (notes, sim)}
     with pytest.raises(FileExistsError, match=r"notes.txt.*hopper did not write.*force=True"):
         sw.save(notes)
-    with pytest.raises(FileExistsError, match=r"sim.json.*hopper.sim/1"):
+    with pytest.raises(FileExistsError, match=r"sim.json.*hopper.sim/2"):
         sw.save(sim)
-    with pytest.raises(FileExistsError, match=r"sim.json.*hopper.sim/1"):
+    with pytest.raises(FileExistsError, match=r"sim.json.*hopper.sim/2"):
         _hopper.write_atomic(sim, sw.to_json())
     assert {p: p.read_bytes() for p in (notes, sim)} == before
     sw.save(other)  # its own kind: rewritten

@@ -42,7 +42,7 @@ def test_the_protocol_is_the_benchmarks_terrains_and_starts():
         assert t.to_json() == want.to_json()
         rec = p["test_records"][s - 1000]
         level, largest = 0.0, 0.0
-        for h in [st["height"] for st in t.to_dict()["step"]]:
+        for h in [st["height"] for st in t.to_dict()["edge"]]:
             largest, level = max(largest, abs(h - level)), h
         assert (rec["seed"], rec["largest_obstacle_m"]) == (s, largest)
     assert len(p["starts"]) == 12 and p["starts"][1] == (0.02, 0.1)

@@ -489,7 +489,8 @@ def test_the_log_of_servo_play_is_drawn(tmp_path):
 
 
 def test_wrong_schema_is_refused():
-    with pytest.raises(figures.FigureError, match="hopper.sweep/1"):
+    expected = f"expected a '{_hopper.SWEEP_SCHEMA}' document, got schema 'hopper.study/1'"
+    with pytest.raises(figures.FigureError, match=expected):
         figures.sweep(study_doc())
 
 

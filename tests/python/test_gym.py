@@ -144,8 +144,8 @@ def test_reset_options_robot_terrain_and_start(tmp_path: Path) -> None:
     assert obs[names.index("foot_clearance")] == pytest.approx(0.05, abs=1e-12)
     assert obs[names.index("xdot")] == 0.2 and obs[names.index("theta1dot")] == 0.0
     # A terrain: the first step of steps.toml shows up ahead once it is within 0.5 m.
-    first = hopper.Terrain.from_toml(STEPS).to_dict()["step"][0]
-    t = hopper.Terrain.steps([(0.3, 0.02)])
+    first = hopper.Terrain.from_toml(STEPS).to_dict()["edge"][0]
+    t = hopper.Terrain.edges([(0.3, 0.02)])
     obs, _ = env.reset(options={"terrain": t})
     ahead = obs[names.index("ground_ahead_0.1") :]
     assert ahead[-1] - ahead[0] == pytest.approx(0.02) and first["x"] > 0
@@ -286,7 +286,7 @@ def test_terrain_random_is_deterministic_and_in_bounds() -> None:
             settings = {"seed": seed, "kind": kind, "count": 6, "max_height": 0.05, "min_gap": 0.2, "max_gap": 0.4}
             t = hopper.Terrain.random(**settings)
             assert t.to_json() == hopper.Terrain.random(**settings).to_json()
-            steps = t.to_dict()["step"]
+            steps = t.to_dict()["edge"]
             xs = [s["x"] for s in steps]
             levels = [0.0] + [s["height"] for s in steps]
             assert xs[0] == 0.5 and bool(np.all((np.diff(xs) >= 0.2 - 1e-9) & (np.diff(xs) <= 0.4 + 1e-9)))

@@ -112,7 +112,7 @@ def test_learner_config_errors_name_the_field() -> None:
 
 
 def test_run_episode_reports_failures_and_checks_arguments() -> None:
-    steps = hopper.Terrain.steps([(0.05, 0.2)])
+    steps = hopper.Terrain.edges([(0.05, 0.2)])
     n, failed, distance = hopper.run_episode([2.5] * 10, terrain=steps)
     assert failed and n < 10 and np.isfinite(distance)
     r = hopper.run_episode([2.5] * 3, robot=hopper.Robot.preset("paper").replace(mb=0.6), y0=0.04)

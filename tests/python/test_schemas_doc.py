@@ -20,7 +20,7 @@ def test_every_schema_tag_has_its_row() -> None:
     table = (ROOT / "docs" / "schemas.md").read_text()
     documented = set(re.findall(r"^\| `(hopper\.[^`]+)` \|", table, flags=re.M))
     tags = _tags_in_code()
-    assert len(tags) >= 10 and "hopper.sim/1" in tags, tags
+    assert len(tags) >= 10 and "hopper.sim/2" in tags, tags
     assert tags == documented, f"in the code only: {tags - documented}; in the table only: {documented - tags}"
 
 

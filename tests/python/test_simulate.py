@@ -40,7 +40,7 @@ def test_to_json_equals_the_cli_bytes(tmp_path: Path, hopper_bin: Path) -> None:
     assert p.returncode == 0, p.stderr
     r = hopper.simulate([2.5, 2.7, 3.1, 1.9], terrain=hopper.Terrain.from_toml(steps), y0=0.04)
     assert r.to_json().encode() == (tmp_path / "a.json").read_bytes()
-    assert json.loads(r.to_json())["schema"] == "hopper.sim/1"
+    assert json.loads(r.to_json())["schema"] == "hopper.sim/2"
 
 
 def test_robot_overrides_presets_and_errors() -> None:
@@ -66,18 +66,21 @@ def test_robot_overrides_presets_and_errors() -> None:
 
 
 def test_terrain_constructors_and_errors(tmp_path: Path) -> None:
-    t = hopper.Terrain.steps([(0.5, 0.02), (1.0, -0.03)])
+    t = hopper.Terrain.edges([(0.5, 0.02), (1.0, -0.03)])
     assert t.height(0.4) == 0.0 and t.height(0.7) == 0.02 and t.height(2.0) == -0.03
+    assert repr(t) == 'Terrain(name="edges", edges=2)'
+    old = hopper.Terrain.steps([(0.5, 0.02), (1.0, -0.03)])  # the older name, its older default name
+    assert old.to_dict() == {**t.to_dict(), "name": "steps"}
     assert hopper.Terrain.three_steps(0.01).height(1.9) == pytest.approx(0.03)
-    assert hopper.Terrain.flat().to_dict()["step"] == []
-    with pytest.raises(ValueError, match="step 2: x = 0.4"):
-        hopper.Terrain.steps([(0.5, 0.0), (0.4, 0.1)])
+    assert hopper.Terrain.flat().to_dict()["edge"] == []
+    with pytest.raises(ValueError, match="edge 2: x = 0.4"):
+        hopper.Terrain.edges([(0.5, 0.0), (0.4, 0.1)])
     bad = tmp_path / "t.toml"
     bad.write_text("[[step]]\nx = 1.0\n")
     with pytest.raises(ValueError, match="height"):
         hopper.Terrain.from_toml(bad)
     with pytest.raises(TypeError):
-        hopper.Terrain.steps("flat")  # type: ignore[arg-type]
+        hopper.Terrain.edges("flat")  # type: ignore[arg-type]
 
 
 def test_simulate_argument_errors() -> None:

@@ -24,7 +24,7 @@ def test_the_step_heights_study_is_the_cli_bytes(tmp_path: Path, hopper_bin: Pat
                                     seed=5, y0=0.04, jobs=2)
     assert doc == json.loads(cli)
     assert [r["height"] for r in doc["heights"]] == [-0.02, 0.03]
-    assert doc["heights"][1]["terrain"]["step"][2]["height"] == pytest.approx(0.09)
+    assert doc["heights"][1]["terrain"]["edge"][2]["height"] == pytest.approx(0.09)
     # Each height is the campaign of its course: the same runs as optimize on that terrain.
     course = hopper.Terrain.from_toml_str(
         "\n".join(f"[[step]]\nx = {0.6 * i}\nheight = {0.03 * i}" for i in (1, 2, 3)))

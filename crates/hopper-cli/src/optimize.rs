@@ -7,7 +7,6 @@ use std::time::{Duration, Instant};
 
 use hopper_core::campaign::{CampaignConfig, CampaignDoc, CampaignUse, PolicyKind, RunResult, CAMPAIGN_SCHEMAS};
 use hopper_core::learn::LearnerConfig;
-use hopper_core::report;
 use hopper_host::{FileKind, Progress};
 
 use crate::error::{CliError, CliResult};
@@ -208,7 +207,8 @@ fn resumed(path: &Path, a: &Args, policy: Option<PolicyKind>) -> CliResult<Campa
 fn campaign(a: &Args, policy: Option<PolicyKind>) -> CliResult<(CampaignConfig, Vec<RunResult>)> {
     Ok(match &a.resume {
         Some(p) => {
-            let doc = resumed(p, a, policy)?;
+            // An older revision's runs carry on under the current one's keys and digests.
+            let doc = resumed(p, a, policy)?.upgraded();
             (doc.config, doc.runs)
         }
         None => (a.campaign.config_over(a.terrains.load()?, policy.unwrap_or(PolicyKind::OpenLoop))?, vec![]),
@@ -242,7 +242,7 @@ impl<'a> Checkpoints<'a> {
         if last.elapsed() >= CHECKPOINT_EVERY && runs.len() < self.config.runs {
             *last = Instant::now();
             let doc = CampaignDoc::new(self.config.clone(), runs.clone());
-            if let Err(e) = io::write_atomic(self.out, report::to_json(&doc).as_bytes()) {
+            if let Err(e) = io::write_atomic(self.out, doc.to_json().as_bytes()) {
                 self.error.lock().expect("no thread panics while holding it").get_or_insert(e);
                 self.interrupted.store(true, Ordering::SeqCst);
             }
@@ -277,7 +277,7 @@ pub fn run(a: Args) -> CliResult<()> {
     let was_interrupted =
         run_jobs(&config, &runs, a.campaign.jobs, &progress, &interrupted, &|run| checkpoints.add(run))?;
     let doc = checkpoints.finish()?;
-    io::write_atomic(&out, report::to_json(&doc).as_bytes())?;
+    io::write_atomic(&out, doc.to_json().as_bytes())?;
     if was_interrupted {
         let (n, of, o) = (doc.runs.len(), doc.config.runs, out.display());
         return Err(CliError {

@@ -70,6 +70,6 @@ pub fn run(cmd: TerrainCmd) -> CliResult<()> {
     let terrain =
         spec.generate(a.seed).map_err(|e| CliError::input(format!("--{}", e.to_string().replacen('_', "-", 1))))?;
     io::write_atomic(&a.out, terrain.to_toml_string().as_bytes())?;
-    eprintln!("wrote {}: {} ({} edges)", a.out.display(), terrain.name, terrain.steps.len());
+    eprintln!("wrote {}: {} ({} edges)", a.out.display(), terrain.name, terrain.edges.len());
     Ok(())
 }

@@ -173,11 +173,11 @@ impl TestTerrain {
     pub fn of(seed: u64, terrain: &Terrain) -> Self {
         let mut level = 0.0f64;
         let mut largest = 0.0f64;
-        for s in &terrain.steps {
+        for s in &terrain.edges {
             largest = largest.max((s.height - level).abs());
             level = s.height;
         }
-        let last_edge_m = terrain.steps.iter().map(|s| s.x).fold(0.0, f64::max);
+        let last_edge_m = terrain.edges.iter().map(|s| s.x).fold(0.0, f64::max);
         TestTerrain { seed, largest_obstacle_m: largest, last_edge_m }
     }
 }
@@ -547,7 +547,7 @@ impl GeneralizationDoc {
 mod tests {
     use super::*;
     use crate::params::RobotParams;
-    use crate::terrain::Step;
+    use crate::terrain::Edge;
 
     #[test]
     fn stats_take_medians_means_and_crossings() {
@@ -566,7 +566,7 @@ mod tests {
     fn test_terrains_record_their_largest_change_and_bins_sort_them() {
         let t = Terrain::new(
             "t",
-            vec![Step { x: 0.5, height: 0.01 }, Step { x: 1.0, height: -0.015 }, Step { x: 1.4, height: 0.0 }],
+            vec![Edge { x: 0.5, height: 0.01 }, Edge { x: 1.0, height: -0.015 }, Edge { x: 1.4, height: 0.0 }],
         )
         .unwrap();
         let rec = TestTerrain::of(7, &t);

@@ -5,7 +5,7 @@
 //!
 //! with `o` the observation, `s` fixed typical magnitudes (one per entry) and `w`, `b` the
 //! learnt weights. `scripts/train_linear_cmaes.py` trains one with CMA-ES and writes a
-//! `hopper.linear/1` document ([`LinearDoc`]) that holds the policy in full, so
+//! `hopper.linear/2` document ([`LinearDoc`]) that holds the policy in full, so
 //! `hopper simulate --policy lin.json` replays it on any terrain and start ([`crate::policy::Linear`]). The sum runs in
 //! entry order and the bias is added last, so another implementation that does the same
 //! floating-point operations in the same order gets the same frequencies bit for bit.
@@ -19,8 +19,8 @@ use crate::params::RobotParams;
 use crate::sim::Start;
 use crate::terrain::Terrain;
 
-/// Schema tag of a linear-policy document.
-pub const LINEAR_SCHEMA: &str = "hopper.linear/1";
+/// Schema tag of a linear-policy document (revision 1: the terrain's edges under `step`).
+pub const LINEAR_SCHEMA: &str = "hopper.linear/2";
 
 /// A linear policy over the observation, squashed into a frequency band.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -94,7 +94,7 @@ pub struct LinearTraining {
     pub settings: serde_json::Map<String, serde_json::Value>,
 }
 
-/// A `hopper.linear/1` document: a linear policy, where it was recorded, and its replay there.
+/// A `hopper.linear/2` document: a linear policy, where it was recorded, and its replay there.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LinearDoc {
@@ -122,7 +122,7 @@ impl LinearDoc {
     /// Parses and checks a linear-policy document (schema, policy, `max_steps` in 1..=100000).
     pub fn from_json(text: &str) -> Result<Self, CoreError> {
         let doc: LinearDoc = serde_json::from_str(text).map_err(|e| CoreError::parse("linear policy", e))?;
-        if doc.schema != LINEAR_SCHEMA {
+        if crate::report::current_schema(&doc.schema) != LINEAR_SCHEMA {
             return Err(CoreError::invalid("schema", &doc.schema, &format!("expected {LINEAR_SCHEMA}")));
         }
         doc.policy.observation()?;

@@ -126,12 +126,12 @@ mod tests {
     use super::*;
     use crate::params::RobotParams;
     use crate::sim::{Episode, SimOptions, Start};
-    use crate::terrain::Step;
+    use crate::terrain::Edge;
 
     #[test]
     fn start_observation_reads_the_start_apex_and_the_step_ahead() {
         let robot = Robot::new(RobotParams::default()).unwrap();
-        let terrain = Terrain::new("s", vec![Step { x: 0.25, height: 0.02 }]).unwrap();
+        let terrain = Terrain::new("s", vec![Edge { x: 0.25, height: 0.02 }]).unwrap();
         let ep = Episode::new(&robot, &terrain, Start { y0: 0.04, xdot0: 0.2 }, SimOptions::default()).unwrap();
         let obs = Observation::default();
         let mut v = vec![];

@@ -11,20 +11,21 @@ use crate::scorecard::Scorecard;
 use crate::sim::{SimResult, Start};
 use crate::terrain::Terrain;
 
-/// Schema tag of a simulation document.
-pub const SIM_SCHEMA: &str = "hopper.sim/1";
+/// Schema tag of a simulation document (revision 1: the terrain's edges under `step`).
+pub const SIM_SCHEMA: &str = "hopper.sim/2";
 
 /// Schema tag of a return-map document (revision 1 was `hopper.return_map/1`, the same keys).
 pub const RETURN_MAP_SCHEMA: &str = "hopper.return-map/2";
 
-/// Schema tag of a fixed-frequency sweep document.
-pub const SWEEP_SCHEMA: &str = "hopper.sweep/1";
+/// Schema tag of a fixed-frequency sweep document (revision 1: the terrain's edges under `step`).
+pub const SWEEP_SCHEMA: &str = "hopper.sweep/2";
 
 /// Schema tag of a fixed-point document (revision 1 was `hopper.fixed_points/1`, the same keys).
 pub const FIXED_POINTS_SCHEMA: &str = "hopper.fixed-points/2";
 
-/// Schema tag of a study document (`hopper study …`).
-pub const STUDY_SCHEMA: &str = "hopper.study/1";
+/// Schema tag of a study document (`hopper study …`; revision 1: the terrains' edges under
+/// `step`).
+pub const STUDY_SCHEMA: &str = "hopper.study/2";
 
 /// Schema tag of a scorecard document.
 pub const SCORECARD_SCHEMA: &str = "hopper.scorecard/1";
@@ -46,8 +47,17 @@ pub const SCHEMAS: [(&str, &str); 10] = [
 
 /// The older schema tags hopper still reads, each with the current tag of its kind: a file of
 /// the older tag is read (and replaced by a writer of that kind) as one of the current tag.
-pub const OLDER_SCHEMAS: [(&str, &str); 2] =
-    [("hopper.return_map/1", RETURN_MAP_SCHEMA), ("hopper.fixed_points/1", FIXED_POINTS_SCHEMA)];
+pub const OLDER_SCHEMAS: [(&str, &str); 9] = [
+    ("hopper.return_map/1", RETURN_MAP_SCHEMA),
+    ("hopper.fixed_points/1", FIXED_POINTS_SCHEMA),
+    ("hopper.sim/1", SIM_SCHEMA),
+    ("hopper.sweep/1", SWEEP_SCHEMA),
+    ("hopper.study/1", STUDY_SCHEMA),
+    (crate::campaign::CAMPAIGN_SCHEMA_V2, crate::campaign::CAMPAIGN_SCHEMA),
+    (crate::campaign::CAMPAIGN_SCHEMA_V1, crate::campaign::CAMPAIGN_SCHEMA),
+    ("hopper.linear/1", crate::linear::LINEAR_SCHEMA),
+    ("hopper.mlp/1", crate::policy::MLP_SCHEMA),
+];
 
 /// The current tag of the kind `tag` is a revision of ([`OLDER_SCHEMAS`]), or `tag` itself.
 pub fn current_schema(tag: &str) -> &str {
@@ -60,7 +70,7 @@ pub const TRAJECTORY_CSV_HEADER: &str = "t,x,y,theta1,theta2,xdot,ydot,theta1dot
 /// Legend of the trajectory's `mode` codes.
 pub const MODE_LEGEND: [&str; 4] = ["flight", "slide_forward", "slide_backward", "stick"];
 
-/// The `hopper.sim/1` document: everything needed to rerun the simulation, and its results.
+/// The `hopper.sim/2` document: everything needed to rerun the simulation, and its results.
 pub fn sim_document(
     robot: &RobotParams,
     terrain: &Terrain,
@@ -122,7 +132,7 @@ pub fn return_map_grid(y0s: &[f64], xdot0s: &[f64], omegas: &[f64]) -> Result<Ve
     Ok(grid)
 }
 
-/// The `hopper.sweep/1` document: one row per frequency, each `cycles` motor cycles long from
+/// The `hopper.sweep/2` document: one row per frequency, each `cycles` motor cycles long from
 /// `start`, and the best fixed frequency ([`best_fixed`]) if any hops forward throughout.
 pub fn sweep_document(
     robot: &RobotParams,
@@ -277,7 +287,7 @@ pub struct StudyConfig {
     pub start: Start,
 }
 
-/// The `hopper.study/1` document of the step-heights study (Fig. 7/8): one row per height.
+/// The `hopper.study/2` document of the step-heights study (Fig. 7/8): one row per height.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyDoc {
@@ -417,7 +427,8 @@ mod tests {
         assert_eq!(current_schema(SIM_SCHEMA), SIM_SCHEMA);
         assert_eq!(current_schema("hopper.nonsense/1"), "hopper.nonsense/1");
         for (old, current) in OLDER_SCHEMAS {
-            assert!(SCHEMAS.iter().any(|(_, tag)| *tag == current), "{old} maps to {current}, not written");
+            let written = SCHEMAS.iter().any(|(_, tag)| *tag == current) || current == crate::policy::MLP_SCHEMA;
+            assert!(written, "{old} maps to {current}, not written");
             let kind = |tag: &str| tag.split('/').next().unwrap().replace('_', "-");
             assert_eq!(kind(old), kind(current), "{old} is not a revision of {current}");
         }

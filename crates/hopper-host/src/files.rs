@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 /// writes ([`check_replace`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum FileKind {
-    /// A hopper JSON document with this schema tag (`hopper.sim/1`, …).
+    /// A hopper JSON document with this schema tag (`hopper.sim/2`, …).
     Document(String),
     /// A trajectory CSV (`hopper simulate --out FILE.csv`).
     TrajectoryCsv,

@@ -19,7 +19,7 @@ use crate::robot::{robot_params, Robot, Terrain};
 /// Longest sweep, in motor cycles (as `hopper sweep --cycles`).
 const MAX_SWEEP_CYCLES: usize = 100_000;
 
-/// One analysis document (`hopper.return-map/2`, `hopper.sweep/1`, `hopper.fixed-points/2`).
+/// One analysis document (`hopper.return-map/2`, `hopper.sweep/2`, `hopper.fixed-points/2`).
 #[pyclass(module = "hopper._hopper", frozen)]
 pub struct Document {
     doc: serde_json::Value,
@@ -42,7 +42,7 @@ impl Document {
         py.detach(|| save_document(&path, &text, force))
     }
 
-    /// The schema tag, e.g. `hopper.sweep/1`.
+    /// The schema tag, e.g. `hopper.sweep/2`.
     #[getter]
     fn schema(&self) -> String {
         self.doc["schema"].as_str().unwrap_or_default().to_string()

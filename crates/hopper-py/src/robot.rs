@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use hopper_core::terrain::Step;
+use hopper_core::terrain::Edge;
 use hopper_core::{report, RobotParams};
 
 use crate::convert::{overrides, read_text};
@@ -149,7 +149,7 @@ pub fn robot_params(robot: Option<&Robot>) -> Result<RobotParams> {
     }
 }
 
-/// Piecewise-constant ground: level 0, then steps `(x, height)` in m.
+/// Piecewise-constant ground: level 0, then edges `(x, height)` in m.
 #[pyclass(module = "hopper._hopper", frozen)]
 #[derive(Clone)]
 pub struct Terrain {
@@ -164,12 +164,19 @@ impl Terrain {
         Terrain { terrain: hopper_core::Terrain::flat() }
     }
 
-    /// Steps `[(x, height), …]` in m: from each `x` on the ground is at `height`.
+    /// Edges `[(x, height), …]` in m: from each `x` on the ground is at `height`.
+    #[staticmethod]
+    #[pyo3(signature = (edges, name = "edges"))]
+    fn edges(edges: Vec<(f64, f64)>, name: &str) -> Result<Self> {
+        let edges = edges.into_iter().map(|(x, height)| Edge { x, height }).collect();
+        Ok(Terrain { terrain: hopper_core::Terrain::new(name, edges)? })
+    }
+
+    /// [`Terrain::edges`] by its older name (its default `name` "steps", as before).
     #[staticmethod]
     #[pyo3(signature = (steps, name = "steps"))]
     fn steps(steps: Vec<(f64, f64)>, name: &str) -> Result<Self> {
-        let steps = steps.into_iter().map(|(x, height)| Step { x, height }).collect();
-        Ok(Terrain { terrain: hopper_core::Terrain::new(name, steps)? })
+        Terrain::edges(steps, name)
     }
 
     /// The paper's Fig. 7 course: three steps of `height` m at x = 0.6, 1.2, 1.8 m.
@@ -254,6 +261,6 @@ impl Terrain {
     }
 
     fn __repr__(&self) -> String {
-        format!("Terrain(name={:?}, steps={})", self.terrain.name, self.terrain.steps.len())
+        format!("Terrain(name={:?}, edges={})", self.terrain.name, self.terrain.edges.len())
     }
 }

@@ -28,7 +28,7 @@ fn array<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
 
 #[pymethods]
 impl SimResult {
-    /// The `hopper.sim/1` document, byte-identical to `hopper simulate --out x.json`.
+    /// The `hopper.sim/2` document, byte-identical to `hopper simulate --out x.json`.
     fn to_json(&self, py: Python<'_>) -> String {
         py.detach(|| {
             report::to_json(&sim_document(&self.params, &self.terrain, &self.start, &self.omegas, &self.result))

@@ -27,10 +27,10 @@ fn analyses_write_their_documents() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let st = read_json(&dir.path().join("st.json"));
-    assert_eq!(st["schema"], "hopper.study/1");
+    assert_eq!(st["schema"], "hopper.study/2");
     let heights = st["heights"].as_array().unwrap();
     assert_eq!(heights.len(), 2);
-    assert_eq!(heights[1]["terrain"]["step"][2]["height"].as_f64().unwrap(), 0.06);
+    assert_eq!(heights[1]["terrain"]["edge"][2]["height"].as_f64().unwrap(), 0.06);
     let f = &heights[0]["final"];
     assert!(f["distance_max"].as_f64().unwrap() >= f["distance_mean"].as_f64().unwrap());
 }

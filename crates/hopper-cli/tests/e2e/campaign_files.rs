@@ -212,3 +212,52 @@ fn files_of_the_previous_binary_replay_and_are_not_resumed() {
         assert!(std::fs::read(d.join(name)).unwrap() == before, "{name} was touched");
     }
 }
+
+/// Campaign files of the binary from before the terrain's edges and the leg steps' cycles were
+/// named so (`hopper.campaign/2`, `fixtures/README.md`) are read with their keys and digests as
+/// written: a run replays, and a partial one resumes into the same `hopper.campaign/3` bytes as
+/// the whole campaign run afresh.
+#[test]
+fn files_of_the_previous_revision_replay_and_resume_into_the_current_one() {
+    let dir = dir_with_learn_config("max_steps = 6\n");
+    let d = dir.path();
+    std::fs::copy(root().join("examples/terrains/steps.toml"), d.join("steps.toml")).unwrap();
+    for name in ["campaign-2.json", "partial-2.json"] {
+        std::fs::copy(fixtures().join(name), d.join(name)).unwrap();
+        assert_eq!(read_json(&d.join(name))["schema"], "hopper.campaign/2");
+    }
+    let o = hopper(d, &["simulate", "--policy", "campaign-2.json#1", "--out", "replay.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run1 = &read_json(&d.join("campaign-2.json"))["runs"][1]["best"];
+    assert_eq!(read_json(&d.join("replay.json"))["outcome"]["distance"], run1["distance"]);
+    let o = hopper(d, &["optimize", "--resume", "partial-2.json", "--jobs", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let fresh = [
+        "optimize",
+        "--config",
+        "learn.toml",
+        "--terrain",
+        "steps.toml",
+        "--runs",
+        "5",
+        "--episodes",
+        "400",
+        "--seed",
+        "4",
+        "--jobs",
+        "2",
+        "--out",
+        "fresh.json",
+    ];
+    let o = hopper(d, &fresh);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let resumed = std::fs::read_to_string(d.join("partial-2.json")).unwrap();
+    assert_eq!(read_json(&d.join("fresh.json"))["schema"], "hopper.campaign/3");
+    assert!(resumed == std::fs::read_to_string(d.join("fresh.json")).unwrap(), "the resumed file differs");
+    // An edited older file is refused as a current one is.
+    let text = std::fs::read_to_string(d.join("campaign-2.json")).unwrap();
+    std::fs::write(d.join("edited.json"), text.replacen("\"height\":0.02", "\"height\":0.03", 1)).unwrap();
+    let o = hopper(d, &["simulate", "--policy", "edited.json"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("config_digest"), "{}", stderr(&o));
+}

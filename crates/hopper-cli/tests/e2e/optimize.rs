@@ -26,7 +26,7 @@ fn results_are_byte_identical_whatever_the_thread_count() {
         (std::fs::read(dir.path().join("one.json")).unwrap(), std::fs::read(dir.path().join("two.json")).unwrap());
     assert!(a == b, "one and two threads (and --seeds, --runs) gave different files");
     let doc = read_json(&dir.path().join("one.json"));
-    assert_eq!(doc["schema"], "hopper.campaign/2");
+    assert_eq!(doc["schema"], "hopper.campaign/3");
     assert_eq!(doc["partial"], false);
     assert_eq!(doc["config"]["learner"]["max_steps"], 12);
     let runs = doc["runs"].as_array().unwrap();
@@ -87,7 +87,7 @@ fn a_replay_runs_on_the_campaigns_terrain_robot_and_start() {
     assert_eq!(r["outcome"]["distance"], best["distance"]);
     assert_eq!(r["robot"]["name"], "paper");
     assert_eq!(r["start"]["y0"], 0.04);
-    assert_eq!(r["terrain"]["step"].as_array().unwrap().len(), 3);
+    assert_eq!(r["terrain"]["edge"].as_array().unwrap().len(), 3);
     // A flag overrides the campaign's choice.
     let o = hopper(dir.path(), &["simulate", "--policy", "c.json", "--y0", "0.03", "--out", "r2.json"]);
     assert!(o.status.success());

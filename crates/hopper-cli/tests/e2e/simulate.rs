@@ -8,7 +8,7 @@ fn thirty_cycles_on_flat_ground_complete_and_the_file_is_complete() {
     let o = hopper(dir.path(), &["simulate", "--omega", "2.7", "--cycles", "30", "--out", "s.json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let doc = read_json(&dir.path().join("s.json"));
-    assert_eq!(doc["schema"], "hopper.sim/1");
+    assert_eq!(doc["schema"], "hopper.sim/2");
     assert_eq!(doc["outcome"]["status"], "completed");
     assert_eq!(doc["outcome"]["cycles_completed"], 30);
     assert!(doc["outcome"]["distance"].as_f64().unwrap() > 0.5, "{}", doc["outcome"]);
@@ -98,7 +98,7 @@ fn bad_input_exits_2_with_one_line_and_writes_nothing() {
         ),
         (
             &["simulate", "--omega", "2.7", "--cycles", "3", "--terrain", "unsorted.toml", "--out", "o.json"],
-            "step 2: x = 0.5",
+            "edge 2: x = 0.5",
         ),
         (&["simulate", "--omegas", "2.7,x", "--out", "o.json"], "--omegas"),
         (&["simulate", "--omega=-1", "--cycles", "3", "--out", "o.json"], "omega[1] = -1"),

@@ -69,15 +69,15 @@ fn a_file_of_another_kind_is_not_replaced_without_force() {
     assert!(o.status.success(), "{}", stderr(&o));
     let sim = before("s.json");
     let cases: &[(&[&str], &str, &str)] = &[
-        (&["simulate", "--policy", "c.json", "--out", "c.json"], "c.json", "hopper.campaign/2"),
+        (&["simulate", "--policy", "c.json", "--out", "c.json"], "c.json", "hopper.campaign/3"),
         (&["terrain", "random", "--out", "learn.toml"], "learn.toml", "hopper did not write"),
         (&["simulate", "--omega", "2.7", "--cycles", "3", "--out", "notes.json"], "notes.json", ""),
         (
             &["optimize", "--config", "learn.toml", "--runs", "1", "--episodes", "1", "--out", "s.json"],
             "s.json",
-            "hopper.sim/1",
+            "hopper.sim/2",
         ),
-        (&["sweep", "--omega", "2.5", "--cycles", "2", "--out", "c.json"], "c.json", "hopper.campaign/2"),
+        (&["sweep", "--omega", "2.5", "--cycles", "2", "--out", "c.json"], "c.json", "hopper.campaign/3"),
     ];
     std::fs::copy(d.join("notes.txt"), d.join("notes.json")).unwrap();
     for (args, file, holds) in cases {
@@ -237,7 +237,7 @@ fn an_episode_s_simulated_time_and_q_tables_are_bounded_up_front() {
     std::fs::write(d.join("slow.json"), lin(2.0, 2.0 - 1e-6, serde_json::json!([]))).unwrap();
     let unsorted = serde_json::json!([{"x": 0.8, "height": 0.01}, {"x": 0.4, "height": 0.0}]);
     std::fs::write(d.join("unsorted.json"), lin(2.7, 0.8, unsorted)).unwrap();
-    for (file, needle) in [("slow.json", "simulated time"), ("unsorted.json", "step 2")] {
+    for (file, needle) in [("slow.json", "simulated time"), ("unsorted.json", "edge 2")] {
         let o = hopper(d, &["simulate", "--policy", file]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{file}: {err}");

@@ -2,21 +2,29 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{digest_of, select_run, CampaignConfig, PolicyKind};
+use super::{digest_in, digest_of, in_revision, select_run, CampaignConfig, PolicyKind};
 use crate::error::CoreError;
 use crate::learn::feedback::FeedbackLearner;
 use crate::sim::Status;
 
 /// Schema tag of a campaign document: its `config` carries a digest (`config_digest`), as each
-/// run does.
-pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/2";
+/// run does, and its keys are [`RENAMED_KEYS`]' new names.
+pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/3";
+
+/// Schema tag of the campaign documents of hoppers before [`RENAMED_KEYS`]: read, resumed and
+/// written back with their keys and digests as they were.
+pub const CAMPAIGN_SCHEMA_V2: &str = "hopper.campaign/2";
 
 /// Schema tag of the campaign documents of older hoppers, whose `config` has no digest: they
 /// are read to replay a policy, never resumed ([`CampaignUse`]).
 pub const CAMPAIGN_SCHEMA_V1: &str = "hopper.campaign/1";
 
 /// Every campaign schema tag this hopper reads, the newest first.
-pub const CAMPAIGN_SCHEMAS: [&str; 2] = [CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V1];
+pub const CAMPAIGN_SCHEMAS: [&str; 3] = [CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V1];
+
+/// The keys [`CAMPAIGN_SCHEMA`] renamed, (new, old): files of the older revisions have the old
+/// names (read by serde aliases), and their digests are over them.
+pub const RENAMED_KEYS: [(&str, &str); 1] = [("edge", "step")];
 
 /// What a campaign file is read for, which decides what its digests must vouch for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,10 +91,21 @@ impl RunResult {
         digest_of(&RunResult { digest: String::new(), ..self.clone() })
     }
 
+    /// The run's digest as a file of revision `schema` has it (over that revision's keys).
+    fn digest_in(&self, schema: &str) -> String {
+        digest_in(&RunResult { digest: String::new(), ..self.clone() }, schema)
+    }
+
     /// Checks that the run belongs to `config` and is as written: index below `runs`, one
     /// entry per episode, Q of `max_steps` × actions, the best episode among the episodes, and
     /// the digest of its bytes. Errors name `runs[position]`.
     pub fn validate(&self, config: &CampaignConfig, position: usize) -> Result<(), CoreError> {
+        self.validate_in(config, position, CAMPAIGN_SCHEMA)
+    }
+
+    /// [`RunResult::validate`] for a run of a file of revision `schema`, whose digest is over
+    /// that revision's keys.
+    fn validate_in(&self, config: &CampaignConfig, position: usize, schema: &str) -> Result<(), CoreError> {
         let field = format!("runs[{position}]");
         let bad = |value: String, why: &str| Err(CoreError::invalid(&field, value, why));
         let n = config.episodes;
@@ -121,7 +140,7 @@ impl RunResult {
         if self.digest.is_empty() {
             return bad(format!("run {}", self.run), "has no digest (written by an older hopper?)");
         }
-        if self.digest != self.compute_digest() {
+        if self.digest != self.digest_in(schema) {
             return bad(format!("run {}", self.run), "its bytes do not match its digest (edited or corrupted)");
         }
         Ok(())
@@ -190,14 +209,42 @@ impl CampaignDoc {
     /// being resumed), in any order: each checked against `config` ([`RunResult::validate`],
     /// its digest included) and none twice. Errors name `runs[position]`.
     pub fn from_runs(config: CampaignConfig, runs: Vec<RunResult>) -> Result<Self, CoreError> {
+        Self::from_runs_in(config, runs, CAMPAIGN_SCHEMA)
+    }
+
+    /// [`CampaignDoc::from_runs`] for runs of a file of revision `schema`: each checked by its
+    /// digest over that revision's keys, then given its digest over the current ones.
+    fn from_runs_in(config: CampaignConfig, mut runs: Vec<RunResult>, schema: &str) -> Result<Self, CoreError> {
         let mut seen = std::collections::BTreeSet::new();
-        for (i, run) in runs.iter().enumerate() {
-            run.validate(&config, i)?;
+        for (i, run) in runs.iter_mut().enumerate() {
+            run.validate_in(&config, i, schema)?;
+            run.digest = run.compute_digest();
             if !seen.insert(run.run) {
                 return Err(CoreError::invalid(&format!("runs[{i}]"), format!("run {}", run.run), "appears twice"));
             }
         }
         Ok(CampaignDoc::new(config, runs))
+    }
+
+    /// The document as hopper writes it: compact JSON, its keys as its revision names them (a
+    /// file of an older revision is written back in its own bytes).
+    pub fn to_json(&self) -> String {
+        in_revision(crate::report::to_json(self), &self.schema)
+    }
+
+    /// The document at the current revision ([`CAMPAIGN_SCHEMA`]): an older file's runs, once
+    /// checked by their digests over the older keys ([`CampaignDoc::read`]), with their digests
+    /// over the current keys, and the config's digest; what a resumed campaign continues.
+    pub fn upgraded(self) -> Self {
+        let runs = self
+            .runs
+            .into_iter()
+            .map(|mut r| {
+                r.digest = r.compute_digest();
+                r
+            })
+            .collect();
+        CampaignDoc::new(self.config, runs)
     }
 
     /// Parses a campaign document of any schema this hopper reads ([`CAMPAIGN_SCHEMAS`]),
@@ -208,7 +255,7 @@ impl CampaignDoc {
             return Err(CoreError::invalid(
                 "schema",
                 &doc.schema,
-                &format!("expected {CAMPAIGN_SCHEMA} (or an older {CAMPAIGN_SCHEMA_V1})"),
+                &format!("expected {CAMPAIGN_SCHEMA} (or an older {CAMPAIGN_SCHEMA_V2} or {CAMPAIGN_SCHEMA_V1})"),
             ));
         }
         Ok(doc)
@@ -258,11 +305,15 @@ impl CampaignDoc {
     /// no run twice, and `partial` and `summary` as the runs give them. A file that passes is
     /// one this hopper wrote, unedited, so a resumed campaign can trust it.
     pub fn validate(&self) -> Result<(), CoreError> {
-        if self.schema == CAMPAIGN_SCHEMA || !self.config_digest.is_empty() {
+        if self.schema != CAMPAIGN_SCHEMA_V1 || !self.config_digest.is_empty() {
             if self.config_digest.is_empty() {
-                return Err(CoreError::invalid("config_digest", "missing", "a hopper.campaign/2 file carries one"));
+                return Err(CoreError::invalid(
+                    "config_digest",
+                    "missing",
+                    &format!("a {} file carries one", self.schema),
+                ));
             }
-            if self.config_digest != self.config.compute_digest() {
+            if self.config_digest != digest_in(&self.config, &self.schema) {
                 return Err(CoreError::invalid(
                     "config",
                     "as written",
@@ -271,7 +322,7 @@ impl CampaignDoc {
             }
         }
         self.config.validate()?;
-        let rebuilt = CampaignDoc::from_runs(self.config.clone(), self.runs.clone())?;
+        let rebuilt = CampaignDoc::from_runs_in(self.config.clone(), self.runs.clone(), &self.schema)?;
         if self.partial != rebuilt.partial {
             return Err(CoreError::invalid(
                 "partial",

@@ -24,7 +24,7 @@ mod select;
 pub use config::{CampaignConfig, PolicyKind, ROBOT_STREAM};
 pub use document::{
     summarize, BestEpisode, CampaignDoc, CampaignUse, GreedyResult, RunResult, Summary, CAMPAIGN_SCHEMA,
-    CAMPAIGN_SCHEMAS, CAMPAIGN_SCHEMA_V1,
+    CAMPAIGN_SCHEMAS, CAMPAIGN_SCHEMA_V1, CAMPAIGN_SCHEMA_V2, RENAMED_KEYS,
 };
 pub use prefix::{PrefixCache, SharedPrefixes};
 pub use run::{run_episode, run_one, run_rng, terrain_rng, TERRAIN_STREAM};
@@ -33,7 +33,23 @@ pub use select::{select_run, PolicySpec};
 /// SHA-256 of `doc`'s compact JSON ([`crate::report::to_json`]), in lowercase hex: the digest
 /// every digest of a campaign file is.
 fn digest_of<T: Serialize>(doc: &T) -> String {
-    crate::report::sha256_hex(crate::report::to_json(doc).as_bytes())
+    digest_in(doc, CAMPAIGN_SCHEMA)
+}
+
+/// [`digest_of`] as a file of revision `schema` has it: over the keys as that revision names
+/// them ([`in_revision`]).
+fn digest_in<T: Serialize>(doc: &T, schema: &str) -> String {
+    crate::report::sha256_hex(in_revision(crate::report::to_json(doc), schema).as_bytes())
+}
+
+/// The compact JSON `text` of a campaign document (or a part of one) with its keys as revision
+/// `schema` names them: the current revision's as they are, an older one's renamed back
+/// ([`RENAMED_KEYS`]), so an older file is read, checked and written back in its own bytes.
+fn in_revision(text: String, schema: &str) -> String {
+    if schema == CAMPAIGN_SCHEMA {
+        return text;
+    }
+    RENAMED_KEYS.iter().fold(text, |t, (new, old)| t.replace(&format!("\"{new}\":"), &format!("\"{old}\":")))
 }
 
 #[cfg(test)]

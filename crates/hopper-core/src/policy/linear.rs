@@ -1,5 +1,5 @@
 //! A linear policy of the observation ([`LinearPolicy`]), played as its
-//! `hopper.linear/1` file records it.
+//! `hopper.linear/2` file records it.
 
 use super::load::{Loaded, Recorded};
 use super::{Policy, View};
@@ -41,7 +41,7 @@ impl Policy for Linear {
     }
 }
 
-/// The `hopper.linear/1` document of `policy`, trained as `training` records: its replay is the
+/// The `hopper.linear/2` document of `policy`, trained as `training` records: its replay is the
 /// policy played by `robot` on `terrain` from `start` for at most `max_steps` cycles through
 /// the one play loop, what `hopper simulate --policy` reproduces from the file. Errors name the
 /// field (`max_steps`, `policy.scale[3]`, the robot's or the terrain's).
@@ -74,7 +74,7 @@ pub fn document(
     })
 }
 
-/// A `hopper.linear/1` file: its policy, for its `max_steps` cycles. It holds one policy, so a
+/// A `hopper.linear/2` file: its policy, for its `max_steps` cycles. It holds one policy, so a
 /// run may not be asked for.
 pub(super) fn read(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
     if let Some(r) = run {

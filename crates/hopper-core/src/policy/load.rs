@@ -5,7 +5,7 @@ use serde::Deserialize;
 
 use super::mlp::{MLP_SCHEMA, MLP_SCHEMA_V1};
 use super::Policy;
-use crate::campaign::{CampaignDoc, CampaignUse, PolicyKind, CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V1};
+use crate::campaign::{CampaignDoc, CampaignUse, PolicyKind, CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V1, CAMPAIGN_SCHEMA_V2};
 use crate::error::CoreError;
 use crate::linear::LINEAR_SCHEMA;
 use crate::params::RobotParams;
@@ -62,6 +62,7 @@ type Reader = fn(&str, Option<usize>) -> Result<Loaded, CoreError>;
 /// Every policy file, by schema tag. A new kind of file adds its line here.
 const READERS: &[(&str, Reader)] = &[
     (CAMPAIGN_SCHEMA, campaign),
+    (CAMPAIGN_SCHEMA_V2, campaign),
     (CAMPAIGN_SCHEMA_V1, campaign),
     (LINEAR_SCHEMA, super::linear::read),
     (MLP_SCHEMA, super::mlp::read),
@@ -69,8 +70,9 @@ const READERS: &[(&str, Reader)] = &[
 ];
 
 /// Reads the policy of a policy file's `text`, run `run` of a campaign (`None`: its best run),
-/// by the file's `schema` tag: a `hopper.campaign/2` (or older `/1`) file (open-loop or feedback, as its
-/// `config.policy` says), a `hopper.linear/1` one or a `hopper.mlp/2` (or `/1`) one. Errors name the field and its value
+/// by the file's `schema` tag: a `hopper.campaign/3` (or older `/2`, `/1`) file (open-loop or feedback, as its
+/// `config.policy` says), a `hopper.linear/2` (or `/1`) one or a `hopper.mlp/2` (or `/1`) one
+/// ([`crate::report::OLDER_SCHEMAS`]). Errors name the field and its value
 /// (`schema = "hopper.sweep/1"`, `run = 7`).
 pub fn load(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
     /// The tag alone; the kind's reader reads the rest.
@@ -80,7 +82,8 @@ pub fn load(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
     }
     let tag: Tag = serde_json::from_str(text).map_err(|e| CoreError::parse("policy file", e))?;
     let schema = tag.schema.unwrap_or_default();
-    match READERS.iter().find(|(s, _)| *s == schema) {
+    let current = crate::report::current_schema(&schema);
+    match READERS.iter().find(|(s, _)| *s == schema || *s == current) {
         Some((_, read)) => read(text, run),
         None => {
             let known: Vec<&str> = READERS.iter().map(|(s, _)| *s).collect();
@@ -183,7 +186,7 @@ mod tests {
         assert!(
             e.contains(r#"schema = "hopper.sweep/1""#)
                 && e.contains(
-                    "hopper.campaign/2 or hopper.campaign/1 or hopper.linear/1 or hopper.mlp/2 or hopper.mlp/1"
+                    "hopper.campaign/3 or hopper.campaign/2 or hopper.campaign/1 or hopper.linear/2 or hopper.mlp/2 or hopper.mlp/1"
                 ),
             "{e}"
         );

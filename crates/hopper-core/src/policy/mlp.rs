@@ -25,7 +25,8 @@ use crate::params::RobotParams;
 use crate::sim::Start;
 use crate::terrain::Terrain;
 
-/// Schema tag of an MLP-policy document.
+/// Schema tag of an MLP-policy document (its terrain's level changes under `edge`; the files
+/// written before that, `/1` and `/2`, have them under `step`, still read).
 pub const MLP_SCHEMA: &str = "hopper.mlp/2";
 /// The first MLP-policy tag (ReLU hidden layers, no input clip, DAgger's `training`): still read.
 pub const MLP_SCHEMA_V1: &str = "hopper.mlp/1";

@@ -36,7 +36,7 @@ use crate::error::{check, CoreError};
 use crate::learn::PAPER_ACTIONS_HZ;
 use crate::params::RobotParams;
 use crate::sim::{Episode, Robot, SimOptions, Start};
-use crate::terrain::{Step, Terrain};
+use crate::terrain::{Edge, Terrain};
 
 use super::{DecisionWork, Policy, View};
 
@@ -389,8 +389,8 @@ impl ModelPredictive {
     /// `preview_m` ahead with the last level seen beyond.
     pub(crate) fn view(&self, x: f64) -> Result<Arc<Terrain>, CoreError> {
         let Some(p) = self.settings.preview_m else { return Ok(self.terrain.clone()) };
-        let seen: Vec<Step> = self.terrain.steps.iter().take_while(|s| s.x <= x + p).cloned().collect();
-        if seen.len() == self.terrain.steps.len() {
+        let seen: Vec<Edge> = self.terrain.edges.iter().take_while(|s| s.x <= x + p).cloned().collect();
+        if seen.len() == self.terrain.edges.len() {
             return Ok(self.terrain.clone());
         }
         Ok(Arc::new(Terrain::new(&self.terrain.name, seen)?))
@@ -839,15 +839,15 @@ mod tests {
     fn a_short_preview_sees_flat_ground_beyond_it() {
         let robot = robot();
         // A 6 cm riser 1.5 m ahead: with 0.5 m of preview the first decisions cannot see it.
-        let far = Terrain::new("far", vec![Step { x: 1.5, height: 0.06 }]).unwrap();
+        let far = Terrain::new("far", vec![Edge { x: 1.5, height: 0.06 }]).unwrap();
         let s = MpcSettings { preview_m: Some(0.5), ..MpcSettings::default() };
         let (seen, _) = play(s.clone(), &robot, &far, Start::default(), 3);
         let (flat, _) = play(MpcSettings::default(), &robot, &Terrain::flat(), Start::default(), 3);
         let hz = |r: &SimResult| r.cycles.iter().map(|c| c.omega_hz).collect::<Vec<_>>();
         assert_eq!(hz(&seen), hz(&flat));
         let mpc = ModelPredictive::new(s, robot.params().clone(), far.clone()).unwrap();
-        assert!(mpc.view(0.0).unwrap().steps.is_empty());
-        assert_eq!(mpc.view(1.2).unwrap().steps, far.steps);
+        assert!(mpc.view(0.0).unwrap().edges.is_empty());
+        assert_eq!(mpc.view(1.2).unwrap().edges, far.edges);
     }
 
     #[test]

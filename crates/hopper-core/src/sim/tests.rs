@@ -5,7 +5,7 @@ use super::segment::Segment;
 use super::*;
 use crate::dynamics::{regime_of, Drive, Eval, Regime};
 use crate::ode::{Dopri5, NoEvents};
-use crate::terrain::Step;
+use crate::terrain::Edge;
 
 /// Most integrator steps one smooth stretch may take in these tests. The longest stretch here
 /// takes under 1000 (a stretch at rtol 1e-9); a broken integrator whose step size collapses then fails in seconds
@@ -241,7 +241,7 @@ fn the_first_apex_mode_stops_after_one_flight() {
 #[test]
 fn a_tall_up_step_trips_and_a_down_step_is_survivable() {
     let r = robot();
-    let wall = Terrain::new("wall", vec![Step { x: 0.3, height: 0.15 }]).unwrap();
+    let wall = Terrain::new("wall", vec![Edge { x: 0.3, height: 0.15 }]).unwrap();
     let res = simulate(&r, &wall, &Start::default(), &[3.0; 30], &with_events()).unwrap();
     assert!(
         matches!(res.outcome.status, Status::Failed(Failure::Tripped | Failure::KneeTouch | Failure::BodyTouch)),
@@ -250,7 +250,7 @@ fn a_tall_up_step_trips_and_a_down_step_is_survivable() {
     );
     assert!(res.final_state[0] < 0.3);
     // The ground under the foot changes at the edges: a terrain edge event is recorded.
-    let drop = Terrain::new("drop", vec![Step { x: 0.5, height: -0.05 }]).unwrap();
+    let drop = Terrain::new("drop", vec![Edge { x: 0.5, height: -0.05 }]).unwrap();
     let res = simulate(&r, &drop, &Start::default(), &[2.7; 30], &with_events()).unwrap();
     assert!(res.events.iter().any(|e| e.kind == EventKind::TerrainEdge), "{:?}", res.outcome);
 }
@@ -338,7 +338,7 @@ fn policy_frequencies_must_lie_in_the_half_open_range() {
 fn apex_heights_are_the_foot_clearance_at_the_first_apex_of_each_cycle() {
     // On a raised floor, so that clearance and height differ.
     let r = robot();
-    let floor = Terrain::new("raised", vec![Step { x: -10.0, height: 0.05 }]).unwrap();
+    let floor = Terrain::new("raised", vec![Edge { x: -10.0, height: 0.05 }]).unwrap();
     let res = simulate(&r, &floor, &Start::default(), &[2.7; 6], &with_events()).unwrap();
     let mut checked = 0;
     for c in &res.cycles {
@@ -380,7 +380,7 @@ fn the_knee_extension_limit_ends_the_run_where_it_is_crossed() {
 #[test]
 fn a_foot_that_meets_a_riser_trips_at_its_edge() {
     let r = robot();
-    let wall = Terrain::new("wall", vec![Step { x: 0.3, height: 0.15 }]).unwrap();
+    let wall = Terrain::new("wall", vec![Edge { x: 0.3, height: 0.15 }]).unwrap();
     let res = simulate(&r, &wall, &Start::default(), &[2.5; 30], &with_events()).unwrap();
     assert_eq!(res.outcome.status, Status::Failed(Failure::Tripped));
     let last = res.events.last().unwrap();
@@ -423,7 +423,7 @@ fn the_knee_flexion_limit_ends_the_run_where_it_is_crossed() {
 fn a_foot_moving_backward_crosses_the_edge_behind_it() {
     // An edge (of no height) behind the start; the robot starts moving backward.
     let r = robot();
-    let behind = Terrain::new("behind", vec![Step { x: -0.1, height: 0.0 }]).unwrap();
+    let behind = Terrain::new("behind", vec![Edge { x: -0.1, height: 0.0 }]).unwrap();
     let res = simulate(&r, &behind, &Start { y0: 0.03, xdot0: -0.8 }, &[2.7; 3], &with_events()).unwrap();
     let edge = res.events.iter().find(|e| e.kind == EventKind::TerrainEdge);
     let edge = edge.unwrap_or_else(|| panic!("no edge crossed: {:?}", res.outcome));

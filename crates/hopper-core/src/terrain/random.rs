@@ -26,7 +26,7 @@
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{Step, Terrain};
+use super::{Edge, Terrain};
 use crate::error::{check, CoreError};
 
 /// What a random terrain is made of.
@@ -155,7 +155,7 @@ impl RandomTerrain {
             return Terrain::three_steps(self.height);
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut steps = Vec::with_capacity(2 * self.count);
+        let mut edges = Vec::with_capacity(2 * self.count);
         let (mut x, mut level) = (self.start, 0.0_f64);
         let gap = |rng: &mut ChaCha8Rng| self.min_gap + uniform(rng) * (self.max_gap - self.min_gap);
         for i in 0..self.count {
@@ -169,16 +169,16 @@ impl RandomTerrain {
             }
             let sign = if kind == RandomKind::Steps && uniform(&mut rng) < 0.5 { -1.0 } else { 1.0 };
             let size = uniform(&mut rng) * self.max_height;
-            let edge = |x: f64, height: f64| Step { x: round_to(x, 1e3), height: round_to(height, 1e4) };
+            let edge = |x: f64, height: f64| Edge { x: round_to(x, 1e3), height: round_to(height, 1e4) };
             match kind {
                 RandomKind::Pits => {
-                    steps.push(edge(x, level - size));
+                    edges.push(edge(x, level - size));
                     x += gap(&mut rng);
-                    steps.push(edge(x, level));
+                    edges.push(edge(x, level));
                 }
                 _ => {
                     level += sign * size;
-                    steps.push(edge(x, level));
+                    edges.push(edge(x, level));
                 }
             }
         }
@@ -191,7 +191,7 @@ impl RandomTerrain {
             self.max_gap,
             self.start
         );
-        Terrain::new(&name, steps)
+        Terrain::new(&name, edges)
     }
 }
 
@@ -201,7 +201,7 @@ mod tests {
 
     fn rises(t: &Terrain) -> Vec<f64> {
         let mut prev = 0.0;
-        t.steps
+        t.edges
             .iter()
             .map(|s| {
                 let r = s.height - prev;
@@ -215,7 +215,7 @@ mod tests {
     fn same_seed_same_terrain_other_seed_other_terrain() {
         let spec = RandomTerrain::default();
         assert_eq!(spec.generate(7).unwrap(), spec.generate(7).unwrap());
-        assert_ne!(spec.generate(7).unwrap().steps, spec.generate(8).unwrap().steps);
+        assert_ne!(spec.generate(7).unwrap().edges, spec.generate(8).unwrap().edges);
     }
 
     #[test]
@@ -233,10 +233,10 @@ mod tests {
             for seed in 0..50 {
                 let t = spec.generate(seed).unwrap();
                 t.validate().unwrap();
-                assert_eq!(t.steps[0].x, 0.4);
+                assert_eq!(t.edges[0].x, 0.4);
                 let edges = if kind == RandomKind::Pits { 24 } else { 12 };
-                assert!(kind == RandomKind::Mixed || t.steps.len() == edges, "{kind:?}: {} edges", t.steps.len());
-                for w in t.steps.windows(2) {
+                assert!(kind == RandomKind::Mixed || t.edges.len() == edges, "{kind:?}: {} edges", t.edges.len());
+                for w in t.edges.windows(2) {
                     let g = w[1].x - w[0].x;
                     assert!((0.2 - 1e-3..=0.6 + 1e-3).contains(&g), "{kind:?} seed {seed}: gap {g}");
                 }
@@ -248,7 +248,7 @@ mod tests {
                 }
                 if kind == RandomKind::Pits {
                     // Every pit climbs back to level 0.
-                    assert!(t.steps.chunks(2).all(|p| p[0].height <= 0.0 && p[1].height == 0.0));
+                    assert!(t.edges.chunks(2).all(|p| p[0].height <= 0.0 && p[1].height == 0.0));
                 }
             }
         }

@@ -79,7 +79,7 @@ def _robot_to_dict(self: Robot) -> dict[str, Any]:
 
 
 def _terrain_to_dict(self: Terrain) -> dict[str, Any]:
-    """The terrain: its name and steps."""
+    """The terrain: its name and edges."""
     d: dict[str, Any] = json.loads(self.to_json())
     return d
 
@@ -118,7 +118,7 @@ class SimResult:
     mode: np.ndarray | None = None
 
     def to_json(self) -> str:
-        """The ``hopper.sim/1`` document, byte-identical to ``hopper simulate --out``."""
+        """The ``hopper.sim/2`` document, byte-identical to ``hopper simulate --out``."""
         return self._raw.to_json()
 
     def to_pandas(self) -> Any:

@@ -76,7 +76,7 @@ class ReturnMap(_Document):
 
 @dataclass(frozen=True, eq=False)
 class Sweep(_Document):
-    """Fixed-frequency runs (``hopper.sweep/1``), one entry per frequency.
+    """Fixed-frequency runs (``hopper.sweep/2``), one entry per frequency.
 
     Numpy arrays: ``omega`` (Hz), ``cycles_completed``, ``distance`` (m; negative when it hopped
     backward), ``speed`` (m/s), ``apex_mean`` and ``apex_std`` of the cycles' apex heights (m; NaN

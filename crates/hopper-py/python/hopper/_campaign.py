@@ -107,7 +107,7 @@ class Summary:
 
 @dataclass(frozen=True, eq=False)
 class Campaign:
-    """A ``hopper.campaign/2`` document: configuration, finished runs, summary.
+    """A ``hopper.campaign/3`` document: configuration, finished runs, summary.
 
     ``config``: dict of everything that determines the result (``robot``, ``terrain``,
     ``learner``, ``start``, ``seeds`` (the number of runs), ``episodes``, ``seed``,
@@ -214,7 +214,7 @@ def study_step_heights(
     y0: float = 0.03,
     xdot0: float = 0.0,
 ) -> dict[str, Any]:
-    """``hopper study step-heights`` (the paper's Fig. 7/8): the ``hopper.study/1`` document as
+    """``hopper study step-heights`` (the paper's Fig. 7/8): the ``hopper.study/2`` document as
     a dict, the same as the CLI's ``--out`` file for the same arguments.
 
     One open-loop campaign per step height in ``heights`` (m, negative: down-steps; each within

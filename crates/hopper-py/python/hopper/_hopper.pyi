@@ -77,13 +77,16 @@ class RobotDistribution:
     def to_json(self) -> str: ...
 
 class Terrain:
-    """Piecewise-constant ground: level 0, then steps ``(x, height)`` in m."""
+    """Piecewise-constant ground: level 0, then edges ``(x, height)`` in m."""
 
     @staticmethod
     def flat() -> Terrain: ...
     @staticmethod
+    def edges(edges: Sequence[tuple[float, float]], name: str = "edges") -> Terrain:
+        """From each edge's ``x`` (m) on, the ground is at its ``height`` (m)."""
+    @staticmethod
     def steps(steps: Sequence[tuple[float, float]], name: str = "steps") -> Terrain:
-        """From each step's ``x`` (m) on, the ground is at its ``height`` (m)."""
+        """:meth:`edges` by its older name."""
     @staticmethod
     def three_steps(height: float) -> Terrain:
         """Fig. 7's course: three steps of ``height`` m at x = 0.6, 1.2, 1.8 m."""
@@ -111,7 +114,7 @@ class Terrain:
         """Ground height under ``x`` (m), m."""
     def to_json(self) -> str: ...
     def to_dict(self) -> dict[str, Any]:
-        """The terrain: name and steps (added by the :mod:`hopper` package)."""
+        """The terrain: name and edges (added by the :mod:`hopper` package)."""
 
 # --- simulation --------------------------------------------------------------------------------
 
@@ -196,7 +199,7 @@ class SimResult:
     """One simulation; :func:`hopper.simulate` wraps it."""
 
     def to_json(self) -> str:
-        """The ``hopper.sim/1`` document, byte-identical to ``hopper simulate --out``."""
+        """The ``hopper.sim/2`` document, byte-identical to ``hopper simulate --out``."""
     def records_json(self) -> str:
         """Events, cycles, outcome and counters as JSON."""
     def array(self, name: str) -> npt.NDArray[Any]:
@@ -216,7 +219,7 @@ def simulate(
 # --- analyses ----------------------------------------------------------------------------------
 
 class Document:
-    """An analysis document (``hopper.return-map/2``, ``hopper.sweep/1``, ``hopper.fixed-points/2``)."""
+    """An analysis document (``hopper.return-map/2``, ``hopper.sweep/2``, ``hopper.fixed-points/2``)."""
 
     @property
     def schema(self) -> str: ...
@@ -304,7 +307,7 @@ def fixed_points(
 # --- campaigns ---------------------------------------------------------------------------------
 
 class Campaign:
-    """A ``hopper.campaign/2`` document (or an older ``/1`` one); :class:`hopper.Campaign` wraps it."""
+    """A ``hopper.campaign/3`` document (or an older ``/2`` or ``/1`` one); :class:`hopper.Campaign` wraps it."""
 
     @staticmethod
     def from_json(text: str) -> Campaign:
@@ -356,7 +359,7 @@ def campaign_config(
     """The checked campaign configuration (seed None: 0; policy open-loop or feedback)."""
 
 def study_step_heights(heights: Sequence[float], config: CampaignConfig, jobs: Optional[int] = None) -> str:
-    """The ``hopper.study/1`` document as JSON of the open-loop campaign ``config`` on three
+    """The ``hopper.study/2`` document as JSON of the open-loop campaign ``config`` on three
     steps of each height (m), its runs on ``jobs`` threads (None: one per core), GIL released."""
 
 def run_campaign(config: CampaignConfig, jobs: Optional[int] = None) -> Campaign:
@@ -389,7 +392,7 @@ def play_linear(
     max_cycles: int,
     threads: Optional[int] = None,
 ) -> dict[str, Any]:
-    """Plays every linear policy of ``policies`` (each a ``hopper.linear/1`` file's ``policy``
+    """Plays every linear policy of ``policies`` (each a ``hopper.linear/2`` file's ``policy``
     table) on every terrain of ``terrains`` from (``y0`` m, ``xdot0`` m/s) for at most
     ``max_cycles`` cycles, by the core's linear policy and its one play loop, in parallel on
     ``threads`` threads with the GIL released: ``cycles`` (cycles completed, int64, policies ×
@@ -405,7 +408,7 @@ def linear_document(
     max_cycles: int,
     training: Mapping[str, Any],
 ) -> str:
-    """The ``hopper.linear/1`` document (the JSON text the core writes) of ``policy`` trained as
+    """The ``hopper.linear/2`` document (the JSON text the core writes) of ``policy`` trained as
     ``training`` records (``optimiser``, ``episodes``, ``settings``): its replay is the policy
     played by ``robot`` on ``terrain`` from (``y0``, ``xdot0``) for at most ``max_cycles``
     cycles, what ``hopper simulate --policy`` reproduces. ValueError naming the field."""

@@ -69,8 +69,8 @@ def load(doc: Any) -> dict[str, Any]:
 
 def _doc(doc: Any, schema: str) -> dict[str, Any]:
     d = load(doc)
-    found = current(d.get("schema"))
-    if found != schema and not (schema == CAMPAIGN and found in CAMPAIGNS) and not (
+    found = d.get("schema")
+    if current(found) != schema and not (schema == CAMPAIGN and found in CAMPAIGNS) and not (
         schema == GENERALIZATION and found in GENERALIZATIONS
     ):
         raise FigureError(f"expected a {schema!r} document, got schema {found!r}")

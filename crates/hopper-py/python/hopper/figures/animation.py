@@ -21,7 +21,7 @@ def animate(
     max_frames: int = 125,
     trail: float = 0.5,
 ) -> Path:
-    """Animates a ``hopper.sim/1`` trajectory and writes it to ``out``.
+    """Animates a ``hopper.sim/2`` trajectory and writes it to ``out``.
 
     ``.gif`` is written with Pillow, ``.mp4`` with ffmpeg (``RuntimeError`` if there is none).
     ``speed``: simulated seconds per real second (0.5: half speed); ``fps``: frames per second;

@@ -123,7 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--format", dest="formats", default="png,svg", help="comma-separated formats to write (default: png,svg)"
     )
-    parser.add_argument("--sim", metavar="FILE", help="hopper.sim/1 file to overlay on servo logs")
+    parser.add_argument("--sim", metavar="FILE", help="hopper.sim/2 file to overlay on servo logs")
     parser.add_argument(
         "--animate", action="store_true", help="also write a GIF of every simulation (and an MP4 if ffmpeg is present)"
     )

@@ -16,7 +16,7 @@ def servo_log(log_doc: Any, sim_doc: Any = None, *, ax: Any = None, out: Any = N
 
     Reads the samples' ``t`` (s), ``target`` and ``measured`` (rad; NaN where no reading) and
     ``late`` (s) from a ``hopper.servo-log/1`` document, as ``python -m hopper.servo play --out``
-    and :meth:`hopper.servo.ServoLog.save` write it. ``sim_doc``: a ``hopper.sim/1`` document
+    and :meth:`hopper.servo.ServoLog.save` write it. ``sim_doc``: a ``hopper.sim/2`` document
     whose simulated hip angle θ1 (deg) is drawn over the same time axis. ``ax``: two axes.
     """
     log = ServoLog.from_dict(_doc(log_doc, SERVO_LOG))

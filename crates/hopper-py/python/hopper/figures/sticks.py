@@ -14,7 +14,7 @@ from ._common import SIM, FigureError, _axes, _doc, _finish, _fmt
 
 
 def stick_points(sim_doc: Any) -> dict[str, np.ndarray]:
-    """The robot's points at every trajectory sample of a ``hopper.sim/1`` document.
+    """The robot's points at every trajectory sample of a ``hopper.sim/2`` document.
 
     Returns arrays of shape (n, 2), in m: ``hip``, ``knee``, ``foot``, ``body_back``,
     ``body_front``, and ``t`` (s, shape (n,)). The geometry is ``robot.geometry``; the absolute
@@ -47,11 +47,13 @@ def stick_points(sim_doc: Any) -> dict[str, np.ndarray]:
 
 
 def _terrain_line(terrain: Mapping[str, Any] | None, x_lo: float, x_hi: float) -> tuple[np.ndarray, np.ndarray]:
-    """The ground profile h(x) (m) from x_lo to x_hi as a step line: 0 before the first step."""
-    steps = sorted((terrain or {}).get("step", []) or [], key=lambda s: float(s["x"]))
+    """The ground profile h(x) (m) from x_lo to x_hi as a step line: 0 before the first edge (the
+    terrain's ``edge`` list, ``step`` in the files of older hoppers)."""
+    terrain = terrain or {}
+    edges = sorted(terrain.get("edge", terrain.get("step", [])) or [], key=lambda s: float(s["x"]))
     xs, hs = [x_lo], [0.0]
     level = 0.0
-    for s in steps:
+    for s in edges:
         sx, sh = float(s["x"]), float(s["height"])
         if sx <= x_lo:
             level = sh
@@ -94,7 +96,7 @@ def stick_figure(
     ax: Any = None,
     out: Any = None,
 ) -> Figure:
-    """Fig. 4: stick figures of a ``hopper.sim/1`` trajectory over its terrain.
+    """Fig. 4: stick figures of a ``hopper.sim/2`` trajectory over its terrain.
 
     Draws the body bar (black), upper segment (blue, hip to knee) and lower segment (red, knee to
     foot) every ``every`` seconds of simulated time (default: about 60 figures over the run, at
@@ -156,7 +158,7 @@ def stick_figure(
 
 def simulate_doc(omegas: Sequence[float], **kwargs: Any) -> dict[str, Any]:
     """Simulates a policy (Hz per leg step) with :func:`hopper.simulate` and returns its
-    ``hopper.sim/1`` document, ready for :func:`stick_figure` or :func:`animate`.
+    ``hopper.sim/2`` document, ready for :func:`stick_figure` or :func:`animate`.
 
     Keyword arguments go to :func:`hopper.simulate` (robot, terrain, y0 in m, xdot0 in m/s,
     sample_rate in Hz). The only function here that needs the compiled hopper module.

@@ -134,7 +134,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m hopper.servo", description="Drive the hopper's hip servo.")
     sub = parser.add_subparsers(dest="command", required=True)
     play = sub.add_parser("play", help="stream a policy's hip target to the servo")
-    play.add_argument("results", help="hopper.campaign file (best run), FILE#RUN, or a hopper.sim/1 file")
+    play.add_argument("results", help="hopper.campaign file (best run), FILE#RUN, or a hopper.sim/2 file")
     _add_hip(play, "the file's")
     play.add_argument("--cycles", type=_int_in("--cycles", 1, 1_000_000), help="play only the first N motor cycles")
     play.add_argument("--out", type=Path, help="save the log (hopper.servo-log/1 JSON) here")

@@ -239,7 +239,7 @@ def _sim_arrays(sim: Any) -> tuple[np.ndarray, np.ndarray]:
 
 def compare_with_simulation(log: ServoLog, sim_result: Any) -> Comparison:
     """Aligns the simulated θ1 of ``sim_result`` — a :class:`hopper.SimResult`, anything with
-    ``t`` and ``theta1`` arrays, or a ``hopper.sim/1`` document (dict) — with ``log``.
+    ``t`` and ``theta1`` arrays, or a ``hopper.sim/2`` document (dict) — with ``log``.
 
     Both clocks start at the first motor cycle (the simulation's first apex, the log's first
     sample), so the simulated θ1 is linearly interpolated at ``log.t``.

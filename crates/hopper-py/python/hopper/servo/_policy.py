@@ -26,10 +26,10 @@ def read_run_spec(spec: PathLike) -> tuple[Path, int | None, str, Any]:
 def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     """Frequencies (Hz) of the policy in a results file, and the hip settings found with it.
 
-    ``spec`` is a path to a ``hopper.campaign/2`` (or older ``/1``) file (its best run, the summary's
+    ``spec`` is a path to a ``hopper.campaign/3`` (or older ``/2``, ``/1``) file (its best run, the summary's
     ``best_run``), ``PATH#RUN`` for the run with index ``RUN`` (0-based, as ``hopper simulate
     --policy PATH#RUN`` reads it: in a partial campaign holding runs 0 and 4, ``#4`` is the
-    second entry), or a ``hopper.sim/1`` file (its ``policy``). The dict holds the hip
+    second entry), or a ``hopper.sim/2`` (or older ``/1``) file (its ``policy``). The dict holds the hip
     ``amplitude_deg``, ``offset_deg`` and ``phase_deg`` of the robot the policy ran on (a
     campaign's ``config.robot``, a simulation's ``robot``) where the file records them, and
     ``source`` describing what was picked.
@@ -37,9 +37,9 @@ def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     path, run, text, doc = read_run_spec(spec)
     if not isinstance(doc, dict):
         raise ValueError(f"{path}: expected a JSON object")
-    if doc.get("schema") == _hopper.SIM_SCHEMA:
+    if _hopper.OLDER_SCHEMAS.get(doc.get("schema"), doc.get("schema")) == _hopper.SIM_SCHEMA:
         if run is not None:
-            raise ValueError(f"{path}: a hopper.sim/1 file has one policy; drop '#{run}'")
+            raise ValueError(f"{path}: a {_hopper.SIM_SCHEMA} file has one policy; drop '#{run}'")
         policy, source, robot = doc.get("policy"), f"{path} (simulation)", doc.get("robot")
     else:
         try:
