@@ -54,10 +54,11 @@ def evals_per_second(hopper: str, directory: Path, rtol: str) -> float:
 
 def samples(doc: dict) -> dict[str, np.ndarray]:
     runs = doc["runs"]
+    cycles = [r["cycles"] if "cycles" in r else r["steps"] for r in runs]  # "steps" before hopper.campaign/4
     return {
-        "steps": np.concatenate([r["steps"] for r in runs]).astype(float),
+        "steps": np.concatenate(cycles).astype(float),
         "distance": np.concatenate([r["distance"] for r in runs]),
-        "run_steps": np.array([np.mean(r["steps"]) for r in runs]),
+        "run_steps": np.array([np.mean(c) for c in cycles]),
         "run_distance": np.array([np.mean(r["distance"]) for r in runs]),
         "best_speed": np.array([r["best"]["speed"] for r in runs]),
     }

@@ -37,9 +37,9 @@ def main() -> int:
     for alpha, gamma, eps in grid:
         learner = {"alpha": alpha, "gamma": gamma, "epsilon": eps}
         runs = hopper.optimize(robot=robot, runs=a.seeds, episodes=100, config=learner).runs
-        steps = statistics.median(int(r.steps[-1]) for r in runs)
+        steps = statistics.median(int(r.cycles[-1]) for r in runs)
         dist = statistics.median(float(r.distance[-1]) for r in runs)
-        first = statistics.mean(int(s) for r in runs for s in r.steps[:10])
+        first = statistics.mean(int(s) for r in runs for s in r.cycles[:10])
         score = abs(steps - TARGET_STEPS) / TARGET_STEPS + abs(dist - TARGET_DISTANCE) / TARGET_DISTANCE
         rows.append({"alpha": alpha, "gamma": gamma, "epsilon": eps, "median_last_steps": steps,
                      "median_last_distance": dist, "mean_first10_steps": first, "score": score})

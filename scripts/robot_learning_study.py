@@ -73,7 +73,7 @@ def main() -> int:
     best = next(r for r in campaign.runs if r.index == campaign.summary.best_run)
     warm = hopper.Learner(**campaign.config["learner"], q=best.q)
     print(f"warm start: run {best.index} of a {a.campaign_seeds}-run × 100-episode campaign on calibrated "
-          f"(its best episode: {best.best.steps} steps, {best.best.distance:.2f} m)", file=sys.stderr)
+          f"(its best episode: {best.best.cycles} steps, {best.best.distance:.2f} m)", file=sys.stderr)
     cold = hopper.Learner(**campaign.config["learner"])
     print(f"| robot | warm start: episodes to {a.target} steps | cold start |", flush=True)
     print("|---|---|---|")

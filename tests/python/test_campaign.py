@@ -49,13 +49,15 @@ def test_campaign_attributes_are_numpy_and_consistent() -> None:
     assert [r.index for r in c.runs] == [0, 1, 2]
     r = c.runs[1]
     assert r.distance.dtype == np.float64 and r.distance.shape == (4,)
-    assert r.steps.dtype == np.int64 and r.q.shape == (10, 10)
+    assert r.cycles.dtype == np.int64 and r.q.shape == (10, 10)
+    assert r.steps is r.cycles and r.best.steps == r.best.cycles  # the older names still work
     assert len(r.outcome) == 4 and all(a.dtype == np.uint8 for a in r.actions)
     assert r.best.run == 1 and r.best.distance == r.distance.max()
     s = c.summary
     assert s is not None
     np.testing.assert_allclose(s.distance_mean, np.mean([x.distance for x in c.runs], axis=0), rtol=1e-12)
-    np.testing.assert_array_equal(s.steps_max, np.max([x.steps for x in c.runs], axis=0))
+    np.testing.assert_array_equal(s.cycles_max, np.max([x.cycles for x in c.runs], axis=0))
+    assert s.steps_max is s.cycles_max and s.steps_mean is s.cycles_mean
     best = c.best
     assert best is not None and best.run == s.best_run
     assert best.distance == max(x.best.distance for x in c.runs)

@@ -260,6 +260,22 @@ def test_return_map_points_per_gait(tmp_path):
 FIXTURES = Path(__file__).resolve().parents[2] / "crates" / "hopper-cli" / "tests" / "e2e" / "fixtures"
 
 
+def test_campaign_and_study_files_of_older_revisions_draw_as_the_current_ones():
+    # Written by the binary from before the edges and the leg cycles were named so (the fixtures' README).
+    text = (FIXTURES / "campaign-2.json").read_text()
+    old = json.loads(text)
+    assert old["schema"] == "hopper.campaign/2" and '"cycles"' not in text
+    assert _hopper.Campaign.load(str(FIXTURES / "campaign-2.json")).to_json() == text  # written back as read
+    run = hopper.Campaign.from_json(text).runs[old["summary"]["best_run"]]
+    assert run.cycles.tolist() == old["runs"][old["summary"]["best_run"]]["steps"]
+    drawn = figures.learning_curves(old).axes[1].lines[0].get_ydata()
+    assert drawn.tolist() == run.cycles.tolist()
+    study = json.loads((FIXTURES / "study-1.json").read_text())
+    assert study["schema"] == "hopper.study/1"
+    means = figures.step_heights(study).axes[1].lines[1].get_ydata()
+    assert means.tolist() == [h["final"]["steps_mean"] for h in sorted(study["heights"], key=lambda h: h["height"])]
+
+
 def test_return_maps_of_the_older_and_the_current_tag_draw_alike(tmp_path):
     # return-map.json: written by the binary from before the tags took the hyphen (its README).
     old = json.loads((FIXTURES / "return-map.json").read_text())

@@ -104,7 +104,7 @@ fn print_summary(out: &Path, doc: &StudyDoc) {
     for r in &doc.heights {
         println!(
             "  height {:+.3} m: last episode distance max {:.2} m, mean {:.2} m; steps max {}, mean {:.1}",
-            r.height, r.last.distance_max, r.last.distance_mean, r.last.steps_max, r.last.steps_mean
+            r.height, r.last.distance_max, r.last.distance_mean, r.last.cycles_max, r.last.cycles_mean
         );
     }
 }

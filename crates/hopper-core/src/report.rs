@@ -24,8 +24,8 @@ pub const SWEEP_SCHEMA: &str = "hopper.sweep/2";
 pub const FIXED_POINTS_SCHEMA: &str = "hopper.fixed-points/2";
 
 /// Schema tag of a study document (`hopper study …`; revision 1: the terrains' edges under
-/// `step`).
-pub const STUDY_SCHEMA: &str = "hopper.study/2";
+/// `step`; 2: the leg cycles' statistics under `steps_max`, `steps_mean`).
+pub const STUDY_SCHEMA: &str = "hopper.study/3";
 
 /// Schema tag of a scorecard document.
 pub const SCORECARD_SCHEMA: &str = "hopper.scorecard/1";
@@ -47,12 +47,14 @@ pub const SCHEMAS: [(&str, &str); 10] = [
 
 /// The older schema tags hopper still reads, each with the current tag of its kind: a file of
 /// the older tag is read (and replaced by a writer of that kind) as one of the current tag.
-pub const OLDER_SCHEMAS: [(&str, &str); 9] = [
+pub const OLDER_SCHEMAS: [(&str, &str); 11] = [
     ("hopper.return_map/1", RETURN_MAP_SCHEMA),
     ("hopper.fixed_points/1", FIXED_POINTS_SCHEMA),
     ("hopper.sim/1", SIM_SCHEMA),
     ("hopper.sweep/1", SWEEP_SCHEMA),
     ("hopper.study/1", STUDY_SCHEMA),
+    ("hopper.study/2", STUDY_SCHEMA),
+    (crate::campaign::CAMPAIGN_SCHEMA_V3, crate::campaign::CAMPAIGN_SCHEMA),
     (crate::campaign::CAMPAIGN_SCHEMA_V2, crate::campaign::CAMPAIGN_SCHEMA),
     (crate::campaign::CAMPAIGN_SCHEMA_V1, crate::campaign::CAMPAIGN_SCHEMA),
     ("hopper.linear/1", crate::linear::LINEAR_SCHEMA),
@@ -209,7 +211,7 @@ impl ScorecardDoc {
     }
 }
 
-/// Mean and max of the distance (m) and leg steps over the runs of one study point, at one
+/// Mean and max of the distance (m) and leg cycles over the runs of one study point, at one
 /// episode per run (the last, or each run's best).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -218,21 +220,23 @@ pub struct RunStats {
     pub distance_max: f64,
     /// Mean distance, m.
     pub distance_mean: f64,
-    /// Most leg steps.
-    pub steps_max: usize,
-    /// Mean leg steps.
-    pub steps_mean: f64,
+    /// Most leg cycles (`steps_max` before `hopper.study/3`, still read).
+    #[serde(alias = "steps_max")]
+    pub cycles_max: usize,
+    /// Mean leg cycles (`steps_mean` before `hopper.study/3`, still read).
+    #[serde(alias = "steps_mean")]
+    pub cycles_mean: f64,
 }
 
 impl RunStats {
-    /// The statistics of `(distance m, steps)` pairs, one per run (at least one).
+    /// The statistics of `(distance m, cycles)` pairs, one per run (at least one).
     pub fn of(values: &[(f64, usize)]) -> Self {
         let n = values.len() as f64;
         RunStats {
             distance_max: values.iter().map(|v| v.0).fold(f64::NEG_INFINITY, f64::max),
             distance_mean: values.iter().map(|v| v.0).sum::<f64>() / n,
-            steps_max: values.iter().map(|v| v.1).max().unwrap_or(0),
-            steps_mean: values.iter().map(|v| v.1 as f64).sum::<f64>() / n,
+            cycles_max: values.iter().map(|v| v.1).max().unwrap_or(0),
+            cycles_mean: values.iter().map(|v| v.1 as f64).sum::<f64>() / n,
         }
     }
 }
@@ -245,10 +249,12 @@ pub struct Curves {
     pub distance_mean: Vec<f64>,
     /// Largest distance per episode, m.
     pub distance_max: Vec<f64>,
-    /// Mean leg steps per episode.
-    pub steps_mean: Vec<f64>,
-    /// Most leg steps per episode.
-    pub steps_max: Vec<usize>,
+    /// Mean leg cycles per episode (`steps_mean` before `hopper.study/3`, still read).
+    #[serde(alias = "steps_mean")]
+    pub cycles_mean: Vec<f64>,
+    /// Most leg cycles per episode (`steps_max` before `hopper.study/3`, still read).
+    #[serde(alias = "steps_max")]
+    pub cycles_max: Vec<usize>,
 }
 
 /// One step height of the step-heights study.
@@ -287,7 +293,7 @@ pub struct StudyConfig {
     pub start: Start,
 }
 
-/// The `hopper.study/2` document of the step-heights study (Fig. 7/8): one row per height.
+/// The `hopper.study/3` document of the step-heights study (Fig. 7/8): one row per height.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyDoc {
@@ -321,13 +327,13 @@ impl StudyDoc {
             rows.push(HeightRow {
                 height,
                 terrain: config.terrain.clone(),
-                last: RunStats::of(&at(|r| (r.distance[r.distance.len() - 1], r.steps[r.steps.len() - 1]))),
-                best: RunStats::of(&at(|r| (r.best.distance, r.best.steps))),
+                last: RunStats::of(&at(|r| (r.distance[r.distance.len() - 1], r.cycles[r.cycles.len() - 1]))),
+                best: RunStats::of(&at(|r| (r.best.distance, r.best.cycles))),
                 summary: Curves {
                     distance_mean: s.distance_mean,
                     distance_max: s.distance_max,
-                    steps_mean: s.steps_mean,
-                    steps_max: s.steps_max,
+                    cycles_mean: s.cycles_mean,
+                    cycles_max: s.cycles_max,
                 },
             });
         }

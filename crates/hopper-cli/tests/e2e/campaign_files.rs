@@ -55,7 +55,7 @@ fn a_resumed_file_is_checked_in_full_and_edits_are_found() {
     let d = dir.path();
     edited(d, "short.json", |doc| {
         doc["runs"][1]["distance"].as_array_mut().unwrap().truncate(1);
-        doc["runs"][1]["steps"].as_array_mut().unwrap().truncate(1);
+        doc["runs"][1]["cycles"].as_array_mut().unwrap().truncate(1);
     });
     edited(d, "dup.json", |doc| {
         let r = doc["runs"][0].clone();
@@ -215,7 +215,7 @@ fn files_of_the_previous_binary_replay_and_are_not_resumed() {
 
 /// Campaign files of the binary from before the terrain's edges and the leg steps' cycles were
 /// named so (`hopper.campaign/2`, `fixtures/README.md`) are read with their keys and digests as
-/// written: a run replays, and a partial one resumes into the same `hopper.campaign/3` bytes as
+/// written: a run replays, and a partial one resumes into the same `hopper.campaign/4` bytes as
 /// the whole campaign run afresh.
 #[test]
 fn files_of_the_previous_revision_replay_and_resume_into_the_current_one() {
@@ -252,7 +252,7 @@ fn files_of_the_previous_revision_replay_and_resume_into_the_current_one() {
     let o = hopper(d, &fresh);
     assert!(o.status.success(), "{}", stderr(&o));
     let resumed = std::fs::read_to_string(d.join("partial-2.json")).unwrap();
-    assert_eq!(read_json(&d.join("fresh.json"))["schema"], "hopper.campaign/3");
+    assert_eq!(read_json(&d.join("fresh.json"))["schema"], "hopper.campaign/4");
     assert!(resumed == std::fs::read_to_string(d.join("fresh.json")).unwrap(), "the resumed file differs");
     // An edited older file is refused as a current one is.
     let text = std::fs::read_to_string(d.join("campaign-2.json")).unwrap();

@@ -69,7 +69,7 @@ fn a_file_of_another_kind_is_not_replaced_without_force() {
     assert!(o.status.success(), "{}", stderr(&o));
     let sim = before("s.json");
     let cases: &[(&[&str], &str, &str)] = &[
-        (&["simulate", "--policy", "c.json", "--out", "c.json"], "c.json", "hopper.campaign/3"),
+        (&["simulate", "--policy", "c.json", "--out", "c.json"], "c.json", "hopper.campaign/4"),
         (&["terrain", "random", "--out", "learn.toml"], "learn.toml", "hopper did not write"),
         (&["simulate", "--omega", "2.7", "--cycles", "3", "--out", "notes.json"], "notes.json", ""),
         (
@@ -77,7 +77,7 @@ fn a_file_of_another_kind_is_not_replaced_without_force() {
             "s.json",
             "hopper.sim/2",
         ),
-        (&["sweep", "--omega", "2.5", "--cycles", "2", "--out", "c.json"], "c.json", "hopper.campaign/3"),
+        (&["sweep", "--omega", "2.5", "--cycles", "2", "--out", "c.json"], "c.json", "hopper.campaign/4"),
     ];
     std::fs::copy(d.join("notes.txt"), d.join("notes.json")).unwrap();
     for (args, file, holds) in cases {

@@ -9,7 +9,12 @@ use crate::sim::Status;
 
 /// Schema tag of a campaign document: its `config` carries a digest (`config_digest`), as each
 /// run does, and its keys are [`RENAMED_KEYS`]' new names.
-pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/3";
+pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/4";
+
+/// Schema tag of the campaign documents with the terrain's `edge` but the leg cycles still
+/// `steps` ([`RENAMED_KEYS`]): read, resumed and written back with their keys and digests as
+/// they were.
+pub const CAMPAIGN_SCHEMA_V3: &str = "hopper.campaign/3";
 
 /// Schema tag of the campaign documents of hoppers before [`RENAMED_KEYS`]: read, resumed and
 /// written back with their keys and digests as they were.
@@ -20,11 +25,12 @@ pub const CAMPAIGN_SCHEMA_V2: &str = "hopper.campaign/2";
 pub const CAMPAIGN_SCHEMA_V1: &str = "hopper.campaign/1";
 
 /// Every campaign schema tag this hopper reads, the newest first.
-pub const CAMPAIGN_SCHEMAS: [&str; 3] = [CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V1];
+pub const CAMPAIGN_SCHEMAS: [&str; 4] = [CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V3, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V1];
 
-/// The keys [`CAMPAIGN_SCHEMA`] renamed, (new, old): files of the older revisions have the old
-/// names (read by serde aliases), and their digests are over them.
-pub const RENAMED_KEYS: [(&str, &str); 1] = [("edge", "step")];
+/// The keys renamed since revision 2, (new, old, the revision that renamed it): files of an
+/// older revision have the old names (read by serde aliases), and their digests are over them.
+pub const RENAMED_KEYS: [(&str, &str, u32); 4] =
+    [("edge", "step", 3), ("cycles", "steps", 4), ("cycles_mean", "steps_mean", 4), ("cycles_max", "steps_max", 4)];
 
 /// What a campaign file is read for, which decides what its digests must vouch for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -44,8 +50,9 @@ pub struct BestEpisode {
     pub episode: usize,
     /// Distance travelled, m.
     pub distance: f64,
-    /// Leg steps completed.
-    pub steps: usize,
+    /// Leg cycles completed (`steps` in files before `hopper.campaign/4`, still read).
+    #[serde(alias = "steps")]
+    pub cycles: usize,
     /// distance / duration, m/s.
     pub speed: f64,
     /// ω of every executed leg step (the completed ones and the failed one), Hz.
@@ -61,8 +68,9 @@ pub struct RunResult {
     pub run: usize,
     /// Distance of every episode, m.
     pub distance: Vec<f64>,
-    /// Leg steps completed in every episode.
-    pub steps: Vec<usize>,
+    /// Leg cycles completed in every episode (`steps` before `hopper.campaign/4`, still read).
+    #[serde(alias = "steps")]
+    pub cycles: Vec<usize>,
     /// How every episode ended: `completed` or the failure.
     pub outcome: Vec<Status>,
     /// Action indices of every episode's executed leg steps (Fig. 6).
@@ -115,10 +123,10 @@ impl RunResult {
                 &format!("is not below seeds = {} (the number of runs)", config.runs),
             );
         }
-        let lengths = [self.distance.len(), self.steps.len(), self.outcome.len(), self.actions.len()];
+        let lengths = [self.distance.len(), self.cycles.len(), self.outcome.len(), self.actions.len()];
         if lengths.iter().any(|&l| l != n) {
             return bad(
-                format!("run {} with {lengths:?} distance/steps/outcome/actions entries", self.run),
+                format!("run {} with {lengths:?} distance/cycles/outcome/actions entries", self.run),
                 &format!("needs episodes = {n} of each"),
             );
         }
@@ -134,7 +142,7 @@ impl RunResult {
             );
         }
         let b = &self.best;
-        if b.episode >= n || self.distance[b.episode] != b.distance || self.steps[b.episode] != b.steps {
+        if b.episode >= n || self.distance[b.episode] != b.distance || self.cycles[b.episode] != b.cycles {
             return bad(format!("run {}", self.run), "its best episode is not one of its episodes");
         }
         if self.digest.is_empty() {
@@ -165,10 +173,13 @@ pub struct Summary {
     pub distance_mean: Vec<f64>,
     /// See `distance_mean`.
     pub distance_max: Vec<f64>,
-    /// Mean and max leg steps per episode.
-    pub steps_mean: Vec<f64>,
-    /// See `steps_mean`.
-    pub steps_max: Vec<usize>,
+    /// Mean and max leg cycles per episode (`steps_mean`, `steps_max` before
+    /// `hopper.campaign/4`, still read).
+    #[serde(alias = "steps_mean")]
+    pub cycles_mean: Vec<f64>,
+    /// See `cycles_mean`.
+    #[serde(alias = "steps_max")]
+    pub cycles_max: Vec<usize>,
     /// The campaign's best episode: run index and its record.
     pub best_run: usize,
     /// See `best_run`.
@@ -349,7 +360,7 @@ impl CampaignDoc {
 pub fn summarize(runs: &[RunResult], episodes: usize) -> Option<Summary> {
     let first = runs.first()?;
     let n = runs.len() as f64;
-    let col = |e: usize| runs.iter().map(move |r| (r.distance[e], r.steps[e]));
+    let col = |e: usize| runs.iter().map(move |r| (r.distance[e], r.cycles[e]));
     let mut best_run = first.run;
     let mut best = &first.best;
     for r in runs {
@@ -361,8 +372,8 @@ pub fn summarize(runs: &[RunResult], episodes: usize) -> Option<Summary> {
     Some(Summary {
         distance_mean: (0..episodes).map(|e| col(e).map(|c| c.0).sum::<f64>() / n).collect(),
         distance_max: (0..episodes).map(|e| col(e).map(|c| c.0).fold(f64::NEG_INFINITY, f64::max)).collect(),
-        steps_mean: (0..episodes).map(|e| col(e).map(|c| c.1 as f64).sum::<f64>() / n).collect(),
-        steps_max: (0..episodes).map(|e| col(e).map(|c| c.1).max().unwrap_or(0)).collect(),
+        cycles_mean: (0..episodes).map(|e| col(e).map(|c| c.1 as f64).sum::<f64>() / n).collect(),
+        cycles_max: (0..episodes).map(|e| col(e).map(|c| c.1).max().unwrap_or(0)).collect(),
         best_run,
         best: best.clone(),
     })

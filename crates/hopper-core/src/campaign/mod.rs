@@ -24,7 +24,7 @@ mod select;
 pub use config::{CampaignConfig, PolicyKind, ROBOT_STREAM};
 pub use document::{
     summarize, BestEpisode, CampaignDoc, CampaignUse, GreedyResult, RunResult, Summary, CAMPAIGN_SCHEMA,
-    CAMPAIGN_SCHEMAS, CAMPAIGN_SCHEMA_V1, CAMPAIGN_SCHEMA_V2, RENAMED_KEYS,
+    CAMPAIGN_SCHEMAS, CAMPAIGN_SCHEMA_V1, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V3, RENAMED_KEYS,
 };
 pub use prefix::{PrefixCache, SharedPrefixes};
 pub use run::{run_episode, run_one, run_rng, terrain_rng, TERRAIN_STREAM};
@@ -46,10 +46,11 @@ fn digest_in<T: Serialize>(doc: &T, schema: &str) -> String {
 /// `schema` names them: the current revision's as they are, an older one's renamed back
 /// ([`RENAMED_KEYS`]), so an older file is read, checked and written back in its own bytes.
 fn in_revision(text: String, schema: &str) -> String {
-    if schema == CAMPAIGN_SCHEMA {
-        return text;
-    }
-    RENAMED_KEYS.iter().fold(text, |t, (new, old)| t.replace(&format!("\"{new}\":"), &format!("\"{old}\":")))
+    let revision: u32 = schema.rsplit('/').next().and_then(|n| n.parse().ok()).unwrap_or(u32::MAX);
+    RENAMED_KEYS
+        .iter()
+        .filter(|(_, _, renamed_in)| revision < *renamed_in)
+        .fold(text, |t, (new, old, _)| t.replace(&format!("\"{new}\":"), &format!("\"{old}\":")))
 }
 
 #[cfg(test)]

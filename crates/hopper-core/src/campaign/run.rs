@@ -118,7 +118,7 @@ pub(super) fn run_one_with<'a>(
 /// Per-episode records of one run, and its best episode so far.
 struct Records {
     distance: Vec<f64>,
-    steps: Vec<usize>,
+    cycles: Vec<usize>,
     outcome: Vec<Status>,
     actions: Vec<Vec<u8>>,
     best: Option<BestEpisode>,
@@ -128,27 +128,27 @@ impl Records {
     fn new(n: usize) -> Self {
         Records {
             distance: Vec::with_capacity(n),
-            steps: Vec::with_capacity(n),
+            cycles: Vec::with_capacity(n),
             outcome: Vec::with_capacity(n),
             actions: Vec::with_capacity(n),
             best: None,
         }
     }
 
-    /// Records episode `e`: its executed action indices, distance, steps, duration and status.
+    /// Records episode `e`: its executed action indices, distance, cycles, duration and status.
     fn push(&mut self, e: usize, hz: &[f64], executed: &[usize], ep: (f64, usize, f64), status: Status) {
-        let (distance, steps, duration) = ep;
+        let (distance, cycles, duration) = ep;
         if self.best.as_ref().is_none_or(|b| distance > b.distance) {
             self.best = Some(BestEpisode {
                 episode: e,
                 distance,
-                steps,
+                cycles,
                 speed: if duration > 0.0 { distance / duration } else { 0.0 },
                 policy: executed.iter().map(|&a| hz[a]).collect(),
             });
         }
         self.distance.push(distance);
-        self.steps.push(steps);
+        self.cycles.push(cycles);
         self.outcome.push(status);
         // Action indices fit a byte: validation caps the action list well below 256.
         self.actions.push(executed.iter().map(|&a| a as u8).collect());
@@ -158,7 +158,7 @@ impl Records {
         RunResult {
             run: index,
             distance: self.distance,
-            steps: self.steps,
+            cycles: self.cycles,
             outcome: self.outcome,
             actions: self.actions,
             best: self.best.expect("at least one episode ran"),

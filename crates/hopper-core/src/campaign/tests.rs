@@ -47,7 +47,7 @@ fn the_best_policy_replays_to_the_best_distance() {
     let robot = Robot::new(c.robot.clone()).unwrap();
     let res = simulate(&robot, &c.terrain, &c.start, &r.best.policy, &SimOptions::default()).unwrap();
     assert_eq!(res.outcome.distance, r.best.distance);
-    assert_eq!(res.outcome.cycles_completed, r.best.steps);
+    assert_eq!(res.outcome.cycles_completed, r.best.cycles);
 }
 
 #[test]
@@ -61,7 +61,7 @@ fn cancelling_drops_the_run_and_summaries_cover_all_runs() {
     let s = doc.summary.as_ref().unwrap();
     let mean0 = runs.iter().map(|r| r.distance[0]).sum::<f64>() / 3.0;
     assert!((s.distance_mean[0] - mean0).abs() < 1e-12);
-    assert_eq!(s.steps_max[3], runs.iter().map(|r| r.steps[3]).max().unwrap());
+    assert_eq!(s.cycles_max[3], runs.iter().map(|r| r.cycles[3]).max().unwrap());
     let text = crate::report::to_json(&doc);
     assert_eq!(CampaignDoc::from_json(&text).unwrap(), doc);
     assert!(CampaignDoc::new(c, runs[..1].to_vec()).partial);
@@ -129,12 +129,17 @@ fn a_file_is_read_only_as_far_as_its_digests_vouch() {
         let e = CampaignDoc::read(&edited, purpose).unwrap_err().to_string();
         assert!(e.contains("config_digest"), "{e}");
     }
-    // The older tag without a config digest: replayed, never resumed.
-    let mut old: serde_json::Value = serde_json::from_str(&text).unwrap();
-    old["schema"] = CAMPAIGN_SCHEMA_V1.into();
-    old.as_object_mut().unwrap().remove("config_digest");
-    let old = old.to_string();
-    assert!(CampaignDoc::read(&old, CampaignUse::Replay).is_ok());
+    // The older tag without a config digest (its keys and run digests as that revision has
+    // them): replayed, written back in its own bytes, never resumed.
+    let mut old = CampaignDoc::read(&text, CampaignUse::Replay).unwrap();
+    old.schema = CAMPAIGN_SCHEMA_V1.into();
+    old.config_digest.clear();
+    for r in &mut old.runs {
+        r.digest = super::digest_in(&RunResult { digest: String::new(), ..r.clone() }, CAMPAIGN_SCHEMA_V1);
+    }
+    let old = old.to_json();
+    assert!(old.contains("\"steps\":[") && !old.contains("\"cycles\":"), "{old}");
+    assert_eq!(CampaignDoc::read(&old, CampaignUse::Replay).unwrap().to_json(), old);
     let e = CampaignDoc::read(&old, CampaignUse::Resume).unwrap_err().to_string();
     assert!(e.contains(CAMPAIGN_SCHEMA_V1) && e.contains("not resumed"), "{e}");
 }

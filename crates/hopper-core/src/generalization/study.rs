@@ -336,7 +336,7 @@ impl Plan {
     /// The re-trained method's row: the best episode of each re-trained test terrain's run and
     /// of each course height's.
     fn retrained_row(&self, runs: &[Vec<RunResult>]) -> Method {
-        let best = |r: &[RunResult]| Score { steps: r[0].best.steps, distance: r[0].best.distance };
+        let best = |r: &[RunResult]| Score { steps: r[0].best.cycles, distance: r[0].best.distance };
         let n = self.study.protocol.retrain_terrains;
         let test: Vec<Score> = runs[..n].iter().map(|r| best(r)).collect();
         let course: Vec<Score> = runs[n..].iter().map(|r| best(r)).collect();

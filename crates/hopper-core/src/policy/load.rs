@@ -5,7 +5,9 @@ use serde::Deserialize;
 
 use super::mlp::{MLP_SCHEMA, MLP_SCHEMA_V1};
 use super::Policy;
-use crate::campaign::{CampaignDoc, CampaignUse, PolicyKind, CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V1, CAMPAIGN_SCHEMA_V2};
+use crate::campaign::{
+    CampaignDoc, CampaignUse, PolicyKind, CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V1, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V3,
+};
 use crate::error::CoreError;
 use crate::linear::LINEAR_SCHEMA;
 use crate::params::RobotParams;
@@ -62,6 +64,7 @@ type Reader = fn(&str, Option<usize>) -> Result<Loaded, CoreError>;
 /// Every policy file, by schema tag. A new kind of file adds its line here.
 const READERS: &[(&str, Reader)] = &[
     (CAMPAIGN_SCHEMA, campaign),
+    (CAMPAIGN_SCHEMA_V3, campaign),
     (CAMPAIGN_SCHEMA_V2, campaign),
     (CAMPAIGN_SCHEMA_V1, campaign),
     (LINEAR_SCHEMA, super::linear::read),
@@ -70,7 +73,7 @@ const READERS: &[(&str, Reader)] = &[
 ];
 
 /// Reads the policy of a policy file's `text`, run `run` of a campaign (`None`: its best run),
-/// by the file's `schema` tag: a `hopper.campaign/3` (or older `/2`, `/1`) file (open-loop or feedback, as its
+/// by the file's `schema` tag: a `hopper.campaign/4` (or older `/3`, `/2`, `/1`) file (open-loop or feedback, as its
 /// `config.policy` says), a `hopper.linear/2` (or `/1`) one or a `hopper.mlp/2` (or `/1`) one
 /// ([`crate::report::OLDER_SCHEMAS`]). Errors name the field and its value
 /// (`schema = "hopper.sweep/1"`, `run = 7`).
@@ -186,7 +189,7 @@ mod tests {
         assert!(
             e.contains(r#"schema = "hopper.sweep/1""#)
                 && e.contains(
-                    "hopper.campaign/3 or hopper.campaign/2 or hopper.campaign/1 or hopper.linear/2 or hopper.mlp/2 or hopper.mlp/1"
+                    "hopper.campaign/4 or hopper.campaign/3 or hopper.campaign/2 or hopper.campaign/1 or hopper.linear/2 or hopper.mlp/2 or hopper.mlp/1"
                 ),
             "{e}"
         );

@@ -24,25 +24,35 @@ from ._hopper import Robot, Terrain
 LearnerConfig = Union[Mapping[str, Any], str, "os.PathLike[str]", None]
 
 
+def _either(d: Mapping[str, Any], key: str, older: str) -> Any:
+    """``d[key]``, or ``d[older]`` in a document of an older revision (which names it so)."""
+    return d[key] if key in d else d[older]
+
+
 @dataclass(frozen=True)
 class BestEpisode:
     """The episode that went farthest (the first of equals).
 
-    ``run``: run index; ``episode``: 0-based episode index; ``distance``: m; ``steps``: leg steps
-    completed; ``speed``: distance / duration, m/s; ``policy``: ω of every executed leg step (the
-    completed ones and the failed one), Hz.
+    ``run``: run index; ``episode``: 0-based episode index; ``distance``: m; ``cycles``: leg cycles
+    completed (``steps``, its older name, still works); ``speed``: distance / duration, m/s;
+    ``policy``: ω of every executed cycle (the completed ones and the failed one), Hz.
     """
 
     run: int
     episode: int
     distance: float
-    steps: int
+    cycles: int
     speed: float
     policy: list[float]
 
+    @property
+    def steps(self) -> int:
+        """:attr:`cycles` by its older name."""
+        return self.cycles
+
     @classmethod
     def _from_doc(cls, run: int, d: Mapping[str, Any]) -> "BestEpisode":
-        return cls(run, d["episode"], d["distance"], d["steps"], d["speed"], list(d["policy"]))
+        return cls(run, d["episode"], d["distance"], _either(d, "cycles", "steps"), d["speed"], list(d["policy"]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,19 +60,25 @@ class Run:
     """One learning run.
 
     ``index``: the run index, i.e. the random stream of the campaign seed (``seed`` in the
-    JSON); per episode (numpy arrays, one entry each): ``distance`` (m), ``steps`` (leg steps
-    completed); ``outcome``: ``"completed"`` or the failure reason, per episode; ``actions``: the
-    action indices of each episode's executed leg steps (uint8 arrays, Fig. 6); ``best``: the
-    farthest episode; ``q``: Q after the last episode (max_steps × n_actions).
+    JSON); per episode (numpy arrays, one entry each): ``distance`` (m), ``cycles`` (leg cycles
+    completed; ``steps``, its older name, still works); ``outcome``: ``"completed"`` or the
+    failure reason, per episode; ``actions``: the action indices of each episode's executed
+    cycles (uint8 arrays, Fig. 6); ``best``: the farthest episode; ``q``: Q after the last
+    episode (max_steps × n_actions).
     """
 
     index: int
     distance: np.ndarray
-    steps: np.ndarray
+    cycles: np.ndarray
     outcome: list[str]
     actions: list[np.ndarray]
     best: BestEpisode
     q: np.ndarray
+
+    @property
+    def steps(self) -> np.ndarray:
+        """:attr:`cycles` by its older name."""
+        return self.cycles
 
     @classmethod
     def _from_doc(cls, d: Mapping[str, Any]) -> "Run":
@@ -70,7 +86,7 @@ class Run:
         return cls(
             i,
             np.asarray(d["distance"], dtype=np.float64),
-            np.asarray(d["steps"], dtype=np.int64),
+            np.asarray(_either(d, "cycles", "steps"), dtype=np.int64),
             list(d["outcome"]),
             [np.asarray(a, dtype=np.uint8) for a in d["actions"]],
             BestEpisode._from_doc(i, d["best"]),
@@ -82,24 +98,35 @@ class Run:
 class Summary:
     """Per-episode statistics over the finished runs: what Figs. 5 and 8 plot.
 
-    ``distance_mean``, ``distance_max`` (m), ``steps_mean``, ``steps_max`` (leg steps): numpy
-    arrays, one entry per episode; ``best_run``: run index of the campaign's best episode, ``best``.
+    ``distance_mean``, ``distance_max`` (m), ``cycles_mean``, ``cycles_max`` (leg cycles;
+    ``steps_mean``, ``steps_max``, their older names, still work): numpy arrays, one entry per
+    episode; ``best_run``: run index of the campaign's best episode, ``best``.
     """
 
     distance_mean: np.ndarray
     distance_max: np.ndarray
-    steps_mean: np.ndarray
-    steps_max: np.ndarray
+    cycles_mean: np.ndarray
+    cycles_max: np.ndarray
     best_run: int
     best: BestEpisode
+
+    @property
+    def steps_mean(self) -> np.ndarray:
+        """:attr:`cycles_mean` by its older name."""
+        return self.cycles_mean
+
+    @property
+    def steps_max(self) -> np.ndarray:
+        """:attr:`cycles_max` by its older name."""
+        return self.cycles_max
 
     @classmethod
     def _from_doc(cls, d: Mapping[str, Any]) -> "Summary":
         return cls(
             np.asarray(d["distance_mean"], dtype=np.float64),
             np.asarray(d["distance_max"], dtype=np.float64),
-            np.asarray(d["steps_mean"], dtype=np.float64),
-            np.asarray(d["steps_max"], dtype=np.int64),
+            np.asarray(_either(d, "cycles_mean", "steps_mean"), dtype=np.float64),
+            np.asarray(_either(d, "cycles_max", "steps_max"), dtype=np.int64),
             d["best_run"],
             BestEpisode._from_doc(d["best_run"], d["best"]),
         )
@@ -107,7 +134,7 @@ class Summary:
 
 @dataclass(frozen=True, eq=False)
 class Campaign:
-    """A ``hopper.campaign/3`` document: configuration, finished runs, summary.
+    """A ``hopper.campaign/4`` document: configuration, finished runs, summary.
 
     ``config``: dict of everything that determines the result (``robot``, ``terrain``,
     ``learner``, ``start``, ``seeds`` (the number of runs), ``episodes``, ``seed``,
@@ -214,7 +241,7 @@ def study_step_heights(
     y0: float = 0.03,
     xdot0: float = 0.0,
 ) -> dict[str, Any]:
-    """``hopper study step-heights`` (the paper's Fig. 7/8): the ``hopper.study/2`` document as
+    """``hopper study step-heights`` (the paper's Fig. 7/8): the ``hopper.study/3`` document as
     a dict, the same as the CLI's ``--out`` file for the same arguments.
 
     One open-loop campaign per step height in ``heights`` (m, negative: down-steps; each within

@@ -307,7 +307,8 @@ def fixed_points(
 # --- campaigns ---------------------------------------------------------------------------------
 
 class Campaign:
-    """A ``hopper.campaign/3`` document (or an older ``/2`` or ``/1`` one); :class:`hopper.Campaign` wraps it."""
+    """A ``hopper.campaign/4`` document (or an older ``/3``, ``/2`` or ``/1`` one); :class:`hopper.Campaign`
+    wraps it."""
 
     @staticmethod
     def from_json(text: str) -> Campaign:
@@ -359,7 +360,7 @@ def campaign_config(
     """The checked campaign configuration (seed None: 0; policy open-loop or feedback)."""
 
 def study_step_heights(heights: Sequence[float], config: CampaignConfig, jobs: Optional[int] = None) -> str:
-    """The ``hopper.study/2`` document as JSON of the open-loop campaign ``config`` on three
+    """The ``hopper.study/3`` document as JSON of the open-loop campaign ``config`` on three
     steps of each height (m), its runs on ``jobs`` threads (None: one per core), GIL released."""
 
 def run_campaign(config: CampaignConfig, jobs: Optional[int] = None) -> Campaign:

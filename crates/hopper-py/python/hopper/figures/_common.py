@@ -35,6 +35,12 @@ GENERALIZATIONS = (GENERALIZATION, "hopper.generalization/3")  # the older bench
 OLDER = dict(_hopper.OLDER_SCHEMAS)  # an older tag still read: the current tag of its kind
 
 
+def cycles(d: Mapping[str, Any], key: str) -> Any:
+    """``d[key]`` of a ``cycles`` key (``cycles``, ``cycles_mean``, …), or the same entry under its
+    older name (``steps``, ``steps_mean``, …) in a document of an older revision."""
+    return d[key] if key in d else d[key.replace("cycles", "steps")]
+
+
 def current(tag: Any) -> Any:
     """The current tag of the kind ``tag`` is an older revision of (``OLDER``), else ``tag``."""
     return OLDER.get(tag, tag) if isinstance(tag, str) else tag

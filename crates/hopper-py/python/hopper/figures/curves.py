@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from ._common import CAMPAIGN, _axes, _doc, _finish, _float_array, _run_index
+from ._common import CAMPAIGN, _axes, _doc, _finish, _float_array, _run_index, cycles
 
 
 def _padded(rows: Sequence[Sequence[Any]]) -> np.ndarray:
@@ -23,9 +23,9 @@ def _padded(rows: Sequence[Sequence[Any]]) -> np.ndarray:
 def _campaign_means(d: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     summary = d.get("summary")
     if summary is not None:
-        return _float_array(summary["distance_mean"]), _float_array(summary["steps_mean"])
+        return _float_array(summary["distance_mean"]), _float_array(cycles(summary, "cycles_mean"))
     dist = _padded([r["distance"] for r in d["runs"]])
-    steps = _padded([r["steps"] for r in d["runs"]])
+    steps = _padded([cycles(r, "cycles") for r in d["runs"]])
     with np.errstate(all="ignore"):
         return np.nanmean(dist, axis=0), np.nanmean(steps, axis=0)
 
@@ -35,7 +35,7 @@ def learning_curves(campaign_doc: Any, run: int | None = None, *, ax: Any = None
 
     Plots one run (thin line with markers; ``run`` is its run index, default the summary's
     ``best_run``) and the mean over all runs (thick line; the
-    summary's ``distance_mean`` / ``steps_mean`` when there is a summary). ``ax``: two axes.
+    summary's ``distance_mean`` / ``cycles_mean`` when there is a summary). ``ax``: two axes.
     """
     d = _doc(campaign_doc, CAMPAIGN)
     i = _run_index(d, run)
@@ -47,7 +47,7 @@ def learning_curves(campaign_doc: Any, run: int | None = None, *, ax: Any = None
     mean_label = f"mean over {n_runs} run{'s' if n_runs != 1 else ''}"
     for a, values, mean, ylabel, title in (
         (ax_a, r["distance"], dist_mean, "distance (m)", "(a) travelling distance"),
-        (ax_b, r["steps"], steps_mean, "leg steps", "(b) number of leg steps"),
+        (ax_b, cycles(r, "cycles"), steps_mean, "leg steps", "(b) number of leg steps"),
     ):
         v = _float_array(values)
         a.plot(np.arange(1, v.size + 1), v, color="tab:blue", lw=0.8, marker=".", ms=3, label=run_label)

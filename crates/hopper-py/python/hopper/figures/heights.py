@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from ._common import STUDY, _axes, _doc, _finish, _float_array
+from ._common import STUDY, _axes, _doc, _finish, _float_array, cycles
 
 
 def step_heights(study_doc: Any, *, which: str = "final", ax: Any = None, out: Any = None) -> Figure:
@@ -22,12 +22,12 @@ def step_heights(study_doc: Any, *, which: str = "final", ax: Any = None, out: A
     rows = sorted(d["heights"], key=lambda h: float(h["height"]))
     h = np.array([float(r["height"]) for r in rows])
     stats = {
-        k: _float_array(r[which][k] for r in rows) for k in ("distance_max", "distance_mean", "steps_max", "steps_mean")
-    }
+        k: _float_array(r[which][k] for r in rows) for k in ("distance_max", "distance_mean")
+    } | {k: _float_array(cycles(r[which], k) for r in rows) for k in ("cycles_max", "cycles_mean")}
     fig, (ax_a, ax_b) = _axes(ax, 2, figsize=(6.4, 6.4), sharex=True)
     for a, key, ylabel, title in (
         (ax_a, "distance", "distance (m)", "(a) travelling distance"),
-        (ax_b, "steps", "leg steps", "(b) number of leg steps"),
+        (ax_b, "cycles", "leg steps", "(b) number of leg steps"),
     ):
         a.plot(h, stats[f"{key}_max"], color="k", ls="--", marker="o", ms=4, label="max")
         a.plot(h, stats[f"{key}_mean"], color="k", ls="-", marker="o", ms=4, label="mean")

@@ -26,7 +26,7 @@ def read_run_spec(spec: PathLike) -> tuple[Path, int | None, str, Any]:
 def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     """Frequencies (Hz) of the policy in a results file, and the hip settings found with it.
 
-    ``spec`` is a path to a ``hopper.campaign/3`` (or older ``/2``, ``/1``) file (its best run, the summary's
+    ``spec`` is a path to a ``hopper.campaign/4`` (or older ``/3``, ``/2``, ``/1``) file (its best run, the summary's
     ``best_run``), ``PATH#RUN`` for the run with index ``RUN`` (0-based, as ``hopper simulate
     --policy PATH#RUN`` reads it: in a partial campaign holding runs 0 and 4, ``#4`` is the
     second entry), or a ``hopper.sim/2`` (or older ``/1``) file (its ``policy``). The dict holds the hip
