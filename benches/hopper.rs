@@ -174,5 +174,32 @@ fn campaign(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rhs, dopri_step, hopping, episode, return_map, campaign);
+/// One decision of the committed student (`examples/policies/student.json`: the observation and
+/// the network's forward pass, no simulation) beside one simulated cycle at 2.7 Hz from the
+/// default start: the cost of playing it, as a ratio to a cycle.
+fn student(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/policies/student.json");
+    let doc = hopper_core::policy::MlpDoc::from_json(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let net = doc.policy.network().unwrap();
+    let r = robot();
+    let flat = Terrain::flat();
+    let one = simulate(&r, &flat, &Start::default(), &[2.7], &SimOptions::default()).unwrap();
+    let y = one.final_state;
+    let mut obs = Vec::new();
+    let mut g = c.benchmark_group("student");
+    g.bench_function("one decision (observe + MLP forward pass)", |b| {
+        b.iter(|| {
+            net.observation().observe(&r, &flat, black_box(&y), &mut obs);
+            black_box(net.action(&obs))
+        })
+    });
+    g.bench_function("one simulated cycle at 2.7 Hz", |b| {
+        b.iter(|| {
+            black_box(simulate(&r, &flat, &Start::default(), &[2.7], &SimOptions::default()).unwrap().outcome.distance)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, rhs, dopri_step, hopping, episode, return_map, campaign, student);
 criterion_main!(benches);

@@ -312,7 +312,7 @@ def cell(s: dict[str, Any]) -> str:
 
 def references(benchmark: str | None, students: Sequence[str]) -> list[dict[str, Any]]:
     """Rows to compare with: the controller of a ``hopper study generalization`` document and
-    ``hopper.mlp/2`` students played on the same test set (``hopper.dagger.evaluate``)."""
+    ``hopper.mlp`` students played on the same test set (``hopper.dagger.evaluate``)."""
     rows = []
     if benchmark:
         doc = json.loads(open(benchmark, encoding="utf-8").read())
@@ -457,7 +457,7 @@ def main() -> None:
     p.add_argument("--benchmark", default=None, metavar="GEN.json",
                    help="with --report: a hopper study generalization document; its controller becomes a row")
     p.add_argument("--student", action="append", default=[], metavar="[NAME=]FILE",
-                   help="with --report: a hopper.mlp/2 policy played on the test set as a row (repeatable)")
+                   help="with --report: a hopper.mlp policy played on the test set as a row (repeatable)")
     a = p.parse_args()
     if a.report:
         report(a.report, references(a.benchmark, a.student), a.figure)

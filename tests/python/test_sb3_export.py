@@ -17,7 +17,8 @@ from hopper import _hopper
 from hopper import sb3_export as sx
 
 ROOT = Path(__file__).resolve().parents[2]
-EXPORTED = sorted((ROOT / "examples" / "policies").glob("ppo*.json"))
+EXPORTED = [p for p in sorted((ROOT / "examples" / "policies").glob("*.json"))
+            if "library_actions" in json.loads(p.read_text(encoding="utf-8"))]
 
 
 def _replay(doc: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -31,6 +32,10 @@ def _replay(doc: dict) -> tuple[np.ndarray, np.ndarray]:
     r = _hopper.dagger_rollouts([robot], p["train_terrains"], eps, student=json.dumps(doc["policy"]), expert=False,
                                 max_cycles=doc["max_steps"], ahead_m=list(doc["policy"]["ahead_m"]), jobs=2)
     return np.asarray(r["observations"]), np.asarray(r["played"])
+
+
+def test_the_sb3_exports_are_committed():
+    assert EXPORTED, "no hopper.mlp/2 file with library_actions in examples/policies"
 
 
 @pytest.mark.parametrize("path", EXPORTED, ids=[p.name for p in EXPORTED])

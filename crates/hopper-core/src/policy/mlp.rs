@@ -595,27 +595,25 @@ mod tests {
         assert!(e.starts_with("schema = hopper.mlp/0"), "{e}");
     }
 
-    /// The committed SB3 exports (`examples/policies/ppo*.json`, written by `python -m
-    /// hopper.sb3_export`): the network as the core plays it picks the library's own action on
-    /// every one of the 1,000 or more states the exporter recorded.
+    /// The committed SB3 exports (the `hopper.mlp/2` files of `examples/policies/` that record
+    /// library actions, written by `python -m hopper.sb3_export`): the network as the core plays
+    /// it picks the library's own action on every one of the 1,000 or more states recorded.
     #[test]
     fn the_committed_sb3_exports_play_what_the_library_chose() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/policies");
-        let mut files: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("ppo"))
-            .collect();
+        let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
         files.sort();
-        assert!(!files.is_empty(), "no ppo*.json in {}", dir.display());
+        let mut exports = 0;
         for f in files {
             let doc = MlpDoc::from_json(&std::fs::read_to_string(&f).unwrap()).unwrap();
+            let Some(rec) = doc.library_actions.as_ref() else { continue };
+            exports += 1;
             assert_eq!((doc.schema.as_str(), doc.policy.hidden_activation.as_str()), (MLP_SCHEMA, "tanh"));
-            let rec = doc.library_actions.as_ref().unwrap();
             assert!(rec.actions.len() >= 1000, "{}: {} states", f.display(), rec.actions.len());
             assert!(rec.actions.iter().any(|&a| a != rec.actions[0]), "{}: one action only", f.display());
             assert_eq!(doc.library_mismatches().unwrap(), Vec::<usize>::new(), "{}", f.display());
         }
+        assert!(exports >= 1, "no SB3 export in {}", dir.display());
     }
 
     #[test]
@@ -643,7 +641,7 @@ mod tests {
         assert_eq!(super::super::load(&text, None).unwrap().kind, "mlp");
         // The committed DAgger student, written by the real trainer at /1, still plays.
         let student =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/policies/student-blind.json");
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/policies/dagger-student-blind.json");
         let old = MlpDoc::from_json(&std::fs::read_to_string(student).unwrap()).unwrap();
         assert_eq!((old.schema.as_str(), old.training.rounds.is_some()), (MLP_SCHEMA_V1, true));
         let refused = |d: &MlpDoc| MlpDoc::from_json(&to_json(d)).unwrap_err().to_string();
