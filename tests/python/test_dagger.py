@@ -249,12 +249,12 @@ def test_a_damaged_dataset_or_another_runs_folder_is_refused(toy, tmp_path):
         assert p.returncode == 2 and flag in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
 
 
-@pytest.mark.parametrize("name", ["student.json", "student-blind.json"])
+@pytest.mark.parametrize("name", ["dagger-student.json", "dagger-student-blind.json"])
 def test_the_committed_students_replay_what_they_record(hopper_bin, tmp_path, name):
     path = Path(__file__).resolve().parents[2] / "examples" / "policies" / name
     doc = json.loads(path.read_text())
     assert doc["training"]["rounds"] == 10 and doc["training"]["labelled_states"] <= 50_000
-    assert (doc["policy"]["ahead_m"] == []) == (name == "student-blind.json")
+    assert (doc["policy"]["ahead_m"] == []) == (name == "dagger-student-blind.json")
     proc = run_cli(hopper_bin, "simulate", "--policy", str(path), "--out", "s.json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     sim = json.loads((tmp_path / "s.json").read_text())

@@ -13,6 +13,7 @@ from types import SimpleNamespace
 import hopper
 import numpy as np
 import pytest
+from conftest import run_cli
 from hopper import _hopper
 from hopper import sb3_export as sx
 
@@ -55,6 +56,16 @@ def test_the_committed_export_plays_what_sb3_chose(path):
     assert seen.shape == obs.shape
     assert np.array_equal(seen, obs)
     assert np.array_equal(played, actions)
+
+
+@pytest.mark.parametrize("path", EXPORTED, ids=[p.name for p in EXPORTED])
+def test_the_cli_replays_what_the_export_records(hopper_bin, tmp_path, path):
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    proc = run_cli(hopper_bin, "simulate", "--policy", str(path), "--out", "s.json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    sim = json.loads((tmp_path / "s.json").read_text())
+    assert (sim["outcome"]["distance"], sim["outcome"]["cycles_completed"]) == (
+        doc["replay"]["distance"], doc["replay"]["steps"])
 
 
 def test_the_exporters_forward_pass_is_the_cores():
