@@ -182,7 +182,7 @@ def export(
     import stable_baselines3
     import torch
 
-    from . import __version__, dagger, gym
+    from . import dagger, gym
 
     actions_hz = [float(a) for a in (gym.PAPER_ACTIONS_HZ if actions_hz is None else actions_hz)]
     ahead = [float(d) for d in ahead_m]
@@ -229,27 +229,17 @@ def export(
     if run is not None:
         settings["run"] = run
     library = f"stable-baselines3 {stable_baselines3.__version__} (torch {torch.__version__.split('+')[0]})"
-    doc = {
-        "schema": MLP_SCHEMA,
-        "version": __version__,
-        "robot": json.loads(robot.to_json()),
-        "terrain": json.loads(protocol["train_terrains"][0].to_json()),
-        "start": dict(protocol["start"]),
-        "max_steps": protocol["max_cycles"],
-        "policy": policy,
-        "training": {"library": library, "algorithm": algo_name, "settings": settings,
-                     "cycles": int(model.num_timesteps)},
-        "replay": dagger._replay(policy, robot, protocol),
-        "library_actions": {
-            "library": f"{library} {algo_name}.predict(deterministic=True)"
-                       + (" on VecNormalize.normalize_obs" if vn is not None and vn.norm_obs else ""),
-            "recorded_on": (f"whole episodes of the {algo_name} policy on the benchmark's training terrains in seed "
-                            f"order (seeds {train_seeds[0]}:{train_seeds[1]}) from its start, nominal robot, "
-                            f"{protocol['max_cycles']} cycles at most"),
-            **rec,
-        },
+    training = {"library": library, "algorithm": algo_name, "settings": settings, "cycles": int(model.num_timesteps)}
+    doc = dagger._mlp_doc(policy, robot, protocol, training, dagger._replay(policy, robot, protocol))
+    doc["library_actions"] = {
+        "library": f"{library} {algo_name}.predict(deterministic=True)"
+                   + (" on VecNormalize.normalize_obs" if vn is not None and vn.norm_obs else ""),
+        "recorded_on": (f"whole episodes of the {algo_name} policy on the benchmark's training terrains in seed "
+                        f"order (seeds {train_seeds[0]}:{train_seeds[1]}) from its start, nominal robot, "
+                        f"{protocol['max_cycles']} cycles at most"),
+        **rec,
     }
-    text = json.dumps(doc, separators=(",", ":")) + "\n"
+    text = dagger._doc_text(doc)
     _hopper.policy_info(text)  # the core's own checks, naming the field
     _hopper.write_output(os.fspath(out), text.encode(), [MLP_SCHEMA, dagger.MLP_SCHEMA_V1], force)
     return doc
