@@ -26,7 +26,23 @@ run's settings (``DIR/run.json``) at every evaluation and at the end, for ``pyth
 hopper.sb3_export DIR/model.zip DIR/vecnormalize.pkl --run DIR/run.json --out policy.json``.
 ``--blind`` drops the ``ground_ahead_*`` inputs (training and test); ``--robot-distribution
 DIST.toml`` trains each episode on a robot drawn from it (domain randomisation; the test set
-stays on the nominal robot). Not part of the test suite (torch is large).
+stays on the nominal robot). Points and checkpoints are taken at rollout boundaries (after the
+update of the rollout before), so a checkpoint is the policy its point scored.
+
+``--resume DIR`` continues a ``--save DIR`` run for ``--timesteps`` more leg steps: the model
+and its ``VecNormalize`` statistics (which keep updating), the cycle count going on from the
+saved one, the terrain and robot draws and SB3's sampling re-seeded from (``--seed``, cycles
+trained) so the run does not replay its first leg's draws. It must be the same algorithm,
+observation (``--blind`` or not) and action space as the saved run (``--robot-distribution``
+may differ: fine-tuning a nominal policy on randomised robots); a damaged or mismatched
+directory is refused naming the file and field. The new ``run.json`` records the total cycles
+and, under ``resumed_from``, each directory it continued (its cycles, robot distribution and
+wall time). ::
+
+    python examples/train_sb3.py --blind --resume runs/blind --timesteps 200000 --save runs/blind-2
+
+The end-to-end training is tested at toy size where SB3 is installed
+(tests/python/test_train_sb3.py).
 """
 
 from __future__ import annotations
@@ -34,7 +50,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import pickle
 import time
+import zipfile
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -144,7 +162,8 @@ def make_vec_env(protocol: dict[str, Any], n_envs: int, seed: int, continuous: b
     convention: ``terminal_observation`` and ``TimeLimit.truncated`` in the info). The
     observation reads the ground at ``ahead`` (m; empty: blind); with ``robot_distribution`` (a
     ``hopper.RobotDistribution`` TOML) each episode plays on a robot drawn from it, slot ``i``'s
-    draws seeded by ``seed + i``."""
+    draws seeded by ``seed + i``. A resumed run passes ``stream_seed(seed, cycles)`` so it does
+    not replay the terrains and robots of the run it continues."""
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
     class BenchmarkVecEnv(VecEnv):
@@ -205,7 +224,62 @@ def make_vec_env(protocol: dict[str, Any], n_envs: int, seed: int, continuous: b
     return BenchmarkVecEnv()
 
 
-def train(a: argparse.Namespace) -> None:
+def stream_seed(seed: int, cycles: int) -> int:
+    """The seed of a run's random streams (terrain draws, robot draws, SB3's sampling) after
+    ``cycles`` already trained: ``seed`` itself for a fresh run, otherwise a 32-bit seed derived
+    from both by NumPy's ``SeedSequence``, so each resumed leg draws its own streams."""
+    if cycles == 0:
+        return seed
+    return int(np.random.SeedSequence([seed, cycles]).generate_state(1)[0])
+
+
+def observed_ahead(a: argparse.Namespace) -> list[float]:
+    """Where the observation reads the ground, m: the env's default points, none with ``--blind``."""
+    return [] if a.blind else list(hopper.gym.DEFAULT_AHEAD_M)
+
+
+class ResumeError(ValueError):
+    """A ``--resume`` directory this run cannot continue (missing, damaged or mismatched)."""
+
+
+RESUME_FILES = ("model.zip", "vecnormalize.pkl", "run.json")
+"""What ``--save DIR`` writes and ``--resume DIR`` reads."""
+
+
+def read_resume(directory: str, algo: str, ahead: Sequence[float], continuous: bool) -> dict[str, Any]:
+    """The ``run.json`` of a ``--save`` directory that this run may continue; ``ResumeError``
+    naming the file, and the field where there is one, if a file is missing, damaged, or the run
+    was trained for another algorithm, observation (look-ahead vs blind) or action space."""
+    for name in RESUME_FILES:
+        path = os.path.join(directory, name)
+        if not os.path.isfile(path):
+            raise ResumeError(f"--resume {directory}: no {name} (a --save directory holds {', '.join(RESUME_FILES)})")
+    path = os.path.join(directory, "run.json")
+    try:
+        run = json.loads(open(path, encoding="utf-8").read())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ResumeError(f"{path}: not a JSON document ({e})") from None
+    if not isinstance(run, dict):
+        raise ResumeError(f"{path}: expected an object, got {type(run).__name__}")
+    for key, kind in (("algo", str), ("seed", int), ("timesteps", int), ("ahead_m", list)):
+        if not isinstance(run.get(key), kind) or isinstance(run.get(key), bool):
+            raise ResumeError(f"{path}: {key} = {run.get(key)!r}: expected {kind.__name__}")
+    if run["timesteps"] < 1:
+        raise ResumeError(f"{path}: timesteps = {run['timesteps']}: expected >= 1 cycles trained")
+    if run["algo"] != algo:
+        raise ResumeError(f"{path}: algo = {run['algo']!r}, but this run trains {algo!r} (--algo)")
+    if [float(x) for x in run["ahead_m"]] != [float(x) for x in ahead]:
+        was = "blind" if not run["ahead_m"] else f"the ground at {run['ahead_m']} m"
+        now = "blind (--blind)" if not ahead else f"the ground at {list(ahead)} m"
+        raise ResumeError(f"{path}: ahead_m = {run['ahead_m']}: it observed {was}, this run observes {now}")
+    if bool(run.get("continuous", False)) != continuous:
+        raise ResumeError(f"{path}: continuous = {run.get('continuous', False)}, but this run has "
+                         f"continuous = {continuous} (--continuous)")
+    return run
+
+
+def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
+    """Trains as ``a`` says; ``resumed``: ``read_resume``'s ``run.json`` of ``--resume``."""
     import torch
     from stable_baselines3 import DQN, PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -215,14 +289,29 @@ def train(a: argparse.Namespace) -> None:
     torch.set_num_threads(a.torch_threads)
     protocol = hopper.benchmark_protocol(train_seeds=a.train_seeds, test_seeds=a.test_seeds)
     continuous = a.continuous
-    ahead = [] if a.blind else list(hopper.gym.DEFAULT_AHEAD_M)
+    ahead = observed_ahead(a)
     check_env(hopper.gym.HopEnv(continuous=continuous, ahead=ahead, terrain=protocol["train_terrains"][0]), warn=True)
     hyper = dict(HYPER[a.algo])
     n_envs = hyper.pop("n_envs")
     if a.n_envs is not None:
         n_envs = a.n_envs
-    venv = VecNormalize(VecMonitor(make_vec_env(protocol, n_envs, a.seed, continuous, ahead, a.robot_distribution)),
-                        gamma=hyper["gamma"])
+    start = resumed["timesteps"] if resumed else 0
+    seed = stream_seed(a.seed, start)
+    inner = VecMonitor(make_vec_env(protocol, n_envs, seed, continuous, ahead, a.robot_distribution))
+    if resumed:
+        try:
+            venv = VecNormalize.load(os.path.join(a.resume, "vecnormalize.pkl"), inner)
+        except (pickle.UnpicklingError, EOFError, AttributeError, ValueError, AssertionError) as e:
+            raise ResumeError(f"{os.path.join(a.resume, 'vecnormalize.pkl')}: not the VecNormalize of this env "
+                             f"({type(e).__name__}: {e})") from None
+        shape = venv.obs_rms.mean.shape
+        if shape != inner.observation_space.shape:
+            raise ResumeError(f"{os.path.join(a.resume, 'vecnormalize.pkl')}: obs_rms.mean has shape {shape}, "
+                             f"this run's observation {inner.observation_space.shape}")
+        # The statistics keep updating, as in the run it continues.
+        venv.training, venv.norm_obs, venv.norm_reward = True, True, True
+    else:
+        venv = VecNormalize(inner, gamma=hyper["gamma"])
     evaluator = Evaluator(protocol, continuous, ahead)
     floor_i = hopper.gym.PAPER_ACTIONS_HZ.index(a.floor_hz)
     floor_action = np.float32(a.floor_hz - 2.5) if continuous else floor_i
@@ -231,8 +320,27 @@ def train(a: argparse.Namespace) -> None:
           f"perturbed starts {floor['perturbed_starts']}", flush=True)
 
     cls = PPO if a.algo == "ppo" else DQN
-    model = cls("MlpPolicy", venv, seed=a.seed, verbose=0, **hyper)
+    if resumed:
+        path = os.path.join(a.resume, "model.zip")
+        try:
+            model = cls.load(path, env=venv, device="cpu")
+        except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError) as e:
+            raise ResumeError(f"{path}: not a {a.algo.upper()} model of this env ({type(e).__name__}: {e})") from None
+        if model.num_timesteps != start:
+            raise ResumeError(f"{os.path.join(a.resume, 'run.json')}: timesteps = {start}, but {path} "
+                             f"has trained {model.num_timesteps}")
+        model.set_random_seed(seed)
+        if isinstance(resumed.get("hyper"), dict):
+            hyper = resumed["hyper"]
+        print(f"resumed {a.resume} after {start} leg steps; {a.timesteps} more", flush=True)
+    else:
+        model = cls("MlpPolicy", venv, seed=a.seed, verbose=0, **hyper)
     print(f"{a.algo} (seed {a.seed}, {n_envs} envs, {'continuous' if continuous else 'discrete'}): {hyper}", flush=True)
+    # What this run continues: the directory as given, its cycles, robot distribution and wall time,
+    # after what that run itself had continued.
+    history = ([*resumed.get("resumed_from", []),
+                {"dir": a.resume, "timesteps": start, "robot_distribution": resumed.get("robot_distribution"),
+                 "wall_s": resumed.get("wall_s")}] if resumed else [])
     t0 = time.perf_counter()
     eval_s = 0.0
     points: list[dict[str, Any]] = []
@@ -240,8 +348,9 @@ def train(a: argparse.Namespace) -> None:
     def save(done: bool) -> None:
         if not a.out:
             return
-        doc = {"algo": a.algo, "seed": a.seed, "continuous": continuous, "timesteps": a.timesteps,
-               "n_envs": n_envs, "hyper": hyper, "train_seeds": list(a.train_seeds), "test_seeds": list(a.test_seeds),
+        doc = {"algo": a.algo, "seed": a.seed, "continuous": continuous, "timesteps": start + a.timesteps,
+               "resumed_from": history, "n_envs": n_envs, "hyper": hyper, "train_seeds": list(a.train_seeds),
+               "test_seeds": list(a.test_seeds),
                "torch_threads": a.torch_threads, "ahead_m": ahead, "robot_distribution": a.robot_distribution,
                "done": done, "wall_s": time.perf_counter() - t0,
                "eval_s": eval_s, "fixed": {"hz": a.floor_hz, **floor}, "curve": points}
@@ -261,9 +370,10 @@ def train(a: argparse.Namespace) -> None:
         venv.save(os.path.join(a.save, "vecnormalize.tmp.pkl"))
         os.replace(os.path.join(a.save, "vecnormalize.tmp.pkl"), os.path.join(a.save, "vecnormalize.pkl"))
         with open(os.path.join(a.save, "run.json"), "w") as f:
-            json.dump({"algo": a.algo, "seed": a.seed, "timesteps": int(model.num_timesteps), "n_envs": n_envs,
-                       "hyper": hyper, "train_seeds": list(a.train_seeds), "ahead_m": ahead,
-                       "robot_distribution": a.robot_distribution, "wall_s": time.perf_counter() - t0}, f, indent=1)
+            json.dump({"algo": a.algo, "seed": a.seed, "continuous": continuous, "timesteps": int(model.num_timesteps),
+                       "resumed_from": history, "n_envs": n_envs, "hyper": hyper, "train_seeds": list(a.train_seeds),
+                       "ahead_m": ahead, "robot_distribution": a.robot_distribution,
+                       "wall_s": time.perf_counter() - t0}, f, indent=1)
 
     def point(timesteps: int, episodes: int) -> None:
         nonlocal eval_s
@@ -285,18 +395,24 @@ def train(a: argparse.Namespace) -> None:
         save_model()
 
     class Curve(BaseCallback):
+        """A point (and a checkpoint) at the first rollout boundary after every ``--eval-every``
+        leg steps: there the policy has taken the update of the rollout before, so the saved
+        model is the one evaluated and a resumed run starts from it."""
+
         def __init__(self) -> None:
             super().__init__()
-            self.next = a.eval_every
+            self.next = start + a.eval_every
+
+        def _on_rollout_start(self) -> None:
+            if self.num_timesteps >= self.next:
+                self.next = self.num_timesteps + a.eval_every
+                point(self.num_timesteps, int(venv.venv.venv.picks.sum()))
 
         def _on_step(self) -> bool:
-            if self.num_timesteps >= self.next:
-                self.next += a.eval_every
-                point(self.num_timesteps, int(venv.venv.venv.picks.sum()))
             return True
 
-    point(0, 0)
-    model.learn(total_timesteps=a.timesteps, callback=Curve())
+    point(start, 0)
+    model.learn(total_timesteps=a.timesteps, callback=Curve(), reset_num_timesteps=not resumed)
     if points[-1]["timesteps"] != model.num_timesteps:
         point(model.num_timesteps, int(venv.venv.venv.picks.sum()))
     save(True)
@@ -450,6 +566,10 @@ def main() -> None:
                    help="write the model (model.zip), its VecNormalize statistics (vecnormalize.pkl) and the "
                         "run's settings (run.json) here, at every evaluation and at the end")
     p.add_argument("--blind", action="store_true", help="no ground_ahead_* in the observation")
+    p.add_argument("--resume", default=None, metavar="DIR",
+                   help="continue the run saved in DIR (--save's model.zip, vecnormalize.pkl, run.json) for "
+                        "--timesteps more leg steps; same --algo, --blind and --continuous as it, other "
+                        "--robot-distribution allowed (fine-tuning)")
     p.add_argument("--robot-distribution", default=None, metavar="DIST.toml",
                    help="domain randomisation: each training episode on a robot drawn from this distribution")
     p.add_argument("--report", nargs="+", metavar="RUN.json", help="print the tables of these runs instead")
@@ -466,7 +586,11 @@ def main() -> None:
         p.error("--continuous: only PPO has a continuous action")
     if a.timesteps < 1 or a.eval_every < 1 or (a.n_envs is not None and a.n_envs < 1):
         p.error("--timesteps, --eval-every and --n-envs must be >= 1")
-    train(a)
+    try:
+        resumed = read_resume(a.resume, a.algo, observed_ahead(a), a.continuous) if a.resume else None
+        train(a, resumed)
+    except ResumeError as e:
+        p.exit(2, f"{p.prog}: error: {e}\n")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,96 @@
+"""``examples/train_sb3.py --resume DIR``: a saved run continues from the policy and normalisation
+it saved, counts its cycles on, records what it resumed, refuses a directory it cannot continue
+naming the field, and its export replays in the CLI. Training needs stable-baselines3 (torch),
+which CI does not install, so those tests are skipped there; the refusal of an incomplete
+directory is checked before torch is imported and runs everywhere."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import run_cli
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "examples" / "train_sb3.py"
+# Toy size: two envs of 256 steps (one PPO rollout = 512 cycles), two test terrains, five
+# training terrains.
+TOY = ["--n-envs", "2", "--eval-every", "512", "--test-seeds", "1000:1001", "--train-seeds", "0:4"]
+
+
+def _train(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, str(SCRIPT), *TOY, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=600, env={**os.environ, "OMP_NUM_THREADS": "1"})
+
+
+def test_an_incomplete_directory_is_refused_naming_the_file(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "run.json").write_text("{}")
+    proc = _train(tmp_path, "--resume", "a", "--timesteps", "512")
+    assert proc.returncode == 2
+    assert "--resume a: no model.zip" in proc.stderr
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """A blind toy run of two rollouts saved in ``a``, and its resumption by one more in ``b``."""
+    pytest.importorskip("stable_baselines3")
+    d = tmp_path_factory.mktemp("resume")
+    first = _train(d, "--blind", "--timesteps", "1024", "--save", "a", "--out", "a.json")
+    assert first.returncode == 0, first.stderr
+    second = _train(d, "--blind", "--resume", "a", "--timesteps", "512", "--save", "b", "--out", "b.json")
+    assert second.returncode == 0, second.stderr
+    return d
+
+
+def test_a_resumed_run_continues_the_saved_one(saved):
+    a, b = (json.loads((saved / n / "run.json").read_text()) for n in "ab")
+    assert a["timesteps"] == 1024 and a["resumed_from"] == []
+    assert b["timesteps"] == 1024 + 512
+    assert b["resumed_from"] == [{"dir": "a", "timesteps": 1024, "robot_distribution": None,
+                                  "wall_s": a["wall_s"]}]
+    ca, cb = (json.loads((saved / f"{n}.json").read_text())["curve"] for n in "ab")
+    assert [p["timesteps"] for p in cb] == [1024, 1536]
+    # Its first point is the saved run's last: the same policy behind the same normalisation
+    # plays the same episodes (a fresh model or fresh statistics would not).
+    assert (cb[0]["terrain_steps"], cb[0]["start_steps"]) == (ca[-1]["terrain_steps"], ca[-1]["start_steps"])
+    assert cb[0]["terrains_0_3cm"] == ca[-1]["terrains_0_3cm"]
+    # And it trained on: the model it saved is not the one it loaded.
+    assert (saved / "b" / "model.zip").read_bytes() != (saved / "a" / "model.zip").read_bytes()
+
+
+def test_a_mismatched_or_damaged_directory_is_refused_naming_the_field(saved):
+    sighted = _train(saved, "--resume", "a", "--timesteps", "512")
+    assert sighted.returncode == 2 and "a/run.json: ahead_m = []" in sighted.stderr, sighted.stderr
+    other = _train(saved, "--blind", "--algo", "dqn", "--resume", "a", "--timesteps", "512")
+    assert other.returncode == 2 and "a/run.json: algo = 'ppo'" in other.stderr, other.stderr
+    shutil.copytree(saved / "a", saved / "damaged")
+    (saved / "damaged" / "model.zip").write_bytes((saved / "a" / "model.zip").read_bytes()[:100])
+    damaged = _train(saved, "--blind", "--resume", "damaged", "--timesteps", "512")
+    assert damaged.returncode == 2 and "damaged/model.zip: not a PPO model" in damaged.stderr, damaged.stderr
+    run = json.loads((saved / "a" / "run.json").read_text())
+    (saved / "damaged" / "model.zip").write_bytes((saved / "a" / "model.zip").read_bytes())
+    (saved / "damaged" / "run.json").write_text(json.dumps(dict(run, timesteps=512)))
+    counted = _train(saved, "--blind", "--resume", "damaged", "--timesteps", "512")
+    assert counted.returncode == 2 and "timesteps = 512, but" in counted.stderr, counted.stderr
+
+
+def test_the_export_of_a_resumed_run_replays_in_the_cli(saved, hopper_bin):
+    from hopper import sb3_export as sx
+
+    out = saved / "b.policy.json"
+    assert sx._main([str(saved / "b" / "model.zip"), str(saved / "b" / "vecnormalize.pkl"), "--run",
+                     str(saved / "b" / "run.json"), "--blind", "--states", "60", "--out", str(out)]) == 0
+    doc = json.loads(out.read_text(encoding="utf-8"))
+    assert doc["training"]["cycles"] == 1536
+    proc = run_cli(hopper_bin, "simulate", "--policy", str(out), "--out", "s.json", cwd=saved)
+    assert proc.returncode == 0, proc.stderr
+    sim = json.loads((saved / "s.json").read_text())
+    replay = doc["replay"]
+    assert (sim["outcome"]["distance"], sim["outcome"]["cycles_completed"]) == (
+        replay["distance"], replay["cycles"] if "cycles" in replay else replay["steps"])
