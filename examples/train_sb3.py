@@ -447,13 +447,63 @@ def references(benchmark: str | None, students: Sequence[str]) -> list[dict[str,
     return rows
 
 
+def variant(run: dict[str, Any]) -> str:
+    """What a run trained: ``"randomised"`` (a robot distribution), ``"blind"`` (no look-ahead) or
+    ``"nominal"`` (the look-ahead observation on the nominal robot; files written before
+    ``ahead_m`` was recorded trained that)."""
+    if run.get("robot_distribution"):
+        return "randomised"
+    return "blind" if run.get("ahead_m", None) == [] else "nominal"
+
+
+def run_name(run: dict[str, Any]) -> str:
+    """``"PPO blind seed 0"``, with where a resumed run's curve starts."""
+    start = run["curve"][0]["timesteps"]
+    tail = f", from {start:,}" if start else ""
+    return f"{run['algo'].upper()} {variant(run)} seed {run['seed']}{tail}"
+
+
+def groups(runs: Sequence[dict[str, Any]]) -> list[list[dict[str, Any]]]:
+    """The runs by algorithm and variant, and within those by their evaluation points: runs whose
+    curves have the same leg steps at each point (up to the shortest) are seeds of one group,
+    averaged; a resumed run (its curve starting where another ended) or one on another grid is
+    its own group."""
+    out: list[list[dict[str, Any]]] = []
+    for r in runs:
+        xs = [p["timesteps"] for p in r["curve"]]
+        for g in out:
+            ys = [p["timesteps"] for p in g[0]["curve"]]
+            n = min(len(xs), len(ys))
+            if (g[0]["algo"], variant(g[0])) == (r["algo"], variant(r)) and n > 1 and xs[:n] == ys[:n]:
+                g.append(r)
+                break
+        else:
+            out.append([r])
+    return out
+
+
+def group_name(group: list[dict[str, Any]]) -> str:
+    """The group's runs as a heading: one run's name, or the seeds averaged."""
+    if len(group) == 1:
+        return run_name(group[0])
+    r = group[0]
+    seeds = ", ".join(str(g["seed"]) for g in group)
+    return f"{r['algo'].upper()} {variant(r)}, mean over {len(group)} runs (seeds {seeds})"
+
+
 def report(files: Sequence[str], refs: list[dict[str, Any]], figure: str | None) -> None:
-    runs = [json.loads(open(f, encoding="utf-8").read()) for f in files]
-    runs.sort(key=lambda r: (r["algo"], r["seed"]))
+    runs = []
+    for f in files:
+        doc = json.loads(open(f, encoding="utf-8").read())
+        if not isinstance(doc, dict) or not doc.get("curve") or "algo" not in doc:
+            raise SystemExit(f"{f}: not a train_sb3.py --out file (no algo or curve)")
+        runs.append(doc)
+    runs.sort(key=lambda r: (r["algo"], ("nominal", "blind", "randomised").index(variant(r)), r["seed"],
+                             r["curve"][0]["timesteps"]))
     floor = runs[0]["fixed"]
     print("| run | leg steps trained | wall (s), of it evaluating | terrains ≤ 3 cm: median / mean leg steps "
           "| mean distance (m) | perturbed starts: median / mean | mean distance (m) "
-          "| best point: mean leg steps ≤ 3 cm (at) |")
+          "| highest point on the test set: mean leg steps ≤ 3 cm (at; not a selection) |")
     print("|---|---|---|---|---|---|---|---|")
     print(f"| fixed {floor['hz']} Hz (floor) | – | – | {cell(floor['terrains_0_3cm'])} | "
           f"{cell(floor['perturbed_starts'])} | – |")
@@ -463,14 +513,12 @@ def report(files: Sequence[str], refs: list[dict[str, Any]], figure: str | None)
         last = r["curve"][-1]
         best = max(r["curve"], key=lambda p: p["terrains_0_3cm"]["mean_steps"])
         tag = "" if r["done"] else " (unfinished)"
-        print(f"| {r['algo'].upper()} seed {r['seed']}{tag} | {last['timesteps']:,} | {r['wall_s']:.0f}, "
+        print(f"| {run_name(r)}{tag} | {last['timesteps']:,} | {r['wall_s']:.0f}, "
               f"{r['eval_s']:.0f} | {cell(last['terrains_0_3cm'])} | {cell(last['perturbed_starts'])} | "
               f"{best['terrains_0_3cm']['mean_steps']:.1f} ({best['timesteps']:,}) |")
-    for algo in sorted({r["algo"] for r in runs}):
-        group = [r for r in runs if r["algo"] == algo]
+    for group in groups(runs):
         n = min(len(r["curve"]) for r in group)
-        seeds = f"mean over {len(group)} seeds" if len(group) > 1 else f"seed {group[0]['seed']}"
-        print(f"\n{algo.upper()}, {seeds}, at each evaluation:\n")
+        print(f"\n{group_name(group)}, at each evaluation:\n")
         print("| leg steps trained | wall (s) | terrains ≤ 3 cm: median / mean leg steps | mean distance (m) "
               "| perturbed starts: median / mean | mean distance (m) |")
         print("|---|---|---|---|---|---|")
@@ -484,12 +532,14 @@ def report(files: Sequence[str], refs: list[dict[str, Any]], figure: str | None)
                   f"{avg('terrains_0_3cm', 'median_steps'):.1f} / {avg('terrains_0_3cm', 'mean_steps'):.1f} | "
                   f"{avg('terrains_0_3cm', 'mean_distance'):.2f} | {avg('perturbed_starts', 'median_steps'):.1f} / "
                   f"{avg('perturbed_starts', 'mean_steps'):.1f} | {avg('perturbed_starts', 'mean_distance'):.2f} |")
+        if n < 3:
+            continue
         targets = [(f"fixed {floor['hz']} Hz", floor), *((ref["name"], ref) for ref in refs)]
         for stat, unit in (("mean_steps", "mean leg steps"), ("mean_distance", "m mean distance")):
             print()
             for name, row in targets:
-                print(f"- {algo.upper()} to {name}'s {row['terrains_0_3cm'][stat]:.2f} {unit} on the terrains ≤ 3 cm: "
-                      + reach(group[:], n, "terrains_0_3cm", stat, row["terrains_0_3cm"][stat]))
+                print(f"- to {name}'s {row['terrains_0_3cm'][stat]:.2f} {unit} on the terrains ≤ 3 cm: "
+                      + reach(group, n, "terrains_0_3cm", stat, row["terrains_0_3cm"][stat]))
     if figure:
         draw(runs, refs, figure)
 
@@ -510,7 +560,15 @@ def reach(group: list[dict[str, Any]], n: int, key: str, stat: str, target: floa
             f"leg steps, would reach it at about {10 ** ((target - icept) / slope):,.0f} (an extrapolation)")
 
 
+COLOURS = {("ppo", "nominal"): "tab:blue", ("ppo", "blind"): "tab:green", ("ppo", "randomised"): "tab:red",
+           ("dqn", "nominal"): "tab:orange"}
+"""The figure's colour of each (algorithm, variant)."""
+
+
 def draw(runs: list[dict[str, Any]], refs: list[dict[str, Any]], out: str) -> None:
+    """The curves, one colour per algorithm and variant and one line style per group of it
+    (``groups``): a group's mean thick, each of its runs thin where it has several; a resumed
+    run's line continues where the run it resumed ended."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -519,28 +577,31 @@ def draw(runs: list[dict[str, Any]], refs: list[dict[str, Any]], out: str) -> No
     panels = [("terrains_0_3cm", "mean_steps", "test terrains ≤ 3 cm: mean leg steps (of 50)"),
               ("terrains_0_3cm", "mean_distance", "test terrains ≤ 3 cm: mean distance (m)"),
               ("perturbed_starts", "mean_steps", "12 perturbed starts (flat): mean leg steps")]
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
-    colours = {"ppo": "tab:blue", "dqn": "tab:orange"}
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
     floor = runs[0]["fixed"]
     lines = [(f"fixed {floor['hz']} Hz", floor, "grey")]
-    lines += [(ref["name"], ref, c) for ref, c in zip(refs, ("black", "tab:green", "tab:olive", "tab:purple"))]
+    lines += [(ref["name"], ref, c) for ref, c in zip(refs, ("black", "tab:purple", "tab:olive", "tab:brown"))]
     for ax, (key, stat, title) in zip(axes, panels):
-        for algo in sorted({r["algo"] for r in runs}):
-            group = [r for r in runs if r["algo"] == algo]
-            for r in group:
-                ax.plot([p["timesteps"] for p in r["curve"]], [p[key][stat] for p in r["curve"]],
-                        color=colours.get(algo, "k"), alpha=0.35, lw=1)
+        seen: dict[tuple[str, str], int] = {}
+        for group in groups(runs):
+            kind = (group[0]["algo"], variant(group[0]))
+            colour = COLOURS.get(kind, "k")
+            style = ("-", "-.", ":", (0, (5, 1)))[seen.setdefault(kind, 0) % 4]
+            seen[kind] += 1
             n = min(len(r["curve"]) for r in group)
-            label = f"mean of {len(group)} seeds" if len(group) > 1 else f"seed {group[0]['seed']}"
+            if len(group) > 1:
+                for r in group:
+                    ax.plot([p["timesteps"] for p in r["curve"]], [p[key][stat] for p in r["curve"]],
+                            color=colour, alpha=0.3, lw=1)
             ax.plot([group[0]["curve"][j]["timesteps"] for j in range(n)],
                     [np.mean([r["curve"][j][key][stat] for r in group]) for j in range(n)],
-                    color=colours.get(algo, "k"), lw=2.2, label=f"{algo.upper()}, {label}")
+                    color=colour, lw=2.0, ls=style, label=group_name(group))
         for name, row, c in lines:
             ax.axhline(row[key][stat], color=c, ls="--", lw=1, label=name)
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("leg steps trained")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=6.5)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     print(f"wrote {out}")

@@ -94,3 +94,16 @@ def test_the_export_of_a_resumed_run_replays_in_the_cli(saved, hopper_bin):
     replay = doc["replay"]
     assert (sim["outcome"]["distance"], sim["outcome"]["cycles_completed"]) == (
         replay["distance"], replay["cycles"] if "cycles" in replay else replay["steps"])
+
+
+def test_the_report_groups_a_resumed_run_apart_from_its_seeds(saved):
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--report", "a.json", "b.json"], cwd=saved,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    # Two groups: the blind run from 0 and its resumption from 1,024 cycles, never averaged as seeds.
+    assert "\nPPO blind seed 0, at each evaluation:" in proc.stdout
+    assert "\nPPO blind seed 0, from 1,024, at each evaluation:" in proc.stdout
+    assert "mean over" not in proc.stdout
+    bad = subprocess.run([sys.executable, str(SCRIPT), "--report", "a.json", "b/run.json"], cwd=saved,
+                         capture_output=True, text=True, timeout=600)
+    assert bad.returncode != 0 and "b/run.json: not a train_sb3.py --out file" in bad.stderr
