@@ -41,6 +41,15 @@ wall time). ::
 
     python examples/train_sb3.py --blind --resume runs/blind --timesteps 200000 --save runs/blind-2
 
+``--keep-checkpoints`` (with ``--save``) also keeps each evaluation's checkpoint in
+``DIR/at-CYCLES/``; ``--score DIR ...`` plays saved checkpoints on ``--test-seeds``, so a
+checkpoint can be chosen on a validation range (``--test-seeds 2000:2099``, disjoint from the
+benchmark's test set) and only then scored on the benchmark::
+
+    python examples/train_sb3.py --blind --resume runs/blind --timesteps 200000 --save runs/blind-2 \
+        --keep-checkpoints --test-seeds 2000:2099 --out blind-2-validation.json
+    python examples/train_sb3.py --blind --score runs/blind-2/at-* --test-seeds 2000:2099
+
 The end-to-end training is tested at toy size where SB3 is installed
 (tests/python/test_train_sb3.py).
 """
@@ -361,19 +370,23 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
 
     def save_model() -> None:
         """The model (SB3's zip) and the normalisation (VecNormalize's pickle) under ``--save``,
-        each written beside and renamed into place, for ``python -m hopper.sb3_export``."""
+        each written beside and renamed into place, for ``python -m hopper.sb3_export``; with
+        ``--keep-checkpoints`` also into ``--save``'s ``at-CYCLES/``."""
         if not a.save:
             return
-        os.makedirs(a.save, exist_ok=True)
-        model.save(os.path.join(a.save, "model.tmp.zip"))
-        os.replace(os.path.join(a.save, "model.tmp.zip"), os.path.join(a.save, "model.zip"))
-        venv.save(os.path.join(a.save, "vecnormalize.tmp.pkl"))
-        os.replace(os.path.join(a.save, "vecnormalize.tmp.pkl"), os.path.join(a.save, "vecnormalize.pkl"))
-        with open(os.path.join(a.save, "run.json"), "w") as f:
-            json.dump({"algo": a.algo, "seed": a.seed, "continuous": continuous, "timesteps": int(model.num_timesteps),
-                       "resumed_from": history, "n_envs": n_envs, "hyper": hyper, "train_seeds": list(a.train_seeds),
-                       "ahead_m": ahead, "robot_distribution": a.robot_distribution,
-                       "wall_s": time.perf_counter() - t0}, f, indent=1)
+        dirs = [a.save] + ([os.path.join(a.save, f"at-{model.num_timesteps}")] if a.keep_checkpoints else [])
+        for d in dirs:
+            os.makedirs(d, exist_ok=True)
+            model.save(os.path.join(d, "model.tmp.zip"))
+            os.replace(os.path.join(d, "model.tmp.zip"), os.path.join(d, "model.zip"))
+            venv.save(os.path.join(d, "vecnormalize.tmp.pkl"))
+            os.replace(os.path.join(d, "vecnormalize.tmp.pkl"), os.path.join(d, "vecnormalize.pkl"))
+            with open(os.path.join(d, "run.tmp.json"), "w") as f:
+                json.dump({"algo": a.algo, "seed": a.seed, "continuous": continuous,
+                           "timesteps": int(model.num_timesteps), "resumed_from": history, "n_envs": n_envs,
+                           "hyper": hyper, "train_seeds": list(a.train_seeds), "ahead_m": ahead,
+                           "robot_distribution": a.robot_distribution, "wall_s": time.perf_counter() - t0}, f, indent=1)
+            os.replace(os.path.join(d, "run.tmp.json"), os.path.join(d, "run.json"))
 
     def point(timesteps: int, episodes: int) -> None:
         nonlocal eval_s
@@ -420,6 +433,34 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
     last = points[-1]
     print(f"{a.algo} seed {a.seed} after {model.num_timesteps} leg steps: {time.perf_counter() - t0:.0f} s "
           f"({eval_s:.0f} s of it evaluating); terrains <= 3 cm {last['terrains_0_3cm']}", flush=True)
+
+
+def score_saved(a: argparse.Namespace) -> None:
+    """``--score DIR ...``: each saved checkpoint's deterministic policy, its normalisation
+    frozen, on the test episodes of ``--test-seeds`` (a validation range when choosing among
+    checkpoints: not the benchmark's 1000:1099), printed and with ``--out`` written as JSON."""
+    from stable_baselines3 import DQN, PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    protocol = hopper.benchmark_protocol(train_seeds=a.train_seeds, test_seeds=a.test_seeds)
+    rows = []
+    for d in a.score:
+        run = read_resume(d, a.algo, observed_ahead(a), a.continuous)
+        env = hopper.gym.HopEnv(continuous=a.continuous, ahead=observed_ahead(a))
+        model = (PPO if a.algo == "ppo" else DQN).load(os.path.join(d, "model.zip"), device="cpu")
+        norm = VecNormalize.load(os.path.join(d, "vecnormalize.pkl"), DummyVecEnv([lambda env=env: env]))
+        norm.training = False
+        r = Evaluator(protocol, a.continuous, observed_ahead(a)).score(
+            lambda o, m=model, n=norm: m.predict(n.normalize_obs(o), deterministic=True)[0])
+        rows.append({"dir": d, "timesteps": run["timesteps"], **r})
+        s, p = r["terrains_0_3cm"], r["perturbed_starts"]
+        print(f"{d} ({run['timesteps']} leg steps): terrains <= 3 cm {cell(s)}; perturbed starts {cell(p)}", flush=True)
+    if a.out:
+        tmp = f"{a.out}.tmp"
+        with open(tmp, "w") as f:
+            json.dump({"test_seeds": list(a.test_seeds), "train_seeds": list(a.train_seeds), "scores": rows}, f,
+                      indent=1)
+        os.replace(tmp, a.out)
 
 
 def cell(s: dict[str, Any]) -> str:
@@ -626,6 +667,9 @@ def main() -> None:
     p.add_argument("--save", default=None, metavar="DIR",
                    help="write the model (model.zip), its VecNormalize statistics (vecnormalize.pkl) and the "
                         "run's settings (run.json) here, at every evaluation and at the end")
+    p.add_argument("--keep-checkpoints", action="store_true",
+                   help="with --save: also keep every evaluation's checkpoint in DIR/at-CYCLES/ (to choose one on "
+                        "a validation range: --test-seeds other than the benchmark's 1000:1099)")
     p.add_argument("--blind", action="store_true", help="no ground_ahead_* in the observation")
     p.add_argument("--resume", default=None, metavar="DIR",
                    help="continue the run saved in DIR (--save's model.zip, vecnormalize.pkl, run.json) for "
@@ -633,6 +677,9 @@ def main() -> None:
                         "--robot-distribution allowed (fine-tuning)")
     p.add_argument("--robot-distribution", default=None, metavar="DIST.toml",
                    help="domain randomisation: each training episode on a robot drawn from this distribution")
+    p.add_argument("--score", nargs="+", metavar="DIR",
+                   help="score these --save directories on --test-seeds instead of training (choose a checkpoint on a "
+                        "validation range, e.g. --test-seeds 2000:2099, not on the benchmark's test set)")
     p.add_argument("--report", nargs="+", metavar="RUN.json", help="print the tables of these runs instead")
     p.add_argument("--figure", default=None, help="with --report: draw the curves here (PNG)")
     p.add_argument("--benchmark", default=None, metavar="GEN.json",
@@ -648,6 +695,9 @@ def main() -> None:
     if a.timesteps < 1 or a.eval_every < 1 or (a.n_envs is not None and a.n_envs < 1):
         p.error("--timesteps, --eval-every and --n-envs must be >= 1")
     try:
+        if a.score:
+            score_saved(a)
+            return
         resumed = read_resume(a.resume, a.algo, observed_ahead(a), a.continuous) if a.resume else None
         train(a, resumed)
     except ResumeError as e:

@@ -41,7 +41,7 @@ def saved(tmp_path_factory):
     """A blind toy run of two rollouts saved in ``a``, and its resumption by one more in ``b``."""
     pytest.importorskip("stable_baselines3")
     d = tmp_path_factory.mktemp("resume")
-    first = _train(d, "--blind", "--timesteps", "1024", "--save", "a", "--out", "a.json")
+    first = _train(d, "--blind", "--timesteps", "1024", "--save", "a", "--out", "a.json", "--keep-checkpoints")
     assert first.returncode == 0, first.stderr
     second = _train(d, "--blind", "--resume", "a", "--timesteps", "512", "--save", "b", "--out", "b.json")
     assert second.returncode == 0, second.stderr
@@ -107,3 +107,19 @@ def test_the_report_groups_a_resumed_run_apart_from_its_seeds(saved):
     bad = subprocess.run([sys.executable, str(SCRIPT), "--report", "a.json", "b/run.json"], cwd=saved,
                          capture_output=True, text=True, timeout=600)
     assert bad.returncode != 0 and "b/run.json: not a train_sb3.py --out file" in bad.stderr
+
+
+def test_kept_checkpoints_score_what_their_points_printed(saved):
+    # --keep-checkpoints: every evaluation's checkpoint, the last one the run's final model.
+    assert sorted(p.name for p in (saved / "a").glob("at-*")) == ["at-0", "at-1024", "at-512"]
+    assert (saved / "a" / "at-1024" / "model.zip").read_bytes() == (saved / "a" / "model.zip").read_bytes()
+    proc = _train(saved, "--blind", "--score", "a/at-512", "a/at-1024", "--out", "scores.json")
+    assert proc.returncode == 0, proc.stderr
+    scores = json.loads((saved / "scores.json").read_text())["scores"]
+    curve = json.loads((saved / "a.json").read_text())["curve"]
+    # Each checkpoint, scored again with its normalisation frozen, plays the episodes its point did.
+    assert [s["timesteps"] for s in scores] == [512, 1024]
+    for s, p in zip(scores, curve[1:]):
+        assert (s["terrain_steps"], s["start_steps"]) == (p["terrain_steps"], p["start_steps"])
+    sighted = _train(saved, "--score", "a/at-512")
+    assert sighted.returncode == 2 and "ahead_m = []" in sighted.stderr
