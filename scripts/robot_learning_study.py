@@ -53,7 +53,7 @@ def episodes_to(
         if found:
             raise learning.Quit()
         result = outcome(episode, policy)
-        if result.steps >= target:
+        if result.cycles >= target:
             found.append(episode + 1)
         return result
 

@@ -9,7 +9,7 @@ rest) on each of --batch training terrains drawn afresh from generator seeds --t
 all candidates on the same terrains, played in parallel on the core's thread pool with the GIL
 released. Fitness: mean leg steps survived + mean distance (m).
 
-Writes the mean of the last generation as a `hopper.linear/2` document (`hopper_core::linear`):
+Writes the mean of the last generation as a `hopper.linear/3` document (`hopper_core::linear`):
 the policy in full, its training cost in episodes, and its replay on training terrain 0 from the
 start, which `hopper simulate --policy linear.json` reproduces. The policy is the core's own: the
 candidates are played, and the document is made and written, by `hopper_core::policy::Linear`
@@ -48,14 +48,14 @@ def run_batch(ws: list[np.ndarray], terrains: list, y0: float = 0.03, xdot0: flo
 
 
 def policy_of(w) -> dict:
-    """The `policy` table of a `hopper.linear/2` document for weights ``w`` (the bias last)."""
+    """The `policy` table of a `hopper.linear/3` document for weights ``w`` (the bias last)."""
     w = [float(v) for v in w]
     return {"ahead_m": list(AHEAD), "scale": SCALE.tolist(), "weights": w[:-1], "bias": w[-1],
             "center_hz": CENTER_HZ, "half_range_hz": HALF_RANGE_HZ}
 
 
 def document_text(w, terrain, training: dict, y0: float = 0.03, xdot0: float = 0.0) -> str:
-    """The `hopper.linear/2` document of weights ``w`` as the core writes it: the policy, its
+    """The `hopper.linear/3` document of weights ``w`` as the core writes it: the policy, its
     training record (``optimiser``, ``episodes``, ``settings``) and its replay on ``terrain``
     from (y0, ẋ0)."""
     return _hopper.linear_document(policy_of(w), hopper.Robot.preset("calibrated"), terrain, y0, xdot0, STEPS, training)

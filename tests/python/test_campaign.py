@@ -45,7 +45,7 @@ def test_terrain_seed_and_start_reach_the_document_as_in_the_cli(tmp_path: Path,
 def test_campaign_attributes_are_numpy_and_consistent() -> None:
     c = hopper.optimize(seeds=3, episodes=4, config=SMALL, jobs=2)
     assert not c.partial
-    assert c.config["seeds"] == 3 and c.config["learner"]["max_steps"] == 10
+    assert c.config["seeds"] == 3 and c.config["learner"]["max_cycles"] == 10
     assert [r.index for r in c.runs] == [0, 1, 2]
     r = c.runs[1]
     assert r.distance.dtype == np.float64 and r.distance.shape == (4,)

@@ -46,7 +46,7 @@ def test_the_protocol_is_the_benchmarks_terrains_and_starts():
             largest, level = max(largest, abs(h - level)), h
         assert (rec["seed"], rec["largest_obstacle_m"]) == (s, largest)
     assert len(p["starts"]) == 12 and p["starts"][1] == (0.02, 0.1)
-    assert p["protocol"]["max_steps"] == 30 and p["max_cycles"] == 30
+    assert p["protocol"]["max_cycles"] == 30 and p["max_cycles"] == 30
     assert [b[0] for b in p["height_bins"]][-1] == "0–3"
     with pytest.raises(ValueError, match="test_seeds = 5:20"):
         hopper.benchmark_protocol(train_seeds=(0, 9), test_seeds=(5, 20))
@@ -198,18 +198,18 @@ def test_a_seed_gives_the_same_datasets_and_student_bytes(toy, tmp_path):
 def test_a_student_file_replays_in_the_cli_and_the_env(toy, hopper_bin, tmp_path):
     d, res = toy
     doc = json.loads((d / "student.json").read_text())
-    assert doc["schema"] == "hopper.mlp/2" and doc["training"]["rounds"] == 2
+    assert doc["schema"] == "hopper.mlp/3" and doc["training"]["rounds"] == 2
     proc = run_cli(hopper_bin, "simulate", "--policy", str(d / "student.json"), "--out", "s.json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     sim = json.loads((tmp_path / "s.json").read_text())
     assert sim["outcome"]["distance"] == doc["replay"]["distance"]
-    assert sim["outcome"]["cycles_completed"] == doc["replay"]["steps"]
+    assert sim["outcome"]["cycles_completed"] == doc["replay"]["cycles"]
     gym = pytest.importorskip("hopper.gym")
     terrain = hopper.benchmark_protocol(train_seeds=(0, 19))["train_terrains"][0]
-    env = gym.HopEnv(terrain=terrain, y0=doc["start"]["y0"], xdot0=doc["start"]["xdot0"], max_steps=doc["max_steps"])
+    env = gym.HopEnv(terrain=terrain, y0=doc["start"]["y0"], xdot0=doc["start"]["xdot0"], max_steps=doc["max_cycles"])
     obs, _ = env.reset(seed=0)
     net = doc["policy"]
-    for _ in range(doc["max_steps"]):
+    for _ in range(doc["max_cycles"]):
         h = (np.asarray(obs, dtype=float) - net["input_mean"]) / net["input_scale"]
         for i, layer in enumerate(net["layers"]):
             h = np.asarray(layer["weights"]) @ h + layer["biases"]
@@ -259,4 +259,4 @@ def test_the_committed_students_replay_what_they_record(hopper_bin, tmp_path, na
     assert proc.returncode == 0, proc.stderr
     sim = json.loads((tmp_path / "s.json").read_text())
     assert (sim["outcome"]["distance"], sim["outcome"]["cycles_completed"]) == (
-        doc["replay"]["distance"], doc["replay"]["steps"])
+        doc["replay"]["distance"], doc["replay"]["cycles"])

@@ -33,7 +33,7 @@ def test_python_feedback_campaign_equals_the_cli_bytes(tmp_path: Path, hopper_bi
     doc = json.loads(expected)
     assert doc["config"]["policy"] == "feedback"
     assert [b["quantity"] for b in doc["config"]["learner"]["bins"]] == ["xdot", "ground_ahead_0.2"]
-    assert len(doc["runs"][0]["q"]) == 6 and doc["runs"][0]["greedy"]["steps"] >= 0
+    assert len(doc["runs"][0]["q"]) == 6 and doc["runs"][0]["greedy"]["cycles"] >= 0
     # The open-loop default is unchanged, and a wrong name is a ValueError naming it.
     assert "policy" not in hopper.optimize(seeds=1, episodes=1, config={"max_steps": 4}).config
     with pytest.raises(ValueError, match="fedback"):
@@ -99,14 +99,14 @@ def test_a_linear_policy_file_replays_to_its_recorded_distance(tmp_path: Path, h
     w = [-0.05, 0.08, -0.06, 0.04, -0.03, -0.13, -0.05, -0.14, 0.0, -0.17, -0.16, 0.22, 0.2]
     terrain = hopper.Terrain.random(seed=3, kind="mixed", max_height=0.02)
     doc = lin.document(w, terrain, {"optimiser": "none", "episodes": 0, "settings": {}}, y0=0.035, xdot0=0.05)
-    assert doc["replay"]["steps"] >= 10, doc["replay"]
+    assert doc["replay"]["cycles"] >= 10, doc["replay"]
     path = tmp_path / "lin.json"
     path.write_text(json.dumps(doc))
     p = run_cli(hopper_bin, "simulate", "--policy", str(path), "--out", "r.json", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     r = json.loads((tmp_path / "r.json").read_text())
     assert r["outcome"]["distance"] == doc["replay"]["distance"]
-    assert r["outcome"]["cycles_completed"] == doc["replay"]["steps"]
+    assert r["outcome"]["cycles_completed"] == doc["replay"]["cycles"]
     assert r["outcome"]["status"] == doc["replay"]["outcome"]
     # The frequencies were not constant: the policy read the state.
     assert len({round(w, 9) for w in r["policy"]}) > 3, r["policy"]
@@ -124,7 +124,7 @@ def test_the_generalization_study_document_tabulates_and_draws(tmp_path: Path, h
     assert p.returncode == 0, p.stderr
     out = tmp_path / "gen.json"
     doc = json.loads(out.read_text())
-    assert doc["schema"] == "hopper.generalization/4" == hopper._hopper.GENERALIZATION_SCHEMA
+    assert doc["schema"] == "hopper.generalization/5" == hopper._hopper.GENERALIZATION_SCHEMA
     # Python runs the same study through the same core: the CLI's bytes.
     py = hopper._hopper.study_generalization(None, (0, 1), (1000, 1004), 0.05, 4, 1, 2, 2, 2, 0, None, [], True,
                                              None, None, 2)

@@ -276,6 +276,21 @@ def test_campaign_and_study_files_of_older_revisions_draw_as_the_current_ones():
     assert means.tolist() == [h["final"]["steps_mean"] for h in sorted(study["heights"], key=lambda h: h["height"])]
 
 
+def test_campaign_and_generalization_files_of_revision_4_draw_as_the_current_ones():
+    # Written by the binary from before max_steps, greedy.steps and the studies' steps were named cycles.
+    text = (FIXTURES / "campaign-4.json").read_text()
+    old = json.loads(text)
+    assert old["schema"] == "hopper.campaign/4" and '"max_steps":6' in text
+    assert _hopper.Campaign.load(str(FIXTURES / "campaign-4.json")).to_json() == text  # written back as read
+    rows = figures.learning_process(old).axes[0].images[0].get_array().shape[0]
+    assert rows == old["config"]["learner"]["max_steps"]
+    gen = json.loads((FIXTURES / "generalization-4.json").read_text())
+    assert gen["schema"] == "hopper.generalization/4"
+    drawn = figures.generalization(gen).axes[1].lines[0].get_ydata()
+    want = [c["median_steps"] for c in gen["methods"][0]["bins"] if c["cm"] != "0–3"]
+    assert drawn.tolist() == want
+
+
 def test_return_maps_of_the_older_and_the_current_tag_draw_alike(tmp_path):
     # return-map.json: written by the binary from before the tags took the hyphen (its README).
     old = json.loads((FIXTURES / "return-map.json").read_text())

@@ -78,7 +78,7 @@ def test_learner_state_and_errors() -> None:
     assert learner.q[2, 0] == pytest.approx(0.5 * 1.0 + 0.5 * (-5.0 + 0.9 * 1.0))
     assert learner.q[0, 1] == pytest.approx(0.5 * 1.0 + 0.5 * (0.5 + 0.9 * 1.0))
     np.testing.assert_array_equal(before.q, np.ones((4, 3)))
-    with pytest.raises(ValueError, match="max_steps = 4"):
+    with pytest.raises(ValueError, match="max_cycles = 4"):
         learner.update([0, 0, 0, 0], 4, True, 1.0)
     with pytest.raises(ValueError, match="distance_m = NaN"):
         learner.update([0], 1, False, float("nan"))
@@ -96,19 +96,24 @@ def test_learner_config_errors_name_the_field() -> None:
         hopper.Learner(alpha=1.5)
     with pytest.raises(ValueError, match=r"actions_hz\[1\] = -2"):
         hopper.Learner(actions_hz=[1.5, -2.0])
-    with pytest.raises(ValueError, match="max_steps = -3"):
-        hopper.Learner(max_steps=-3)
-    with pytest.raises(TypeError, match="max_steps"):
-        hopper.Learner(max_steps=2.5)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="max_cycles = -3"):
+        hopper.Learner(max_cycles=-3)
+    with pytest.raises(TypeError, match="max_cycles"):
+        hopper.Learner(max_cycles=2.5)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="rule"):
         hopper.Learner(rule=1)  # type: ignore[arg-type]
-    with pytest.raises(TypeError, match="max_steps = True"):
-        hopper.Learner(max_steps=True)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="max_cycles = True"):
+        hopper.Learner(max_cycles=True)  # type: ignore[arg-type]
+    # max_steps, the old name of max_cycles, is still read (the dict form too), not with it.
+    assert hopper.Learner(max_steps=7).max_cycles == 7 == hopper.Learner(max_steps=7).max_steps
+    assert hopper.optimize(runs=1, episodes=1, config={"max_steps": 3}).config["learner"]["max_cycles"] == 3
+    with pytest.raises(TypeError, match="old name of max_cycles"):
+        hopper.Learner(max_steps=7, max_cycles=7)
     with pytest.raises(ValueError, match="softmax"):
         hopper.Learner(rule="boltzmann")
     # numpy scalars and arrays are numbers like any other.
-    learner = hopper.Learner(max_steps=np.int64(3), alpha=np.float32(0.25), actions_hz=np.array([2.0, 3.0]))
-    assert learner.config["max_steps"] == 3 and learner.config["alpha"] == 0.25 and learner.n_actions == 2
+    learner = hopper.Learner(max_cycles=np.int64(3), alpha=np.float32(0.25), actions_hz=np.array([2.0, 3.0]))
+    assert learner.config["max_cycles"] == 3 and learner.config["alpha"] == 0.25 and learner.n_actions == 2
 
 
 def test_run_episode_reports_failures_and_checks_arguments() -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -92,7 +93,7 @@ def replay(journal):
     lines = [json.loads(x) for x in journal_lines(journal)]
     learner = hopper.Learner(**lines[0]["learner"], q=lines[0]["q0"])
     for d in lines[1:]:
-        learner.update(d["actions"], d["steps"], d["failed"], d["distance"])
+        learner.update(d["actions"], d["cycles"], d["failed"], d["distance"])
     return learner.q.tolist()
 
 
@@ -106,7 +107,7 @@ def test_a_simulated_robot_session_is_a_campaign_run_bit_for_bit():
     campaign = hopper.optimize(seeds=1, episodes=12, config=cfg, seed=7, jobs=1)
     run = campaign.runs[0]
     assert result.q == run.q.tolist()
-    assert [d["steps"] for d in result.episodes] == list(run.steps)
+    assert [d["cycles"] for d in result.episodes] == list(run.cycles)
     assert [d["distance"] for d in result.episodes] == list(run.distance)
 
 
@@ -127,9 +128,10 @@ def test_full_loop_with_operator_lines_on_the_emulator(tmp_path, learn_toml):
         torque = [r.value for r in emu.of_kind("torque")]
         goals = emu.of_kind("goal")
     docs = [json.loads(x) for x in journal_lines(journal)]
-    assert docs[0]["schema"] == learning.JOURNAL_SCHEMA and docs[0]["learner"]["max_steps"] == 3
+    assert docs[0]["schema"] == learning.JOURNAL_SCHEMA and docs[0]["learner"]["max_cycles"] == 3
     eps = docs[1:]
-    assert [(d["steps"], d["distance"], d["failed"]) for d in eps] == [(2, 0.25, True), (3, 0.4, False), (1, 0.0, True)]
+    assert [(d["cycles"], d["distance"], d["failed"]) for d in eps] == [
+        (2, 0.25, True), (3, 0.4, False), (1, 0.0, True)]
     # Every policy is played in full on the real loop: 3 cycles at the policy's frequencies.
     omegas = hopper.Learner(**docs[0]["learner"]).omegas
     samples = sum(int(np.ceil(200 * np.sum(1 / omegas(d["actions"])) - 1e-9)) for d in eps)
@@ -484,7 +486,7 @@ def test_warm_start_from_a_campaign_and_a_simulated_robot(tmp_path):
     # The outcome is the paper robot's; the stream played just the executed cycles.
     for d in docs[1:]:
         steps, failed, distance = hopper.run_episode(d["policy_hz"], robot=hopper.Robot.preset("paper"))
-        assert (d["steps"], d["failed"], d["distance"]) == (steps, failed, distance)
+        assert (d["cycles"], d["failed"], d["distance"]) == (steps, failed, distance)
     rows = [r for r in dry.read_text().splitlines() if not r.startswith("#")]
     targets = [r for r in rows if r.split()[2] == "84"]
     assert len(targets) > 10
@@ -510,3 +512,35 @@ def test_a_warm_start_checks_the_campaigns_digests(tmp_path: Path) -> None:
     (tmp_path / "q.json").write_text(json.dumps(doc))
     with pytest.raises(ValueError, match="q.json.*digest"):
         learning.warm_start(tmp_path / "q.json")
+
+
+FIXTURES = Path(__file__).resolve().parents[2] / "crates" / "hopper-cli" / "tests" / "e2e" / "fixtures"
+
+
+def test_a_journal_of_revision_2_resumes_in_its_own_keys_to_the_same_q(tmp_path):
+    # Written by the module from before the leg cycles were named so (the fixtures' README): each
+    # line's "steps", the header learner's "max_steps".
+    path = tmp_path / "j.jsonl"
+    shutil.copy(FIXTURES / "robot-learn-2.jsonl", path)
+    old = [json.loads(x) for x in journal_lines(path)]
+    assert old[0]["schema"] == learning.JOURNAL_SCHEMA_2 and old[0]["learner"]["max_steps"] == 4
+    assert all("steps" in d and "cycles" not in d for d in old[1:])
+    assert len(learning.read_journal(path).episodes) == 3
+    robot = hopper.Robot()
+    resumed = servo.learn(5, learning.simulated_outcome(robot), journal=path, resume=True)
+    cfg = {"max_cycles": 4, "actions_hz": [2.3, 2.5, 2.7, 2.9]}
+    fresh = servo.learn(5, learning.simulated_outcome(robot), learner=hopper.Learner(**cfg), seed=5,
+                        journal=tmp_path / "fresh.jsonl")
+    assert resumed.q == fresh.q
+    docs = [json.loads(x) for x in journal_lines(path)]
+    assert docs[0]["schema"] == learning.JOURNAL_SCHEMA_2 and all("steps" in d for d in docs[1:])
+    new = [json.loads(x) for x in journal_lines(tmp_path / "fresh.jsonl")]
+    assert new[0]["schema"] == learning.JOURNAL_SCHEMA and all("cycles" in d for d in new[1:])
+    assert [d["steps"] for d in docs[1:]] == [d["cycles"] for d in new[1:]]
+    # An edited older line is refused naming the field.
+    lines = journal_lines(path)
+    edited = json.loads(lines[2])
+    edited["steps"] += 1
+    (tmp_path / "edited.jsonl").write_bytes(b"\n".join([*lines[:2], json.dumps(edited).encode(), *lines[3:]]) + b"\n")
+    with pytest.raises(ValueError, match="line 3: steps = "):
+        learning.read_journal(tmp_path / "edited.jsonl")

@@ -40,8 +40,10 @@ def test_bad_arguments_are_named() -> None:
         hopper.study_robustness(test_seeds=(5, 1), mpc=False)
     with pytest.raises(TypeError, match="policies"):
         hopper.study_robustness(policies="c.json", mpc=False)
-    with pytest.raises(ValueError, match="max_steps"):
-        hopper.study_robustness(max_steps=0, mpc=False, test_seeds=(1000, 1000))
+    with pytest.raises(ValueError, match="max_cycles"):
+        hopper.study_robustness(max_cycles=0, mpc=False, test_seeds=(1000, 1000))
+    with pytest.raises(TypeError, match="old name of max_cycles"):
+        hopper.study_robustness(max_cycles=3, max_steps=3, mpc=False, test_seeds=(1000, 1000))
 
 
 def test_the_python_study_with_adapt_is_the_cli_document(tmp_path: Path, hopper_bin: Path) -> None:

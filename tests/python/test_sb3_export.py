@@ -43,7 +43,7 @@ def test_the_sb3_exports_are_committed():
 def test_the_committed_export_plays_what_sb3_chose(path):
     text = path.read_text(encoding="utf-8")
     doc = json.loads(text)
-    assert doc["schema"] == "hopper.mlp/2" and doc["policy"]["hidden_activation"] == "tanh"
+    assert doc["schema"] in ("hopper.mlp/2", "hopper.mlp/3") and doc["policy"]["hidden_activation"] == "tanh"
     assert doc["training"]["algorithm"] == "PPO" and doc["training"]["cycles"] > 0
     rec = doc["library_actions"]
     obs, actions = np.asarray(rec["observations"]), np.asarray(rec["actions"])

@@ -29,9 +29,9 @@ pub struct Args {
     /// Largest obstacle, m: seed s gets `mixed` obstacles up to (s mod 5 + 1)/5 of it.
     #[arg(long, value_name = "M", default_value_t = 0.05, allow_negative_numbers = true)]
     max_height: f64,
-    /// Motor cycles per episode (every learner's max_steps).
-    #[arg(long, value_name = "N", default_value_t = 50)]
-    max_steps: usize,
+    /// Motor cycles per episode (every learner's max_cycles); `--max-steps` is its old name.
+    #[arg(long, alias = "max-steps", value_name = "N", default_value_t = 50)]
+    max_cycles: usize,
     /// Learning runs of the flat-trained open-loop learner and of the feedback learner.
     #[arg(long, value_name = "N", default_value_t = 10)]
     runs: usize,
@@ -42,14 +42,14 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 2000)]
     fb_episodes: usize,
     /// Feedback learner settings (TOML, as for `hopper optimize --policy feedback`: [[bins]]
-    /// and the learner's parameters; max_steps is --max-steps).
+    /// and the learner's parameters; max_cycles is --max-cycles).
     #[arg(long, value_name = "learn.toml")]
     config: Option<PathBuf>,
     /// How many test terrains (the first ones) the open-loop learner is re-trained on.
     #[arg(long, value_name = "N", default_value_t = 100)]
     retrain_terrains: usize,
     /// A policy file to add as a row, [NAME=]FILE (any kind `hopper simulate --policy` reads:
-    /// linear, campaign, hopper.mlp/2 or /1); the row is NAME, or the file's stem. Repeatable;
+    /// linear, campaign, hopper.mlp/3, /2 or /1); the row is NAME, or the file's stem. Repeatable;
     /// `--linear` is the same flag.
     #[arg(long, alias = "linear", value_name = "[NAME=]FILE")]
     policy: Vec<String>,
@@ -70,7 +70,7 @@ pub struct Args {
     /// Worker threads (default: all cores). The result does not depend on it.
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
-    /// Output file (hopper.generalization/4).
+    /// Output file (hopper.generalization/5).
     #[arg(long, default_value = "generalization.json")]
     out: PathBuf,
     /// Replace an --out file of another kind than this command writes (another document, a
@@ -108,7 +108,7 @@ fn study(a: &Args) -> CliResult<Study> {
         train_seeds: seed_range("--train-seeds", &a.train_seeds)?,
         test_seeds: seed_range("--test-seeds", &a.test_seeds)?,
         max_height: a.max_height,
-        max_steps: a.max_steps,
+        max_cycles: a.max_cycles,
         start: Start::default(),
         runs: a.runs,
         episodes: a.episodes,
@@ -200,24 +200,24 @@ fn print_rows(doc: &GeneralizationDoc) {
     let pct = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{:.0}%", 100.0 * v));
     for m in &doc.methods {
         let pooled = m.bin("0–3").map_or("no terrain up to 3 cm".to_string(), |s| {
-            format!("median {} / mean {:.1} steps, {:.2} m", s.median_steps, s.mean_steps, s.mean_distance)
+            format!("median {} / mean {:.1} steps, {:.2} m", s.median_cycles, s.mean_cycles, s.mean_distance)
         });
         let starts = m
             .start_stats
             .as_ref()
-            .map_or(String::new(), |s| format!("; starts median {} / mean {:.1}", s.median_steps, s.mean_steps));
+            .map_or(String::new(), |s| format!("; starts median {} / mean {:.1}", s.median_cycles, s.mean_cycles));
         let course: Vec<String> = m
             .course
             .iter()
-            .map(|c| format!("{:.0} cm {}{}", 100.0 * c.height_m, c.steps, if c.cleared { "✓" } else { "" }))
+            .map(|c| format!("{:.0} cm {}{}", 100.0 * c.height_m, c.score.cycles, if c.cleared { "✓" } else { "" }))
             .collect();
         let share = m.share_of_controller.as_ref().map_or(String::new(), |s| {
             let b = s.bins.iter().find(|b| b.cm == "0–3").map(|b| &b.share);
             format!(
                 "; of the controller: ≤3 cm {} steps {} distance, starts {} steps",
-                pct(b.and_then(|b| b.steps)),
+                pct(b.and_then(|b| b.cycles)),
                 pct(b.and_then(|b| b.distance)),
-                pct(s.starts.as_ref().and_then(|b| b.steps))
+                pct(s.starts.as_ref().and_then(|b| b.cycles))
             )
         });
         println!(

@@ -19,8 +19,9 @@ use crate::terrains::TerrainFlags;
 pub struct CampaignArgs {
     #[command(flatten)]
     pub robot: io::RobotFlags,
-    /// Learner parameters (TOML: actions_hz, max_steps, q_init, alpha, gamma, epsilon,
-    /// fail_reward, rule; for --policy feedback also [[bins]] tables of quantity and edges).
+    /// Learner parameters (TOML: actions_hz, max_cycles (or its old name max_steps), q_init,
+    /// alpha, gamma, epsilon, fail_reward, rule; for --policy feedback also [[bins]] tables of
+    /// quantity and edges).
     #[arg(long, value_name = "learn.toml")]
     pub config: Option<PathBuf>,
     /// Independent learning runs (default 100); `--seeds` is its old name.
@@ -314,8 +315,8 @@ fn print_summary(out: &Path, doc: &CampaignDoc, took: Duration) {
         println!(
             "feedback policy of run {run} ({} states), played greedily on the first terrain: {} after {} steps, {:.2} m",
             learner.discretiser().n_states(),
-            g.outcome,
-            g.steps,
+            g.outcome.map_or("", |s| s.name()),
+            g.cycles,
             g.distance
         );
     }

@@ -46,13 +46,13 @@ pub struct Args {
     /// Largest obstacle, m, as for `study generalization`.
     #[arg(long, value_name = "M", default_value_t = 0.05, allow_negative_numbers = true)]
     max_height: f64,
-    /// Motor cycles per episode.
-    #[arg(long, value_name = "N", default_value_t = 50)]
-    max_steps: usize,
+    /// Motor cycles per episode; `--max-steps` is its old name.
+    #[arg(long, alias = "max-steps", value_name = "N", default_value_t = 50)]
+    max_cycles: usize,
     /// Worker threads (default: all cores). The result does not depend on it.
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
-    /// Output file (hopper.robustness/1).
+    /// Output file (hopper.robustness/2).
     #[arg(long, default_value = "robustness.json")]
     out: PathBuf,
     /// Replace an --out file of another kind than this command writes (another document, a
@@ -71,7 +71,7 @@ pub fn run(a: Args) -> CliResult<()> {
     let protocol = Protocol {
         test_seeds: seed_range("--test-seeds", &a.test_seeds)?,
         max_height: a.max_height,
-        max_steps: a.max_steps,
+        max_cycles: a.max_cycles,
         start: Start::default(),
         ..Protocol::default()
     };
@@ -148,9 +148,9 @@ fn print_rows(doc: &RobustnessDoc) {
             println!(
                 "  {:<48} steps {} / {:.1} / {}, distance {:.2} / {:.2} / {:.2} m{err}{fit}",
                 r.policy,
-                s.median_steps,
-                s.mean_steps,
-                s.min_steps,
+                s.median_cycles,
+                s.mean_cycles,
+                s.min_cycles,
                 s.median_distance_m,
                 s.mean_distance_m,
                 s.min_distance_m

@@ -35,7 +35,7 @@ pub struct Args {
     /// Replay the best policy of a campaign file: FILE (the campaign's best run) or FILE#RUN,
     /// on the campaign's robot, terrain and start unless flags say otherwise. A feedback
     /// campaign's table is played greedily (the run whose greedy replay went farthest), reading
-    /// the state each cycle, so it runs on any --terrain and start; so does a hopper.linear/2
+    /// the state each cycle, so it runs on any --terrain and start; so does a hopper.linear/3
     /// file (a linear policy of the observation, scripts/train_linear_cmaes.py).
     #[arg(long, value_name = "FILE[#RUN]", conflicts_with_all = ["omega", "omegas"])]
     policy: Option<String>,
@@ -160,7 +160,7 @@ impl Controller {
 }
 
 /// The policy of `FILE` or `FILE#RUN` ([`policy::load`]: a `hopper.campaign/1` or
-/// `hopper.linear/2` file), and where it was recorded.
+/// `hopper.linear/3` file), and where it was recorded.
 fn file_policy(spec: &str) -> CliResult<(Box<dyn Policy>, Recorded)> {
     let bad = |e: CoreError| CliError::input(format!("--policy {spec}: {e}"));
     let PolicySpec { file, run } = PolicySpec::parse(spec).map_err(bad)?;

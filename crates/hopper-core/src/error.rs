@@ -68,12 +68,12 @@ pub enum LearnError {
         requirement: &'static str,
     },
     /// A Q matrix handed to [`crate::learn::Learner::from_q`] has the wrong number of entries.
-    #[error("Q matrix has {len} entries, expected max_steps × n_actions = {max_steps} × {n_actions}")]
+    #[error("Q matrix has {len} entries, expected max_cycles × n_actions = {max_cycles} × {n_actions}")]
     QShape {
         /// Entries supplied.
         len: usize,
         /// Rows expected.
-        max_steps: usize,
+        max_cycles: usize,
         /// Columns expected.
         n_actions: usize,
     },
@@ -90,7 +90,7 @@ pub enum LearnError {
     /// The episode executed more leg steps than Q has rows.
     #[error(
         "episode: steps_completed = {steps_completed} with failed = {failed} executes more leg \
-         steps than max_steps = {max_steps}"
+         steps than max_cycles = {max_cycles}"
     )]
     TooManySteps {
         /// As reported.
@@ -98,7 +98,7 @@ pub enum LearnError {
         /// As reported.
         failed: bool,
         /// Rows of Q.
-        max_steps: usize,
+        max_cycles: usize,
     },
     /// The episode lists fewer actions than it executed leg steps.
     #[error("episode: actions has {len} entries but {executed} leg steps were executed")]

@@ -3,7 +3,7 @@
 //!
 //! This module holds the protocol's pieces — its terrains, the scoring of one episode, the
 //! statistics per obstacle-height bin, each method's share of the controller — and the
-//! `hopper.generalization/4` document; the study itself (plan, tasks, assembly) is in
+//! `hopper.generalization/5` document; the study itself (plan, tasks, assembly) is in
 //! [`study`], the model-predictive controller is the policy [`crate::policy::ModelPredictive`].
 //! The caller schedules the tasks (the shells on hopper-host's pool); every piece is a pure
 //! function of its inputs, so the document does not depend on how.
@@ -11,14 +11,20 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::CoreError;
-use crate::sim::{SimResult, Start};
+use crate::score::EpisodeScore;
+use crate::sim::Start;
 use crate::terrain::{RandomKind, RandomTerrain, Terrain};
 
 pub mod study;
 pub use study::{EvalTask, Evaluation, Plan, Played, PolicyFile, Study, TrainTask, Trained, Training, BUILT_IN_KEYS};
 
 /// Schema tag of a generalisation-benchmark document.
-pub const GENERALIZATION_SCHEMA: &str = "hopper.generalization/4";
+pub const GENERALIZATION_SCHEMA: &str = "hopper.generalization/5";
+
+/// Schema tag of the generalisation documents before the leg cycles were named so (`max_steps`,
+/// `steps`, `median_steps`, `mean_steps`): read (`--reuse`) by their keys' aliases, checked by
+/// their digest over their own bytes.
+pub const GENERALIZATION_SCHEMA_V4: &str = "hopper.generalization/4";
 
 /// Step heights of the paper's Fig. 7 course the benchmark plays every method on, m: three
 /// up-steps of each at 0.6, 1.2 and 1.8 m ([`Terrain::three_steps`]).
@@ -35,8 +41,10 @@ pub struct Protocol {
     /// Largest obstacle of the terrain set, m: seed `s` gets `mixed` obstacles up to
     /// `(s mod 5 + 1) / 5 × max_height`, so every 1 cm bin up to 5 cm is populated (default 0.05).
     pub max_height: f64,
-    /// Motor cycles per episode (default 50).
-    pub max_steps: usize,
+    /// Motor cycles per episode (default 50; `max_steps` before `hopper.generalization/5` and
+    /// `hopper.robustness/2`, still read).
+    #[serde(alias = "max_steps")]
+    pub max_cycles: usize,
     /// Start of every terrain episode (default y0 = 0.03 m at rest).
     pub start: Start,
     /// The perturbed starts on flat ground: every `y0` (m) with every `xdot0` (m/s), `y0`
@@ -62,7 +70,7 @@ impl Default for Protocol {
             train_seeds: [0, 99],
             test_seeds: [1000, 1099],
             max_height: 0.05,
-            max_steps: 50,
+            max_cycles: 50,
             start: Start::default(),
             start_y0: vec![0.02, 0.03, 0.04, 0.05],
             start_xdot0: vec![0.0, 0.1, 0.2],
@@ -101,7 +109,7 @@ impl Protocol {
             "must be in (0, 0.2] m",
         )?;
         for (field, n, hi) in [
-            ("max_steps", self.max_steps, 100_000),
+            ("max_cycles", self.max_cycles, 100_000),
             ("runs", self.runs, 1_000_000),
             ("episodes", self.episodes, 1_000_000),
             ("feedback_episodes", self.feedback_episodes, 1_000_000),
@@ -141,22 +149,6 @@ impl Protocol {
     }
 }
 
-/// One episode of a method: how far it got.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Score {
-    /// Leg steps completed (of `max_steps`).
-    pub steps: usize,
-    /// Distance travelled, m.
-    pub distance: f64,
-}
-
-impl Score {
-    /// The score of a simulation.
-    pub fn of(result: &SimResult) -> Self {
-        Score { steps: result.outcome.cycles_completed, distance: result.outcome.distance }
-    }
-}
-
 /// A test terrain: its seed, largest single level change and last edge.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TestTerrain {
@@ -187,10 +179,13 @@ impl TestTerrain {
 pub struct Stats {
     /// Episodes.
     pub n: usize,
-    /// Median leg steps (the mean of the middle two for an even count).
-    pub median_steps: f64,
-    /// Mean leg steps.
-    pub mean_steps: f64,
+    /// Median leg cycles (the mean of the middle two for an even count; `median_steps` before
+    /// `hopper.generalization/5`, still read).
+    #[serde(alias = "median_steps")]
+    pub median_cycles: f64,
+    /// Mean leg cycles (`mean_steps` before `hopper.generalization/5`, still read).
+    #[serde(alias = "mean_steps")]
+    pub mean_cycles: f64,
     /// Share of terrains whose last edge the hip passed (absent for flat ground).
     pub all_crossed: Option<f64>,
     /// Mean distance, m.
@@ -200,21 +195,21 @@ pub struct Stats {
 impl Stats {
     /// Statistics of `scores`; with `last_edges` (m, one per score), the share that crossed
     /// them. `None` for no scores.
-    pub fn of(scores: &[&Score], last_edges: Option<&[f64]>) -> Option<Self> {
+    pub fn of(scores: &[&EpisodeScore], last_edges: Option<&[f64]>) -> Option<Self> {
         if scores.is_empty() {
             return None;
         }
         let n = scores.len();
-        let mut steps: Vec<usize> = scores.iter().map(|s| s.steps).collect();
-        steps.sort_unstable();
-        let median_steps =
-            if n % 2 == 1 { steps[n / 2] as f64 } else { (steps[n / 2 - 1] + steps[n / 2]) as f64 / 2.0 };
+        let mut cycles: Vec<usize> = scores.iter().map(|s| s.cycles).collect();
+        cycles.sort_unstable();
+        let median_cycles =
+            if n % 2 == 1 { cycles[n / 2] as f64 } else { (cycles[n / 2 - 1] + cycles[n / 2]) as f64 / 2.0 };
         let all_crossed =
             last_edges.map(|edges| scores.iter().zip(edges).filter(|(s, &e)| s.distance > e).count() as f64 / n as f64);
         Some(Stats {
             n,
-            median_steps,
-            mean_steps: steps.iter().sum::<usize>() as f64 / n as f64,
+            median_cycles,
+            mean_cycles: cycles.iter().sum::<usize>() as f64 / n as f64,
             all_crossed,
             mean_distance: scores.iter().map(|s| s.distance).sum::<f64>() / n as f64,
         })
@@ -252,27 +247,28 @@ pub struct BinStats {
 pub struct CourseScore {
     /// Height of each of the three up-steps, m.
     pub height_m: f64,
-    /// Leg steps completed (of `max_steps`).
-    pub steps: usize,
-    /// Distance travelled, m.
-    pub distance: f64,
+    /// The episode's distance and leg cycles (of `max_cycles`).
+    #[serde(flatten)]
+    pub score: EpisodeScore,
     /// Whether the hip ended past the last up-step's edge (1.8 m): all three cleared.
     pub cleared: bool,
 }
 
 impl CourseScore {
     /// The record of `score` on the course of `height_m` whose last edge is at `last_edge_m`.
-    pub fn new(height_m: f64, score: Score, last_edge_m: f64) -> Self {
-        CourseScore { height_m, steps: score.steps, distance: score.distance, cleared: score.distance > last_edge_m }
+    pub fn new(height_m: f64, score: EpisodeScore, last_edge_m: f64) -> Self {
+        let cleared = score.distance > last_edge_m;
+        CourseScore { height_m, score, cleared }
     }
 }
 
-/// Mean leg steps and mean distance as fractions of the controller's over the same episodes
+/// Mean leg cycles and mean distance as fractions of the controller's over the same episodes
 /// (`None` where the controller's mean is 0).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Share {
-    /// Mean steps ÷ the controller's.
-    pub steps: Option<f64>,
+    /// Mean leg cycles ÷ the controller's (`steps` before `hopper.generalization/5`, still read).
+    #[serde(alias = "steps")]
+    pub cycles: Option<f64>,
     /// Mean distance ÷ the controller's.
     pub distance: Option<f64>,
 }
@@ -287,7 +283,7 @@ impl Share {
         let sum = |v: &[(usize, f64)]| v.iter().fold((0.0, 0.0), |(s, d), &(n, x)| (s + n as f64, d + x));
         let ((s, d), (cs, cd)) = (sum(mine), sum(theirs));
         let ratio = |a: f64, b: f64| (b != 0.0).then(|| a / b);
-        Some(Share { steps: ratio(s, cs), distance: ratio(d, cd) })
+        Some(Share { cycles: ratio(s, cs), distance: ratio(d, cd) })
     }
 }
 
@@ -317,7 +313,7 @@ pub struct ControllerShare {
 impl ControllerShare {
     /// The share of `m` in the controller's row `c` over `terrains` (the test terrains).
     pub fn of(m: &Method, c: &Method, terrains: &[TestTerrain]) -> Self {
-        let pair = |s: &Score| (s.steps, s.distance);
+        let pair = |s: &EpisodeScore| (s.cycles, s.distance);
         let bins = HEIGHT_BINS
             .iter()
             .filter_map(|&(cm, lo, hi)| {
@@ -335,7 +331,7 @@ impl ControllerShare {
         let starts = m.starts.as_ref().zip(c.starts.as_ref()).and_then(|(a, b)| {
             Share::of(&a.iter().map(pair).collect::<Vec<_>>(), &b.iter().map(pair).collect::<Vec<_>>())
         });
-        let course = |r: &Method| r.course.iter().map(|s| (s.steps, s.distance)).collect::<Vec<_>>();
+        let course = |r: &Method| r.course.iter().map(|s| (s.score.cycles, s.score.distance)).collect::<Vec<_>>();
         ControllerShare { bins, starts, course: Share::of(&course(m), &course(c)) }
     }
 }
@@ -355,9 +351,9 @@ pub struct Method {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub policy_digest: Option<String>,
     /// One score per test terrain (the re-trained method: the first `retrain_terrains`).
-    pub test: Vec<Score>,
+    pub test: Vec<EpisodeScore>,
     /// One score per perturbed start (absent for the re-trained method).
-    pub starts: Option<Vec<Score>>,
+    pub starts: Option<Vec<EpisodeScore>>,
     /// One episode per height of the Fig. 7 course (the re-trained method: re-trained on each).
     pub course: Vec<CourseScore>,
     /// Statistics per height bin (bins with no terrain left out).
@@ -407,14 +403,14 @@ impl Method {
         key: &str,
         name: String,
         training_episodes: u64,
-        test: Vec<Score>,
-        starts: Option<Vec<Score>>,
+        test: Vec<EpisodeScore>,
+        starts: Option<Vec<EpisodeScore>>,
         terrains: &[TestTerrain],
     ) -> Self {
         let bins = HEIGHT_BINS
             .iter()
             .filter_map(|&(cm, lo, hi)| {
-                let (scores, edges): (Vec<&Score>, Vec<f64>) = test
+                let (scores, edges): (Vec<&EpisodeScore>, Vec<f64>) = test
                     .iter()
                     .zip(terrains)
                     .filter(|(_, t)| lo <= t.largest_obstacle_m && t.largest_obstacle_m < hi)
@@ -446,7 +442,7 @@ impl Method {
     }
 }
 
-/// The `hopper.generalization/4` document.
+/// The `hopper.generalization/5` document.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeneralizationDoc {
@@ -514,8 +510,11 @@ impl GeneralizationDoc {
         )
     }
 
-    /// Reads a document written by [`GeneralizationDoc::new`], refusing another schema (older
-    /// ones included: they carry no digest) and one whose content does not match its digest.
+    /// Reads a document written by [`GeneralizationDoc::new`] (or by a hopper of
+    /// [`GENERALIZATION_SCHEMA_V4`], its older keys read as the new ones), refusing another schema
+    /// (older ones: they carry no digest) and one whose content does not match its digest. A
+    /// `/4` file's digest is over its own bytes as written (with the digest empty): its keys
+    /// are not this revision's.
     pub fn read(text: &str) -> Result<Self, CoreError> {
         #[derive(Deserialize)]
         struct Tag {
@@ -523,16 +522,17 @@ impl GeneralizationDoc {
         }
         let tag: Tag = serde_json::from_str(text).map_err(|e| CoreError::parse("generalization document", e))?;
         let schema = tag.schema.unwrap_or_default();
-        if schema != GENERALIZATION_SCHEMA {
+        if schema != GENERALIZATION_SCHEMA && schema != GENERALIZATION_SCHEMA_V4 {
             return Err(CoreError::invalid(
                 "schema",
                 format!("{schema:?}"),
-                &format!("expected {GENERALIZATION_SCHEMA}"),
+                &format!("expected {GENERALIZATION_SCHEMA} or {GENERALIZATION_SCHEMA_V4}"),
             ));
         }
         let doc: GeneralizationDoc =
             serde_json::from_str(text).map_err(|e| CoreError::parse("generalization document", e))?;
-        if doc.digest != doc.compute_digest() {
+        let content = if schema == GENERALIZATION_SCHEMA { doc.compute_digest() } else { digest_as_written(text) };
+        if doc.digest != content {
             return Err(CoreError::invalid(
                 "digest",
                 &doc.digest,
@@ -543,6 +543,21 @@ impl GeneralizationDoc {
     }
 }
 
+/// SHA-256 of a document's text as written, its last `"digest"` emptied: the digest
+/// [`GeneralizationDoc::compute_digest`] gave it when its writer's keys were the file's.
+fn digest_as_written(text: &str) -> String {
+    let key = "\"digest\":\"";
+    let emptied = match text.rfind(key) {
+        Some(i) => {
+            let value = i + key.len();
+            let end = text[value..].find('"').map_or(text.len(), |j| value + j);
+            format!("{}{}", &text[..value], &text[end..])
+        }
+        None => text.to_string(),
+    };
+    crate::report::sha256_hex(emptied.as_bytes())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -551,14 +566,14 @@ mod tests {
 
     #[test]
     fn stats_take_medians_means_and_crossings() {
-        let s = |steps, distance| Score { steps, distance };
+        let s = |cycles, distance| EpisodeScore { distance, cycles, outcome: None };
         let scores = [s(3, 1.0), s(50, 4.0), s(10, 2.0), s(7, 0.5)];
-        let refs: Vec<&Score> = scores.iter().collect();
+        let refs: Vec<&EpisodeScore> = scores.iter().collect();
         let st = Stats::of(&refs, Some(&[0.8, 3.5, 2.5, 0.4])).unwrap();
-        assert_eq!((st.n, st.median_steps, st.mean_steps), (4, 8.5, 17.5));
+        assert_eq!((st.n, st.median_cycles, st.mean_cycles), (4, 8.5, 17.5));
         assert_eq!(st.all_crossed, Some(0.75));
         assert_eq!(st.mean_distance, 1.875);
-        assert_eq!(Stats::of(&refs[..3], None).unwrap().median_steps, 10.0);
+        assert_eq!(Stats::of(&refs[..3], None).unwrap().median_cycles, 10.0);
         assert!(Stats::of(&[], None).is_none());
     }
 
@@ -576,7 +591,10 @@ mod tests {
             "x",
             "x".into(),
             0,
-            vec![Score { steps: 4, distance: 2.0 }, Score { steps: 9, distance: 1.0 }],
+            vec![
+                EpisodeScore { distance: 2.0, cycles: 4, outcome: None },
+                EpisodeScore { distance: 1.0, cycles: 9, outcome: None },
+            ],
             None,
             &terrains,
         );
@@ -593,9 +611,11 @@ mod tests {
             TestTerrain { seed: 1, largest_obstacle_m: 0.035, last_edge_m: 1.0 },
         ];
         let method = |key: &str, test: &[(usize, f64)], course: (usize, f64)| {
-            let s: Vec<Score> = test.iter().map(|&(steps, distance)| Score { steps, distance }).collect();
+            let s: Vec<EpisodeScore> =
+                test.iter().map(|&(cycles, distance)| EpisodeScore { distance, cycles, outcome: None }).collect();
             let mut m = Method::new(key, key.into(), 0, s.clone(), Some(s[..1].to_vec()), &terrains);
-            m.course = vec![CourseScore::new(0.05, Score { steps: course.0, distance: course.1 }, 1.8)];
+            m.course =
+                vec![CourseScore::new(0.05, EpisodeScore { distance: course.1, cycles: course.0, outcome: None }, 1.8)];
             m
         };
         let mut retrained = method("open_loop_retrained", &[(5, 0.5)], (8, 1.9));
@@ -615,24 +635,32 @@ mod tests {
         );
         let share = doc.methods[0].share_of_controller.as_ref().unwrap();
         let bin = |s: &ControllerShare, cm: &str| s.bins.iter().find(|b| b.cm == cm).map(|b| b.share.clone());
-        assert_eq!(bin(share, "0–1"), Some(Share { steps: Some(0.25), distance: Some(0.125) }));
-        assert_eq!(bin(share, "3–4"), Some(Share { steps: Some(0.2), distance: Some(1.5) }));
+        assert_eq!(bin(share, "0–1"), Some(Share { cycles: Some(0.25), distance: Some(0.125) }));
+        assert_eq!(bin(share, "3–4"), Some(Share { cycles: Some(0.2), distance: Some(1.5) }));
         assert_eq!(bin(share, "1–2"), None);
-        assert_eq!(share.starts, Some(Share { steps: Some(0.25), distance: Some(0.125) }));
-        assert_eq!(share.course, Some(Share { steps: Some(0.25), distance: Some(0.25) }));
+        assert_eq!(share.starts, Some(Share { cycles: Some(0.25), distance: Some(0.125) }));
+        assert_eq!(share.course, Some(Share { cycles: Some(0.25), distance: Some(0.25) }));
         // The re-trained method played the first terrain only: its share is against the
         // controller's episode there, not the controller's mean over both.
         let share = doc.methods[1].share_of_controller.as_ref().unwrap();
-        assert_eq!(bin(share, "0–3"), Some(Share { steps: Some(0.125), distance: Some(0.0625) }));
+        assert_eq!(bin(share, "0–3"), Some(Share { cycles: Some(0.125), distance: Some(0.0625) }));
         assert_eq!((share.starts.as_ref(), doc.methods[1].course[0].cleared), (None, true));
         assert!(doc.methods[2].share_of_controller.is_none());
         // The digest covers the rows: an edited score no longer matches it.
         let text = crate::report::to_json(&doc);
         assert_eq!(GeneralizationDoc::read(&text).unwrap(), doc);
-        let edited = text.replacen("\"steps\":10", "\"steps\":11", 1);
+        let edited = text.replacen("\"cycles\":10", "\"cycles\":11", 1);
+        assert_ne!(edited, text);
         assert!(GeneralizationDoc::read(&edited).unwrap_err().to_string().starts_with("digest = "));
         let old = text.replace(GENERALIZATION_SCHEMA, "hopper.generalization/3");
-        assert!(GeneralizationDoc::read(&old).unwrap_err().to_string().contains("expected hopper.generalization/4"));
+        assert!(GeneralizationDoc::read(&old).unwrap_err().to_string().contains("expected hopper.generalization/5"));
+        // A /4 file (the older keys) is checked by its digest over its own bytes.
+        let mut v4 = text.replace(GENERALIZATION_SCHEMA, GENERALIZATION_SCHEMA_V4).replace("\"cycles\":", "\"steps\":");
+        let digest = digest_as_written(&v4);
+        v4 = v4.replace(&doc.digest, &digest);
+        assert_eq!(GeneralizationDoc::read(&v4).unwrap().methods, doc.methods);
+        let edited = v4.replacen("\"steps\":10", "\"steps\":11", 1);
+        assert!(GeneralizationDoc::read(&edited).unwrap_err().to_string().starts_with("digest = "));
     }
 
     #[test]

@@ -28,6 +28,7 @@ pub mod params;
 pub mod policy;
 pub mod report;
 pub mod robustness;
+pub mod score;
 pub mod scorecard;
 pub mod sim;
 pub mod step_heights;

@@ -15,7 +15,7 @@ pub const MAX_INPUT_BYTES: u64 = 256 << 20;
 
 /// Most simulated time one episode may ask for, s (about 28 hours of hopping: 100000 cycles
 /// at 1 Hz). Every path checks it: a policy's frequencies, a learner's slowest action over
-/// `max_steps`, a linear policy's lowest frequency, and each cycle as an episode begins it.
+/// `max_cycles`, a linear policy's lowest frequency, and each cycle as an episode begins it.
 pub const MAX_EPISODE_S: f64 = 1e5;
 
 /// Bytes of one Q value of a feedback table: 8 in memory and about 24 in a checkpoint's text.
@@ -50,10 +50,10 @@ pub const CYCLE_EVENTS_BYTES: f64 = 4000.0;
 /// Bytes of one return-map or fixed-point row: the row, its JSON tree and its text.
 pub const ROW_BYTES: f64 = 1000.0;
 
-/// Bytes of one campaign episode with `max_steps` leg steps: distance, steps, outcome and actions
+/// Bytes of one campaign episode with `max_cycles` leg steps: distance, steps, outcome and actions
 /// in the run, and in the document's text.
-pub fn episode_bytes(max_steps: usize) -> f64 {
-    150.0 + 4.0 * max_steps as f64
+pub fn episode_bytes(max_cycles: usize) -> f64 {
+    150.0 + 4.0 * max_cycles as f64
 }
 
 /// An estimate as messages print it: whole below a million, else three significant digits.

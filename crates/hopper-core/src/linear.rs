@@ -5,22 +5,23 @@
 //!
 //! with `o` the observation, `s` fixed typical magnitudes (one per entry) and `w`, `b` the
 //! learnt weights. `scripts/train_linear_cmaes.py` trains one with CMA-ES and writes a
-//! `hopper.linear/2` document ([`LinearDoc`]) that holds the policy in full, so
+//! `hopper.linear/3` document ([`LinearDoc`]) that holds the policy in full, so
 //! `hopper simulate --policy lin.json` replays it on any terrain and start ([`crate::policy::Linear`]). The sum runs in
 //! entry order and the bias is added last, so another implementation that does the same
 //! floating-point operations in the same order gets the same frequencies bit for bit.
 
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::GreedyResult;
 use crate::error::{check, CoreError};
 use crate::observe::Observation;
 use crate::params::RobotParams;
+use crate::score::EpisodeScore;
 use crate::sim::Start;
 use crate::terrain::Terrain;
 
-/// Schema tag of a linear-policy document (revision 1: the terrain's edges under `step`).
-pub const LINEAR_SCHEMA: &str = "hopper.linear/2";
+/// Schema tag of a linear-policy document (revision 1: the terrain's edges under `step`; 2: the
+/// cycles under `max_steps` and the replay's `steps`; both still read).
+pub const LINEAR_SCHEMA: &str = "hopper.linear/3";
 
 /// A linear policy over the observation, squashed into a frequency band.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -94,7 +95,7 @@ pub struct LinearTraining {
     pub settings: serde_json::Map<String, serde_json::Value>,
 }
 
-/// A `hopper.linear/2` document: a linear policy, where it was recorded, and its replay there.
+/// A `hopper.linear/3` document: a linear policy, where it was recorded, and its replay there.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LinearDoc {
@@ -108,32 +109,34 @@ pub struct LinearDoc {
     pub terrain: Terrain,
     /// The start of the recorded replay.
     pub start: Start,
-    /// Motor cycles per episode (the benchmark: 50).
-    pub max_steps: usize,
+    /// Motor cycles per episode (the benchmark: 50; `max_steps` before `hopper.linear/3`, still
+    /// read).
+    #[serde(alias = "max_steps")]
+    pub max_cycles: usize,
     /// The policy.
     pub policy: LinearPolicy,
     /// Its training.
     pub training: LinearTraining,
     /// The policy played on `terrain` from `start`: what `hopper simulate --policy` reproduces.
-    pub replay: GreedyResult,
+    pub replay: EpisodeScore,
 }
 
 impl LinearDoc {
-    /// Parses and checks a linear-policy document (schema, policy, `max_steps` in 1..=100000).
+    /// Parses and checks a linear-policy document (schema, policy, `max_cycles` in 1..=100000).
     pub fn from_json(text: &str) -> Result<Self, CoreError> {
         let doc: LinearDoc = serde_json::from_str(text).map_err(|e| CoreError::parse("linear policy", e))?;
         if crate::report::current_schema(&doc.schema) != LINEAR_SCHEMA {
             return Err(CoreError::invalid("schema", &doc.schema, &format!("expected {LINEAR_SCHEMA}")));
         }
         doc.policy.observation()?;
-        if doc.max_steps == 0 || doc.max_steps > 100_000 {
-            return Err(CoreError::invalid("max_steps", doc.max_steps, "must be in 1..=100000"));
+        if doc.max_cycles == 0 || doc.max_cycles > 100_000 {
+            return Err(CoreError::invalid("max_cycles", doc.max_cycles, "must be in 1..=100000"));
         }
         let lowest = doc.policy.center_hz - doc.policy.half_range_hz;
         crate::limits::check_episode_time(
             "linear policy",
-            doc.max_steps as f64 / lowest,
-            &format!("max_steps = {} at its lowest frequency, {} Hz", doc.max_steps, crate::error::num(lowest)),
+            doc.max_cycles as f64 / lowest,
+            &format!("max_cycles = {} at its lowest frequency, {} Hz", doc.max_cycles, crate::error::num(lowest)),
         )?;
         doc.terrain.validate()?;
         Ok(doc)

@@ -47,18 +47,23 @@ pub const SCHEMAS: [(&str, &str); 10] = [
 
 /// The older schema tags hopper still reads, each with the current tag of its kind: a file of
 /// the older tag is read (and replaced by a writer of that kind) as one of the current tag.
-pub const OLDER_SCHEMAS: [(&str, &str); 11] = [
+pub const OLDER_SCHEMAS: [(&str, &str); 16] = [
     ("hopper.return_map/1", RETURN_MAP_SCHEMA),
     ("hopper.fixed_points/1", FIXED_POINTS_SCHEMA),
     ("hopper.sim/1", SIM_SCHEMA),
     ("hopper.sweep/1", SWEEP_SCHEMA),
     ("hopper.study/1", STUDY_SCHEMA),
     ("hopper.study/2", STUDY_SCHEMA),
+    (crate::campaign::CAMPAIGN_SCHEMA_V4, crate::campaign::CAMPAIGN_SCHEMA),
     (crate::campaign::CAMPAIGN_SCHEMA_V3, crate::campaign::CAMPAIGN_SCHEMA),
     (crate::campaign::CAMPAIGN_SCHEMA_V2, crate::campaign::CAMPAIGN_SCHEMA),
     (crate::campaign::CAMPAIGN_SCHEMA_V1, crate::campaign::CAMPAIGN_SCHEMA),
     ("hopper.linear/1", crate::linear::LINEAR_SCHEMA),
+    ("hopper.linear/2", crate::linear::LINEAR_SCHEMA),
     ("hopper.mlp/1", crate::policy::MLP_SCHEMA),
+    (crate::policy::MLP_SCHEMA_V2, crate::policy::MLP_SCHEMA),
+    (crate::generalization::GENERALIZATION_SCHEMA_V4, crate::generalization::GENERALIZATION_SCHEMA),
+    ("hopper.robustness/1", crate::robustness::ROBUSTNESS_SCHEMA),
 ];
 
 /// The current tag of the kind `tag` is a revision of ([`OLDER_SCHEMAS`]), or `tag` itself.

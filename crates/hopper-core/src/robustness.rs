@@ -35,11 +35,12 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::dynamics::DIM;
 use crate::error::{check, parse_toml, CoreError};
-use crate::generalization::{Protocol, Score, TestTerrain};
+use crate::generalization::{Protocol, TestTerrain};
 use crate::params::RobotParams;
 use crate::policy::{
     self, load, AdaptRecord, AdaptSettings, Adaptive, ModelPredictive, MpcSettings, Noise, OpenLoop, Policy, View,
 };
+use crate::score::EpisodeScore;
 use crate::sim::{Episode, Robot, SimOptions, SimResult, Start};
 use crate::terrain::Terrain;
 
@@ -165,8 +166,9 @@ impl Variant {
     }
 }
 
-/// Schema tag of a robustness-study document.
-pub const ROBUSTNESS_SCHEMA: &str = "hopper.robustness/1";
+/// Schema tag of a robustness-study document (revision 1: the leg cycles under `max_steps`,
+/// `steps`, `median_steps`, `mean_steps`, `min_steps`).
+pub const ROBUSTNESS_SCHEMA: &str = "hopper.robustness/2";
 
 /// Frequency of the study's fixed floor, Hz (the paper's gait).
 pub const FLOOR_HZ: f64 = 2.7;
@@ -211,7 +213,7 @@ impl Contender {
 }
 
 /// What the study runs: every contender on every variant, on the held-out terrains and the
-/// perturbed starts of `protocol` (its `test_seeds`, `max_height`, `max_steps`, `start`,
+/// perturbed starts of `protocol` (its `test_seeds`, `max_height`, `max_cycles`, `start`,
 /// `start_y0` and `start_xdot0`; its training fields are not used).
 #[derive(Debug, Clone)]
 pub struct Study {
@@ -251,7 +253,7 @@ pub struct Plan {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Played {
     /// Its score.
-    pub score: Score,
+    pub score: EpisodeScore,
     /// For the controller: the distance between the hip position its model predicted for each
     /// cycle it played and the one observed after it, m (cycles it predicted to fail left out).
     pub prediction_errors_m: Vec<f64>,
@@ -301,7 +303,7 @@ impl Plan {
     /// Decisions of the model-predictive controller the study takes at most (a size to warn of).
     pub fn controller_cycles(&self) -> usize {
         let mpc = self.study.contenders.iter().filter(|c| c.is_controller()).count();
-        mpc * self.robots.len() * (self.terrains.len() + self.starts.len()) * self.study.protocol.max_steps
+        mpc * self.robots.len() * (self.terrains.len() + self.starts.len()) * self.study.protocol.max_cycles
     }
 
     /// The terrain and start of episode `e`.
@@ -318,10 +320,14 @@ impl Plan {
         let variant = &self.study.variants.variant[task.variant];
         let robot = &self.robots[task.variant];
         let (terrain, start) = self.episode(task.episode);
-        let max_steps = self.study.protocol.max_steps;
+        let max_cycles = self.study.protocol.max_cycles;
         let noise = variant.noise.clone().map(|n| Noise { seed: n.seed.wrapping_add(task.episode as u64), ..n });
         let opts = SimOptions::default();
-        let played = |r: SimResult| Played { score: Score::of(&r), prediction_errors_m: vec![], adaptation: None };
+        let played = |r: SimResult| Played {
+            score: EpisodeScore::reached(&r.outcome),
+            prediction_errors_m: vec![],
+            adaptation: None,
+        };
         match &self.study.contenders[task.contender] {
             Contender::File { text, .. } => {
                 let policy = load(text, None)?.policy;
@@ -329,11 +335,11 @@ impl Plan {
                     Some(n) if !policy.is_open_loop() => Box::new(Noisy::new(policy, &n)),
                     _ => policy,
                 };
-                Ok(played(policy::play(policy.as_mut(), robot, &terrain, &start, &opts, max_steps)?))
+                Ok(played(policy::play(policy.as_mut(), robot, &terrain, &start, &opts, max_cycles)?))
             }
             Contender::Fixed(hz) => {
-                let mut fixed = OpenLoop::new(vec![*hz; max_steps])?;
-                Ok(played(policy::play(&mut fixed, robot, &terrain, &start, &opts, max_steps)?))
+                let mut fixed = OpenLoop::new(vec![*hz; max_cycles])?;
+                Ok(played(policy::play(&mut fixed, robot, &terrain, &start, &opts, max_cycles)?))
             }
             Contender::ModelPredictive(s) => {
                 let settings = MpcSettings { noise, ..s.clone() };
@@ -343,7 +349,7 @@ impl Plan {
                     robot,
                     &terrain,
                     start,
-                    max_steps,
+                    max_cycles,
                 )?;
                 Ok(Played { score, prediction_errors_m: errors, adaptation: None })
             }
@@ -355,7 +361,7 @@ impl Plan {
                     robot,
                     &terrain,
                     start,
-                    max_steps,
+                    max_cycles,
                 )?;
                 Ok(Played { score, prediction_errors_m: errors, adaptation: Some(c.record()) })
             }
@@ -377,7 +383,7 @@ impl Plan {
                     .map(|c| {
                         let first = (v * n_c + c) * per;
                         let mine = &results[first..first + per];
-                        let scores: Vec<Score> = mine.iter().map(|p| p.score.clone()).collect();
+                        let scores: Vec<EpisodeScore> = mine.iter().map(|p| p.score.clone()).collect();
                         let is_mpc = self.study.contenders[c].is_controller();
                         let fits: Vec<&AdaptRecord> = mine.iter().filter_map(|p| p.adaptation.as_ref()).collect();
                         let errors: Vec<f64> =
@@ -409,18 +415,18 @@ impl Plan {
 }
 
 /// Plays a controller `decide` (the frequency of a cycle from its index and the observed state,
-/// and the state it predicts for the cycle's end) on `robot` for at most `max_steps` cycles: its
+/// and the state it predicts for the cycle's end) on `robot` for at most `max_cycles` cycles: its
 /// score and the distance between each predicted and observed hip position, m.
 fn controlled(
     mut decide: impl FnMut(usize, &[f64; DIM]) -> Result<(f64, Option<[f64; DIM]>), CoreError>,
     robot: &Robot,
     terrain: &Terrain,
     start: Start,
-    max_steps: usize,
-) -> Result<(Score, Vec<f64>), CoreError> {
+    max_cycles: usize,
+) -> Result<(EpisodeScore, Vec<f64>), CoreError> {
     let mut ep = Episode::new(robot, terrain, start, SimOptions::default())?;
     let mut errors = vec![];
-    for cycle in 0..max_steps {
+    for cycle in 0..max_cycles {
         let (omega_hz, predicted) = decide(cycle, ep.state())?;
         ep.advance(omega_hz)?;
         if let Some(p) = predicted {
@@ -431,7 +437,7 @@ fn controlled(
             break;
         }
     }
-    Ok((Score::of(&ep.finish()), errors))
+    Ok((EpisodeScore::reached(&ep.finish().outcome), errors))
 }
 
 /// A state-reading policy fed a noisy observation: Gaussian noise of [`Noise`]'s deviations on
@@ -464,17 +470,21 @@ impl Policy for Noisy {
     }
 }
 
-/// Statistics of episodes: leg steps and distance.
+/// Statistics of episodes: leg cycles and distance.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Episodes.
     pub n: usize,
-    /// Median leg steps (the mean of the middle two for an even count).
-    pub median_steps: f64,
-    /// Mean leg steps.
-    pub mean_steps: f64,
-    /// Fewest leg steps.
-    pub min_steps: usize,
+    /// Median leg cycles (the mean of the middle two for an even count; `median_steps` before
+    /// `hopper.robustness/2`, as are the next two's `mean_steps`, `min_steps`: still read).
+    #[serde(alias = "median_steps")]
+    pub median_cycles: f64,
+    /// Mean leg cycles.
+    #[serde(alias = "mean_steps")]
+    pub mean_cycles: f64,
+    /// Fewest leg cycles.
+    #[serde(alias = "min_steps")]
+    pub min_cycles: usize,
     /// Median distance, m.
     pub median_distance_m: f64,
     /// Mean distance, m.
@@ -495,20 +505,20 @@ fn median(sorted: &[f64]) -> f64 {
 
 impl Summary {
     /// The statistics of `scores` (`None` for none).
-    pub fn of(scores: &[Score]) -> Option<Self> {
+    pub fn of(scores: &[EpisodeScore]) -> Option<Self> {
         if scores.is_empty() {
             return None;
         }
         let n = scores.len();
-        let mut steps: Vec<f64> = scores.iter().map(|s| s.steps as f64).collect();
+        let mut cycles: Vec<f64> = scores.iter().map(|s| s.cycles as f64).collect();
         let mut dist: Vec<f64> = scores.iter().map(|s| s.distance).collect();
-        steps.sort_by(f64::total_cmp);
+        cycles.sort_by(f64::total_cmp);
         dist.sort_by(f64::total_cmp);
         Some(Summary {
             n,
-            median_steps: median(&steps),
-            mean_steps: steps.iter().sum::<f64>() / n as f64,
-            min_steps: scores.iter().map(|s| s.steps).min().unwrap_or(0),
+            median_cycles: median(&cycles),
+            mean_cycles: cycles.iter().sum::<f64>() / n as f64,
+            min_cycles: scores.iter().map(|s| s.cycles).min().unwrap_or(0),
             median_distance_m: median(&dist),
             mean_distance_m: dist.iter().sum::<f64>() / n as f64,
             min_distance_m: dist[0],
@@ -611,7 +621,7 @@ pub struct Row {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub adaptation: Option<AdaptStats>,
     /// Every episode's score: the test terrains in seed order, then the starts.
-    pub scores: Vec<Score>,
+    pub scores: Vec<EpisodeScore>,
 }
 
 /// The table of one variant.
@@ -625,7 +635,7 @@ pub struct VariantRows {
     pub rows: Vec<Row>,
 }
 
-/// A `hopper.robustness/1` document.
+/// A `hopper.robustness/2` document.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RobustnessDoc {
     /// [`ROBUSTNESS_SCHEMA`].
@@ -710,7 +720,7 @@ mod tests {
         .unwrap();
         let protocol = Protocol {
             test_seeds: [1000, 1000],
-            max_steps: 3,
+            max_cycles: 3,
             start_y0: vec![0.03],
             start_xdot0: vec![0.1],
             ..Protocol::default()
@@ -742,7 +752,7 @@ mod tests {
             &SimOptions::default(),
         )
         .unwrap();
-        assert_eq!(doc.variants[1].rows[0].scores[0], Score::of(&fixed));
+        assert_eq!(doc.variants[1].rows[0].scores[0], EpisodeScore::reached(&fixed.outcome));
         let all = doc.variants[1].rows[0].all.as_ref().unwrap();
         let s = &doc.variants[1].rows[0].scores;
         assert_eq!(all.min_distance_m, s[0].distance.min(s[1].distance));

@@ -51,7 +51,7 @@ impl Plan {
             })
             .collect::<Result<Vec<_>, CoreError>>()?;
         let episodes = campaigns.len() as f64 * base.runs as f64 * base.episodes as f64;
-        let bytes_each = crate::limits::episode_bytes(base.learner.max_steps);
+        let bytes_each = crate::limits::episode_bytes(base.learner.max_cycles);
         crate::limits::check_memory("study", episodes, "episodes", bytes_each)?;
         let tasks =
             (0..campaigns.len()).flat_map(|height| (0..base.runs).map(move |run| Task { height, run })).collect();
@@ -125,7 +125,7 @@ mod tests {
 
     fn base(runs: usize, episodes: usize) -> CampaignConfig {
         let robot = RobotParams::preset(crate::params::DEFAULT_PRESET).unwrap();
-        let learner = LearnerConfig { max_steps: 8, ..LearnerConfig::default() };
+        let learner = LearnerConfig { max_cycles: 8, ..LearnerConfig::default() };
         CampaignConfig::new(robot, Terrain::flat(), learner, runs, episodes)
     }
 

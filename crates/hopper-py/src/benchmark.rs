@@ -36,7 +36,7 @@ pub fn benchmark_protocol<'py>(
         train_seeds: [train_seeds.0, train_seeds.1],
         test_seeds: [test_seeds.0, test_seeds.1],
         max_height: max_height_m,
-        max_steps: max_cycles,
+        max_cycles,
         ..Protocol::default()
     };
     protocol.validate()?;
@@ -66,7 +66,7 @@ pub fn benchmark_protocol<'py>(
     d.set_item("starts", protocol.starts())?;
     d.set_item("height_bins", HEIGHT_BINS.to_vec())?;
     d.set_item("max_height_m", protocol.max_height)?;
-    d.set_item("max_cycles", protocol.max_steps)?;
+    d.set_item("max_cycles", protocol.max_cycles)?;
     d.set_item("protocol", hopper_core::report::to_json(&protocol))?;
     Ok(d)
 }

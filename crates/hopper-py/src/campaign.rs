@@ -1,5 +1,5 @@
 //! Campaigns (§IV): the configuration, its runs on a rayon pool or one at a time (for an outside
-//! executor), and the `hopper.campaign/4` document, the same bytes `hopper optimize` writes.
+//! executor), and the `hopper.campaign/5` document, the same bytes `hopper optimize` writes.
 
 use std::path::PathBuf;
 
@@ -76,7 +76,7 @@ impl Config {
     }
 }
 
-/// A `hopper.campaign/4` document (or an older `/3`, `/2` or `/1` one): configuration, finished runs and their summary.
+/// A `hopper.campaign/5` document (or an older `/4`, `/3`, `/2` or `/1` one): configuration, finished runs and their summary.
 #[pyclass(module = "hopper._hopper", frozen)]
 pub struct Campaign {
     doc: CampaignDoc,
@@ -139,7 +139,7 @@ impl Campaign {
         }
     }
 
-    /// The `hopper.campaign/4` document, byte-identical to `hopper optimize`'s file.
+    /// The `hopper.campaign/5` document, byte-identical to `hopper optimize`'s file.
     fn to_json(&self, py: Python<'_>) -> String {
         py.detach(|| self.doc.to_json())
     }

@@ -11,7 +11,7 @@ use pyo3::types::PyDict;
 
 use hopper_core::dynamics::DIM;
 use hopper_core::error::parse_toml;
-use hopper_core::policy::dagger::{rollout, RolloutSpec};
+use hopper_core::policy::dagger::{rollout, Rollout, RolloutSpec};
 use hopper_core::policy::mlp::MlpPolicy;
 use hopper_core::policy::MpcSettings;
 use hopper_core::Start;
@@ -25,7 +25,7 @@ use crate::robot::{Robot, Terrain};
 /// over `terrains[terrain_index]` from an apex `y0` m high at `xdot0` m/s, for `max_cycles`
 /// cycles at most. With `expert`, the controller of TOML `settings` (None: the defaults),
 /// planning on `robots[expert_index]`, labels every cycle-start state; `student` (the JSON
-/// text of a `hopper.mlp/2` file's `policy`, None: the expert plays) plays each cycle unless
+/// text of a `hopper.mlp/3` file's `policy`, None: the expert plays) plays each cycle unless
 /// the cycle's draw (stream = the episode's index of seed `seed`) is below `beta`. The
 /// observations recorded read the ground `ahead_m` m ahead. Episodes run on `jobs` threads
 /// (None: one per core); `progress` (a label) shows a bar on stderr. The result does not
@@ -38,7 +38,7 @@ use crate::robot::{Robot, Terrain};
 /// lookahead cycles its best branch survived, the actions surviving one more cycle after its
 /// best scored branch, that branch's progress from the state, −inf where the first cycle
 /// failed; `hopper_core::policy::model_predictive::ActionScore`, whose rule over them gives the
-/// label); per-episode arrays `steps`, `distance` (m) and the list `outcome` (`completed` or the failure); and `work`, a dict
+/// label); per-episode arrays `cycles` (leg cycles completed), `distance` (m) and the list `outcome` (`completed` or the failure); and `work`, a dict
 /// of the expert's `decisions`, `cycles_simulated`, `rhs_evals`.
 #[pyfunction]
 #[pyo3(signature = (robots, terrains, episodes, student = None, beta = 1.0, expert = true, settings = None, seed = 0, max_cycles = 50, ahead_m = vec![], jobs = None, progress = None))]
@@ -152,9 +152,10 @@ pub fn dagger_rollouts<'py>(
     d.set_item("score_cycles", score_cycles.into_pyarray(py).reshape([labelled, actions])?)?;
     d.set_item("score_next", score_next.into_pyarray(py).reshape([labelled, actions])?)?;
     d.set_item("score_progress_m", score_progress.into_pyarray(py).reshape([labelled, actions])?)?;
-    d.set_item("steps", out.iter().map(|r| r.steps as i64).collect::<Vec<_>>().into_pyarray(py))?;
-    d.set_item("distance", out.iter().map(|r| r.distance).collect::<Vec<_>>().into_pyarray(py))?;
-    d.set_item("outcome", out.iter().map(|r| r.outcome).collect::<Vec<_>>())?;
+    d.set_item("cycles", out.iter().map(|r| r.score.cycles as i64).collect::<Vec<_>>().into_pyarray(py))?;
+    d.set_item("distance", out.iter().map(|r| r.score.distance).collect::<Vec<_>>().into_pyarray(py))?;
+    let outcome = |r: &Rollout| r.score.outcome.map_or("", |s| s.name());
+    d.set_item("outcome", out.iter().map(outcome).collect::<Vec<_>>())?;
     let work = PyDict::new(py);
     work.set_item("decisions", decisions)?;
     work.set_item("cycles_simulated", cycles_simulated)?;

@@ -14,14 +14,14 @@ use crate::error::{guarded, Result};
 use crate::parallel::par_map;
 use crate::robot::{robot_params, Robot};
 
-/// The `hopper.generalization/4` document, as JSON (the bytes of the CLI's `--out` file), of
+/// The `hopper.generalization/5` document, as JSON (the bytes of the CLI's `--out` file), of
 /// the benchmark on `robot` (default: the default preset) with the protocol's fields as
 /// arguments, the feedback learner of `learner_toml` (TOML; `None`: the defaults), the policy
 /// files `policies` (row name, text), the controller of `mpc_toml` (TOML; `None`: the
 /// defaults) unless `mpc` is false, and the rows of the document `reuse` (JSON text) copied
 /// where it claims the same study.
 #[pyfunction]
-#[pyo3(signature = (robot = None, train_seeds = (0, 99), test_seeds = (1000, 1099), max_height = 0.05, max_steps = 50, runs = 10, episodes = 100, feedback_episodes = 2000, retrain_terrains = 100, seed = 0, learner_toml = None, policies = vec![], mpc = true, mpc_toml = None, reuse = None, jobs = None))]
+#[pyo3(signature = (robot = None, train_seeds = (0, 99), test_seeds = (1000, 1099), max_height = 0.05, max_cycles = 50, runs = 10, episodes = 100, feedback_episodes = 2000, retrain_terrains = 100, seed = 0, learner_toml = None, policies = vec![], mpc = true, mpc_toml = None, reuse = None, jobs = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn study_generalization(
     py: Python<'_>,
@@ -29,7 +29,7 @@ pub fn study_generalization(
     train_seeds: (u64, u64),
     test_seeds: (u64, u64),
     max_height: f64,
-    max_steps: usize,
+    max_cycles: usize,
     runs: usize,
     episodes: usize,
     feedback_episodes: usize,
@@ -47,7 +47,7 @@ pub fn study_generalization(
         train_seeds: [train_seeds.0, train_seeds.1],
         test_seeds: [test_seeds.0, test_seeds.1],
         max_height,
-        max_steps,
+        max_cycles,
         start: Start::default(),
         runs,
         episodes,

@@ -55,8 +55,16 @@ fn repr_at(fields: &Bound<'_, PyAny>, path: &serde_path_to_error::Path) -> Strin
 /// None keeps the default. serde reads the fields into the core's `LearnerConfig` (pythonize),
 /// so a value of the wrong kind is a `TypeError` and one out of range a `ValueError`, each
 /// naming the field; an unknown name is a `ValueError` naming every unknown one and listing the
-/// known ones.
+/// known ones. `max_steps`, the old name of `max_cycles`, is read as it (a `TypeError` where
+/// both are given).
 pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> Result<LearnerConfig> {
+    let pairs: Vec<(String, Bound<'_, PyAny>)> = pairs
+        .iter()
+        .map(|(k, v)| (if k == "max_steps" { "max_cycles".to_string() } else { k.clone() }, v.clone()))
+        .collect();
+    if pairs.iter().filter(|(k, _)| k == "max_cycles").count() > 1 {
+        return Err(Error::type_error("max_steps is the old name of max_cycles: give one of them"));
+    }
     let known = match serde_json::to_value(LearnerConfig::default()) {
         Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect::<Vec<_>>(),
         _ => unreachable!("LearnerConfig serialises to an object"),
@@ -105,7 +113,8 @@ pub fn config_from_pairs(prefix: &str, pairs: &[(String, Bound<'_, PyAny>)]) -> 
 /// os.PathLike) of a `learn.toml` file as `hopper optimize --config` reads it.
 #[derive(FromPyObject)]
 pub enum LearnerArg<'py> {
-    /// `{"max_steps": 10, "alpha": 0.3}`: fields over the defaults.
+    /// `{"max_cycles": 10, "alpha": 0.3}`: fields over the defaults (`max_steps`, the old
+    /// name of `max_cycles`, still read).
     #[pyo3(annotation = "dict")]
     Fields(Bound<'py, PyMapping>),
     /// A `learn.toml` file.
@@ -238,14 +247,15 @@ impl Learner {
 
 #[pymethods]
 impl Learner {
-    /// A learner with every Q entry `q_init`, or resuming from `q` (max_steps × n_actions).
-    /// None keeps a field's default (see `LearnerConfig` in the core).
+    /// A learner with every Q entry `q_init`, or resuming from `q` (max_cycles × n_actions).
+    /// None keeps a field's default (see `LearnerConfig` in the core); `max_steps` is the old
+    /// name of `max_cycles`.
     #[new]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (actions_hz = None, max_steps = None, alpha = None, gamma = None, epsilon = None, q_init = None, fail_reward = None, rule = None, q = None))]
+    #[pyo3(signature = (actions_hz = None, max_cycles = None, alpha = None, gamma = None, epsilon = None, q_init = None, fail_reward = None, rule = None, q = None, max_steps = None))]
     fn new(
         actions_hz: Option<Bound<'_, PyAny>>,
-        max_steps: Option<Bound<'_, PyAny>>,
+        max_cycles: Option<Bound<'_, PyAny>>,
         alpha: Option<Bound<'_, PyAny>>,
         gamma: Option<Bound<'_, PyAny>>,
         epsilon: Option<Bound<'_, PyAny>>,
@@ -253,9 +263,11 @@ impl Learner {
         fail_reward: Option<Bound<'_, PyAny>>,
         rule: Option<Bound<'_, PyAny>>,
         q: Option<Vec<Vec<f64>>>,
+        max_steps: Option<Bound<'_, PyAny>>,
     ) -> Result<Self> {
         let named = [
             ("actions_hz", actions_hz),
+            ("max_cycles", max_cycles),
             ("max_steps", max_steps),
             ("alpha", alpha),
             ("gamma", gamma),
@@ -283,7 +295,7 @@ impl Learner {
         Ok(Learner { inner: inner? })
     }
 
-    /// The configuration: a dict of `actions_hz` (Hz), `max_steps`, `q_init`, `alpha`, `gamma`,
+    /// The configuration: a dict of `actions_hz` (Hz), `max_cycles`, `q_init`, `alpha`, `gamma`,
     /// `epsilon`, `fail_reward` (m) and `rule`. `Learner(**learner.config)` makes a fresh one.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
@@ -296,10 +308,16 @@ impl Learner {
         self.inner.config().actions_hz.clone()
     }
 
-    /// Rows of Q: the longest policy, in leg steps.
+    /// Rows of Q: the longest policy, in leg cycles.
+    #[getter]
+    fn max_cycles(&self) -> usize {
+        self.inner.config().max_cycles
+    }
+
+    /// `max_cycles` by its old name.
     #[getter]
     fn max_steps(&self) -> usize {
-        self.inner.config().max_steps
+        self.inner.config().max_cycles
     }
 
     /// Columns of Q: the number of actions.
@@ -308,15 +326,15 @@ impl Learner {
         self.columns()
     }
 
-    /// A copy of Q (max_steps × n_actions, read-only numpy array).
+    /// A copy of Q (max_cycles × n_actions, read-only numpy array).
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f64>>> {
-        let a = self.inner.q().to_vec().into_pyarray(py).reshape([self.inner.config().max_steps, self.columns()])?;
+        let a = self.inner.q().to_vec().into_pyarray(py).reshape([self.inner.config().max_cycles, self.columns()])?;
         a.getattr("flags")?.setattr("writeable", false)?;
         Ok(a)
     }
 
-    /// Draws a policy (eq. 6): one action index per leg step, max_steps long. `rng` is an
+    /// Draws a policy (eq. 6): one action index per leg step, max_cycles long. `rng` is an
     /// `Rng`, advanced by the draw; or an int campaign seed, with `run` the run index, for a
     /// one-off draw from the start of that stream.
     #[pyo3(signature = (rng, run = None))]
@@ -351,9 +369,9 @@ impl Learner {
     }
 
     /// The roulette wheel of eq. 6 for leg step `step` (0-based row of Q): the probability of
-    /// each action. IndexError unless `0 <= step < max_steps`.
+    /// each action. IndexError unless `0 <= step < max_cycles`.
     fn probabilities<'py>(&self, py: Python<'py>, step: i64) -> Result<Bound<'py, PyArray1<f64>>> {
-        let rows = self.inner.config().max_steps;
+        let rows = self.inner.config().max_cycles;
         let step = usize::try_from(step)
             .ok()
             .filter(|&s| s < rows)
@@ -369,8 +387,8 @@ impl Learner {
     fn __repr__(&self) -> String {
         let c = self.inner.config();
         format!(
-            "Learner(max_steps={}, n_actions={}, rule={:?})",
-            c.max_steps,
+            "Learner(max_cycles={}, n_actions={}, rule={:?})",
+            c.max_cycles,
             c.actions_hz.len(),
             serde_json::to_value(c.rule).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
         )

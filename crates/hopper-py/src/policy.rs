@@ -41,7 +41,7 @@ pub fn policy_info<'py>(py: Python<'py>, text: &str, run: Option<i64>) -> Result
     Ok(d)
 }
 
-/// Plays every linear policy of `policies` (each a `hopper.linear/2` file's `policy` table, a
+/// Plays every linear policy of `policies` (each a `hopper.linear/3` file's `policy` table, a
 /// dict) on every terrain of `terrains` from (`y0` m, `xdot0` m/s) for at most `max_cycles`
 /// cycles, by the core's linear policy and its one play loop, the pairs in parallel on
 /// `threads` threads with the GIL released. Returns a dict of `cycles` (cycles completed, an
@@ -104,8 +104,8 @@ pub fn play_linear<'py>(
     Ok(d)
 }
 
-/// The `hopper.linear/2` document, as the JSON text the core writes, of `policy` (a
-/// `hopper.linear/2` file's `policy` table, a dict) trained as `training` records (a dict of
+/// The `hopper.linear/3` document, as the JSON text the core writes, of `policy` (a
+/// `hopper.linear/3` file's `policy` table, a dict) trained as `training` records (a dict of
 /// `optimiser`, `episodes`, `settings`): its replay is the policy played by `robot` on
 /// `terrain` from (`y0` m, `xdot0` m/s) for at most `max_cycles` cycles, what `hopper simulate
 /// --policy` reproduces. ValueError naming the field for a bad policy or record.

@@ -12,15 +12,15 @@ use crate::error::{guarded, Error, Result};
 use crate::parallel::par_map;
 use crate::robot::{robot_params, Robot};
 
-/// The `hopper.robustness/1` document, as JSON, of the policy files `policies` (label, text),
+/// The `hopper.robustness/2` document, as JSON, of the policy files `policies` (label, text),
 /// the fixed 2.7 Hz floor and, with `mpc`, the model-predictive controller of settings
 /// `mpc_toml` (TOML; `None`: the defaults) and, with `adapt`, the adapting controller of those
 /// settings and adaptation settings `adapt_toml` (TOML; `None`: the defaults), as
 /// `--adapt [adapt.toml]`, on every variant of `variants_toml` (TOML; `None`: the default set)
 /// over `robot` (default: the default preset), on test terrains `test_seeds` and the
-/// benchmark's perturbed starts, `max_steps` cycles each.
+/// benchmark's perturbed starts, `max_cycles` cycles each.
 #[pyfunction]
-#[pyo3(signature = (robot = None, variants_toml = None, policies = vec![], mpc = true, mpc_toml = None, adapt = false, adapt_toml = None, test_seeds = (1000, 1099), max_height = 0.05, max_steps = 50, jobs = None))]
+#[pyo3(signature = (robot = None, variants_toml = None, policies = vec![], mpc = true, mpc_toml = None, adapt = false, adapt_toml = None, test_seeds = (1000, 1099), max_height = 0.05, max_cycles = 50, jobs = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn study_robustness(
     py: Python<'_>,
@@ -33,7 +33,7 @@ pub fn study_robustness(
     adapt_toml: Option<String>,
     test_seeds: (u64, u64),
     max_height: f64,
-    max_steps: usize,
+    max_cycles: usize,
     jobs: Option<i64>,
 ) -> Result<String> {
     let jobs = jobs_arg(jobs)?;
@@ -59,7 +59,7 @@ pub fn study_robustness(
         };
         contenders.push(Contender::Adaptive(settings, a));
     }
-    let protocol = Protocol { test_seeds: [test_seeds.0, test_seeds.1], max_height, max_steps, ..Protocol::default() };
+    let protocol = Protocol { test_seeds: [test_seeds.0, test_seeds.1], max_height, max_cycles, ..Protocol::default() };
     let plan = guarded(|| Plan::new(Study { nominal, variants, contenders, protocol }))?;
     if plan.tasks().is_empty() {
         return Err(Error::value("the study has no episodes"));

@@ -85,7 +85,7 @@ const GEN_SMALL: [&str; 18] = [
     "0:1",
     "--test-seeds",
     "1000:1002",
-    "--max-steps",
+    "--max-cycles",
     "3",
     "--runs",
     "2",
@@ -109,7 +109,7 @@ fn the_generalization_study_is_the_same_bytes_for_any_jobs_and_bounds_the_method
     let one = std::fs::read(dir.path().join("one.json")).unwrap();
     assert!(one == std::fs::read(dir.path().join("two.json")).unwrap(), "one and two threads differ");
     let doc = read_json(&dir.path().join("one.json"));
-    assert_eq!(doc["schema"], "hopper.generalization/4");
+    assert_eq!(doc["schema"], "hopper.generalization/5");
     let keys: Vec<&str> = doc["methods"].as_array().unwrap().iter().map(|m| m["key"].as_str().unwrap()).collect();
     assert_eq!(keys, ["fixed", "open_loop_flat", "open_loop_retrained", "feedback", "model_predictive"]);
     let m = |k: &str| doc["methods"].as_array().unwrap().iter().find(|m| m["key"] == k).unwrap().clone();
@@ -133,12 +133,12 @@ fn the_generalization_study_is_the_same_bytes_for_any_jobs_and_bounds_the_method
     // The controller survives all 3 cycles everywhere; every other method is a share of it, on
     // the terrains, from the starts and on the Fig. 7 course of 3, 5, 7 and 9 cm.
     for s in m("model_predictive")["test"].as_array().unwrap() {
-        assert_eq!(s["steps"], 3);
+        assert_eq!(s["cycles"], 3);
     }
     let share = &m("fixed")["share_of_controller"];
     let pooled = m("fixed")["bins"].as_array().unwrap().iter().find(|b| b["cm"] == "0–3").unwrap().clone();
     let pooled_share = share["bins"].as_array().unwrap().iter().find(|b| b["cm"] == "0–3").unwrap();
-    assert_eq!(pooled_share["steps"].as_f64().unwrap(), pooled["mean_steps"].as_f64().unwrap() / 3.0);
+    assert_eq!(pooled_share["cycles"].as_f64().unwrap(), pooled["mean_cycles"].as_f64().unwrap() / 3.0);
     let mean = |row: &serde_json::Value, what: &str| {
         let v = row[what].as_array().unwrap();
         v.iter().map(|s| s["distance"].as_f64().unwrap()).sum::<f64>() / v.len() as f64
@@ -213,7 +213,7 @@ fn a_policy_file_row_is_the_file_replayed() {
         assert!(o.status.success(), "{}", stderr(&o));
         let s = read_json(&dir.path().join("s.json"));
         assert_eq!(score["distance"], s["outcome"]["distance"], "{flags:?}");
-        assert_eq!(score["steps"], s["outcome"]["cycles_completed"], "{flags:?}");
+        assert_eq!(score["cycles"], s["outcome"]["cycles_completed"], "{flags:?}");
     }
     // --reuse of a study without the files copies its learnt rows and plays only the files'
     // (2 rows × (3 terrains + 12 starts + 4 course heights)): the same bytes as computing all.
@@ -229,13 +229,13 @@ fn a_policy_file_row_is_the_file_replayed() {
     edited["methods"][1]["test"][0]["distance"] = serde_json::json!(12.5);
     std::fs::write(dir.path().join("edited.json"), serde_json::to_string(&edited).unwrap()).unwrap();
     let mut longer = GEN_SMALL.to_vec();
-    let at = longer.iter().position(|f| *f == "--max-steps").unwrap();
+    let at = longer.iter().position(|f| *f == "--max-cycles").unwrap();
     longer[at + 1] = "4";
     for (flags, needle) in [
         ([&GEN_SMALL[..], &["--reuse", "edited.json"]].concat(), "--reuse edited.json: digest = "),
         (
             [&longer[..], &["--reuse", "base.json"]].concat(),
-            "--reuse protocol.max_steps = 3 there, 4 here: the reused document is of another study",
+            "--reuse protocol.max_cycles = 3 there, 4 here: the reused document is of another study",
         ),
     ] {
         let o = hopper(dir.path(), &[&flags[..], &["--out", "x.json"]].concat());
@@ -249,6 +249,7 @@ fn a_policy_file_row_is_the_file_replayed() {
 }
 
 /// A small study (every flag here is refused before any work); the flags under test add the rest.
+/// It gives the cycles by `--max-steps`, the old name of `--max-cycles`, still read.
 const GEN_TINY: [&str; 11] = [
     "study",
     "generalization",
@@ -335,5 +336,43 @@ fn study_and_scorecard_files_keep_their_bytes() {
         assert!(o.status.success(), "{}", stderr(&o));
         let ours = std::fs::read(dir.path().join(name)).unwrap();
         assert!(ours == std::fs::read(fixtures.join(name)).unwrap(), "{name} differs from the fixture");
+    }
+}
+
+/// A generalisation document of the binary from before its leg cycles were named so
+/// (`hopper.generalization/4`: `max_steps`, `steps`, `median_steps`, `mean_steps`;
+/// `fixtures/README.md`) is reused as written, checked by its digest over its own bytes: the
+/// study reusing it is the same bytes as the study computed afresh, and an edited copy is
+/// refused naming the digest. The committed benchmark documents, kept in that revision, are
+/// reused too.
+#[test]
+fn generalization_documents_of_revision_4_are_reused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::copy(fixtures().join("generalization-4.json"), d.join("old.json")).unwrap();
+    let old = std::fs::read_to_string(d.join("old.json")).unwrap();
+    assert!(old.contains("\"schema\":\"hopper.generalization/4\"") && old.contains("\"mean_steps\":"));
+    let o = hopper(d, &[&GEN_SMALL[..], &["--no-mpc", "--out", "fresh.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = hopper(d, &[&GEN_SMALL[..], &["--no-mpc", "--reuse", "old.json", "--out", "reused.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = |f: &str| std::fs::read(d.join(f)).unwrap();
+    assert!(bytes("reused.json") == bytes("fresh.json"), "the study reusing the /4 file differs");
+    assert_eq!(read_json(&d.join("fresh.json"))["schema"], "hopper.generalization/5");
+    let edited = old.replacen("\"steps\":3", "\"steps\":2", 1);
+    assert_ne!(edited, old);
+    std::fs::write(d.join("edited.json"), edited).unwrap();
+    let o = hopper(d, &[&GEN_SMALL[..], &["--no-mpc", "--reuse", "edited.json", "--out", "x.json"]].concat());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--reuse edited.json: digest = "), "{}", stderr(&o));
+    // The committed documents: of another protocol than this toy study, so refused for it, but
+    // past their digest check.
+    for f in ["examples/benchmark/generalization.json", "examples/benchmark/sb3/generalization-students.json"] {
+        let o = hopper(
+            d,
+            &[&GEN_SMALL[..], &["--no-mpc", "--reuse", root().join(f).to_str().unwrap(), "--out", "x.json"]].concat(),
+        );
+        assert_eq!(o.status.code(), Some(2), "{f}: {}", stderr(&o));
+        assert!(stderr(&o).contains("the reused document is of another study"), "{f}: {}", stderr(&o));
     }
 }

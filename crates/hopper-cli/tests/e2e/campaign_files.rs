@@ -215,7 +215,7 @@ fn files_of_the_previous_binary_replay_and_are_not_resumed() {
 
 /// Campaign files of the binary from before the terrain's edges and the leg steps' cycles were
 /// named so (`hopper.campaign/2`, `fixtures/README.md`) are read with their keys and digests as
-/// written: a run replays, and a partial one resumes into the same `hopper.campaign/4` bytes as
+/// written: a run replays, and a partial one resumes into the same `hopper.campaign/5` bytes as
 /// the whole campaign run afresh.
 #[test]
 fn files_of_the_previous_revision_replay_and_resume_into_the_current_one() {
@@ -252,7 +252,7 @@ fn files_of_the_previous_revision_replay_and_resume_into_the_current_one() {
     let o = hopper(d, &fresh);
     assert!(o.status.success(), "{}", stderr(&o));
     let resumed = std::fs::read_to_string(d.join("partial-2.json")).unwrap();
-    assert_eq!(read_json(&d.join("fresh.json"))["schema"], "hopper.campaign/4");
+    assert_eq!(read_json(&d.join("fresh.json"))["schema"], "hopper.campaign/5");
     assert!(resumed == std::fs::read_to_string(d.join("fresh.json")).unwrap(), "the resumed file differs");
     // An edited older file is refused as a current one is.
     let text = std::fs::read_to_string(d.join("campaign-2.json")).unwrap();
@@ -260,4 +260,69 @@ fn files_of_the_previous_revision_replay_and_resume_into_the_current_one() {
     let o = hopper(d, &["simulate", "--policy", "edited.json"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("config_digest"), "{}", stderr(&o));
+}
+
+/// Feedback campaign files of the binary from before the learner's `max_steps` and the greedy
+/// play's `steps` were named `max_cycles` and `cycles` (`hopper.campaign/4`,
+/// `fixtures/README.md`) are read with their keys and digests as written: a run replays its
+/// greedy distance, a partial one resumes into the same `hopper.campaign/5` bytes as the
+/// campaign run afresh, and an edited greedy play is refused naming the run's digest.
+#[test]
+fn feedback_files_of_revision_4_replay_and_resume_into_the_current_one() {
+    let dir = dir_with_learn_config("max_cycles = 6\n");
+    let d = dir.path();
+    for name in ["campaign-4.json", "partial-4.json"] {
+        std::fs::copy(fixtures().join(name), d.join(name)).unwrap();
+        let doc = read_json(&d.join(name));
+        assert_eq!((&doc["schema"], &doc["config"]["learner"]["max_steps"]), (&"hopper.campaign/4".into(), &6.into()));
+    }
+    let run1 = read_json(&d.join("campaign-4.json"))["runs"][1]["greedy"].clone();
+    assert!(run1["steps"].as_u64().is_some(), "{run1}");
+    let o = hopper(d, &["simulate", "--policy", "campaign-4.json#1", "--out", "replay.json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let replay = read_json(&d.join("replay.json"));
+    assert_eq!(
+        (&replay["outcome"]["distance"], &replay["outcome"]["cycles_completed"]),
+        (&run1["distance"], &run1["steps"])
+    );
+    let o = hopper(d, &["optimize", "--resume", "partial-4.json", "--jobs", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let fresh = [
+        "optimize",
+        "--policy",
+        "feedback",
+        "--config",
+        "learn.toml",
+        "--terrain-random",
+        "mixed",
+        "--terrain-seeds",
+        "0:2",
+        "--runs",
+        "3",
+        "--episodes",
+        "120",
+        "--seed",
+        "4",
+        "--jobs",
+        "2",
+        "--out",
+        "fresh.json",
+    ];
+    let o = hopper(d, &fresh);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let resumed = std::fs::read_to_string(d.join("partial-4.json")).unwrap();
+    let doc = read_json(&d.join("fresh.json"));
+    assert_eq!((&doc["schema"], &doc["config"]["learner"]["max_cycles"]), (&"hopper.campaign/5".into(), &6.into()));
+    assert!(doc["runs"][0]["greedy"]["cycles"].as_u64().is_some() && doc["runs"][0]["greedy"].get("steps").is_none());
+    assert!(resumed == std::fs::read_to_string(d.join("fresh.json")).unwrap(), "the resumed file differs");
+    // An edited greedy play of the older file is refused, naming the run.
+    let text = std::fs::read_to_string(d.join("campaign-4.json")).unwrap();
+    let greedy = format!("\"greedy\":{{\"distance\":{},\"steps\":{}", run1["distance"], run1["steps"]);
+    assert!(text.contains(&greedy), "{greedy}");
+    let more = run1["steps"].as_u64().unwrap() + 1;
+    let edited = text.replacen(&greedy, &format!("\"greedy\":{{\"distance\":{},\"steps\":{more}", run1["distance"]), 1);
+    std::fs::write(d.join("edited.json"), edited).unwrap();
+    let o = hopper(d, &["simulate", "--policy", "edited.json#1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("runs[1]") && stderr(&o).contains("digest"), "{}", stderr(&o));
 }

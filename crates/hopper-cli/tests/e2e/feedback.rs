@@ -159,11 +159,11 @@ fn a_linear_policy_file_replays_anywhere_and_bad_ones_are_named() {
     let n = 7 + 2;
     let mut lin = serde_json::json!({
         "schema": "hopper.linear/1", "version": "test", "robot": sim["robot"], "terrain": sim["terrain"],
-        "start": sim["start"], "max_steps": 30,
+        "start": sim["start"], "max_cycles": 30,
         "policy": {"ahead_m": [0.2, 0.4], "scale": vec![0.5; n], "weights": vec![0.0; n], "bias": 0.0,
                    "center_hz": 2.7, "half_range_hz": 0.8},
         "training": {"optimiser": "none", "episodes": 0, "settings": {}},
-        "replay": {"distance": sim["outcome"]["distance"], "steps": sim["outcome"]["cycles_completed"],
+        "replay": {"distance": sim["outcome"]["distance"], "cycles": sim["outcome"]["cycles_completed"],
                    "outcome": sim["outcome"]["status"]},
     });
     std::fs::write(dir.path().join("lin.json"), lin.to_string()).unwrap();

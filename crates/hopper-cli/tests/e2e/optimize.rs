@@ -26,9 +26,9 @@ fn results_are_byte_identical_whatever_the_thread_count() {
         (std::fs::read(dir.path().join("one.json")).unwrap(), std::fs::read(dir.path().join("two.json")).unwrap());
     assert!(a == b, "one and two threads (and --seeds, --runs) gave different files");
     let doc = read_json(&dir.path().join("one.json"));
-    assert_eq!(doc["schema"], "hopper.campaign/4");
+    assert_eq!(doc["schema"], "hopper.campaign/5");
     assert_eq!(doc["partial"], false);
-    assert_eq!(doc["config"]["learner"]["max_steps"], 12);
+    assert_eq!(doc["config"]["learner"]["max_cycles"], 12);
     let runs = doc["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 3);
     assert_eq!(runs[0]["distance"].as_array().unwrap().len(), 4);

@@ -1,6 +1,6 @@
 //! `hopper study robustness` at a toy size.
 
-use crate::{hopper, read_json, stderr};
+use crate::{fixtures, hopper, read_json, stderr};
 
 /// Two variants: the nominal robot and friction −30 % with observation noise.
 const VARIANTS: &str = "[[variant]]\nname = \"nominal\"\n\n[[variant]]\nname = \"slippery, noisy\"\n\
@@ -27,7 +27,7 @@ fn the_robustness_study_is_the_same_bytes_for_any_jobs_and_tabulates_every_polic
         "c.json",
         "--test-seeds",
         "1000:1001",
-        "--max-steps",
+        "--max-cycles",
         "3",
     ];
     let o1 = hopper(d, &[&args[..], &["--jobs", "1", "--out", "one.json"]].concat());
@@ -37,7 +37,7 @@ fn the_robustness_study_is_the_same_bytes_for_any_jobs_and_tabulates_every_polic
     let one = std::fs::read(d.join("one.json")).unwrap();
     assert!(one == std::fs::read(d.join("two.json")).unwrap(), "one and two threads differ");
     let doc = read_json(&d.join("one.json"));
-    assert_eq!(doc["schema"], "hopper.robustness/1");
+    assert_eq!(doc["schema"], "hopper.robustness/2");
     let variants = doc["variants"].as_array().unwrap();
     assert_eq!(variants.len(), 2);
     assert_eq!(
@@ -60,11 +60,55 @@ fn the_robustness_study_is_the_same_bytes_for_any_jobs_and_tabulates_every_polic
         (&["--test-seeds", "9:1"][..], "--test-seeds"),
         (&["--test-seeds", "50:60"][..], "training seeds"),
         (&["--variants", "nope.toml"][..], "--variants nope.toml"),
-        (&["--max-steps", "0"][..], "--max-steps 0"),
+        (&["--max-cycles", "0"][..], "--max-cycles 0"),
+        // The flag's old name is still read.
+        (&["--max-steps", "0"][..], "--max-cycles 0"),
     ] {
         let o = hopper(d, &[&["study", "robustness", "--no-mpc"][..], extra, &["--out", "bad.json"]].concat());
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(needle), "{extra:?}: {}", stderr(&o));
         assert!(!d.join("bad.json").exists());
     }
+}
+
+/// A robustness document of the binary from before its leg cycles were named so
+/// (`hopper.robustness/1`, `fixtures/README.md`) is of this command's kind: the same study
+/// replaces it without `--force`, and its numbers are the old file's under the new keys.
+#[test]
+fn robustness_documents_of_revision_1_are_replaced_by_the_same_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for f in ["campaign-4.json", "robustness-1.json"] {
+        std::fs::copy(fixtures().join(f), d.join(f)).unwrap();
+    }
+    let old = read_json(&d.join("robustness-1.json"));
+    let args = ["study", "robustness", "--policy", "campaign-4.json", "--test-seeds", "1000:1001", "--max-cycles", "3"];
+    let o = hopper(d, &[&args[..], &["--no-mpc", "--jobs", "2", "--out", "robustness-1.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let new = read_json(&d.join("robustness-1.json"));
+    /// The old document's keys renamed as revision 2 names them, its tag and version its own.
+    fn renamed(v: &serde_json::Value) -> serde_json::Value {
+        match v {
+            serde_json::Value::Object(m) => m
+                .iter()
+                .map(|(k, x)| {
+                    let k = match k.as_str() {
+                        "max_steps" => "max_cycles",
+                        "steps" => "cycles",
+                        "median_steps" => "median_cycles",
+                        "mean_steps" => "mean_cycles",
+                        "min_steps" => "min_cycles",
+                        k => k,
+                    };
+                    (k.to_string(), renamed(x))
+                })
+                .collect(),
+            serde_json::Value::Array(a) => a.iter().map(renamed).collect(),
+            x => x.clone(),
+        }
+    }
+    let mut want = renamed(&old);
+    want["schema"] = "hopper.robustness/2".into();
+    assert_ne!(old, want);
+    assert_eq!(new, want);
 }

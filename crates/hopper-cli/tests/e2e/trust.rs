@@ -69,7 +69,7 @@ fn a_file_of_another_kind_is_not_replaced_without_force() {
     assert!(o.status.success(), "{}", stderr(&o));
     let sim = before("s.json");
     let cases: &[(&[&str], &str, &str)] = &[
-        (&["simulate", "--policy", "c.json", "--out", "c.json"], "c.json", "hopper.campaign/4"),
+        (&["simulate", "--policy", "c.json", "--out", "c.json"], "c.json", "hopper.campaign/5"),
         (&["terrain", "random", "--out", "learn.toml"], "learn.toml", "hopper did not write"),
         (&["simulate", "--omega", "2.7", "--cycles", "3", "--out", "notes.json"], "notes.json", ""),
         (
@@ -77,7 +77,7 @@ fn a_file_of_another_kind_is_not_replaced_without_force() {
             "s.json",
             "hopper.sim/2",
         ),
-        (&["sweep", "--omega", "2.5", "--cycles", "2", "--out", "c.json"], "c.json", "hopper.campaign/4"),
+        (&["sweep", "--omega", "2.5", "--cycles", "2", "--out", "c.json"], "c.json", "hopper.campaign/5"),
     ];
     std::fs::copy(d.join("notes.txt"), d.join("notes.json")).unwrap();
     for (args, file, holds) in cases {
@@ -226,11 +226,11 @@ fn an_episode_s_simulated_time_and_q_tables_are_bounded_up_front() {
     let lin = |center: f64, half: f64, steps: serde_json::Value| {
         serde_json::json!({
             "schema": "hopper.linear/1", "version": "test", "robot": {}, "terrain": {"name": "t", "step": steps},
-            "start": {"y0": 0.03, "xdot0": 0.0}, "max_steps": 13,
+            "start": {"y0": 0.03, "xdot0": 0.0}, "max_cycles": 13,
             "policy": {"ahead_m": [], "scale": vec![0.5; 7], "weights": vec![0.0; 7], "bias": 0.0,
                        "center_hz": center, "half_range_hz": half},
             "training": {"optimiser": "none", "episodes": 0, "settings": {}},
-            "replay": {"distance": 0.0, "steps": 0, "outcome": "completed"},
+            "replay": {"distance": 0.0, "cycles": 0, "outcome": "completed"},
         })
         .to_string()
     };
@@ -286,7 +286,7 @@ fn flags_a_command_would_ignore_are_refused_and_replays_say_their_limit() {
         "policy": {"ahead_m": [], "scale": vec![0.5; 7], "weights": vec![0.0; 7], "bias": 0.0,
                    "center_hz": 2.7, "half_range_hz": 0.8},
         "training": {"optimiser": "none", "episodes": 0, "settings": {}},
-        "replay": {"distance": 0.0, "steps": 0, "outcome": "completed"},
+        "replay": {"distance": 0.0, "cycles": 0, "outcome": "completed"},
     });
     std::fs::write(d.join("lin.json"), lin.to_string()).unwrap();
     let o = hopper(d, &["simulate", "--policy", "lin.json"]);

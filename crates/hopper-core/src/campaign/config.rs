@@ -141,8 +141,12 @@ impl CampaignConfig {
         let slowest = self.learner.actions_hz.iter().copied().fold(f64::INFINITY, f64::min);
         crate::limits::check_episode_time(
             "episode",
-            self.learner.max_steps as f64 / slowest,
-            &format!("max_steps = {} at the slowest action, {} Hz", self.learner.max_steps, crate::error::num(slowest)),
+            self.learner.max_cycles as f64 / slowest,
+            &format!(
+                "max_cycles = {} at the slowest action, {} Hz",
+                self.learner.max_cycles,
+                crate::error::num(slowest)
+            ),
         )?;
         if self.policy == PolicyKind::Feedback {
             let states = Discretiser::new(&self.learner.bins)?.n_states() as f64;
@@ -154,7 +158,7 @@ impl CampaignConfig {
             "campaign",
             episodes,
             "episodes",
-            crate::limits::episode_bytes(self.learner.max_steps),
+            crate::limits::episode_bytes(self.learner.max_cycles),
         )?;
         if self.extra_terrains.len() > 100_000 {
             return Err(CoreError::invalid("terrains", self.extra_terrains.len() + 1, "must be at most 100001"));

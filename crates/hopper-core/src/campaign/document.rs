@@ -5,11 +5,17 @@ use serde::{Deserialize, Serialize};
 use super::{digest_in, digest_of, in_revision, select_run, CampaignConfig, PolicyKind};
 use crate::error::CoreError;
 use crate::learn::feedback::FeedbackLearner;
+use crate::score::EpisodeScore;
 use crate::sim::Status;
 
 /// Schema tag of a campaign document: its `config` carries a digest (`config_digest`), as each
 /// run does, and its keys are [`RENAMED_KEYS`]' new names.
-pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/4";
+pub const CAMPAIGN_SCHEMA: &str = "hopper.campaign/5";
+
+/// Schema tag of the campaign documents with the runs' leg cycles under `cycles` but the
+/// learner's `max_steps` and the greedy play's `steps` ([`RENAMED_KEYS`]): read, resumed and
+/// written back with their keys and digests as they were.
+pub const CAMPAIGN_SCHEMA_V4: &str = "hopper.campaign/4";
 
 /// Schema tag of the campaign documents with the terrain's `edge` but the leg cycles still
 /// `steps` ([`RENAMED_KEYS`]): read, resumed and written back with their keys and digests as
@@ -25,12 +31,20 @@ pub const CAMPAIGN_SCHEMA_V2: &str = "hopper.campaign/2";
 pub const CAMPAIGN_SCHEMA_V1: &str = "hopper.campaign/1";
 
 /// Every campaign schema tag this hopper reads, the newest first.
-pub const CAMPAIGN_SCHEMAS: [&str; 4] = [CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V3, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V1];
+pub const CAMPAIGN_SCHEMAS: [&str; 5] =
+    [CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V4, CAMPAIGN_SCHEMA_V3, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V1];
 
-/// The keys renamed since revision 2, (new, old, the revision that renamed it): files of an
+/// The keys renamed since revision 2, (new, old, the revision that renamed it, the object it
+/// was renamed in: `""` anywhere, else only inside the objects under that key): files of an
 /// older revision have the old names (read by serde aliases), and their digests are over them.
-pub const RENAMED_KEYS: [(&str, &str, u32); 4] =
-    [("edge", "step", 3), ("cycles", "steps", 4), ("cycles_mean", "steps_mean", 4), ("cycles_max", "steps_max", 4)];
+pub const RENAMED_KEYS: [(&str, &str, u32, &str); 6] = [
+    ("edge", "step", 3, ""),
+    ("cycles", "steps", 4, ""),
+    ("cycles_mean", "steps_mean", 4, ""),
+    ("cycles_max", "steps_max", 4, ""),
+    ("max_cycles", "max_steps", 5, ""),
+    ("cycles", "steps", 5, "greedy"),
+];
 
 /// What a campaign file is read for, which decides what its digests must vouch for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -86,7 +100,7 @@ pub struct RunResult {
     /// Feedback runs: the learnt table played greedily on `terrain` from `start`, the
     /// distance `hopper simulate --policy` reproduces.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub greedy: Option<GreedyResult>,
+    pub greedy: Option<EpisodeScore>,
     /// SHA-256 of the run's canonical bytes ([`RunResult::compute_digest`]), in hex: a resumed
     /// campaign keeps only runs whose bytes are as written.
     #[serde(default, skip_serializing_if = "String::is_empty")]
@@ -105,7 +119,7 @@ impl RunResult {
     }
 
     /// Checks that the run belongs to `config` and is as written: index below `runs`, one
-    /// entry per episode, Q of `max_steps` × actions, the best episode among the episodes, and
+    /// entry per episode, Q of `max_cycles` × actions, the best episode among the episodes, and
     /// the digest of its bytes. Errors name `runs[position]`.
     pub fn validate(&self, config: &CampaignConfig, position: usize) -> Result<(), CoreError> {
         self.validate_in(config, position, CAMPAIGN_SCHEMA)
@@ -131,13 +145,13 @@ impl RunResult {
             );
         }
         let actions = config.learner.actions_hz.len();
-        let rows_ok = !config.policy.is_open_loop() || self.q.len() == config.learner.max_steps;
+        let rows_ok = !config.policy.is_open_loop() || self.q.len() == config.learner.max_cycles;
         if !rows_ok || self.q.iter().any(|row| row.len() != actions) {
             return bad(
                 format!("run {}", self.run),
                 &format!(
-                    "needs Q rows of {actions} actions (open-loop: max_steps = {} rows)",
-                    config.learner.max_steps
+                    "needs Q rows of {actions} actions (open-loop: max_cycles = {} rows)",
+                    config.learner.max_cycles
                 ),
             );
         }
@@ -153,17 +167,6 @@ impl RunResult {
         }
         Ok(())
     }
-}
-
-/// A feedback policy played greedily on the campaign's first terrain from its start.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct GreedyResult {
-    /// Distance travelled, m.
-    pub distance: f64,
-    /// Cycles completed.
-    pub steps: usize,
-    /// `completed` or the failure.
-    pub outcome: Status,
 }
 
 /// Per-episode statistics over the runs: what Figs. 5 and 8 plot.

@@ -23,8 +23,8 @@ mod select;
 
 pub use config::{CampaignConfig, PolicyKind, ROBOT_STREAM};
 pub use document::{
-    summarize, BestEpisode, CampaignDoc, CampaignUse, GreedyResult, RunResult, Summary, CAMPAIGN_SCHEMA,
-    CAMPAIGN_SCHEMAS, CAMPAIGN_SCHEMA_V1, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V3, RENAMED_KEYS,
+    summarize, BestEpisode, CampaignDoc, CampaignUse, RunResult, Summary, CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMAS,
+    CAMPAIGN_SCHEMA_V1, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V3, CAMPAIGN_SCHEMA_V4, RENAMED_KEYS,
 };
 pub use prefix::{PrefixCache, SharedPrefixes};
 pub use run::{run_episode, run_one, run_rng, terrain_rng, TERRAIN_STREAM};
@@ -49,8 +49,29 @@ fn in_revision(text: String, schema: &str) -> String {
     let revision: u32 = schema.rsplit('/').next().and_then(|n| n.parse().ok()).unwrap_or(u32::MAX);
     RENAMED_KEYS
         .iter()
-        .filter(|(_, _, renamed_in)| revision < *renamed_in)
-        .fold(text, |t, (new, old, _)| t.replace(&format!("\"{new}\":"), &format!("\"{old}\":")))
+        .filter(|(_, _, renamed_in, _)| revision < *renamed_in)
+        .fold(text, |t, (new, old, _, within)| rename_key(&t, new, old, within))
+}
+
+/// `text` with the key `new` renamed `old`: everywhere for an empty `within`, else only inside
+/// the (flat) objects under the key `within`.
+fn rename_key(text: &str, new: &str, old: &str, within: &str) -> String {
+    let (new, old) = (format!("\"{new}\":"), format!("\"{old}\":"));
+    if within.is_empty() {
+        return text.replace(&new, &old);
+    }
+    let open = format!("\"{within}\":{{");
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find(&open) {
+        let body = i + open.len();
+        let end = rest[body..].find('}').map_or(rest.len(), |j| body + j);
+        out.push_str(&rest[..body]);
+        out.push_str(&rest[body..end].replace(&new, &old));
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    out
 }
 
 #[cfg(test)]

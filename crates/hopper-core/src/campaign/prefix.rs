@@ -197,7 +197,7 @@ mod tests {
 
     #[test]
     fn runs_sharing_states_give_the_results_of_runs_alone_in_any_order() {
-        let learner = crate::learn::LearnerConfig { max_steps: 12, ..Default::default() };
+        let learner = crate::learn::LearnerConfig { max_cycles: 12, ..Default::default() };
         let c = CampaignConfig::new(RobotParams::default(), Terrain::flat(), learner, 4, 12);
         let alone: Vec<_> =
             (0..4).map(|i| crate::campaign::run_one(&c, i, &|| {}, &|| false).unwrap().unwrap()).collect();

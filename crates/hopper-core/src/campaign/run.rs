@@ -3,10 +3,11 @@
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{BestEpisode, CampaignConfig, GreedyResult, PolicyKind, PrefixCache, RunResult, SharedPrefixes};
+use super::{BestEpisode, CampaignConfig, PolicyKind, PrefixCache, RunResult, SharedPrefixes};
 use crate::error::CoreError;
 use crate::learn::feedback::{run_feedback_episode, FeedbackLearner};
 use crate::learn::{EpisodeResult, Learner};
+use crate::score::EpisodeScore;
 use crate::sim::{simulate, Outcome, Robot, SimOptions, Start, Status};
 use crate::terrain::Terrain;
 
@@ -261,7 +262,6 @@ fn run_feedback(
     };
     let greedy = greedy.outcome;
     let mut run = rec.finish(index, learner.q(), hz.len(), draw);
-    run.greedy =
-        Some(GreedyResult { distance: greedy.distance, steps: greedy.cycles_completed, outcome: greedy.status });
+    run.greedy = Some(EpisodeScore::of(&greedy));
     Ok(Some(run))
 }

@@ -8,7 +8,7 @@ use crate::sim::{simulate, Robot, SimOptions};
 use crate::terrain::Terrain;
 
 fn small() -> CampaignConfig {
-    let learner = LearnerConfig { max_steps: 8, ..Default::default() };
+    let learner = LearnerConfig { max_cycles: 8, ..Default::default() };
     CampaignConfig::new(RobotParams::default().resolved().unwrap(), Terrain::flat(), learner, 3, 4)
 }
 
@@ -94,8 +94,25 @@ fn feedback_runs_replay_their_greedy_distance_from_the_file() {
     let mut greedy = crate::policy::Greedy::new(learner);
     let res =
         crate::policy::play(&mut greedy, &robot, &c.terrain, &c.start, &SimOptions::default(), usize::MAX).unwrap();
-    assert_eq!((res.outcome.distance, res.outcome.cycles_completed), (g.distance, g.steps));
+    assert_eq!((res.outcome.distance, res.outcome.cycles_completed), (g.distance, g.cycles));
     assert!(doc.feedback_policy(Some(7)).unwrap_err().to_string().contains("run = 7"));
+    // A hopper.campaign/4 file: the learner's max_steps and the greedy play's steps, but the
+    // runs' cycles as they are; read, checked by its digests over those keys, written back.
+    let mut v4 = doc.clone();
+    v4.schema = CAMPAIGN_SCHEMA_V4.into();
+    v4.config_digest = super::digest_in(&v4.config, CAMPAIGN_SCHEMA_V4);
+    for r in &mut v4.runs {
+        r.digest = super::digest_in(&RunResult { digest: String::new(), ..r.clone() }, CAMPAIGN_SCHEMA_V4);
+    }
+    let text = v4.to_json();
+    assert!(text.contains("\"max_steps\":8") && text.contains("\"cycles\":[") && !text.contains("\"max_cycles\""));
+    let greedy = format!("\"greedy\":{{\"distance\":{},\"steps\":{},", g.distance, g.cycles);
+    assert!(text.contains(&greedy), "{text}");
+    assert_eq!(CampaignDoc::read(&text, CampaignUse::Resume).unwrap().to_json(), text);
+    let edited =
+        text.replacen(&greedy, &format!("\"greedy\":{{\"distance\":{},\"steps\":{},", g.distance, g.cycles + 1), 1);
+    let e = CampaignDoc::read(&edited, CampaignUse::Replay).unwrap_err().to_string();
+    assert!(e.contains("digest"), "{e}");
 }
 
 #[test]

@@ -13,7 +13,8 @@ use crate::policy::{self, DecisionWork, Greedy, ModelPredictive, MpcSettings, Op
 use crate::sim::{simulate, Robot, SimOptions, SimResult, Start};
 use crate::terrain::Terrain;
 
-use super::{CourseScore, GeneralizationDoc, Method, MethodWork, Protocol, Score, TestTerrain, COURSE_HEIGHTS_M};
+use super::{CourseScore, GeneralizationDoc, Method, MethodWork, Protocol, TestTerrain, COURSE_HEIGHTS_M};
+use crate::score::EpisodeScore;
 
 /// Keys of the methods the study trains or plays itself, in table order; a policy file's row
 /// may not take one.
@@ -35,7 +36,7 @@ pub struct Study {
     pub protocol: Protocol,
     /// The robot every method plays on (and the controller plans with).
     pub robot: RobotParams,
-    /// The feedback learner's settings (its `max_steps` becomes the protocol's; no bins: the
+    /// The feedback learner's settings (its `max_cycles` becomes the protocol's; no bins: the
     /// default ones).
     pub learner: LearnerConfig,
     /// Policy files, one row each, after the feedback row.
@@ -139,7 +140,7 @@ fn first_difference(path: &str, ours: &serde_json::Value, theirs: &serde_json::V
 }
 
 impl Plan {
-    /// Checks `study` (errors name the field: `runs`, `policy NAME`, `reuse: protocol.max_steps`)
+    /// Checks `study` (errors name the field: `runs`, `policy NAME`, `reuse: protocol.max_cycles`)
     /// and builds its terrains, campaigns and learning tasks.
     pub fn new(study: Study) -> Result<Self, CoreError> {
         let mut study = study;
@@ -178,7 +179,7 @@ impl Plan {
         if let Some(s) = &study.controller {
             s.validate()?;
         }
-        study.learner.max_steps = study.protocol.max_steps;
+        study.learner.max_cycles = study.protocol.max_cycles;
         let p = &study.protocol;
         let campaign = |terrains: &[Terrain], learner: &LearnerConfig, policy, runs, episodes| {
             let mut c = CampaignConfig::new(study.robot.clone(), terrains[0].clone(), learner.clone(), runs, episodes);
@@ -336,10 +337,11 @@ impl Plan {
     /// The re-trained method's row: the best episode of each re-trained test terrain's run and
     /// of each course height's.
     fn retrained_row(&self, runs: &[Vec<RunResult>]) -> Method {
-        let best = |r: &[RunResult]| Score { steps: r[0].best.cycles, distance: r[0].best.distance };
+        let best =
+            |r: &[RunResult]| EpisodeScore { distance: r[0].best.distance, cycles: r[0].best.cycles, outcome: None };
         let n = self.study.protocol.retrain_terrains;
-        let test: Vec<Score> = runs[..n].iter().map(|r| best(r)).collect();
-        let course: Vec<Score> = runs[n..].iter().map(|r| best(r)).collect();
+        let test: Vec<EpisodeScore> = runs[..n].iter().map(|r| best(r)).collect();
+        let course: Vec<EpisodeScore> = runs[n..].iter().map(|r| best(r)).collect();
         let mut m = Method::new(
             "open_loop_retrained",
             "2. open-loop, re-trained per terrain".into(),
@@ -353,7 +355,7 @@ impl Plan {
     }
 
     /// The course records of one score per course height.
-    fn course_scores(&self, scores: &[Score]) -> Vec<CourseScore> {
+    fn course_scores(&self, scores: &[EpisodeScore]) -> Vec<CourseScore> {
         scores
             .iter()
             .zip(&self.study.course_heights_m)
@@ -397,7 +399,7 @@ impl Training<'_> {
         match *task {
             TrainTask::Floor { action, terrain } => {
                 let p = &plan.study.protocol;
-                let omegas = vec![plan.actions_hz()[action]; p.max_steps];
+                let omegas = vec![plan.actions_hz()[action]; p.max_cycles];
                 let r = simulate(&plan.robot, &plan.train[terrain], &p.start, &omegas, &SimOptions::default())?;
                 on_episode();
                 Ok(Some(Trained::Floor(r.outcome.cycles_completed)))
@@ -438,7 +440,7 @@ pub struct EvalTask {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Played {
     /// Its score.
-    pub score: Score,
+    pub score: EpisodeScore,
     /// Decisions taken (cycles played).
     pub decisions: u64,
     /// The work those decisions took.
@@ -462,7 +464,7 @@ impl Evaluation<'_> {
     /// Decisions of the model-predictive controller among the tasks, at most (a size to warn of).
     pub fn controller_cycles(&self) -> usize {
         let n = self.players.iter().filter(|p| matches!(p.1, Player::Controller(_))).count();
-        n * self.plan.study.protocol.max_steps * (self.tasks.len() / self.players.len().max(1))
+        n * self.plan.study.protocol.max_cycles * (self.tasks.len() / self.players.len().max(1))
     }
 
     /// Plays one evaluation episode, asking `cancelled` within every cycle: `Ok(None)` once it
@@ -474,18 +476,18 @@ impl Evaluation<'_> {
     ) -> Result<Option<Played>, CoreError> {
         let plan = self.plan;
         let (terrain, start) = plan.episode(task.episode);
-        let max_steps = plan.study.protocol.max_steps;
+        let max_cycles = plan.study.protocol.max_cycles;
         let opts = SimOptions::default();
         let play = |p: &mut dyn Policy| -> Result<Option<Played>, CoreError> {
-            let played = policy::play_cancellable(p, &plan.robot, terrain, &start, &opts, max_steps, cancelled)?;
+            let played = policy::play_cancellable(p, &plan.robot, terrain, &start, &opts, max_cycles, cancelled)?;
             Ok(played.map(|r: SimResult| Played {
-                score: Score::of(&r),
+                score: EpisodeScore::reached(&r.outcome),
                 decisions: r.cycles.len() as u64,
                 work: p.work(),
             }))
         };
         match &self.players[task.player].1 {
-            Player::Fixed(hz) => play(&mut OpenLoop::new(vec![*hz; max_steps])?),
+            Player::Fixed(hz) => play(&mut OpenLoop::new(vec![*hz; max_cycles])?),
             Player::OpenLoop(omegas) => play(&mut OpenLoop::new(omegas.clone())?),
             Player::Feedback(learner) => play(&mut Greedy::new(learner.as_ref())),
             Player::File(text) => play(policy::load(text, None)?.policy.as_mut()),
@@ -513,7 +515,7 @@ impl Evaluation<'_> {
                     Source::Ready(m) => return (**m).clone(),
                     Source::Played => played(key),
                 };
-                let scores: Vec<Score> = mine.iter().map(|r| r.score.clone()).collect();
+                let scores: Vec<EpisodeScore> = mine.iter().map(|r| r.score.clone()).collect();
                 let (name, cost, digest) = self.describe(key);
                 let mut m = Method::new(
                     key,
@@ -586,7 +588,7 @@ mod tests {
         let protocol = Protocol {
             train_seeds: [0, 0],
             test_seeds: [1000, 1000],
-            max_steps: 3,
+            max_cycles: 3,
             start_y0: vec![0.03],
             start_xdot0: vec![0.0],
             runs: 1,

@@ -29,9 +29,11 @@ pub struct LearnerConfig {
     /// The discrete motor frequencies ω the learner chooses among, Hz; column `a` of Q commands
     /// `actions_hz[a]` (§IV.A: 10 actions; default: [`PAPER_ACTIONS_HZ`]).
     pub actions_hz: Vec<f64>,
-    /// Number of rows of Q, i.e. the longest policy in leg steps `N = 1..=max_steps`
-    /// (default: 50).
-    pub max_steps: usize,
+    /// Number of rows of Q, i.e. the longest policy in leg cycles `N = 1..=max_cycles`
+    /// (default: 50; `max_steps` in learner files and in campaign files before
+    /// `hopper.campaign/5`, still read).
+    #[serde(alias = "max_steps")]
+    pub max_cycles: usize,
     /// Value every entry of Q starts from (default: 0).
     pub q_init: f64,
     /// Learning rate α of eq. 8, in `(0, 1]` (default: 0.2; the paper gives no value, this one
@@ -68,7 +70,7 @@ impl Default for LearnerConfig {
     fn default() -> Self {
         Self {
             actions_hz: PAPER_ACTIONS_HZ.to_vec(),
-            max_steps: 50,
+            max_cycles: 50,
             q_init: 0.0,
             alpha: 0.2,
             gamma: 0.95,
@@ -99,8 +101,8 @@ impl LearnerConfig {
                 return Err(bad(&format!("actions_hz[{a}]"), crate::error::num(hz), "a frequency in (0, 100] Hz"));
             }
         }
-        if self.max_steps == 0 || self.max_steps > 100_000 {
-            return Err(bad("max_steps", self.max_steps.to_string(), "in 1..=100000"));
+        if self.max_cycles == 0 || self.max_cycles > 100_000 {
+            return Err(bad("max_cycles", self.max_cycles.to_string(), "in 1..=100000"));
         }
         if !self.q_init.is_finite() {
             return Err(bad("q_init", crate::error::num(self.q_init), "finite"));
@@ -142,10 +144,13 @@ mod tests {
         assert_eq!(cfg.epsilon, 0.2);
         assert_eq!(cfg.actions_hz.len(), 10);
         assert_eq!(cfg.actions_hz[9], 3.3);
-        assert_eq!(cfg.max_steps, 50);
+        assert_eq!(cfg.max_cycles, 50);
         assert!(serde_json::from_str::<LearnerConfig>(r#"{"alpah": 0.2}"#).is_err());
+        // The older key (learner files, campaigns before hopper.campaign/5) is still read.
+        let old: LearnerConfig = toml::from_str("max_steps = 7").unwrap();
+        assert_eq!(old.max_cycles, 7);
         let json = serde_json::to_string(&LearnerConfig::default()).unwrap();
-        assert!(json.contains(r#""rule":"softmax""#), "{json}");
+        assert!(json.contains(r#""rule":"softmax""#) && json.contains(r#""max_cycles":50"#), "{json}");
         let back: LearnerConfig = serde_json::from_str(&json).unwrap();
         assert_eq!(back, LearnerConfig::default());
     }

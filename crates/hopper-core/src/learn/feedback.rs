@@ -7,12 +7,12 @@
 //! eq. 7–8 are the open-loop learner's own ([`Learner::choose`], [`Learner::update_transitions`]):
 //! each executed cycle moves `Q(s_i, a_i)` towards its eq. 7 reward plus γ times the mean of
 //! `Q^t(s_{i+1}, ·)`, the row of the state the next cycle began in; the last executed cycle (the
-//! failed one, or the last of `max_steps`) has no successor and its mean term is 0.
+//! failed one, or the last of `max_cycles`) has no successor and its mean term is 0.
 //!
 //! A learnt policy is played greedily: in state `s`, the action with the largest `Q(s, ·)` (ties
 //! to the lowest index). A state the learner never updated (its row still all `q_init`) has
 //! learnt nothing, and its argmax would be action 0 by the tie rule; it plays the greedy action
-//! of the nearest state that was updated instead ([`FeedbackLearner::greedy`]). It needs only the configuration (actions, bins, `max_steps`) and the
+//! of the nearest state that was updated instead ([`FeedbackLearner::greedy`]). It needs only the configuration (actions, bins, `max_cycles`) and the
 //! table, which a campaign file holds, so it replays on any terrain and start.
 
 use rand::RngCore;
@@ -197,7 +197,7 @@ impl FeedbackLearner {
     fn parts(config: &LearnerConfig) -> Result<(Discretiser, LearnerConfig), LearnError> {
         config.validate()?;
         let disc = Discretiser::new(&config.bins)?;
-        let rows = LearnerConfig { max_steps: disc.n_states(), bins: vec![], ..config.clone() };
+        let rows = LearnerConfig { max_cycles: disc.n_states(), bins: vec![], ..config.clone() };
         Ok((disc, rows))
     }
 
@@ -252,11 +252,11 @@ impl FeedbackLearner {
     /// Eq. 7–8 for one episode; on error the table is unchanged.
     pub fn update(&mut self, ep: &FeedbackEpisode) -> Result<(), LearnError> {
         let executed = ep.steps_completed + usize::from(ep.failed);
-        if executed > self.config.max_steps {
+        if executed > self.config.max_cycles {
             return Err(LearnError::TooManySteps {
                 steps_completed: ep.steps_completed,
                 failed: ep.failed,
-                max_steps: self.config.max_steps,
+                max_cycles: self.config.max_cycles,
             });
         }
         if ep.actions.len() < executed || ep.states.len() < executed {
@@ -278,7 +278,7 @@ impl FeedbackLearner {
     }
 }
 
-/// Runs one episode of at most `config.max_steps` cycles, choosing each cycle's action index
+/// Runs one episode of at most `config.max_cycles` cycles, choosing each cycle's action index
 /// from the state at its start with `choose(state)`; the frequency is
 /// `config.actions_hz[action]`. Returns what
 /// the learner needs and everything the simulator recorded, or `None` once `cancelled` says
@@ -298,7 +298,7 @@ pub fn run_feedback_episode(
 ) -> Result<Option<(FeedbackEpisode, SimResult)>, CoreError> {
     let mut ep = Episode::new(robot, terrain, *start, *opts)?;
     let (mut states, mut actions, mut obs) = (vec![], vec![], vec![]);
-    for _ in 0..config.max_steps {
+    for _ in 0..config.max_cycles {
         disc.observation().observe(robot, terrain, ep.state(), &mut obs);
         let s = disc.state(&obs);
         let a = choose(s);
@@ -334,10 +334,10 @@ mod tests {
         spec.iter().map(|(q, e)| BinSpec { quantity: q.to_string(), edges: e.to_vec() }).collect()
     }
 
-    fn config(n_actions: usize, max_steps: usize, b: Vec<BinSpec>) -> LearnerConfig {
+    fn config(n_actions: usize, max_cycles: usize, b: Vec<BinSpec>) -> LearnerConfig {
         LearnerConfig {
             actions_hz: (0..n_actions).map(|a| 1.5 + 0.2 * a as f64).collect(),
-            max_steps,
+            max_cycles,
             bins: b,
             ..LearnerConfig::default()
         }
@@ -463,7 +463,7 @@ mod tests {
             distance_m: 1.0,
         };
         for (e, needle) in [
-            (ep(vec![0, 0, 0], vec![0, 0, 0], 3, false), "max_steps = 2"),
+            (ep(vec![0, 0, 0], vec![0, 0, 0], 3, false), "max_cycles = 2"),
             (ep(vec![0], vec![0, 0], 2, false), "1 entries"),
             (ep(vec![0, 2], vec![0, 0], 2, false), "row 2"),
             (ep(vec![0, 1], vec![0, 2], 2, false), "actions[1] = 2"),
@@ -542,7 +542,7 @@ mod tests {
         let terrain = Terrain::three_steps(0.02).unwrap();
         let start = Start::default();
         let disc = Discretiser::new(&default_bins()).unwrap();
-        let cfg = LearnerConfig { max_steps: 10, ..LearnerConfig::default() };
+        let cfg = LearnerConfig { max_cycles: 10, ..LearnerConfig::default() };
         let hz = &cfg.actions_hz;
         let actions = [3, 5, 7, 2, 4, 6, 8, 1, 3, 5];
         let mut k = 0;

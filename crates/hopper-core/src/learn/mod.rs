@@ -4,7 +4,7 @@
 //!
 //! The hopper's only control parameter is the hip motor frequency ω, chosen once per leg step and
 //! held for that whole cycle. The learner keeps a matrix `Q(N, a)`: one row per leg step
-//! `N = 1..=max_steps` (stored 0-based, row `N - 1`) and one column per discrete action. No sensory
+//! `N = 1..=max_cycles` (stored 0-based, row `N - 1`) and one column per discrete action. No sensory
 //! state is used; the leg-step count alone indexes the rows. A policy is a list of action indices,
 //! one per leg step, and the frequency commanded at a step is `actions_hz[index]` in Hz.
 //!

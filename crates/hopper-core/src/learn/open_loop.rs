@@ -47,7 +47,7 @@ pub struct Transition {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Learner {
     config: LearnerConfig,
-    /// Row-major, `max_steps × n_actions`; always finite.
+    /// Row-major, `max_cycles × n_actions`; always finite.
     q: Vec<f64>,
 }
 
@@ -55,18 +55,18 @@ impl Learner {
     /// A learner whose every Q entry is [`LearnerConfig::q_init`].
     pub fn new(config: LearnerConfig) -> Result<Self, LearnError> {
         config.validate()?;
-        let q = vec![config.q_init; config.max_steps * config.actions_hz.len()];
+        let q = vec![config.q_init; config.max_cycles * config.actions_hz.len()];
         Ok(Self { config, q })
     }
 
-    /// A learner resuming from a saved Q matrix (row-major, `max_steps × n_actions`), e.g. one
+    /// A learner resuming from a saved Q matrix (row-major, `max_cycles × n_actions`), e.g. one
     /// returned by [`Learner::q`]; checks the configuration, the shape and that every entry is
     /// finite.
     pub fn from_q(config: LearnerConfig, q: Vec<f64>) -> Result<Self, LearnError> {
         config.validate()?;
         let n_actions = config.actions_hz.len();
-        if q.len() != config.max_steps * n_actions {
-            return Err(LearnError::QShape { len: q.len(), max_steps: config.max_steps, n_actions });
+        if q.len() != config.max_cycles * n_actions {
+            return Err(LearnError::QShape { len: q.len(), max_cycles: config.max_cycles, n_actions });
         }
         if let Some(k) = q.iter().position(|v| !v.is_finite()) {
             return Err(LearnError::QNotFinite { step: k / n_actions, action: k % n_actions, value: q[k] });
@@ -79,7 +79,7 @@ impl Learner {
         &self.config
     }
 
-    /// The whole Q matrix, row-major `max_steps × n_actions`.
+    /// The whole Q matrix, row-major `max_cycles × n_actions`.
     pub fn q(&self) -> &[f64] {
         &self.q
     }
@@ -87,7 +87,7 @@ impl Learner {
     /// Row `step` of Q (0-based; leg step N = step + 1), one entry per action.
     ///
     /// # Panics
-    /// If `step >= max_steps`.
+    /// If `step >= max_cycles`.
     pub fn q_row(&self, step: usize) -> &[f64] {
         let n = self.n_actions();
         &self.q[step * n..(step + 1) * n]
@@ -99,7 +99,7 @@ impl Learner {
     /// cannot overflow. ε-greedy: `ε / n_actions` everywhere plus `1 − ε` on the argmax.
     ///
     /// # Panics
-    /// If `step >= max_steps`.
+    /// If `step >= max_cycles`.
     pub fn probabilities(&self, step: usize) -> Vec<f64> {
         let row = self.q_row(step);
         let eps = self.config.epsilon;
@@ -118,11 +118,11 @@ impl Learner {
         }
     }
 
-    /// Draws the policy `π^t` of eq. 6: one action index per leg step, `max_steps` long; leg step
+    /// Draws the policy `π^t` of eq. 6: one action index per leg step, `max_cycles` long; leg step
     /// `i` runs the motor at `actions_hz[policy[i]]` Hz. The RNG is consumed exactly as the
     /// module's reproducibility contract states.
     pub fn propose(&self, rng: &mut impl RngCore) -> Vec<usize> {
-        (0..self.config.max_steps).map(|step| self.draw(step, rng)).collect()
+        (0..self.config.max_cycles).map(|step| self.draw(step, rng)).collect()
     }
 
     /// Learns from one episode: rewards by eq. 7 and updates by eq. 8,
@@ -131,13 +131,13 @@ impl Learner {
     /// 0 for the last row. On error Q is unchanged.
     pub fn update(&mut self, episode: &EpisodeResult) -> Result<(), LearnError> {
         let n_actions = self.n_actions();
-        let max_steps = self.config.max_steps;
+        let max_cycles = self.config.max_cycles;
         let executed = episode.executed();
-        if executed > max_steps {
+        if executed > max_cycles {
             return Err(LearnError::TooManySteps {
                 steps_completed: episode.steps_completed,
                 failed: episode.failed,
-                max_steps,
+                max_cycles,
             });
         }
         if episode.actions.len() < executed {
@@ -163,7 +163,7 @@ impl Learner {
                 } else {
                     episode.distance_m
                 },
-                next_row: (step + 1 < max_steps).then_some(step + 1),
+                next_row: (step + 1 < max_cycles).then_some(step + 1),
             })
             .collect();
         self.update_transitions(&transitions)
@@ -175,7 +175,7 @@ impl Learner {
     /// feedback learner passes observed states. On error Q is unchanged.
     pub fn update_transitions(&mut self, transitions: &[Transition]) -> Result<(), LearnError> {
         let n_actions = self.n_actions();
-        let rows = self.config.max_steps;
+        let rows = self.config.max_cycles;
         for (step, t) in transitions.iter().enumerate() {
             if t.action >= n_actions {
                 return Err(LearnError::ActionOutOfRange { step, index: t.action, n_actions });
@@ -208,7 +208,7 @@ impl Learner {
     /// states for one leg step.
     ///
     /// # Panics
-    /// If `row >= max_steps`.
+    /// If `row >= max_cycles`.
     pub fn choose(&self, row: usize, rng: &mut impl RngCore) -> usize {
         self.draw(row, rng)
     }
@@ -271,10 +271,10 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
-    fn config(max_steps: usize, n_actions: usize) -> LearnerConfig {
+    fn config(max_cycles: usize, n_actions: usize) -> LearnerConfig {
         LearnerConfig {
             actions_hz: (0..n_actions).map(|a| 1.5 + 0.2 * a as f64).collect(),
-            max_steps,
+            max_cycles,
             ..LearnerConfig::default()
         }
     }
@@ -336,7 +336,7 @@ mod tests {
         let before = l.q().to_vec();
         let cases = [
             (episode(&[0, 0, 0], 3, true, 1.0), "steps_completed = 3"),
-            (episode(&[0, 0, 0], 4, false, 1.0), "max_steps = 3"),
+            (episode(&[0, 0, 0], 4, false, 1.0), "max_cycles = 3"),
             (episode(&[0], 1, true, 1.0), "actions has 1 entries"),
             (episode(&[0, 2, 0], 2, false, 1.0), "actions[1] = 2"),
             (episode(&[0, 0, 0], 1, false, f64::NAN), "distance_m = NaN"),
@@ -515,7 +515,7 @@ mod tests {
             (LearnerConfig { actions_hz: vec![], ..base.clone() }, "actions_hz = []"),
             (LearnerConfig { actions_hz: vec![1.5, -2.0], ..base.clone() }, "actions_hz[1] = -2"),
             (LearnerConfig { actions_hz: vec![f64::INFINITY], ..base.clone() }, "actions_hz[0] = inf"),
-            (LearnerConfig { max_steps: 0, ..base.clone() }, "max_steps = 0"),
+            (LearnerConfig { max_cycles: 0, ..base.clone() }, "max_cycles = 0"),
             (LearnerConfig { q_init: f64::NAN, ..base.clone() }, "q_init = NaN"),
             (LearnerConfig { alpha: 0.0, ..base.clone() }, "alpha = 0"),
             (LearnerConfig { alpha: 1.5, ..base.clone() }, "alpha = 1.5"),

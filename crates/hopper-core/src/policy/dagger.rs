@@ -20,6 +20,7 @@ use crate::dynamics::DIM;
 use crate::error::{check, CoreError};
 use crate::observe::Observation;
 use crate::params::RobotParams;
+use crate::score::EpisodeScore;
 use crate::sim::{Robot, SimOptions, Start};
 use crate::terrain::Terrain;
 
@@ -62,12 +63,8 @@ pub struct Rollout {
     pub scores: Vec<Vec<ActionScore>>,
     /// The action index played at each cycle.
     pub played: Vec<usize>,
-    /// Leg steps completed.
-    pub steps: usize,
-    /// Distance travelled, m.
-    pub distance: f64,
-    /// `completed`, or the failure that ended it ([`crate::sim::Status::name`]).
-    pub outcome: &'static str,
+    /// How far it got and how it ended.
+    pub score: EpisodeScore,
     /// The expert's work.
     pub work: super::DecisionWork,
 }
@@ -161,18 +158,14 @@ pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
             labels: vec![],
             scores: vec![],
             played: vec![],
-            steps: 0,
-            distance: 0.0,
-            outcome: "completed",
+            score: EpisodeScore { distance: 0.0, cycles: 0, outcome: None },
             work: Default::default(),
         },
     };
     let opts = SimOptions { sample_rate_hz: None, record_events: false, ..SimOptions::default() };
     let res = play(&mut mixer, spec.plant, spec.terrain, &spec.start, &opts, spec.max_cycles)?;
     let mut out = mixer.out;
-    out.steps = res.outcome.cycles_completed;
-    out.distance = res.outcome.distance;
-    out.outcome = res.outcome.status.name();
+    out.score = EpisodeScore::of(&res.outcome);
     out.work = mixer.expert.map(|e| e.work()).unwrap_or_default();
     Ok(out)
 }

@@ -9,7 +9,7 @@ use crate::campaign::CampaignDoc;
 use crate::error::CoreError;
 use crate::learn::feedback::FeedbackLearner;
 
-/// The greedy play of a feedback table, for the learner's `max_steps` cycles. `L` is the
+/// The greedy play of a feedback table, for the learner's `max_cycles` cycles. `L` is the
 /// learner or a reference to one, so a table can be played where it is kept.
 #[derive(Debug, Clone)]
 pub struct Greedy<L: Borrow<FeedbackLearner> = FeedbackLearner> {
@@ -34,7 +34,7 @@ impl<L: Borrow<FeedbackLearner>> Policy for Greedy<L> {
     }
 
     fn max_cycles(&self) -> Option<usize> {
-        Some(self.learner.borrow().config().max_steps)
+        Some(self.learner.borrow().config().max_cycles)
     }
 }
 
@@ -62,7 +62,7 @@ mod tests {
 
     #[test]
     fn it_plays_the_greedy_action_of_each_observed_state_and_reads_the_state() {
-        let config = LearnerConfig { max_steps: 12, bins: default_bins(), ..LearnerConfig::default() };
+        let config = LearnerConfig { max_cycles: 12, bins: default_bins(), ..LearnerConfig::default() };
         let n = config.actions_hz.len();
         // A table whose best action climbs with the state index: different states, different
         // frequencies.

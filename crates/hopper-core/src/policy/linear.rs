@@ -1,13 +1,13 @@
 //! A linear policy of the observation ([`LinearPolicy`]), played as its
-//! `hopper.linear/2` file records it.
+//! `hopper.linear/3` file records it.
 
 use super::load::{Loaded, Recorded};
 use super::{Policy, View};
-use crate::campaign::GreedyResult;
 use crate::error::CoreError;
 use crate::linear::{LinearDoc, LinearPolicy, LinearTraining, LINEAR_SCHEMA};
 use crate::observe::Observation;
 use crate::params::RobotParams;
+use crate::score::EpisodeScore;
 use crate::sim::{Robot, SimOptions, Start};
 use crate::terrain::Terrain;
 
@@ -41,25 +41,25 @@ impl Policy for Linear {
     }
 }
 
-/// The `hopper.linear/2` document of `policy`, trained as `training` records: its replay is the
-/// policy played by `robot` on `terrain` from `start` for at most `max_steps` cycles through
+/// The `hopper.linear/3` document of `policy`, trained as `training` records: its replay is the
+/// policy played by `robot` on `terrain` from `start` for at most `max_cycles` cycles through
 /// the one play loop, what `hopper simulate --policy` reproduces from the file. Errors name the
-/// field (`max_steps`, `policy.scale[3]`, the robot's or the terrain's).
+/// field (`max_cycles`, `policy.scale[3]`, the robot's or the terrain's).
 pub fn document(
     policy: LinearPolicy,
     robot: RobotParams,
     terrain: Terrain,
     start: Start,
-    max_steps: usize,
+    max_cycles: usize,
     training: LinearTraining,
 ) -> Result<LinearDoc, CoreError> {
-    if max_steps == 0 || max_steps > 100_000 {
-        return Err(CoreError::invalid("max_steps", max_steps, "must be in 1..=100000"));
+    if max_cycles == 0 || max_cycles > 100_000 {
+        return Err(CoreError::invalid("max_cycles", max_cycles, "must be in 1..=100000"));
     }
     terrain.validate()?;
-    let mut linear = Linear::new(policy.clone(), Some(max_steps))?;
+    let mut linear = Linear::new(policy.clone(), Some(max_cycles))?;
     let played =
-        super::play(&mut linear, &Robot::new(robot.clone())?, &terrain, &start, &SimOptions::default(), max_steps)?;
+        super::play(&mut linear, &Robot::new(robot.clone())?, &terrain, &start, &SimOptions::default(), max_cycles)?;
     let o = played.outcome;
     Ok(LinearDoc {
         schema: LINEAR_SCHEMA.into(),
@@ -67,14 +67,14 @@ pub fn document(
         robot,
         terrain,
         start,
-        max_steps,
+        max_cycles,
         policy,
         training,
-        replay: GreedyResult { distance: o.distance, steps: o.cycles_completed, outcome: o.status },
+        replay: EpisodeScore::of(&o),
     })
 }
 
-/// A `hopper.linear/2` file: its policy, for its `max_steps` cycles. It holds one policy, so a
+/// A `hopper.linear/3` (or older) file: its policy, for its `max_cycles` cycles. It holds one policy, so a
 /// run may not be asked for.
 pub(super) fn read(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
     if let Some(r) = run {
@@ -83,7 +83,7 @@ pub(super) fn read(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> 
     let doc = LinearDoc::from_json(text)?;
     Ok(Loaded {
         kind: "linear",
-        policy: Box::new(Linear::new(doc.policy, Some(doc.max_steps))?),
+        policy: Box::new(Linear::new(doc.policy, Some(doc.max_cycles))?),
         run: None,
         recorded: Recorded {
             robot: doc.robot,
@@ -151,9 +151,19 @@ mod tests {
             usize::MAX,
         )
         .unwrap();
-        assert_eq!((res.outcome.distance, res.outcome.cycles_completed), (doc.replay.distance, doc.replay.steps));
+        assert_eq!((res.outcome.distance, res.outcome.cycles_completed), (doc.replay.distance, doc.replay.cycles));
         assert!(doc.replay.distance > 0.0, "{:?}", doc.replay);
+        // A /2 file (`max_steps`, `replay.steps`) reads as the same document.
+        let text = crate::report::to_json(&doc);
+        let old = text
+            .replace(LINEAR_SCHEMA, "hopper.linear/2")
+            .replace("\"max_cycles\":", "\"max_steps\":")
+            .replace("\"cycles\":", "\"steps\":");
+        assert!(old.contains("\"replay\":{\"distance\":") && old.contains("\"steps\":"));
+        let read = LinearDoc::from_json(&old).unwrap();
+        assert_eq!(LinearDoc { schema: LINEAR_SCHEMA.into(), ..read }, doc);
+        assert_eq!(super::super::load(&old, None).unwrap().recorded.distance, Some(doc.replay.distance));
         let e = document(policy(vec![0.0; 8]), RobotParams::default(), Terrain::flat(), start, 0, training);
-        assert!(e.unwrap_err().to_string().contains("max_steps = 0"));
+        assert!(e.unwrap_err().to_string().contains("max_cycles = 0"));
     }
 }

@@ -3,10 +3,11 @@
 
 use serde::Deserialize;
 
-use super::mlp::{MLP_SCHEMA, MLP_SCHEMA_V1};
+use super::mlp::{MLP_SCHEMA, MLP_SCHEMA_V1, MLP_SCHEMA_V2};
 use super::Policy;
 use crate::campaign::{
     CampaignDoc, CampaignUse, PolicyKind, CAMPAIGN_SCHEMA, CAMPAIGN_SCHEMA_V1, CAMPAIGN_SCHEMA_V2, CAMPAIGN_SCHEMA_V3,
+    CAMPAIGN_SCHEMA_V4,
 };
 use crate::error::CoreError;
 use crate::linear::LINEAR_SCHEMA;
@@ -64,17 +65,19 @@ type Reader = fn(&str, Option<usize>) -> Result<Loaded, CoreError>;
 /// Every policy file, by schema tag. A new kind of file adds its line here.
 const READERS: &[(&str, Reader)] = &[
     (CAMPAIGN_SCHEMA, campaign),
+    (CAMPAIGN_SCHEMA_V4, campaign),
     (CAMPAIGN_SCHEMA_V3, campaign),
     (CAMPAIGN_SCHEMA_V2, campaign),
     (CAMPAIGN_SCHEMA_V1, campaign),
     (LINEAR_SCHEMA, super::linear::read),
     (MLP_SCHEMA, super::mlp::read),
+    (MLP_SCHEMA_V2, super::mlp::read),
     (MLP_SCHEMA_V1, super::mlp::read),
 ];
 
 /// Reads the policy of a policy file's `text`, run `run` of a campaign (`None`: its best run),
-/// by the file's `schema` tag: a `hopper.campaign/4` (or older `/3`, `/2`, `/1`) file (open-loop or feedback, as its
-/// `config.policy` says), a `hopper.linear/2` (or `/1`) one or a `hopper.mlp/2` (or `/1`) one
+/// by the file's `schema` tag: a `hopper.campaign/5` (or older `/4`, `/3`, `/2`, `/1`) file (open-loop or feedback, as
+/// its `config.policy` says), a `hopper.linear/3` (or `/2`, `/1`) one or a `hopper.mlp/3` (or `/2`, `/1`) one
 /// ([`crate::report::OLDER_SCHEMAS`]). Errors name the field and its value
 /// (`schema = "hopper.sweep/1"`, `run = 7`).
 pub fn load(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
@@ -119,7 +122,7 @@ mod tests {
 
     /// The file of a small campaign learning `policy`, written as `hopper optimize` writes it.
     fn campaign_file(policy: PolicyKind) -> (CampaignDoc, String) {
-        let learner = LearnerConfig { max_steps: 6, ..LearnerConfig::default() };
+        let learner = LearnerConfig { max_cycles: 6, ..LearnerConfig::default() };
         let c = CampaignConfig::new(RobotParams::default().resolved().unwrap(), Terrain::flat(), learner, 3, 4)
             .with_policy(policy);
         let runs = (0..3).map(|i| run_one(&c, i, &|| {}, &|| false).unwrap().unwrap()).collect();
@@ -168,10 +171,14 @@ mod tests {
             robot: RobotParams::default(),
             terrain: Terrain::flat(),
             start: Start::default(),
-            max_steps: 9,
+            max_cycles: 9,
             policy,
             training: LinearTraining { optimiser: "none".into(), episodes: 0, settings: Default::default() },
-            replay: crate::campaign::GreedyResult { distance: 1.5, steps: 9, outcome: crate::sim::Status::Completed },
+            replay: crate::score::EpisodeScore {
+                distance: 1.5,
+                cycles: 9,
+                outcome: Some(crate::sim::Status::Completed),
+            },
         };
         let text = to_json(&doc);
         let l = load(&text, None).unwrap();
@@ -189,7 +196,7 @@ mod tests {
         assert!(
             e.contains(r#"schema = "hopper.sweep/1""#)
                 && e.contains(
-                    "hopper.campaign/4 or hopper.campaign/3 or hopper.campaign/2 or hopper.campaign/1 or hopper.linear/2 or hopper.mlp/2 or hopper.mlp/1"
+                    "hopper.campaign/5 or hopper.campaign/4 or hopper.campaign/3 or hopper.campaign/2 or hopper.campaign/1 or hopper.linear/3 or hopper.mlp/3 or hopper.mlp/2 or hopper.mlp/1"
                 ),
             "{e}"
         );

@@ -1,5 +1,5 @@
 //! A small neural network (a multilayer perceptron) over the [`Observation`], played as its
-//! `hopper.mlp/2` file records it: the students distilled from the model-predictive controller
+//! `hopper.mlp/3` file records it: the students distilled from the model-predictive controller
 //! (`python -m hopper.dagger`) and policies exported from a reinforcement-learning library
 //! (`python -m hopper.sb3_export`). `hopper.mlp/1` files (ReLU, no input clip) are still read.
 //!
@@ -18,16 +18,19 @@ use serde::{Deserialize, Serialize};
 
 use super::load::{Loaded, Recorded};
 use super::{Policy, View};
-use crate::campaign::GreedyResult;
 use crate::error::{check, CoreError};
 use crate::observe::Observation;
 use crate::params::RobotParams;
+use crate::score::EpisodeScore;
 use crate::sim::Start;
 use crate::terrain::Terrain;
 
-/// Schema tag of an MLP-policy document (its terrain's level changes under `edge`; the files
-/// written before that, `/1` and `/2`, have them under `step`, still read).
-pub const MLP_SCHEMA: &str = "hopper.mlp/2";
+/// Schema tag of an MLP-policy document (its terrain's level changes under `edge`, its cycles
+/// `max_cycles` and its replay's `cycles`; the files written before, `/1` and `/2`, may have
+/// `step`, `max_steps` and `steps`, still read).
+pub const MLP_SCHEMA: &str = "hopper.mlp/3";
+/// The MLP-policy tag before the cycles' keys (`max_steps`, `replay.steps`): still read.
+pub const MLP_SCHEMA_V2: &str = "hopper.mlp/2";
 /// The first MLP-policy tag (ReLU hidden layers, no input clip, DAgger's `training`): still read.
 pub const MLP_SCHEMA_V1: &str = "hopper.mlp/1";
 
@@ -91,7 +94,7 @@ pub struct MlpTraining {
 }
 
 /// Observations recorded by the trainer with the action its own library chose for each
-/// (`hopper.mlp/2`): a reader's play of the network must choose the same.
+/// (`hopper.mlp/2` on): a reader's play of the network must choose the same.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MlpLibraryActions {
@@ -121,12 +124,12 @@ pub struct MlpRecordedEpisode {
     pub cycles: usize,
 }
 
-/// A `hopper.mlp/2` (or `/1`) document: a network, where it was recorded, (optionally) its
+/// A `hopper.mlp/3` (or `/2`, `/1`) document: a network, where it was recorded, (optionally) its
 /// replay and the actions its training library chose on recorded observations.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MlpDoc {
-    /// [`MLP_SCHEMA`] (or [`MLP_SCHEMA_V1`]).
+    /// [`MLP_SCHEMA`] (or [`MLP_SCHEMA_V2`], [`MLP_SCHEMA_V1`]).
     pub schema: String,
     /// The hopper version that wrote it.
     pub version: String,
@@ -136,40 +139,42 @@ pub struct MlpDoc {
     pub terrain: Terrain,
     /// The start a replay runs from unless told otherwise.
     pub start: Start,
-    /// Motor cycles per episode (the benchmark: 50).
-    pub max_steps: usize,
+    /// Motor cycles per episode (the benchmark: 50; `max_steps` before `hopper.mlp/3`, still
+    /// read).
+    #[serde(alias = "max_steps")]
+    pub max_cycles: usize,
     /// The network.
     pub policy: MlpPolicy,
     /// Its training.
     pub training: MlpTraining,
     /// The policy played on `terrain` from `start`, where the trainer recorded it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub replay: Option<GreedyResult>,
-    /// The training library's own actions on recorded observations (`hopper.mlp/2`).
+    pub replay: Option<EpisodeScore>,
+    /// The training library's own actions on recorded observations (`hopper.mlp/2` on).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub library_actions: Option<MlpLibraryActions>,
 }
 
 impl MlpDoc {
-    /// Parses and checks an MLP-policy document (schema, network, `max_steps` in 1..=100000,
+    /// Parses and checks an MLP-policy document (schema, network, `max_cycles` in 1..=100000,
     /// the recorded library actions' shapes; a `/1` file has what `/1` had: ReLU, no input
     /// clip, DAgger's `training`, no library actions). Errors name the field
     /// (`policy.layers[1].weights[3]`).
     pub fn from_json(text: &str) -> Result<Self, CoreError> {
         let doc: MlpDoc = serde_json::from_str(text).map_err(|e| CoreError::parse("mlp policy", e))?;
-        if doc.schema != MLP_SCHEMA && doc.schema != MLP_SCHEMA_V1 {
+        if ![MLP_SCHEMA, MLP_SCHEMA_V2, MLP_SCHEMA_V1].contains(&doc.schema.as_str()) {
             return Err(CoreError::invalid(
                 "schema",
                 &doc.schema,
-                &format!("expected {MLP_SCHEMA} or {MLP_SCHEMA_V1}"),
+                &format!("expected {MLP_SCHEMA}, {MLP_SCHEMA_V2} or {MLP_SCHEMA_V1}"),
             ));
         }
         let net = doc.policy.network()?;
         if doc.schema == MLP_SCHEMA_V1 {
             doc.check_v1()?;
         }
-        if doc.max_steps == 0 || doc.max_steps > 100_000 {
-            return Err(CoreError::invalid("max_steps", doc.max_steps, "must be in 1..=100000"));
+        if doc.max_cycles == 0 || doc.max_cycles > 100_000 {
+            return Err(CoreError::invalid("max_cycles", doc.max_cycles, "must be in 1..=100000"));
         }
         if let Some(rec) = &doc.library_actions {
             if rec.observations.len() != rec.actions.len() {
@@ -464,7 +469,7 @@ impl Policy for MlpStudent {
     }
 }
 
-/// A `hopper.mlp/2` (or `/1`) file: its network, for its `max_steps` cycles. It holds one policy, so a run
+/// A `hopper.mlp/3` (or `/2`, `/1`) file: its network, for its `max_cycles` cycles. It holds one policy, so a run
 /// may not be asked for.
 pub(super) fn read(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> {
     if let Some(r) = run {
@@ -473,7 +478,7 @@ pub(super) fn read(text: &str, run: Option<usize>) -> Result<Loaded, CoreError> 
     let doc = MlpDoc::from_json(text)?;
     Ok(Loaded {
         kind: "mlp",
-        policy: Box::new(MlpStudent::new(&doc.policy, Some(doc.max_steps))?),
+        policy: Box::new(MlpStudent::new(&doc.policy, Some(doc.max_cycles))?),
         run: None,
         recorded: Recorded {
             robot: doc.robot,
@@ -517,7 +522,7 @@ mod tests {
             robot: RobotParams::default(),
             terrain: Terrain::flat(),
             start: Start::default(),
-            max_steps: 6,
+            max_cycles: 6,
             policy,
             training: MlpTraining {
                 library: "by hand".into(),
@@ -543,6 +548,22 @@ mod tests {
         assert_eq!(net.action(&obs), 0);
         obs[1] = -1.0; // relu clips the hidden unit: both logits 0 again
         assert_eq!(net.logits(&obs), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_file_of_revision_2_reads_its_older_keys() {
+        let mut d = doc(policy());
+        d.replay = Some(EpisodeScore { distance: 1.25, cycles: 6, outcome: Some(crate::sim::Status::Completed) });
+        let text = to_json(&d);
+        assert!(text.contains("\"max_cycles\":6") && text.contains("\"cycles\":6,\"outcome\""), "{text}");
+        let old = text
+            .replace(MLP_SCHEMA, MLP_SCHEMA_V2)
+            .replace("\"max_cycles\":", "\"max_steps\":")
+            .replace("\"cycles\":6,\"outcome\"", "\"steps\":6,\"outcome\"");
+        let read = MlpDoc::from_json(&old).unwrap();
+        assert_eq!(MlpDoc { schema: MLP_SCHEMA.into(), ..read }, d);
+        let e = MlpDoc::from_json(&text.replace(MLP_SCHEMA, "hopper.mlp/9")).unwrap_err().to_string();
+        assert!(e.contains("expected hopper.mlp/3, hopper.mlp/2 or hopper.mlp/1"), "{e}");
     }
 
     #[test]
@@ -595,7 +616,7 @@ mod tests {
         assert!(e.starts_with("schema = hopper.mlp/0"), "{e}");
     }
 
-    /// The committed SB3 exports (the `hopper.mlp/2` files of `examples/policies/` that record
+    /// The committed SB3 exports (the `hopper.mlp/2` or `/3` files of `examples/policies/` that record
     /// library actions, written by `python -m hopper.sb3_export`): the network as the core plays
     /// it picks the library's own action on every one of the 1,000 or more states recorded.
     #[test]
@@ -608,7 +629,9 @@ mod tests {
             let doc = MlpDoc::from_json(&std::fs::read_to_string(&f).unwrap()).unwrap();
             let Some(rec) = doc.library_actions.as_ref() else { continue };
             exports += 1;
-            assert_eq!((doc.schema.as_str(), doc.policy.hidden_activation.as_str()), (MLP_SCHEMA, "tanh"));
+            // Written as /2 (before the cycles' keys) or /3: either is read.
+            assert!([MLP_SCHEMA, MLP_SCHEMA_V2].contains(&doc.schema.as_str()), "{}", f.display());
+            assert_eq!(doc.policy.hidden_activation, "tanh");
             assert!(rec.actions.len() >= 1000, "{}: {} states", f.display(), rec.actions.len());
             assert!(rec.actions.iter().any(|&a| a != rec.actions[0]), "{}: one action only", f.display());
             assert_eq!(doc.library_mismatches().unwrap(), Vec::<usize>::new(), "{}", f.display());

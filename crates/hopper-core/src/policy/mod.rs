@@ -24,7 +24,7 @@ pub use adaptive::{AdaptParam, AdaptRecord, AdaptSettings, Adaptive};
 pub use feedback::Greedy;
 pub use linear::{document as linear_document, Linear};
 pub use load::{load, Loaded, Recorded};
-pub use mlp::{MlpDoc, MlpStudent, MLP_SCHEMA, MLP_SCHEMA_V1};
+pub use mlp::{MlpDoc, MlpStudent, MLP_SCHEMA, MLP_SCHEMA_V1, MLP_SCHEMA_V2};
 pub use model_predictive::{ControllerRecord, Lookahead, LookaheadMap, ModelPredictive, MpcSettings, Noise};
 pub use open_loop::OpenLoop;
 

@@ -190,6 +190,16 @@ def scorecard(
     return json.loads(text)
 
 
+def _old_name(name: str, value: Any, default: Any, old: str, old_value: Any) -> Any:
+    """``value`` of keyword ``name``, or ``old_value`` where the caller used its old name ``old``
+    (TypeError where both were given)."""
+    if old_value is None:
+        return value
+    if value != default:
+        raise TypeError(f"{old} is the old name of {name}: give one of them")
+    return old_value
+
+
 def study_robustness(
     robot: Robot | None = None,
     variants: str | os.PathLike[str] | None = None,
@@ -198,21 +208,24 @@ def study_robustness(
     mpc_settings: str | os.PathLike[str] | None = None,
     test_seeds: tuple[int, int] = (1000, 1099),
     max_height: float = 0.05,
-    max_steps: int = 50,
+    max_cycles: int = 50,
     jobs: int | None = None,
     adapt: bool | str | os.PathLike[str] = False,
+    *,
+    max_steps: int | None = None,
 ) -> dict[str, Any]:
-    """``hopper study robustness`` (docs/robustness.md): the ``hopper.robustness/1`` document as a dict.
+    """``hopper study robustness`` (docs/robustness.md): the ``hopper.robustness/2`` document as a dict.
 
     The policy files ``policies`` (any kind ``hopper simulate --policy`` reads, labelled by
     their file names), the fixed 2.7 Hz floor and, with ``mpc``, the model-predictive
     controller (settings from the TOML file ``mpc_settings``) planning on ``robot``, each on
     every variant of the TOML file ``variants`` (default: the embedded set), on the test
     terrains of seeds ``test_seeds`` (both included) and the benchmark's perturbed starts,
-    ``max_steps`` cycles each. ``adapt`` adds the adapting controller (``--adapt``): ``True``
-    with the default adaptation settings, a path for an adapt.toml (``--adapt FILE``). The
-    same inputs give the CLI's ``--out`` file.
+    ``max_cycles`` cycles each (``max_steps``, its old name, still works). ``adapt`` adds the
+    adapting controller (``--adapt``): ``True`` with the default adaptation settings, a path
+    for an adapt.toml (``--adapt FILE``). The same inputs give the CLI's ``--out`` file.
     """
+    max_cycles = _old_name("max_cycles", max_cycles, 50, "max_steps", max_steps)
     def text(p: str | os.PathLike[str]) -> str:
         return Path(p).read_text(encoding="utf-8")
 
@@ -223,7 +236,7 @@ def study_robustness(
         raise TypeError(f"adapt: expected a bool or a path, got {type(adapt).__name__}")
     adapt_toml = None if isinstance(adapt, bool) else text(adapt)
     a, b = test_seeds
-    for name, v in (("test_seeds", a), ("test_seeds", b), ("max_steps", max_steps)):
+    for name, v in (("test_seeds", a), ("test_seeds", b), ("max_cycles", max_cycles)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
             raise TypeError(f"{name}: expected an int, got {type(v).__name__}")
         if v < 0:
@@ -238,7 +251,7 @@ def study_robustness(
         adapt_toml,
         (int(a), int(b)),
         float(max_height),
-        int(max_steps),
+        int(max_cycles),
         jobs,
     )
     d: dict[str, Any] = json.loads(raw)
@@ -301,7 +314,7 @@ def study_generalization(
     train_seeds: tuple[int, int] = (0, 99),
     test_seeds: tuple[int, int] = (1000, 1099),
     max_height: float = 0.05,
-    max_steps: int = 50,
+    max_cycles: int = 50,
     runs: int = 10,
     episodes: int = 100,
     feedback_episodes: int = 2000,
@@ -312,16 +325,19 @@ def study_generalization(
     mpc_settings: str | os.PathLike[str] | None = None,
     reuse: str | os.PathLike[str] | None = None,
     jobs: int | None = None,
+    max_steps: int | None = None,
 ) -> dict[str, Any]:
-    """``hopper study generalization`` (docs/generalization.md): the ``hopper.generalization/4``
+    """``hopper study generalization`` (docs/generalization.md): the ``hopper.generalization/5``
     document as a dict, the same as the CLI's ``--out`` file for the same arguments.
 
     ``policies`` are policy files (any kind ``hopper simulate --policy`` reads), each a row
     named by its stem or given as ``"NAME=PATH"``; ``config`` the feedback learner's TOML file,
     ``mpc_settings`` the controller's (``mpc=False`` leaves it out), and ``reuse`` a previous
     document of the same study whose rows are copied instead of recomputed. The other
-    arguments are the protocol's, with the CLI flags' defaults.
+    arguments are the protocol's, with the CLI flags' defaults (``max_steps`` is the old name
+    of ``max_cycles``, still accepted).
     """
+    max_cycles = _old_name("max_cycles", max_cycles, 50, "max_steps", max_steps)
     def text(p: str | os.PathLike[str]) -> str:
         return Path(p).read_text(encoding="utf-8")
 
@@ -335,7 +351,7 @@ def study_generalization(
     for name, pair in ints.items():
         if len(pair) != 2:
             raise ValueError(f"{name} = {pair!r}: expected (first, last)")
-    counts = {"max_steps": max_steps, "runs": runs, "episodes": episodes, "feedback_episodes": feedback_episodes,
+    counts = {"max_cycles": max_cycles, "runs": runs, "episodes": episodes, "feedback_episodes": feedback_episodes,
               "retrain_terrains": retrain_terrains, "seed": seed, **{f"{k}[{i}]": v[i] for k, v in ints.items()
                                                                      for i in range(2)}}
     for name, v in counts.items():
@@ -348,7 +364,7 @@ def study_generalization(
         (int(train_seeds[0]), int(train_seeds[1])),
         (int(test_seeds[0]), int(test_seeds[1])),
         float(max_height),
-        int(max_steps),
+        int(max_cycles),
         int(runs),
         int(episodes),
         int(feedback_episodes),

@@ -19,8 +19,9 @@ from . import _hopper
 from ._hopper import Robot, Terrain
 
 #: What ``config=`` takes: None (the defaults), a mapping of learner fields (``actions_hz`` Hz,
-#: ``max_steps``, ``q_init``, ``alpha``, ``gamma``, ``epsilon``, ``fail_reward`` m, ``rule``), or the
-#: path of a ``learn.toml`` as ``hopper optimize --config`` reads it.
+#: ``max_cycles`` (or its old name ``max_steps``), ``q_init``, ``alpha``, ``gamma``, ``epsilon``,
+#: ``fail_reward`` m, ``rule``), or the path of a ``learn.toml`` as ``hopper optimize --config``
+#: reads it.
 LearnerConfig = Union[Mapping[str, Any], str, "os.PathLike[str]", None]
 
 
@@ -64,7 +65,7 @@ class Run:
     completed; ``steps``, its older name, still works); ``outcome``: ``"completed"`` or the
     failure reason, per episode; ``actions``: the action indices of each episode's executed
     cycles (uint8 arrays, Fig. 6); ``best``: the farthest episode; ``q``: Q after the last
-    episode (max_steps × n_actions).
+    episode (max_cycles × n_actions).
     """
 
     index: int
@@ -134,7 +135,7 @@ class Summary:
 
 @dataclass(frozen=True, eq=False)
 class Campaign:
-    """A ``hopper.campaign/4`` document: configuration, finished runs, summary.
+    """A ``hopper.campaign/5`` document: configuration, finished runs, summary.
 
     ``config``: dict of everything that determines the result (``robot``, ``terrain``,
     ``learner``, ``start``, ``seeds`` (the number of runs), ``episodes``, ``seed``,
@@ -213,7 +214,7 @@ def optimize(
     name, is accepted) of ``episodes`` episodes each.
 
     ``robot``: default preset if None; ``terrain``: flat if None; ``config``: the learner (None
-    for the defaults, a dict of learner fields such as ``{"max_steps": 10, "epsilon": 0.5}``, or
+    for the defaults, a dict of learner fields such as ``{"max_cycles": 10, "epsilon": 0.5}``, or
     the path of a ``learn.toml``; unknown fields are a ``ValueError`` naming them); ``seed``: the
     campaign seed (run ``i`` draws from stream ``i`` of it); every episode starts at an apex
     ``y0`` m above the ground moving at ``xdot0`` m/s. Runs go on a pool of ``jobs`` threads

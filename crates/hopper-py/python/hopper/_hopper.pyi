@@ -183,12 +183,12 @@ def dagger_rollouts(
     progress: Optional[str] = None,
 ) -> dict[str, Any]:
     """DAgger's rollouts (:mod:`hopper.dagger`): each ``(terrain_index, y0, xdot0, plant_index,
-    expert_index)`` episode played by the ``student`` network (a ``hopper.mlp/2`` ``policy`` as
+    expert_index)`` episode played by the ``student`` network (a ``hopper.mlp/3`` ``policy`` as
     JSON) mixed with the controller (the expert's action where the cycle's draw is below
     ``beta``), every cycle-start state labelled with the expert's action; per-cycle arrays
     ``episode``, ``cycle``, ``states``, ``observations``, ``labels``, ``played``, the expert's
     score of every action at each labelled state (``score_cycles``, ``score_next``,
-    ``score_progress_m``, n_labels × actions), per-episode ``steps``, ``distance``, ``outcome``,
+    ``score_progress_m``, n_labels × actions), per-episode ``cycles``, ``distance``, ``outcome``,
     and the expert's ``work``."""
 
 def write_output(path: _Path, contents: bytes, schemas: Sequence[str] = (), force: bool = False) -> None:
@@ -250,17 +250,17 @@ def study_robustness(
     adapt_toml: Optional[str] = None,
     test_seeds: tuple[int, int] = (1000, 1099),
     max_height: float = 0.05,
-    max_steps: int = 50,
+    max_cycles: int = 50,
     jobs: Optional[int] = None,
 ) -> str:
-    """The ``hopper.robustness/1`` document as JSON (GIL released)."""
+    """The ``hopper.robustness/2`` document as JSON (GIL released)."""
 
 def study_generalization(
     robot: Optional[Robot] = None,
     train_seeds: tuple[int, int] = (0, 99),
     test_seeds: tuple[int, int] = (1000, 1099),
     max_height: float = 0.05,
-    max_steps: int = 50,
+    max_cycles: int = 50,
     runs: int = 10,
     episodes: int = 100,
     feedback_episodes: int = 2000,
@@ -273,7 +273,7 @@ def study_generalization(
     reuse: Optional[str] = None,
     jobs: Optional[int] = None,
 ) -> str:
-    """The ``hopper.generalization/4`` document as JSON, the CLI's bytes (GIL released)."""
+    """The ``hopper.generalization/5`` document as JSON, the CLI's bytes (GIL released)."""
 
 def return_map(
     y0: Sequence[float],
@@ -307,7 +307,7 @@ def fixed_points(
 # --- campaigns ---------------------------------------------------------------------------------
 
 class Campaign:
-    """A ``hopper.campaign/4`` document (or an older ``/3``, ``/2`` or ``/1`` one); :class:`hopper.Campaign`
+    """A ``hopper.campaign/5`` document (or an older ``/4``, ``/3``, ``/2`` or ``/1`` one); :class:`hopper.Campaign`
     wraps it."""
 
     @staticmethod
@@ -393,7 +393,7 @@ def play_linear(
     max_cycles: int,
     threads: Optional[int] = None,
 ) -> dict[str, Any]:
-    """Plays every linear policy of ``policies`` (each a ``hopper.linear/2`` file's ``policy``
+    """Plays every linear policy of ``policies`` (each a ``hopper.linear/3`` file's ``policy``
     table) on every terrain of ``terrains`` from (``y0`` m, ``xdot0`` m/s) for at most
     ``max_cycles`` cycles, by the core's linear policy and its one play loop, in parallel on
     ``threads`` threads with the GIL released: ``cycles`` (cycles completed, int64, policies ×
@@ -409,7 +409,7 @@ def linear_document(
     max_cycles: int,
     training: Mapping[str, Any],
 ) -> str:
-    """The ``hopper.linear/2`` document (the JSON text the core writes) of ``policy`` trained as
+    """The ``hopper.linear/3`` document (the JSON text the core writes) of ``policy`` trained as
     ``training`` records (``optimiser``, ``episodes``, ``settings``): its replay is the policy
     played by ``robot`` on ``terrain`` from (``y0``, ``xdot0``) for at most ``max_cycles``
     cycles, what ``hopper simulate --policy`` reproduces. ValueError naming the field."""
@@ -491,14 +491,14 @@ class Rng:
 
 class Learner:
     """The Q-matrix learner of §IV.A; None keeps a field's default: ``actions_hz`` (Hz,
-    1.5…3.3 by 0.2), ``max_steps`` 50, ``alpha`` 0.5, ``gamma`` 0.9, ``epsilon`` 1.0, ``q_init``
+    1.5…3.3 by 0.2), ``max_cycles`` 50, ``alpha`` 0.5, ``gamma`` 0.9, ``epsilon`` 1.0, ``q_init``
     0, ``fail_reward`` −5 (m), ``rule`` "softmax" or "epsilon_greedy"; ``q`` resumes a saved Q
-    (max_steps × n_actions)."""
+    (max_cycles × n_actions); ``max_steps`` is the old name of ``max_cycles``."""
 
     def __init__(
         self,
         actions_hz: Optional[Sequence[float]] = None,
-        max_steps: Optional[int] = None,
+        max_cycles: Optional[int] = None,
         alpha: Optional[float] = None,
         gamma: Optional[float] = None,
         epsilon: Optional[float] = None,
@@ -506,18 +506,22 @@ class Learner:
         fail_reward: Optional[float] = None,
         rule: Optional[str] = None,
         q: Optional[Sequence[Sequence[float]]] = None,
+        max_steps: Optional[int] = None,
     ) -> None: ...
     @property
     def config(self) -> dict[str, Any]: ...
     @property
     def actions_hz(self) -> list[float]: ...
     @property
-    def max_steps(self) -> int: ...
+    def max_cycles(self) -> int: ...
+    @property
+    def max_steps(self) -> int:
+        """``max_cycles`` by its old name."""
     @property
     def n_actions(self) -> int: ...
     @property
     def q(self) -> npt.NDArray[np.float64]:
-        """A read-only copy of Q, max_steps × n_actions."""
+        """A read-only copy of Q, max_cycles × n_actions."""
     def propose(self, rng: Union[Rng, int], run: Optional[int] = None) -> npt.NDArray[np.int64]:
         """One action index per leg step (eq. 6); an int ``rng`` is a seed, ``run`` its stream."""
     def omegas(self, actions: Sequence[int]) -> npt.NDArray[np.float64]:
@@ -525,7 +529,7 @@ class Learner:
     def update(self, actions: Sequence[int], steps_completed: int, failed: bool, distance: float) -> None:
         """Learns from one episode (eq. 7–8); ``distance`` in m."""
     def probabilities(self, step: int) -> npt.NDArray[np.float64]:
-        """The wheel of row ``step`` (IndexError unless 0 <= step < max_steps)."""
+        """The wheel of row ``step`` (IndexError unless 0 <= step < max_cycles)."""
     def copy(self) -> Learner: ...
 
 def run_episode(

@@ -20,7 +20,7 @@ Bagnell 2011):
    controller's action, with ``target="scores"`` an ``MLPRegressor`` with one output per action
    on :func:`score_values` (the controller's scores as one number an action, failing actions
    strongly negative), played by its argmax.
-4. **Export** it as a ``hopper.mlp/2`` file (docs/schemas.md), which the core plays in Rust:
+4. **Export** it as a ``hopper.mlp/3`` file (docs/schemas.md), which the core plays in Rust:
    ``hopper simulate --policy student.json``, the Gymnasium env, the benchmark.
 
 Every round's dataset is saved in the ``data`` folder (``round-N.npz``, schema
@@ -59,11 +59,18 @@ import numpy as np
 from . import _args, _hopper, benchmark_protocol
 from ._hopper import Robot, Terrain
 
-MLP_SCHEMA = "hopper.mlp/2"
+MLP_SCHEMA = "hopper.mlp/3"
 """Schema tag of the student files it writes (``hopper_core::policy::mlp``)."""
+
+MLP_SCHEMA_V2 = "hopper.mlp/2"
+"""The student tag before the cycles' keys (``max_steps``, ``replay.steps``): still read (and
+replaced in place)."""
 
 MLP_SCHEMA_V1 = "hopper.mlp/1"
 """The first student tag: still read (and replaced in place)."""
+
+MLP_SCHEMAS = (MLP_SCHEMA, MLP_SCHEMA_V2, MLP_SCHEMA_V1)
+"""Every student tag: a file of any of them is replaced in place."""
 
 DATA_SCHEMA = "hopper.dagger-data/2"
 """Schema tag of a round's dataset (the ``schema`` of its ``meta``)."""
@@ -179,7 +186,7 @@ def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
 
 def export(clf: Any, mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[float],
            actions_hz: Sequence[float]) -> dict[str, Any]:
-    """The ``policy`` of a ``hopper.mlp/2`` file from a fitted ``MLPClassifier`` whose classes
+    """The ``policy`` of a ``hopper.mlp/3`` file from a fitted ``MLPClassifier`` whose classes
     are action indices, or an ``MLPRegressor`` with one output per action: each ``coefs_``
     matrix transposed (the file is one row per output unit). For a classifier, an action it
     never saw gets zero weights and the bias :data:`NEVER`; with two classes (scikit-learn's
@@ -332,7 +339,7 @@ def _mlp_doc(policy: dict[str, Any], robot: Robot, protocol: dict[str, Any], tra
         "robot": json.loads(robot.to_json()),
         "terrain": json.loads(protocol["train_terrains"][0].to_json()),
         "start": dict(protocol["start"]),
-        "max_steps": protocol["max_cycles"],
+        "max_cycles": protocol["max_cycles"],
         "policy": policy,
         "training": training,
         "replay": replay,
@@ -368,7 +375,7 @@ def dagger(
     robots: RobotsFn | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Trains a student by DAgger (the module's doc) and writes it to ``out`` (``hopper.mlp/2``).
+    """Trains a student by DAgger (the module's doc) and writes it to ``out`` (``hopper.mlp/3``).
 
     ``rounds`` rounds (round 0: behaviour cloning) of ``episodes`` rollouts each, at most
     ``max_cycles`` cycles; ``ahead_m`` the look-ahead points (default 0.1–0.5 m; ``blind``: none);
@@ -516,7 +523,7 @@ def dagger(
                 "episode_terrain_seed": np.array([t for t, _, _ in plan], dtype=np.int64),
                 "episode_y0": np.array([y for _, y, _ in plan]),
                 "episode_xdot0": np.array([x for _, _, x in plan]),
-                "episode_steps": r["steps"],
+                "episode_steps": r["cycles"],
                 "episode_distance": r["distance"],
                 **{f: r[f] for f in _SCORE_FIELDS},
             }
@@ -550,7 +557,7 @@ def dagger(
             }
             doc = _mlp_doc(student, robot, protocol, training, replay)
             student_text = json.dumps(student, separators=(",", ":"))
-            _hopper.write_output(os.fspath(student_path), _doc_text(doc).encode(), [MLP_SCHEMA, MLP_SCHEMA_V1], force)
+            _hopper.write_output(os.fspath(student_path), _doc_text(doc).encode(), list(MLP_SCHEMAS), force)
         row = {
             "round": rnd,
             "beta": beta,
@@ -571,7 +578,7 @@ def dagger(
                 file=sys.stderr,
             )
     text = _doc_text(doc)
-    _hopper.write_output(os.fspath(out), text.encode(), [MLP_SCHEMA, MLP_SCHEMA_V1], force)
+    _hopper.write_output(os.fspath(out), text.encode(), list(MLP_SCHEMAS), force)
     return {"rounds": report, "labelled_states": int(len(y)), "out": os.fspath(out), "doc": doc, "classifier": clf}
 
 
@@ -597,7 +604,7 @@ def _check_out(path: Path, force: bool) -> None:
         tag = json.loads(path.read_text(encoding="utf-8")).get("schema")
     except (OSError, ValueError, UnicodeDecodeError, AttributeError):
         tag = None
-    if tag not in (MLP_SCHEMA, MLP_SCHEMA_V1):
+    if tag not in MLP_SCHEMAS:
         what = f"a {tag!r} document" if tag else "a file hopper.dagger did not write"
         raise OSError(f"{path}: holds {what}, and this writes a {MLP_SCHEMA} file: "
                       "give another file, or --force to replace it")
@@ -616,7 +623,7 @@ def _replay(policy: dict[str, Any], robot: Robot, protocol: dict[str, Any]) -> d
         [robot], [protocol["train_terrains"][0]], [(0, start["y0"], start["xdot0"], 0, 0)],
         student=json.dumps(policy), expert=False, max_cycles=protocol["max_cycles"], jobs=1,
     )
-    return {"distance": float(r["distance"][0]), "steps": int(r["steps"][0]), "outcome": r["outcome"][0]}
+    return {"distance": float(r["distance"][0]), "cycles": int(r["cycles"][0]), "outcome": r["outcome"][0]}
 
 
 def evaluate(
@@ -626,7 +633,7 @@ def evaluate(
     max_cycles: int = 50,
     jobs: int | None = None,
 ) -> dict[str, Any]:
-    """A ``hopper.mlp/2`` file played on the benchmark's test terrains (from its start) and
+    """A ``hopper.mlp/3`` (or older) file played on the benchmark's test terrains (from its start) and
     perturbed starts (flat ground), on its own robot: per episode ``steps`` and ``distance``
     (m), and statistics (``median_steps``, ``mean_steps``, ``mean_distance``, ``n``) for the
     terrains up to 3 cm (``terrains_0_3cm``), per height bin of the benchmark (``bins``) and
@@ -641,7 +648,7 @@ def evaluate(
     eps += [(len(tests), y0, x0, 0, 0) for y0, x0 in protocol["starts"]]
     r = _hopper.dagger_rollouts([robot], [*tests, Terrain.flat()], eps, student=json.dumps(doc["policy"]),
                                 expert=False, max_cycles=max_cycles, jobs=jobs)
-    steps, dist = r["steps"], r["distance"]
+    steps, dist = r["cycles"], r["distance"]
     n = len(tests)
 
     def stats(idx: Sequence[int]) -> dict[str, Any]:
@@ -674,7 +681,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="python -m hopper.dagger",
         description="Distil the model-predictive controller into a small network by DAgger (docs/generalization.md).",
     )
-    p.add_argument("--out", help="the student's hopper.mlp/2 file (written atomically)")
+    p.add_argument("--out", help="the student's hopper.mlp/3 file (written atomically)")
     p.add_argument("--rounds", type=_args.int_in("--rounds", 1, 10), default=5,
                    help="DAgger rounds, round 0 = behaviour cloning (5)")
     p.add_argument("--episodes", type=_args.int_in("--episodes", 1, 100_000), default=100,

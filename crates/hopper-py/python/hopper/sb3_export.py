@@ -1,4 +1,4 @@
-"""Export a Stable-Baselines3 policy to a ``hopper.mlp/2`` file, which the core plays in Rust.
+"""Export a Stable-Baselines3 policy to a ``hopper.mlp/3`` file, which the core plays in Rust.
 
 ::
 
@@ -45,7 +45,7 @@ import numpy as np
 from . import _args, _hopper, benchmark_protocol
 from ._hopper import Robot
 
-MLP_SCHEMA = "hopper.mlp/2"
+MLP_SCHEMA = "hopper.mlp/3"
 """Schema tag of the files it writes (``hopper_core::policy::mlp``)."""
 
 DEFAULT_AHEAD_M = (0.1, 0.2, 0.3, 0.4, 0.5)
@@ -173,7 +173,7 @@ def export(
     algorithm: str = "PPO",
     force: bool = False,
 ) -> dict[str, Any]:
-    """Writes the ``hopper.mlp/2`` file of an SB3 model (the module's doc) to ``out``
+    """Writes the ``hopper.mlp/3`` file of an SB3 model (the module's doc) to ``out``
     (atomically; a file of another kind refused unless ``force``) and returns it as a dict.
     ``actions_hz`` defaults to the env's (the paper's ten frequencies); ``run`` (a
     ``train_sb3.py`` ``run.json``) goes into ``training.settings``; ``algorithm`` is the SB3
@@ -241,7 +241,7 @@ def export(
     }
     text = dagger._doc_text(doc)
     _hopper.policy_info(text)  # the core's own checks, naming the field
-    _hopper.write_output(os.fspath(out), text.encode(), [MLP_SCHEMA, dagger.MLP_SCHEMA_V1], force)
+    _hopper.write_output(os.fspath(out), text.encode(), list(dagger.MLP_SCHEMAS), force)
     return doc
 
 
@@ -252,7 +252,7 @@ def _main(argv: list[str] | None = None) -> int:
                    help="its VecNormalize pickle (needed unless --no-normalize)")
     p.add_argument("--algo", choices=ALGORITHMS, default="PPO", help="the SB3 class that saved MODEL (PPO)")
     p.add_argument("--no-normalize", action="store_true", help="the model was trained without VecNormalize")
-    p.add_argument("--out", required=True, help="the hopper.mlp/2 file (written atomically)")
+    p.add_argument("--out", required=True, help="the hopper.mlp/3 file (written atomically)")
     p.add_argument("--ahead", default=None, help="look-ahead points, m, comma-separated (0.1,0.2,0.3,0.4,0.5)")
     p.add_argument("--blind", action="store_true", help="the model saw no ground_ahead_* inputs")
     p.add_argument("--states", type=_args.int_in("--states", 1, 5000), default=1000,

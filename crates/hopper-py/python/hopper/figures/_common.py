@@ -31,13 +31,14 @@ SWEEP = _hopper.SWEEP_SCHEMA
 STUDY = _hopper.STUDY_SCHEMA
 SERVO_LOG = LOG_SCHEMA
 GENERALIZATION = _hopper.GENERALIZATION_SCHEMA
-GENERALIZATIONS = (GENERALIZATION, "hopper.generalization/3")  # the older benchmark files draw too
+GENERALIZATIONS = (GENERALIZATION, "hopper.generalization/4", "hopper.generalization/3")  # older files draw too
 OLDER = dict(_hopper.OLDER_SCHEMAS)  # an older tag still read: the current tag of its kind
 
 
 def cycles(d: Mapping[str, Any], key: str) -> Any:
-    """``d[key]`` of a ``cycles`` key (``cycles``, ``cycles_mean``, …), or the same entry under its
-    older name (``steps``, ``steps_mean``, …) in a document of an older revision."""
+    """``d[key]`` of a ``cycles`` key (``cycles``, ``cycles_mean``, ``median_cycles``,
+    ``max_cycles``, …), or the same entry under its older name (``steps``, ``steps_mean``,
+    ``median_steps``, ``max_steps``, …) in a document of an older revision."""
     return d[key] if key in d else d[key.replace("cycles", "steps")]
 
 

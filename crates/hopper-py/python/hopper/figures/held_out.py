@@ -6,7 +6,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from ._common import GENERALIZATION, _axes, _doc, _finish, _float_array, _legend
+from ._common import GENERALIZATION, _axes, _doc, _finish, _float_array, _legend, cycles
 
 
 def generalization(study_doc: Any, *, ax: Any = None, out: Any = None) -> Figure:
@@ -20,8 +20,8 @@ def generalization(study_doc: Any, *, ax: Any = None, out: Any = None) -> Figure
         cells = [c for c in m["bins"] if c["cm"] != "0–3"]
         x = _float_array(100.0 * (c["lo_m"] + min(c["hi_m"], 0.05)) / 2 for c in cells)
         style = {"color": "k", "ls": "--"} if m["key"] == "model_predictive" else {}
-        for a, key in ((ax_a, "mean_distance"), (ax_b, "median_steps")):
-            a.plot(x, _float_array(c[key] for c in cells), marker="o", ms=4, label=m["name"], **style)
+        for a, key in ((ax_a, "mean_distance"), (ax_b, "median_cycles")):
+            a.plot(x, _float_array(cycles(c, key) for c in cells), marker="o", ms=4, label=m["name"], **style)
     for a, ylabel, title in ((ax_a, "mean distance (m)", "(a) travelling distance"),
                              (ax_b, "median leg steps", "(b) number of leg steps")):
         a.set_ylabel(ylabel)

@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
-from ._common import CAMPAIGN, FigureError, _axes, _doc, _finish, _float_array, _run_index
+from ._common import CAMPAIGN, FigureError, _axes, _doc, _finish, _float_array, _run_index, cycles
 
 
 def _discrete_cmap(name: str, n: int):
@@ -25,7 +25,7 @@ def learning_process(
 
     One tile per (episode, leg step) of run ``run`` (default as in :func:`learning_curves`),
     coloured by ``config.learner.actions_hz[action]`` of the executed step; blank where the
-    episode had already ended. The image has ``config.learner.max_steps`` rows and one column per
+    episode had already ended. The image has ``config.learner.max_cycles`` rows and one column per
     episode; a colourbar gives ω in Hz.
     """
     d = _doc(campaign_doc, CAMPAIGN)
@@ -34,7 +34,7 @@ def learning_process(
     hz = _float_array(d["config"]["learner"]["actions_hz"])
     if hz.size == 0:
         raise FigureError("config.learner.actions_hz is empty")
-    n_steps = max(int(d["config"]["learner"]["max_steps"]), max((len(a) for a in actions), default=0))
+    n_steps = max(int(cycles(d["config"]["learner"], "max_cycles")), max((len(a) for a in actions), default=0))
     n_eps = len(actions)
     tiles = np.full((n_steps, n_eps), np.nan)
     for e, acts in enumerate(actions):

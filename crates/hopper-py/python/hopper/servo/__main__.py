@@ -155,7 +155,7 @@ def _parser() -> argparse.ArgumentParser:
     start.add_argument("--init", help="warm start: results.json (best run) or results.json#RUN of hopper optimize")
     start.add_argument("--learner", type=Path, help="cold start with these learner settings (learn.toml)")
     lrn.add_argument("--seed", type=_int_in("--seed", 0, 2**63 - 1), default=0, help="seed of the draws (default 0)")
-    lrn.add_argument("--outcome-cmd", help="command printing {\"steps\": N, \"distance\": M} after each episode "
+    lrn.add_argument("--outcome-cmd", help="command printing {\"cycles\": N, \"distance\": M} after each episode "
                      "(HOPPER_EPISODE, HOPPER_POLICY in its environment); default: the operator types it")
     lrn.add_argument("--outcome-timeout-s", type=_finite("--outcome-timeout-s", True), default=600.0,
                      help="longest wait for the outcome command, s (default 600)")
@@ -405,9 +405,11 @@ def _command_outcome(cmd: str, timeout_s: float, max_steps: int) -> Callable[[in
                 else:
                     last = lines[-1]
                     doc = json.loads(last)
-                    if not isinstance(doc, dict) or "steps" not in doc:
-                        raise ValueError('expected an object like {"steps": 7, "distance": 1.23}')
-                    return outcome_of(doc["steps"], doc.get("distance", 0.0), max_steps)
+                    if not isinstance(doc, dict) or not ("cycles" in doc or "steps" in doc):
+                        raise ValueError('expected an object like {"cycles": 7, "distance": 1.23} '
+                                         '("steps", the old name of "cycles", is read too)')
+                    cycles = doc["cycles"] if "cycles" in doc else doc["steps"]
+                    return outcome_of(cycles, doc.get("distance", 0.0), max_steps)
             except subprocess.TimeoutExpired:
                 why = f"no answer within {timeout_s} s"
             except _OutputTooLong as e:
@@ -430,7 +432,7 @@ class OutcomeFailed(RuntimeError):
 
 def _executed(o: EpisodeOutcome) -> int:
     """Cycles a simulated robot executed: a real one would be caught where it fell."""
-    return o.steps + int(o.failed)
+    return o.cycles + int(o.failed)
 
 
 def _learn(args: argparse.Namespace) -> int:
@@ -485,7 +487,8 @@ def _learn_locked(args: argparse.Namespace, lock: JournalLock) -> int:
             servo_kwargs = _open_kwargs(args)
 
     def report(doc: dict[str, Any]) -> None:
-        print(f"episode {doc['episode']}: {doc['steps']} steps, {doc['distance']:.3f} m", file=sys.stderr, flush=True)
+        cycles = doc["cycles"] if "cycles" in doc else doc["steps"]  # "steps" in a resumed /2 journal
+        print(f"episode {doc['episode']}: {cycles} steps, {doc['distance']:.3f} m", file=sys.stderr, flush=True)
 
     extra = {"simulate_robot": sim_spec, "y0": y0, "rate_hz": args.rate_hz}
     common = dict(learner=learner, seed=seed, hip=hip, rate_hz=args.rate_hz, header_extra=extra, ready=ready,
@@ -499,7 +502,7 @@ def _learn_locked(args: argparse.Namespace, lock: JournalLock) -> int:
         with open_servo(**servo_kwargs) as hip_servo:
             print(f"servo: {hip_servo.description}", file=sys.stderr)
             result = learn(args.episodes, outcome, servo=hip_servo, **common)
-    best = max((d["steps"] for d in result.episodes), default=0)
+    best = max((d["cycles"] if "cycles" in d else d["steps"] for d in result.episodes), default=0)
     state = "ended by the operator" if result.quit else "done"
     print(f"{state}: {len(result.episodes)} episodes in {args.resume or args.journal}, most steps {best}",
           file=sys.stderr)

@@ -26,13 +26,13 @@ def read_run_spec(spec: PathLike) -> tuple[Path, int | None, str, Any]:
 def load_policy(spec: PathLike) -> tuple[list[float], dict[str, Any]]:
     """Frequencies (Hz) of the policy in a results file, and the hip settings found with it.
 
-    ``spec`` is a path to a ``hopper.campaign/4`` (or older ``/3``, ``/2``, ``/1``) file (its best run, the summary's
-    ``best_run``), ``PATH#RUN`` for the run with index ``RUN`` (0-based, as ``hopper simulate
-    --policy PATH#RUN`` reads it: in a partial campaign holding runs 0 and 4, ``#4`` is the
-    second entry), or a ``hopper.sim/2`` (or older ``/1``) file (its ``policy``). The dict holds the hip
-    ``amplitude_deg``, ``offset_deg`` and ``phase_deg`` of the robot the policy ran on (a
-    campaign's ``config.robot``, a simulation's ``robot``) where the file records them, and
-    ``source`` describing what was picked.
+    ``spec`` is a path to a ``hopper.campaign/5`` (or older ``/4``, ``/3``, ``/2``, ``/1``) file
+    (its best run, the summary's ``best_run``), ``PATH#RUN`` for the run with index ``RUN``
+    (0-based, as ``hopper simulate --policy PATH#RUN`` reads it: in a partial campaign holding
+    runs 0 and 4, ``#4`` is the second entry), or a ``hopper.sim/2`` (or older ``/1``) file (its
+    ``policy``). The dict holds the hip ``amplitude_deg``, ``offset_deg`` and ``phase_deg`` of the
+    robot the policy ran on (a campaign's ``config.robot``, a simulation's ``robot``) where the
+    file records them, and ``source`` describing what was picked.
     """
     path, run, text, doc = read_run_spec(spec)
     if not isinstance(doc, dict):

@@ -8,7 +8,7 @@ and updates Q (eq. 7–8). The outcome comes from a callable: the operator typin
 command (a camera tracker, a foot switch), or :func:`simulated_outcome` standing in a simulated
 robot for the real one.
 
-The journal (``hopper.robot-learn/2``, JSON lines) makes the session crash-safe: a header with
+The journal (``hopper.robot-learn/3``, JSON lines) makes the session crash-safe: a header with
 everything that determines the session, then one line per episode (the actions, the outcome,
 the random stream's position and Q after the update), each flushed and fsync'd before the next
 episode starts. Every line carries a ``digest``: the SHA-256 of each of its other fields.
@@ -47,7 +47,10 @@ from ._policy import read_run_spec
 PathLike = Union[str, "os.PathLike[str]"]
 
 #: ``schema`` of a journal's header line.
-JOURNAL_SCHEMA = "hopper.robot-learn/2"
+JOURNAL_SCHEMA = "hopper.robot-learn/3"
+#: The journals written before the leg cycles were named so (each line's ``steps``, the header
+#: learner's ``max_steps``): read, checked and continued in their own keys.
+JOURNAL_SCHEMA_2 = "hopper.robot-learn/2"
 #: The schema of journals written before lines carried digests: refused for resume.
 _UNDIGESTED_SCHEMAS = ("hopper.robot-learn/1",)
 
@@ -58,12 +61,22 @@ class Quit(Exception):
 
 @dataclass(frozen=True)
 class EpisodeOutcome:
-    """What the robot did in one episode: leg ``steps`` completed, the ``distance`` travelled
-    (m), and whether it fell (``failed``: at step ``steps + 1``)."""
+    """What the robot did in one episode: leg ``cycles`` completed, the ``distance`` travelled
+    (m), and whether it fell (``failed``: in cycle ``cycles + 1``)."""
 
-    steps: int
+    cycles: int
     distance: float
     failed: bool
+
+    @property
+    def steps(self) -> int:
+        """``cycles`` by its old name."""
+        return self.cycles
+
+
+def _cycles_key(schema: Any) -> str:
+    """The key of a journal line's leg cycles in a journal of ``schema``: ``steps`` in /2."""
+    return "steps" if schema == JOURNAL_SCHEMA_2 else "cycles"
 
 
 def parse_outcome(text: str, max_steps: int) -> EpisodeOutcome:
@@ -200,8 +213,9 @@ def read_journal(path: PathLike) -> Journal:
     if header.get("schema") in _UNDIGESTED_SCHEMAS:
         raise ValueError(f"{path}: line 1: schema = {header['schema']!r}: a journal of an older hopper, without "
                          "digests, cannot be trusted to resume from; start a new session")
-    if header.get("schema") != JOURNAL_SCHEMA:
-        raise ValueError(f"{path}: line 1: schema = {header.get('schema')!r}: expected {JOURNAL_SCHEMA!r}")
+    if header.get("schema") not in (JOURNAL_SCHEMA, JOURNAL_SCHEMA_2):
+        raise ValueError(f"{path}: line 1: schema = {header.get('schema')!r}: expected {JOURNAL_SCHEMA!r} "
+                         f"(or {JOURNAL_SCHEMA_2!r})")
     _check_digests(header, f"{path}: line 1")
     for key in ("learner", "q0", "seed", "stream"):
         if key not in header:
@@ -214,7 +228,7 @@ def read_journal(path: PathLike) -> Journal:
         where = f"{path}: line {n + 2}"
         _check_digests(doc, where)
         doc = {k: v for k, v in doc.items() if k != "digest"}
-        _check_episode(doc, n, learner, rng, where)
+        _check_episode(doc, n, learner, rng, where, _cycles_key(header["schema"]))
         journal.episodes.append(doc)
     return journal
 
@@ -239,11 +253,11 @@ def _session_learner(header: Mapping[str, Any], where: Any) -> tuple[Learner, di
         raise ValueError(f"{where}: line 1: learner or q0: {e}") from None
 
 
-def _check_episode(doc: Mapping[str, Any], n: int, learner: Learner, rng: Rng, where: str) -> None:
+def _check_episode(doc: Mapping[str, Any], n: int, learner: Learner, rng: Rng, where: str, cycles: str) -> None:
     """Replays episode ``n``: its draws from ``rng`` (the line's actions, policy and
     ``word_pos`` must be what they give) and its update of ``learner`` (the line's Q must be
-    what its outcome gives)."""
-    missing = [k for k in ("episode", "actions", "policy_hz", "steps", "distance", "failed", "word_pos", "q")
+    what its outcome gives); ``cycles`` is the key of the line's leg cycles."""
+    missing = [k for k in ("episode", "actions", "policy_hz", cycles, "distance", "failed", "word_pos", "q")
                if k not in doc]
     if missing:
         raise ValueError(f"{where}: missing {', '.join(missing)}")
@@ -258,13 +272,13 @@ def _check_episode(doc: Mapping[str, Any], n: int, learner: Learner, rng: Rng, w
         raise ValueError(f"{where}: word_pos = {pos!r}: the random stream is at {rng.word_pos} after episode {n}'s "
                          "draws: the journal was edited")
     try:
-        out = outcome_of(doc["steps"], doc["distance"], learner.max_steps)
+        out = outcome_of(doc[cycles], doc["distance"], learner.max_cycles)
         if out.failed != doc["failed"]:
-            raise ValueError(f"failed = {doc['failed']!r} contradicts steps = {doc['steps']}")
-        learner.update(doc["actions"], out.steps, out.failed, out.distance)
+            raise ValueError(f"failed = {doc['failed']!r} contradicts {cycles} = {doc[cycles]}")
+        learner.update(doc["actions"], out.cycles, out.failed, out.distance)
     except (TypeError, ValueError, IndexError) as e:
         raise ValueError(f"{where}: {e}") from None
-    played = [float(w) for w in learner.omegas(actions)][: out.steps + int(out.failed)]
+    played = [float(w) for w in learner.omegas(actions)][: out.cycles + int(out.failed)]
     if doc["policy_hz"] != played:
         raise ValueError(f"{where}: policy_hz is not what its actions command: the journal was edited")
     if _q_rows(learner) != doc["q"]:
@@ -484,6 +498,8 @@ def learn(
             lock.close()
         raise
     fd = None if lock is None else lock.fd
+    # A resumed /2 journal goes on in its own keys.
+    cycles_key = _cycles_key(j.header["schema"]) if resume else "cycles"
     hip = dict(hip or {})
     quit_early = False
     try:
@@ -505,12 +521,12 @@ def learn(
             except Quit:
                 quit_early = True
                 break
-            learner.update(actions, result.steps, result.failed, result.distance)
+            learner.update(actions, result.cycles, result.failed, result.distance)
             doc = {
                 "episode": episode,
                 "actions": actions,
-                "policy_hz": policy[: min(len(policy), result.steps + int(result.failed))],
-                "steps": result.steps,
+                "policy_hz": policy[: min(len(policy), result.cycles + int(result.failed))],
+                cycles_key: result.cycles,
                 "distance": result.distance,
                 "failed": result.failed,
                 "word_pos": rng.word_pos,
