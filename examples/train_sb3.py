@@ -467,6 +467,13 @@ def cell(s: dict[str, Any]) -> str:
     return f"{s['median_steps']:g} / {s['mean_steps']:.1f} | {s['mean_distance']:.2f}"
 
 
+def _steps_keys(stats: dict[str, Any] | None) -> dict[str, Any] | None:
+    """A generalisation document's statistics in this script's keys: ``median_cycles`` and
+    ``mean_cycles`` (``hopper.generalization/5``) as ``median_steps``, ``mean_steps`` (what /4
+    and older documents, and this script's own files, call them)."""
+    return None if stats is None else {k.replace("_cycles", "_steps"): v for k, v in stats.items()}
+
+
 def references(benchmark: str | None, students: Sequence[str]) -> list[dict[str, Any]]:
     """Rows to compare with: the controller of a ``hopper study generalization`` document and
     ``hopper.mlp`` students played on the same test set (``hopper.dagger.evaluate``)."""
@@ -476,8 +483,8 @@ def references(benchmark: str | None, students: Sequence[str]) -> list[dict[str,
         for m in doc["methods"]:
             if m["key"] == "model_predictive":
                 pooled = next(b for b in m["bins"] if b["cm"] == "0–3")
-                rows.append({"name": "model-predictive controller", "terrains_0_3cm": pooled,
-                             "perturbed_starts": m["start_stats"]})
+                rows.append({"name": "model-predictive controller", "terrains_0_3cm": _steps_keys(pooled),
+                             "perturbed_starts": _steps_keys(m["start_stats"])})
     for spec in students:
         name, _, path = spec.rpartition("=")
         from hopper import dagger
