@@ -155,8 +155,8 @@ def test_argument_errors_name_the_parameter(tmp_path: Path) -> None:
         hopper.optimize(config={"rule": "greedy"})
     with pytest.raises(ValueError, match="y0"):
         hopper.optimize(seeds=1, episodes=1, config=SMALL, y0=-0.5)
-    with pytest.raises(TypeError, match="max_steps"):
-        hopper.optimize(config={"max_steps": "ten"})
+    with pytest.raises(TypeError, match="max_cycles"):
+        hopper.optimize(config={"max_steps": "ten"})  # the old name, read as max_cycles
     with pytest.raises(TypeError, match="actions_hz"):
         hopper.optimize(config={"actions_hz": "fast"})
     with pytest.raises(TypeError, match="config"):

@@ -259,4 +259,4 @@ def test_the_committed_students_replay_what_they_record(hopper_bin, tmp_path, na
     assert proc.returncode == 0, proc.stderr
     sim = json.loads((tmp_path / "s.json").read_text())
     assert (sim["outcome"]["distance"], sim["outcome"]["cycles_completed"]) == (
-        doc["replay"]["distance"], doc["replay"]["cycles"])
+        doc["replay"]["distance"], doc["replay"].get("cycles", doc["replay"].get("steps")))  # "steps" before /3

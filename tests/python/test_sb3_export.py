@@ -65,7 +65,7 @@ def test_the_cli_replays_what_the_export_records(hopper_bin, tmp_path, path):
     assert proc.returncode == 0, proc.stderr
     sim = json.loads((tmp_path / "s.json").read_text())
     assert (sim["outcome"]["distance"], sim["outcome"]["cycles_completed"]) == (
-        doc["replay"]["distance"], doc["replay"]["steps"])
+        doc["replay"]["distance"], doc["replay"].get("cycles", doc["replay"].get("steps")))  # "steps" before /3
 
 
 def test_the_exporters_forward_pass_is_the_cores():
