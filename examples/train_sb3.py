@@ -504,11 +504,18 @@ def variant(run: dict[str, Any]) -> str:
     return "blind" if run.get("ahead_m", None) == [] else "nominal"
 
 
+def scored_on(run: dict[str, Any]) -> str:
+    """``""`` for a curve on the benchmark's test set, else which seeds it was scored on."""
+    seeds = run.get("test_seeds", [1000, 1099])
+    return "" if list(seeds) == [1000, 1099] else f" (scored on seeds {seeds[0]}–{seeds[1]})"
+
+
 def run_name(run: dict[str, Any]) -> str:
-    """``"PPO blind seed 0"``, with where a resumed run's curve starts."""
+    """``"PPO blind seed 0"``, with where a resumed run's curve starts and the seeds it was scored
+    on where they are not the benchmark's test set."""
     start = run["curve"][0]["timesteps"]
     tail = f", from {start:,}" if start else ""
-    return f"{run['algo'].upper()} {variant(run)} seed {run['seed']}{tail}"
+    return f"{run['algo'].upper()} {variant(run)} seed {run['seed']}{tail}{scored_on(run)}"
 
 
 def groups(runs: Sequence[dict[str, Any]]) -> list[list[dict[str, Any]]]:
@@ -522,7 +529,8 @@ def groups(runs: Sequence[dict[str, Any]]) -> list[list[dict[str, Any]]]:
         for g in out:
             ys = [p["timesteps"] for p in g[0]["curve"]]
             n = min(len(xs), len(ys))
-            if (g[0]["algo"], variant(g[0])) == (r["algo"], variant(r)) and n > 1 and xs[:n] == ys[:n]:
+            same = (g[0]["algo"], variant(g[0]), scored_on(g[0])) == (r["algo"], variant(r), scored_on(r))
+            if same and n > 1 and xs[:n] == ys[:n]:
                 g.append(r)
                 break
         else:
@@ -536,7 +544,7 @@ def group_name(group: list[dict[str, Any]]) -> str:
         return run_name(group[0])
     r = group[0]
     seeds = ", ".join(str(g["seed"]) for g in group)
-    return f"{r['algo'].upper()} {variant(r)}, mean over {len(group)} runs (seeds {seeds})"
+    return f"{r['algo'].upper()} {variant(r)}, mean over {len(group)} runs (seeds {seeds}){scored_on(r)}"
 
 
 def report(files: Sequence[str], refs: list[dict[str, Any]], figure: str | None) -> None:
@@ -548,7 +556,8 @@ def report(files: Sequence[str], refs: list[dict[str, Any]], figure: str | None)
         runs.append(doc)
     runs.sort(key=lambda r: (r["algo"], ("nominal", "blind", "randomised").index(variant(r)), r["seed"],
                              r["curve"][0]["timesteps"]))
-    floor = runs[0]["fixed"]
+    # The floor of the benchmark's test set (a run scored on other seeds has its own).
+    floor = next((r for r in runs if not scored_on(r)), runs[0])["fixed"]
     print("| run | leg steps trained | wall (s), of it evaluating | terrains ≤ 3 cm: median / mean leg steps "
           "| mean distance (m) | perturbed starts: median / mean | mean distance (m) "
           "| highest point on the test set: mean leg steps ≤ 3 cm (at; not a selection) |")
@@ -616,7 +625,11 @@ COLOURS = {("ppo", "nominal"): "tab:blue", ("ppo", "blind"): "tab:green", ("ppo"
 def draw(runs: list[dict[str, Any]], refs: list[dict[str, Any]], out: str) -> None:
     """The curves, one colour per algorithm and variant and one line style per group of it
     (``groups``): a group's mean thick, each of its runs thin where it has several; a resumed
-    run's line continues where the run it resumed ended."""
+    run's line continues where the run it resumed ended. Curves scored on other seeds than the
+    benchmark's test set are left out (the reference lines are the test set's)."""
+    runs = [r for r in runs if not scored_on(r)]
+    if not runs:
+        raise SystemExit(f"{out}: no curve on the benchmark's test set to draw")
     import matplotlib
 
     matplotlib.use("Agg")

@@ -101,8 +101,9 @@ def test_the_report_groups_a_resumed_run_apart_from_its_seeds(saved):
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     # Two groups: the blind run from 0 and its resumption from 1,024 cycles, never averaged as seeds.
-    assert "\nPPO blind seed 0, at each evaluation:" in proc.stdout
-    assert "\nPPO blind seed 0, from 1,024, at each evaluation:" in proc.stdout
+    # (The toy runs are scored on test seeds 1000–1001, not the benchmark's 1000–1099: said so.)
+    assert "\nPPO blind seed 0 (scored on seeds 1000–1001), at each evaluation:" in proc.stdout
+    assert "\nPPO blind seed 0, from 1,024 (scored on seeds 1000–1001), at each evaluation:" in proc.stdout
     assert "mean over" not in proc.stdout
     bad = subprocess.run([sys.executable, str(SCRIPT), "--report", "a.json", "b/run.json"], cwd=saved,
                          capture_output=True, text=True, timeout=600)
