@@ -137,8 +137,10 @@ def test_the_core_plays_the_argmax_of_the_trained_score_regressor(toy_scores):
 def test_a_first_schema_dataset_is_read_but_has_no_scores_to_train_on(toy, tmp_path, monkeypatch):
     d, _ = toy
     arrays, meta = dg.load_round(d / "data" / "round-0.npz")
-    # The first schema's writer: the same arrays without the scores, tagged /1, no target setting.
-    old = {k: v for k, v in arrays.items() if not k.startswith("score_")}
+    # The first schema's writer: the same arrays without the scores (episode_cycles under its old
+    # name), tagged /1, no target setting.
+    old = {("episode_steps" if k == "episode_cycles" else k): v
+           for k, v in arrays.items() if not k.startswith("score_")}
     meta = {k: v for k, v in meta.items() if k not in ("schema", "digests")}
     meta["settings"] = {k: v for k, v in meta["settings"].items() if k != "target"}
     with monkeypatch.context() as m:
@@ -147,13 +149,36 @@ def test_a_first_schema_dataset_is_read_but_has_no_scores_to_train_on(toy, tmp_p
         (tmp_path / "data").mkdir()
         dg.save_round(tmp_path / "data" / "round-0.npz", old, meta)
     read, m = dg.load_round(tmp_path / "data" / "round-0.npz")
-    assert m["schema"] == "hopper.dagger-data/1" and set(read) == set(old)
-    assert all((read[k] == old[k]).all() for k in old)
+    assert m["schema"] == "hopper.dagger-data/1" and set(read) == {k for k in arrays if not k.startswith("score_")}
+    assert all((read[k] == arrays[k]).all() for k in read)
     with pytest.raises(ValueError, match=r"round-0.npz: schema = 'hopper.dagger-data/1' holds no scores"):
         dg.dagger(tmp_path / "s.json", data=tmp_path / "data", target="scores", **dict(TOY, rounds=1))
     # The classifier still trains on it: the folder's missing target ran as "action".
     res = dg.dagger(tmp_path / "s.json", data=tmp_path / "data", **dict(TOY, rounds=1))
     assert res["rounds"][0]["labels_per_s"] is None and res["labelled_states"] == len(old["labels"])
+
+
+def test_a_second_schema_dataset_reads_its_episode_steps_as_episode_cycles(toy, tmp_path, monkeypatch):
+    d, _ = toy
+    arrays, meta = dg.load_round(d / "data" / "round-0.npz")
+    assert meta["schema"] == dg.DATA_SCHEMA and "episode_cycles" in arrays and "episode_steps" not in arrays
+    # The second schema's writer: the same arrays, the rollouts' cycles under episode_steps, tagged /2.
+    old = {("episode_steps" if k == "episode_cycles" else k): v for k, v in arrays.items()}
+    meta = {k: v for k, v in meta.items() if k not in ("schema", "digests")}
+    with monkeypatch.context() as m:
+        m.setattr(dg, "_FIELDS", dg._FIELDS_2)
+        m.setattr(dg, "DATA_SCHEMA", dg.DATA_SCHEMA_2)
+        dg.save_round(tmp_path / "round-0.npz", old, meta)
+    read, m = dg.load_round(tmp_path / "round-0.npz")
+    assert m["schema"] == "hopper.dagger-data/2" and set(read) == set(arrays)
+    assert all((read[k] == arrays[k]).all() for k in arrays)
+    # Its digests are over the names it was written with: a renamed array is missing.
+    with zipfile.ZipFile(tmp_path / "round-0.npz") as z, zipfile.ZipFile(tmp_path / "bad.npz", "w") as out:
+        for info in z.infolist():
+            name = "episode_cycles.npy" if info.filename == "episode_steps.npy" else info.filename
+            out.writestr(name, z.read(info))
+    with pytest.raises(ValueError, match="episode_steps: missing"):
+        dg.load_round(tmp_path / "bad.npz")
 
 
 @pytest.mark.parametrize("labels", [(2, 7), (0, 3, 5)])

@@ -24,13 +24,14 @@ Bagnell 2011):
    ``hopper simulate --policy student.json``, the Gymnasium env, the benchmark.
 
 Every round's dataset is saved in the ``data`` folder (``round-N.npz``, schema
-``hopper.dagger-data/2``: the observations, states, labels, the controller's scores of every
+``hopper.dagger-data/3``: the observations, states, labels, the controller's scores of every
 action, actions played, the episodes' starts and outcomes, and ``meta``, a JSON text of the
-settings, the round and a SHA-256 digest of every array; ``/1`` files, without the scores, are
-still read) with the student of that round (``student-round-N.json``; round 0's is the behaviour-
-cloning student). Run again with the same settings, it reuses every round already there after
-checking its digests (a damaged file is refused naming the field) and its settings (another run's
-folder is refused naming the setting); ``force`` recomputes them. The same seed gives the same
+settings, the round and a SHA-256 digest of every array; ``/2`` files, with ``episode_steps`` for
+``episode_cycles``, and ``/1`` files, without the scores, are still read) with the student of
+that round (``student-round-N.json``; round 0's is the behaviour-cloning student). Run again
+with the same settings, it reuses every round already there after checking its digests (a
+damaged file is refused naming the field) and its settings (another run's folder is refused
+naming the setting); ``force`` recomputes them. The same seed gives the same
 datasets and the same student, byte for byte.
 
 ``blind=True`` trains a student that sees no ground ahead (``ahead_m = []``). ``robots`` is the
@@ -72,8 +73,12 @@ MLP_SCHEMA_V1 = "hopper.mlp/1"
 MLP_SCHEMAS = (MLP_SCHEMA, MLP_SCHEMA_V2, MLP_SCHEMA_V1)
 """Every student tag: a file of any of them is replaced in place."""
 
-DATA_SCHEMA = "hopper.dagger-data/2"
+DATA_SCHEMA = "hopper.dagger-data/3"
 """Schema tag of a round's dataset (the ``schema`` of its ``meta``)."""
+
+DATA_SCHEMA_2 = "hopper.dagger-data/2"
+"""The dataset schema before the rollouts' leg cycles were named so (``episode_steps``): still
+read, the array returned under its current name."""
 
 DATA_SCHEMA_1 = "hopper.dagger-data/1"
 """The first dataset schema, without the controller's scores: still read (``target="action"``)."""
@@ -90,11 +95,16 @@ NEVER = -sys.float_info.max
 
 # The arrays of a round's dataset, in digest order: per cycle, then per episode.
 _CYCLE_FIELDS = ("observations", "states", "labels", "played", "episode", "cycle")
-_EPISODE_FIELDS = ("episode_terrain_seed", "episode_y0", "episode_xdot0", "episode_steps", "episode_distance")
-_FIELDS_1 = _CYCLE_FIELDS + _EPISODE_FIELDS
+_EPISODE_FIELDS = ("episode_terrain_seed", "episode_y0", "episode_xdot0", "episode_cycles", "episode_distance")
 # Per labelled state and action (schema 2 on).
 _SCORE_FIELDS = ("score_cycles", "score_next", "score_progress_m")
-_FIELDS = _FIELDS_1 + _SCORE_FIELDS
+_FIELDS = _CYCLE_FIELDS + _EPISODE_FIELDS + _SCORE_FIELDS
+# The arrays renamed in schema 3, by their current name: their name in the older schemas.
+_OLD_NAMES = {"episode_cycles": "episode_steps"}
+_FIELDS_2 = tuple(_OLD_NAMES.get(f, f) for f in _FIELDS)
+_FIELDS_1 = tuple(_OLD_NAMES.get(f, f) for f in _CYCLE_FIELDS + _EPISODE_FIELDS)
+# The arrays of each schema, by its tag, as stored.
+_SCHEMA_FIELDS = {DATA_SCHEMA: _FIELDS, DATA_SCHEMA_2: _FIELDS_2, DATA_SCHEMA_1: _FIELDS_1}
 
 RobotsFn = Callable[[int, int], "tuple[Robot, Robot]"]
 
@@ -157,7 +167,8 @@ def save_round(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], meta
 def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Reads a round's dataset and checks it: ValueError naming the field whose digest fails
     (``labels``, ``meta``), or saying what the file is when it is not a dataset. A
-    ``hopper.dagger-data/1`` file is read the same, without the ``score_*`` arrays."""
+    ``hopper.dagger-data/2`` file is read the same, its ``episode_steps`` returned as
+    ``episode_cycles``; a ``/1`` file too, without the ``score_*`` arrays."""
     p = Path(path)
     try:
         z = np.load(p, allow_pickle=False)
@@ -171,16 +182,18 @@ def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
         if _sha256(text.encode()) != str(z["meta_digest"][()]):
             raise ValueError(f"{p}: meta: does not match its digest (the file was changed)")
         meta = json.loads(text)
-        if meta.get("schema") not in (DATA_SCHEMA, DATA_SCHEMA_1):
-            raise ValueError(f"{p}: schema = {meta.get('schema')!r}: expected {DATA_SCHEMA} (or {DATA_SCHEMA_1})")
+        if meta.get("schema") not in _SCHEMA_FIELDS:
+            raise ValueError(f"{p}: schema = {meta.get('schema')!r}: expected {DATA_SCHEMA} "
+                             f"(or {DATA_SCHEMA_2}, {DATA_SCHEMA_1})")
+        current = {old: new for new, old in _OLD_NAMES.items()} if meta["schema"] != DATA_SCHEMA else {}
         arrays = {}
-        for f in _FIELDS if meta["schema"] == DATA_SCHEMA else _FIELDS_1:
+        for f in _SCHEMA_FIELDS[meta["schema"]]:
             if f not in names:
                 raise ValueError(f"{p}: {f}: missing")
             a = z[f]
             if _array_digest(a) != meta["digests"].get(f):
                 raise ValueError(f"{p}: {f}: does not match its digest (the file was changed)")
-            arrays[f] = a
+            arrays[current.get(f, f)] = a
     return arrays, meta
 
 
@@ -477,7 +490,7 @@ def dagger(
                 arrays, meta = load_round(path)
             except ValueError as e:
                 raise ValueError(f"{e}; --force recomputes the round") from None
-            if target == "scores" and meta["schema"] != DATA_SCHEMA:
+            if target == "scores" and meta["schema"] == DATA_SCHEMA_1:
                 raise ValueError(f"{path}: schema = {meta['schema']!r} holds no scores for target = 'scores': "
                                  "--force recomputes the round, or train with --target action")
             for key in ("round", "beta", "settings", "student", "robots"):
@@ -523,7 +536,7 @@ def dagger(
                 "episode_terrain_seed": np.array([t for t, _, _ in plan], dtype=np.int64),
                 "episode_y0": np.array([y for _, y, _ in plan]),
                 "episode_xdot0": np.array([x for _, _, x in plan]),
-                "episode_steps": r["cycles"],
+                "episode_cycles": r["cycles"],
                 "episode_distance": r["distance"],
                 **{f: r[f] for f in _SCORE_FIELDS},
             }
@@ -563,7 +576,7 @@ def dagger(
             "beta": beta,
             "episodes": episodes,
             "labels": int(len(arrays["labels"])),
-            "mean_steps": float(np.mean(arrays["episode_steps"])),
+            "mean_steps": float(np.mean(arrays["episode_cycles"])),
             "mean_distance": float(np.mean(arrays["episode_distance"])),
             "labels_per_s": rate,
             "work": work,
