@@ -25,42 +25,45 @@ import sys
 import time
 from pathlib import Path
 
+import hopper
 import numpy as np
 from scipy import stats
 
 
-def campaign(hopper: str, directory: Path, rtol: str, runs: int) -> tuple[dict, float | None]:
-    """The campaign document at `rtol`, run if missing, and its wall time (s) if it was run now."""
+def campaign(hopper_bin: str, directory: Path, rtol: str, runs: int) -> tuple[hopper.Campaign, float | None]:
+    """The campaign at `rtol` (read, its digests checked, by the module's typed reader), run if
+    missing, and its wall time (s) if it was run now."""
     out = directory / f"c-{rtol}.json"
     (directory / f"robot-{rtol}.toml").write_text(f"[solver]\nrtol = {rtol}\n")
     if out.exists():
-        return json.loads(out.read_text()), None
+        return hopper.Campaign.load(out), None
     robot = directory / f"robot-{rtol}.toml"
     t0 = time.perf_counter()
-    subprocess.run([hopper, "optimize", "--robot", str(robot), "--seeds", str(runs), "--episodes", "100",
+    subprocess.run([hopper_bin, "optimize", "--robot", str(robot), "--seeds", str(runs), "--episodes", "100",
                     "--jobs", "1", "--out", str(out)], check=True, stderr=subprocess.DEVNULL)
-    return json.loads(out.read_text()), time.perf_counter() - t0
+    return hopper.Campaign.load(out), time.perf_counter() - t0
 
 
-def evals_per_second(hopper: str, directory: Path, rtol: str) -> float:
+def evals_per_second(hopper_bin: str, directory: Path, rtol: str) -> float:
     """RHS evaluations per simulated second over 10 s at 2.7 Hz on the campaign's robot at `rtol`."""
     out = directory / f"sim-{rtol}.json"
     robot = directory / f"robot-{rtol}.toml"
-    subprocess.run([hopper, "simulate", "--robot", str(robot), "--omega", "2.7", "--cycles", "27", "--out", str(out)],
-                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run([hopper_bin, "simulate", "--robot", str(robot), "--omega", "2.7", "--cycles", "27",
+                    "--out", str(out)], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     doc = json.loads(out.read_text())
     return doc["counters"]["rhs_evals"] / doc["outcome"]["duration"]
 
 
-def samples(doc: dict) -> dict[str, np.ndarray]:
-    runs = doc["runs"]
-    cycles = [r["cycles"] if "cycles" in r else r["steps"] for r in runs]  # "steps" before hopper.campaign/4
+def samples(c: hopper.Campaign) -> dict[str, np.ndarray]:
+    """The per-episode and per-run samples of campaign `c` (a file of any revision: the typed
+    reader gives its leg cycles as `Run.cycles`)."""
+    runs = c.runs
     return {
-        "steps": np.concatenate(cycles).astype(float),
-        "distance": np.concatenate([r["distance"] for r in runs]),
-        "run_steps": np.array([np.mean(c) for c in cycles]),
-        "run_distance": np.array([np.mean(r["distance"]) for r in runs]),
-        "best_speed": np.array([r["best"]["speed"] for r in runs]),
+        "steps": np.concatenate([r.cycles for r in runs]).astype(float),
+        "distance": np.concatenate([r.distance for r in runs]),
+        "run_steps": np.array([np.mean(r.cycles) for r in runs]),
+        "run_distance": np.array([np.mean(r.distance) for r in runs]),
+        "best_speed": np.array([r.best.speed for r in runs]),
     }
 
 
@@ -86,7 +89,7 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     for rtol, (doc, _) in docs.items():
         s = samples(doc)
-        row = [rtol, f"{evals_per_second(a.hopper, a.dir, rtol):,.0f}", str(len(doc["runs"])),
+        row = [rtol, f"{evals_per_second(a.hopper, a.dir, rtol):,.0f}", str(len(doc.runs)),
                f"{s['steps'].mean():.2f}", f"{s['distance'].mean():.3f}",
                f"{s['best_speed'].mean():.3f} ± {s['best_speed'].std(ddof=1):.3f}"]
         if rtol == "1e-6":

@@ -1,15 +1,16 @@
 #!/usr/bin/env python3
 """The search that picked the feedback learner's default bins (docs/generalization.md).
 
-Each candidate bin set trains `hopper optimize --policy feedback` over the benchmark's training
-terrains (generator seeds --train-seeds, `mixed`, seed s with obstacles up to
-(s mod 5 + 1)/5 × --max-height) with --runs runs × --episodes episodes and the default learner
-otherwise. The campaign's policy (the run whose greedy replay on training terrain 0 went
-farthest) is then replayed greedily on validation terrains (--val-seeds, generated the same way,
-disjoint from the training seeds and from the benchmark's test seeds 1000–1099, so the test set
-never picks the bins) and from the benchmark's 12 perturbed starts on flat ground. The score is
-the mean leg steps over all of those episodes; ties go to fewer states. Prints one line per
-candidate and a markdown table, and writes every result as JSON (--out).
+Each candidate bin set trains a feedback campaign (`hopper.optimize(terrains, policy="feedback")`,
+the bytes of `hopper optimize --policy feedback`) over the benchmark's training terrains (generator
+seeds --train-seeds, `mixed`, seed s with obstacles up to (s mod 5 + 1)/5 × --max-height) with
+--runs runs × --episodes episodes and the default learner otherwise. The campaign's policy (the run
+whose greedy replay on training terrain 0 went farthest) is then replayed greedily on validation
+terrains (--val-seeds, generated the same way, disjoint from the training seeds and from the
+benchmark's test seeds 1000–1099, so the test set never picks the bins) and from the benchmark's 12
+perturbed starts on flat ground. The score is the mean leg steps over all of those episodes; ties go
+to fewer states. Prints one line per candidate and a markdown table, and writes every result as JSON
+(--out).
 
     python scripts/search_bins.py --hopper target/release/hopper --out bins.json
 """
@@ -63,10 +64,6 @@ def cli(bin_path: Path, *args: str, cwd: Path) -> str:
     return p.stdout
 
 
-def toml_of(bins: list[tuple[str, list[float]]]) -> str:
-    return "".join(f'[[bins]]\nquantity = "{q}"\nedges = {json.dumps(e)}\n' for q, e in bins)
-
-
 def shown(value: object) -> str:
     """A setting as the file records it: a seed range as its flag's ``FIRST:LAST``."""
     return f"{value.start}:{value.stop - 1}" if isinstance(value, range) else str(value)
@@ -85,9 +82,7 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=Path("bins.json"))
     a = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="hopper-bins-"))
-    (work / "train").mkdir()
-    for s in a.train_seeds:
-        (work / "train" / f"train-{s:05d}.toml").write_text(terrain(s, a.max_height).to_toml())
+    train = [terrain(s, a.max_height) for s in a.train_seeds]
     val = []
     for s in a.val_seeds:
         f = work / f"val-{s}.toml"
@@ -98,10 +93,10 @@ def main() -> int:
     results = []
     for name, bins in CANDIDATES:
         t0 = time.time()
-        (work / "learn.toml").write_text(toml_of(bins))
-        cli(a.hopper, "optimize", "--policy", "feedback", "--config", "learn.toml", "--seeds", str(a.runs),
-            "--episodes", str(a.episodes), "--seed", str(a.seed), "--terrain", "train", "--jobs", str(a.jobs),
-            "--out", "fb.json", "--force", cwd=work)
+        config = {"bins": [{"quantity": q, "edges": e} for q, e in bins]}
+        campaign = hopper.optimize(train, runs=a.runs, episodes=a.episodes, config=config, seed=a.seed,
+                                   policy="feedback", jobs=a.jobs)
+        campaign.save(work / "fb.json", force=True)
         episodes = [(f, 0.03, 0.0) for f in val] + [(flat, y0, v) for y0, v in STARTS]
         steps = []
         for f, y0, v in episodes:
@@ -110,9 +105,7 @@ def main() -> int:
             m = SIM_LINE.match(out)
             assert m, out
             steps.append(int(m.group(2)))
-        doc = json.loads((work / "fb.json").read_text())
-        q = doc["runs"][0]["q"]
-        states = len(q)
+        states = len(campaign.runs[0].q)
         row = {"name": name, "bins": [{"quantity": b, "edges": e} for b, e in bins], "states": states,
                "val_steps": steps[:len(val)], "start_steps": steps[len(val):], "score": statistics.mean(steps),
                "val_median": statistics.median(steps[:len(val)]), "start_median": statistics.median(steps[len(val):]),

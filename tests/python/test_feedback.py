@@ -40,6 +40,24 @@ def test_python_feedback_campaign_equals_the_cli_bytes(tmp_path: Path, hopper_bi
         hopper.optimize(seeds=1, episodes=1, policy="fedback")
 
 
+def test_a_python_campaign_over_several_terrains_equals_the_cli_bytes(tmp_path: Path, hopper_bin: Path) -> None:
+    terrains = [hopper.Terrain.random(seed=s, kind="mixed", max_height=0.02) for s in (3, 4)]
+    for i, t in enumerate(terrains):
+        (tmp_path / f"t{i}.toml").write_text(t.to_toml())
+    learn = _learn_toml(tmp_path)
+    p = run_cli(hopper_bin, "optimize", "--policy", "feedback", "--runs", "2", "--episodes", "4", "--config",
+                str(learn), "--terrain", "t0.toml", "--terrain", "t1.toml", "--out", "fb.json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    c = hopper.optimize(terrains, runs=2, episodes=4, config=learn, policy="feedback", jobs=2)
+    assert c.to_json().encode() == (tmp_path / "fb.json").read_bytes()
+    assert len(c.config["extra_terrains"]) == 1 and c.config["terrain"] == json.loads(terrains[0].to_json())
+    # One terrain in a list is that terrain; none is refused.
+    assert hopper.optimize(terrains[:1], runs=1, episodes=1).to_json() == \
+        hopper.optimize(terrains[0], runs=1, episodes=1).to_json()
+    with pytest.raises(ValueError, match=r"terrain = \[\]"):
+        hopper.optimize([], runs=1, episodes=1)
+
+
 def test_the_servo_refuses_a_feedback_policy(tmp_path: Path) -> None:
     fb = tmp_path / "fb.json"
     hopper.optimize(seeds=1, episodes=2, config=_learn_toml(tmp_path), policy="feedback").save(fb)

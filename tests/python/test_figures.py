@@ -284,6 +284,9 @@ def test_campaign_and_generalization_files_of_revision_4_draw_as_the_current_one
     assert _hopper.Campaign.load(str(FIXTURES / "campaign-4.json")).to_json() == text  # written back as read
     rows = figures.learning_process(old).axes[0].images[0].get_array().shape[0]
     assert rows == old["config"]["learner"]["max_steps"]
+    study = json.loads((FIXTURES / "study-3.json").read_text())
+    assert study["schema"] == "hopper.study/3" and "max_steps" in study["config"]["learner"]
+    assert figures.figures_for(study) == figures.figures_for(json.loads((FIXTURES / "study.json").read_text()))
     gen = json.loads((FIXTURES / "generalization-4.json").read_text())
     assert gen["schema"] == "hopper.generalization/4"
     drawn = figures.generalization(gen).axes[1].lines[0].get_ydata()

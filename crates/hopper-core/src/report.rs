@@ -24,8 +24,9 @@ pub const SWEEP_SCHEMA: &str = "hopper.sweep/2";
 pub const FIXED_POINTS_SCHEMA: &str = "hopper.fixed-points/2";
 
 /// Schema tag of a study document (`hopper study …`; revision 1: the terrains' edges under
-/// `step`; 2: the leg cycles' statistics under `steps_max`, `steps_mean`).
-pub const STUDY_SCHEMA: &str = "hopper.study/3";
+/// `step`; 2: the leg cycles' statistics under `steps_max`, `steps_mean`; 3: the learner's
+/// `max_steps` in `config`).
+pub const STUDY_SCHEMA: &str = "hopper.study/4";
 
 /// Schema tag of a scorecard document.
 pub const SCORECARD_SCHEMA: &str = "hopper.scorecard/1";
@@ -47,13 +48,14 @@ pub const SCHEMAS: [(&str, &str); 10] = [
 
 /// The older schema tags hopper still reads, each with the current tag of its kind: a file of
 /// the older tag is read (and replaced by a writer of that kind) as one of the current tag.
-pub const OLDER_SCHEMAS: [(&str, &str); 16] = [
+pub const OLDER_SCHEMAS: [(&str, &str); 17] = [
     ("hopper.return_map/1", RETURN_MAP_SCHEMA),
     ("hopper.fixed_points/1", FIXED_POINTS_SCHEMA),
     ("hopper.sim/1", SIM_SCHEMA),
     ("hopper.sweep/1", SWEEP_SCHEMA),
     ("hopper.study/1", STUDY_SCHEMA),
     ("hopper.study/2", STUDY_SCHEMA),
+    ("hopper.study/3", STUDY_SCHEMA),
     (crate::campaign::CAMPAIGN_SCHEMA_V4, crate::campaign::CAMPAIGN_SCHEMA),
     (crate::campaign::CAMPAIGN_SCHEMA_V3, crate::campaign::CAMPAIGN_SCHEMA),
     (crate::campaign::CAMPAIGN_SCHEMA_V2, crate::campaign::CAMPAIGN_SCHEMA),
@@ -298,7 +300,7 @@ pub struct StudyConfig {
     pub start: Start,
 }
 
-/// The `hopper.study/3` document of the step-heights study (Fig. 7/8): one row per height.
+/// The `hopper.study/4` document of the step-heights study (Fig. 7/8): one row per height.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyDoc {

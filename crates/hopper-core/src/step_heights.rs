@@ -1,7 +1,7 @@
 //! The step-heights study of the paper's Fig. 7/8 on the scorecard's pattern: [`Plan::new`]
 //! makes one open-loop campaign on the three-step course of each height and lists their
 //! learning runs as tasks, [`Runner::run_task`] runs one, and [`Plan::assemble`] writes the
-//! `hopper.study/3` document ([`StudyDoc`]) from the results in task order. The shells only
+//! `hopper.study/4` document ([`StudyDoc`]) from the results in task order. The shells only
 //! map the tasks over their pool, so the document is the same bytes for any schedule.
 
 use crate::campaign::{CampaignConfig, RunResult, SharedPrefixes};
@@ -85,7 +85,7 @@ impl Plan {
         Ok(Runner { prefixes })
     }
 
-    /// The `hopper.study/3` document of the tasks' `runs`, one per task in [`Plan::tasks`]'s
+    /// The `hopper.study/4` document of the tasks' `runs`, one per task in [`Plan::tasks`]'s
     /// order.
     pub fn assemble(&self, runs: Vec<RunResult>) -> Result<StudyDoc, CoreError> {
         if runs.len() != self.tasks.len() {

@@ -187,8 +187,21 @@ impl Campaign {
     }
 }
 
+/// A campaign's `terrain` argument: one terrain, or the training terrains (at least one; the
+/// first is where a replay runs), as `hopper optimize --terrain A --terrain B` gives them.
+#[derive(FromPyObject)]
+pub enum TerrainsArg<'py> {
+    /// One terrain.
+    #[pyo3(annotation = "Terrain")]
+    One(PyRef<'py, Terrain>),
+    /// Several: each episode draws one, as the campaign's terrain stream says.
+    #[pyo3(annotation = "Sequence[Terrain]")]
+    Many(Vec<PyRef<'py, Terrain>>),
+}
+
 /// The checked configuration of a campaign: `runs` learning runs of `episodes` episodes each
-/// on `robot` (default preset) and `terrain` (flat), learner `config` (None, a dict of learner
+/// on `robot` (default preset) and `terrain` (flat; a sequence of terrains trains over them all,
+/// the first the replay terrain), learner `config` (None, a dict of learner
 /// fields or a `learn.toml` path), campaign `seed`, every episode from an apex `y0` m above the
 /// ground moving at `xdot0` m/s, learning `policy` (`"open-loop"` or `"feedback"`, whose bins
 /// come from `config` or the defaults). Checks the start with one short simulation, as the CLI
@@ -199,7 +212,7 @@ impl Campaign {
 #[pyo3(signature = (terrain = None, robot = None, runs = 100, episodes = 100, config = None, seed = None, y0 = 0.03, xdot0 = 0.0, policy = "open-loop"))]
 pub fn campaign_config(
     py: Python<'_>,
-    terrain: Option<&Terrain>,
+    terrain: Option<TerrainsArg<'_>>,
     robot: Option<&Robot>,
     runs: i64,
     episodes: i64,
@@ -211,14 +224,19 @@ pub fn campaign_config(
 ) -> Result<Config> {
     let learner = learner_config(config)?;
     let policy = PolicyKind::parse(policy)?;
-    let mut c = CampaignConfig::new(
-        robot_params(robot)?,
-        terrain.map(|t| t.terrain.clone()).unwrap_or_default(),
-        learner,
-        count("runs", runs)?,
-        count("episodes", episodes)?,
-    )
-    .with_policy(policy);
+    let mut terrains: Vec<hopper_core::Terrain> = match &terrain {
+        None => vec![hopper_core::Terrain::default()],
+        Some(TerrainsArg::One(t)) => vec![t.terrain.clone()],
+        Some(TerrainsArg::Many(ts)) => ts.iter().map(|t| t.terrain.clone()).collect(),
+    };
+    if terrains.is_empty() {
+        return Err(Error::value("terrain = []: give at least one terrain"));
+    }
+    let first = terrains.remove(0);
+    let mut c =
+        CampaignConfig::new(robot_params(robot)?, first, learner, count("runs", runs)?, count("episodes", episodes)?)
+            .with_policy(policy);
+    c.extra_terrains = terrains;
     c.seed = match seed {
         Some(s) if !s.is_none() => seed_value(s)?,
         _ => 0,

@@ -10,7 +10,7 @@ use crate::convert::jobs as jobs_arg;
 use crate::error::{guarded, Result};
 use crate::parallel::par_map;
 
-/// The `hopper.study/3` document, as JSON (the bytes of the CLI's `--out` file), of the
+/// The `hopper.study/4` document, as JSON (the bytes of the CLI's `--out` file), of the
 /// campaign `config` (an open-loop `CampaignConfig`: robot, learner, runs, episodes, seed,
 /// start) on the three-step course of each of `heights` (m, negative: down-steps), its runs on
 /// `jobs` threads (None: one per core).

@@ -27,7 +27,7 @@ fn analyses_write_their_documents() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let st = read_json(&dir.path().join("st.json"));
-    assert_eq!(st["schema"], "hopper.study/3");
+    assert_eq!(st["schema"], "hopper.study/4");
     let heights = st["heights"].as_array().unwrap();
     assert_eq!(heights.len(), 2);
     assert_eq!(heights[1]["terrain"]["edge"][2]["height"].as_f64().unwrap(), 0.06);

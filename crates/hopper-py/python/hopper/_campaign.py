@@ -197,7 +197,7 @@ def run_count(runs: Optional[int], seeds: Optional[int]) -> int:
 
 
 def optimize(
-    terrain: Optional[Terrain] = None,
+    terrain: Union[Terrain, Sequence[Terrain], None] = None,
     robot: Optional[Robot] = None,
     runs: Optional[int] = None,
     episodes: int = 100,
@@ -213,7 +213,9 @@ def optimize(
     """Runs a campaign: ``runs`` independent learning runs (default 100; ``seeds=``, the old
     name, is accepted) of ``episodes`` episodes each.
 
-    ``robot``: default preset if None; ``terrain``: flat if None; ``config``: the learner (None
+    ``robot``: default preset if None; ``terrain``: flat if None, or a sequence of training
+    terrains, each episode drawn among them, the first the one a replay runs on (``hopper
+    optimize --terrain A --terrain B``); ``config``: the learner (None
     for the defaults, a dict of learner fields such as ``{"max_cycles": 10, "epsilon": 0.5}``, or
     the path of a ``learn.toml``; unknown fields are a ``ValueError`` naming them); ``seed``: the
     campaign seed (run ``i`` draws from stream ``i`` of it); every episode starts at an apex
@@ -242,7 +244,7 @@ def study_step_heights(
     y0: float = 0.03,
     xdot0: float = 0.0,
 ) -> dict[str, Any]:
-    """``hopper study step-heights`` (the paper's Fig. 7/8): the ``hopper.study/3`` document as
+    """``hopper study step-heights`` (the paper's Fig. 7/8): the ``hopper.study/4`` document as
     a dict, the same as the CLI's ``--out`` file for the same arguments.
 
     One open-loop campaign per step height in ``heights`` (m, negative: down-steps; each within

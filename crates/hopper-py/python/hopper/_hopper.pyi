@@ -347,7 +347,7 @@ class CampaignConfig:
     def episodes(self) -> int: ...
 
 def campaign_config(
-    terrain: Optional[Terrain] = None,
+    terrain: Union[Terrain, Sequence[Terrain], None] = None,
     robot: Optional[Robot] = None,
     runs: int = 100,
     episodes: int = 100,
@@ -357,10 +357,11 @@ def campaign_config(
     xdot0: float = 0.0,
     policy: str = "open-loop",
 ) -> CampaignConfig:
-    """The checked campaign configuration (seed None: 0; policy open-loop or feedback)."""
+    """The checked campaign configuration (seed None: 0; policy open-loop or feedback; several
+    terrains: trained over all, the first the replay terrain)."""
 
 def study_step_heights(heights: Sequence[float], config: CampaignConfig, jobs: Optional[int] = None) -> str:
-    """The ``hopper.study/3`` document as JSON of the open-loop campaign ``config`` on three
+    """The ``hopper.study/4`` document as JSON of the open-loop campaign ``config`` on three
     steps of each height (m), its runs on ``jobs`` threads (None: one per core), GIL released."""
 
 def run_campaign(config: CampaignConfig, jobs: Optional[int] = None) -> Campaign:

@@ -16,7 +16,7 @@ function                    document                 paper
 :func:`stick_figure`        ``hopper.sim/2``         Fig. 4: stick figures over the terrain
 :func:`learning_curves`     ``hopper.campaign/5``    Fig. 5: distance and leg steps per episode
 :func:`learning_process`    ``hopper.campaign/5``    Fig. 6: ω of every leg step and episode
-:func:`step_heights`        ``hopper.study/3``       Fig. 8: distance and steps against height
+:func:`step_heights`        ``hopper.study/4``       Fig. 8: distance and steps against height
 :func:`sweep`               ``hopper.sweep/2``       speed and cycles against a fixed ω
 :func:`servo_log`           ``hopper.servo-log/1``   servo target and measured angle
 :func:`animate`             ``hopper.sim/2``         GIF (or MP4) of a run
