@@ -154,6 +154,14 @@ pub struct EnsembleSettings {
     /// per entry, RMS). Once confident, the controller plans on the fitted model until the
     /// episode ends.
     pub confident_residual: f64,
+    /// Cycles each first action is judged over, its own cycle included (default 0: by the
+    /// depth-2 counts alone). On every member the action is played, then that member's own
+    /// model-predictive controller (the controller's settings, planning on the member itself,
+    /// as the controller will plan on its fit once confident) chooses the cycles after it; the
+    /// action whose worst member survives the most of these cycles is played, ties broken by
+    /// the depth-2 rule ([`ensemble_choice`]). The traps replayed in docs/robustness.md fail
+    /// 4–6 cycles after the first action while its depth-2 counts look sound.
+    pub rollout_cycles: usize,
     /// The robot distribution the members are drawn from, a distribution file's
     /// `[[parameter]]` tables (`[[ensemble.parameter]]`; default: the ranges of
     /// `examples/robots/distribution.toml`: masses ×0.9–1.1, knee spring ×0.8–1, friction
@@ -173,6 +181,7 @@ impl Default for EnsembleSettings {
             seed: 0,
             confident_cycles: 1,
             confident_residual: 0.1,
+            rollout_cycles: 0,
             parameter: vec![
                 scale(&["mass.mb", "mass.m1", "mass.m2", "mass.i1", "mass.i2"], 0.9, 1.1),
                 scale(&["knee.k"], 0.8, 1.0),
@@ -196,6 +205,13 @@ impl EnsembleSettings {
                 "adapt.ensemble.confident_cycles",
                 self.confident_cycles,
                 "must be in 1..=50 cycles",
+            ));
+        }
+        if self.rollout_cycles > 50 {
+            return Err(CoreError::invalid(
+                "adapt.ensemble.rollout_cycles",
+                self.rollout_cycles,
+                "must be in 0..=50 cycles",
             ));
         }
         let r = self.confident_residual;
@@ -226,15 +242,16 @@ impl MemberScore {
     }
 }
 
-/// One member's scores of every first action and the state it predicts after each (`None`
-/// where that cycle fails).
-type MemberRow = (Vec<MemberScore>, Vec<Option<[f64; DIM]>>);
-
 /// The ensemble's choice from `scores` (one row per member, one score per action): the action
 /// whose worst member's value is largest (0 for a failed cycle, else 1 + the actions surviving
 /// one more cycle), then the largest sum of values over members, then the largest sum of
 /// progress over the members where it survived; ties to the lower index.
 pub fn ensemble_choice(scores: &[Vec<MemberScore>]) -> usize {
+    ensemble_order(scores).first().copied().unwrap_or(0)
+}
+
+/// Every action's index, best first by [`ensemble_choice`]'s rule (ties to the lower index).
+pub fn ensemble_order(scores: &[Vec<MemberScore>]) -> Vec<usize> {
     let n = scores.first().map_or(0, |r| r.len());
     let key = |a: usize| {
         let min = scores.iter().map(|r| r[a].value()).min().unwrap_or(0);
@@ -242,14 +259,44 @@ pub fn ensemble_choice(scores: &[Vec<MemberScore>]) -> usize {
         let progress: f64 = scores.iter().filter(|r| r[a].survivors.is_some()).map(|r| r[a].progress_m).sum();
         (min, sum, progress)
     };
-    let mut best = 0;
-    for a in 1..n {
-        let (k, b) = (key(a), key(best));
-        if (k.0, k.1) > (b.0, b.1) || ((k.0, k.1) == (b.0, b.1) && k.2 > b.2) {
-            best = a;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        let (ka, kb) = (key(a), key(b));
+        (kb.0, kb.1).cmp(&(ka.0, ka.1)).then(kb.2.total_cmp(&ka.2)).then(a.cmp(&b))
+    });
+    order
+}
+
+/// The action of `order` (best first by the depth-2 rule, [`ensemble_order`]) whose worst
+/// member's rollout value is largest, the earlier in `order` on ties. `value(member, action)`
+/// is the cycles, of `horizon`, that `member` survives playing `action` and then its own
+/// controller's choices ([`EnsembleSettings::rollout_cycles`]). Exact branch and bound: an
+/// action's members are asked in turn only while it can still beat the best so far, and the
+/// search stops once an action's worst member survives all `horizon` cycles.
+pub fn rollout_choice<E>(
+    order: &[usize],
+    members: usize,
+    horizon: usize,
+    mut value: impl FnMut(usize, usize) -> Result<usize, E>,
+) -> Result<usize, E> {
+    let mut best: Option<(usize, usize)> = None; // (action, its worst member's value)
+    for &a in order {
+        let floor = best.map(|(_, v)| v);
+        if floor.is_some_and(|f| f >= horizon) {
+            break;
+        }
+        let mut worst = horizon;
+        for m in 0..members {
+            worst = worst.min(value(m, a)?);
+            if floor.is_some_and(|f| worst <= f) {
+                break;
+            }
+        }
+        if floor.is_none_or(|f| worst > f) {
+            best = Some((a, worst));
         }
     }
-    best
+    Ok(best.map_or(0, |(a, _)| a))
 }
 
 /// How the controller adapts (a `--adapt` TOML file; every key optional).
@@ -537,9 +584,8 @@ impl Adaptive {
         let omega_hz = if self.confident || self.members.is_empty() {
             self.inner.decide_hz(cycle, &y)?
         } else {
-            let scores = self.ensemble_scores(cycle, &y)?;
-            let a = ensemble_choice(&scores.iter().map(|m| m.0.clone()).collect::<Vec<_>>());
-            self.by_ensemble = Some(scores[0].1[a]);
+            let (a, predicted) = self.ensemble_decide(cycle, &y)?;
+            self.by_ensemble = Some(predicted);
             self.ensemble_cycles.push(cycle);
             self.inner.settings().actions_hz[a]
         };
@@ -566,19 +612,23 @@ impl Adaptive {
         }
     }
 
-    /// Every ensemble member's score of every first action from the observed state `y` at
-    /// cycle `cycle`, and the state it predicts after each (`None` where that cycle fails):
-    /// the current estimate's robot first, then the drawn members. Each member starts as the
-    /// planner does (the start pose at cycle 0, else resumed at `y` told the last frequency)
-    /// over the planner's view of the ground.
-    fn ensemble_scores(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<Vec<MemberRow>, CoreError> {
+    /// The ensemble's action from the observed state `y` at cycle `cycle` and the state its
+    /// first member (the current estimate's robot) predicts after it (`None` where that cycle
+    /// fails). Every member (the estimate first, then the drawn ones) starts as the planner does
+    /// (the start pose at cycle 0, else resumed at `y` told the last frequency) over the
+    /// planner's view of the ground and scores every first action by its depth-2 counts
+    /// ([`ensemble_order`]); with `rollout_cycles` > 0 the actions are then judged by the
+    /// members' rollouts ([`rollout_choice`]).
+    fn ensemble_decide(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<(usize, Option<[f64; DIM]>), CoreError> {
         let view = self.inner.view(y[0])?;
-        let hz = self.inner.settings().actions_hz.clone();
-        let estimate = Robot::new(with_tolerance(self.robot_of(&self.estimate), self.inner.settings().rtol))?;
+        let settings = self.inner.settings().clone();
+        let hz = settings.actions_hz.clone();
+        let estimate = Robot::new(with_tolerance(self.robot_of(&self.estimate), settings.rtol))?;
+        let robots: Vec<&Robot> = std::iter::once(&estimate).chain(&self.members).collect();
         let opts = SimOptions::default();
-        let mut out = vec![];
         let mut work = DecisionWork::default();
-        for robot in std::iter::once(&estimate).chain(&self.members) {
+        let (mut scores, mut firsts) = (vec![], vec![]);
+        for &robot in &robots {
             let start = if cycle == 0 {
                 Episode::new(robot, &*view, start_of(robot, &view, y), opts)
             } else {
@@ -590,30 +640,38 @@ impl Adaptive {
                 })
             };
             let Ok(start) = start else {
-                let failed = MemberScore { survivors: None, progress_m: 0.0 };
-                out.push((vec![failed; hz.len()], vec![None; hz.len()]));
+                scores.push(vec![MemberScore { survivors: None, progress_m: 0.0 }; hz.len()]);
+                firsts.push(vec![None; hz.len()]);
                 continue;
             };
-            let (mut scores, mut predicted) = (vec![], vec![]);
+            let (mut row, mut after) = (vec![], vec![]);
             for &w in &hz {
-                match step(&start, w, &mut work) {
-                    Some(first) => {
-                        let survivors = hz.iter().filter(|&&w2| step(&first, w2, &mut work).is_some()).count();
-                        let progress_m = first.distance() - start.distance();
-                        scores.push(MemberScore { survivors: Some(survivors), progress_m });
-                        predicted.push(Some(*first.state()));
-                    }
-                    None => {
-                        scores.push(MemberScore { survivors: None, progress_m: 0.0 });
-                        predicted.push(None);
-                    }
-                }
+                let first = step(&start, w, &mut work);
+                row.push(match &first {
+                    Some(first) => MemberScore {
+                        survivors: Some(hz.iter().filter(|&&w2| step(first, w2, &mut work).is_some()).count()),
+                        progress_m: first.distance() - start.distance(),
+                    },
+                    None => MemberScore { survivors: None, progress_m: 0.0 },
+                });
+                after.push(first);
             }
-            out.push((scores, predicted));
+            scores.push(row);
+            firsts.push(after);
         }
+        let order = ensemble_order(&scores);
+        let horizon = self.settings.ensemble.rollout_cycles;
+        let a = if horizon == 0 {
+            order[0]
+        } else {
+            rollout_choice(&order, robots.len(), horizon, |m, a| {
+                rollout(&settings, robots[m], &view, firsts[m][a].as_ref(), hz[a], cycle, horizon, &mut work)
+            })?
+        };
+        let predicted = firsts[0][a].as_ref().map(|e| *e.state());
         self.ensemble_work.cycles_simulated += work.cycles_simulated;
         self.ensemble_work.rhs_evals += work.rhs_evals;
-        Ok(out)
+        Ok((a, predicted))
     }
 
     /// The residuals of the window on the robot of estimate `theta`, each transition's eight
@@ -774,6 +832,55 @@ fn step<'a>(
     work.cycles_simulated += 1;
     work.rhs_evals += e.counters().rhs_evals - rhs;
     ok.then_some(e)
+}
+
+/// Cycles, of `horizon`, that member `robot` survives from cycle `cycle` playing an action of
+/// `action_hz` Hz (`first`: the episode after it, `None` where it failed) and then the choices
+/// of its own model-predictive controller (`settings` without noise, planning on `robot` over
+/// `view`, told the action played): 0 where the action's cycle failed, else 1 + the cycles
+/// after it survived (a state the controller or the member cannot resume ends it). Its work is
+/// counted in `work`.
+#[allow(clippy::too_many_arguments)]
+fn rollout(
+    settings: &MpcSettings,
+    robot: &Robot,
+    view: &Terrain,
+    first: Option<&Episode<&Robot, &Terrain>>,
+    action_hz: f64,
+    cycle: usize,
+    horizon: usize,
+    work: &mut DecisionWork,
+) -> Result<usize, CoreError> {
+    let Some(first) = first else { return Ok(0) };
+    if horizon <= 1 {
+        return Ok(1);
+    }
+    // The member resumed where the planner's own model will resume, so its kept tree predicts
+    // the member's cycles to the bit and is reused.
+    let Ok(mut ep) = Episode::resume(robot, view, *first.state(), SimOptions::default())
+        .and_then(|mut ep| ep.set_previous_cycle(action_hz).map(|_| ep))
+    else {
+        return Ok(1);
+    };
+    let mut planner =
+        ModelPredictive::new(MpcSettings { noise: None, ..settings.clone() }, robot.params().clone(), view.clone())?;
+    planner.played_elsewhere(action_hz);
+    let mut survived = 1;
+    while survived < horizon {
+        let Ok(w) = planner.decide_hz(cycle + survived, ep.state()) else { break };
+        let rhs = ep.counters().rhs_evals;
+        let ok = ep.advance(w).is_ok() && !ep.is_over();
+        work.cycles_simulated += 1;
+        work.rhs_evals += ep.counters().rhs_evals - rhs;
+        if !ok {
+            break;
+        }
+        survived += 1;
+    }
+    let w = Policy::work(&planner);
+    work.cycles_simulated += w.cycles_simulated;
+    work.rhs_evals += w.rhs_evals;
+    Ok(survived)
 }
 
 /// `p` with the planner's lookahead tolerance `rtol` applied as [`ModelPredictive::new`] does.
@@ -963,11 +1070,102 @@ mod tests {
     }
 
     #[test]
+    fn the_rollout_rule_is_the_best_worst_member_in_the_depth_2_order() {
+        // Hand-made rollout values [member][action], horizon 8; the depth-2 order 2, 0, 1, 3.
+        let values = [[3, 8, 5, 8], [8, 8, 5, 6], [8, 2, 5, 7]];
+        let order = [2, 0, 1, 3];
+        let mut asked = vec![];
+        let a = rollout_choice(&order, 3, 8, |m, a| {
+            asked.push((m, a));
+            Ok::<_, ()>(values[m][a])
+        })
+        .unwrap();
+        // Worst members: action 2 → 5, 0 → 3, 1 → 2, 3 → 6: action 3, though last in the order.
+        assert_eq!(a, 3);
+        // Branch and bound: action 0 stops at its first member (3 ≤ 5), action 1 at its third.
+        assert_eq!(asked, vec![(0, 2), (1, 2), (2, 2), (0, 0), (0, 1), (1, 1), (2, 1), (0, 3), (1, 3), (2, 3)]);
+        // Brute force over every table of values 0..=3 for two members and three actions, the
+        // order 1, 2, 0: the earliest in the order of the largest worst member.
+        let order = [1, 2, 0];
+        for code in 0..4usize.pow(6) {
+            let v = |m: usize, a: usize| (code / 4usize.pow((3 * m + a) as u32)) % 4;
+            let worst = |a: usize| v(0, a).min(v(1, a));
+            let best = order.iter().copied().fold(order[0], |b, a| if worst(a) > worst(b) { a } else { b });
+            assert_eq!(rollout_choice(&order, 2, 3, |m, a| Ok::<_, ()>(v(m, a))), Ok(best), "table {code}");
+        }
+        // Every member survives the whole horizon with the first action: nothing else is asked.
+        let mut n = 0;
+        let a = rollout_choice(&order, 2, 3, |_, _| {
+            n += 1;
+            Ok::<_, ()>(3)
+        });
+        assert_eq!((a, n), (Ok(1), 2));
+    }
+
+    #[test]
+    fn the_rollouts_are_each_members_own_controller_after_each_first_action() {
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let hz = vec![1.9, 2.3, 2.7, 3.1, 3.3];
+        let mpc = MpcSettings { actions_hz: hz.clone(), depth: 1, expand: 1, ..MpcSettings::default() };
+        let horizon = 4;
+        let ensemble = EnsembleSettings { rollout_cycles: horizon, ..small_ensemble() };
+        let terrain = Terrain::flat();
+        let start = Start { y0: 0.02, xdot0: 0.1 };
+        let robot = Robot::new(nominal.clone()).unwrap();
+        let y = *Episode::new(&robot, &terrain, start, SimOptions::default()).unwrap().state();
+        let decide = |ensemble: EnsembleSettings| {
+            let adapt = AdaptSettings { ensemble, ..AdaptSettings::default() };
+            let mut c = Adaptive::new(mpc.clone(), adapt, nominal.clone(), terrain.clone()).unwrap();
+            let hz = c.decide_hz(0, &y).unwrap();
+            (hz, c.record().ensemble_cycles_simulated)
+        };
+        let (chosen, work) = decide(ensemble.clone());
+        let (depth_2, depth_2_work) = decide(EnsembleSettings { rollout_cycles: 0, ..ensemble.clone() });
+        // By hand: every member plays each first action from the start, then a controller of
+        // its own planning on it chooses the rest, the member's episode continued.
+        let dist = RobotDistribution { parameter: ensemble.parameter.clone() };
+        let mut robots = vec![nominal.clone()];
+        robots.extend((0..2).map(|i| dist.sample(&nominal, 3, i).unwrap()));
+        let mut values = vec![]; // [member][action]: cycles survived of the horizon
+        for p in &robots {
+            let r = Robot::new(p.clone()).unwrap();
+            let mut row = vec![];
+            for &w in &hz {
+                let mut ep = Episode::new(&r, &terrain, start, SimOptions::default()).unwrap();
+                let mut own = ModelPredictive::new(mpc.clone(), p.clone(), terrain.clone()).unwrap();
+                own.played_elsewhere(w);
+                let mut survived = 0;
+                let mut next = w;
+                while survived < horizon && ep.advance(next).is_ok() && !ep.is_over() {
+                    survived += 1;
+                    next = own.decide_hz(survived, ep.state()).unwrap();
+                }
+                row.push(survived);
+            }
+            values.push(row);
+        }
+        let worst = |a: usize| values.iter().map(|v| v[a]).min().unwrap();
+        let best_worst = (0..hz.len()).map(worst).max().unwrap();
+        // The members' rollouts tell the actions apart, and the one played is among the best
+        // worst members; where the depth-2 rule's choice is one of those, it is kept.
+        assert!((0..hz.len()).any(|a| worst(a) != best_worst), "{values:?}");
+        let a = hz.iter().position(|&w| w == chosen).unwrap();
+        assert_eq!(worst(a), best_worst, "values {values:?}, chose {chosen} Hz");
+        let d = hz.iter().position(|&w| w == depth_2).unwrap();
+        if worst(d) == best_worst {
+            assert_eq!(chosen, depth_2);
+        }
+        // The rollouts are work of the ensemble's.
+        assert!(work > depth_2_work, "{work} ≤ {depth_2_work}");
+    }
+
+    #[test]
     fn the_ensembles_choice_is_the_brute_force_over_its_members() {
         let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
         let hz = vec![1.9, 2.3, 2.7, 3.1, 3.3];
         let mpc = MpcSettings { actions_hz: hz.clone(), depth: 1, expand: 1, ..MpcSettings::default() };
-        let ensemble = small_ensemble();
+        // The depth-2 counts alone (the rollouts' own test is above).
+        let ensemble = EnsembleSettings { rollout_cycles: 0, ..small_ensemble() };
         let adapt = AdaptSettings { ensemble: ensemble.clone(), ..AdaptSettings::default() };
         let terrain = Terrain::flat();
         let start = Start { y0: 0.02, xdot0: 0.1 };
@@ -1082,6 +1280,8 @@ mod tests {
             .contains("adapt.ensemble.members = 65"));
         assert!(bad_e(EnsembleSettings { confident_cycles: 0, ..EnsembleSettings::default() })
             .contains("adapt.ensemble.confident_cycles = 0"));
+        assert!(bad_e(EnsembleSettings { rollout_cycles: 51, ..EnsembleSettings::default() })
+            .contains("adapt.ensemble.rollout_cycles = 51"));
         let nan = EnsembleSettings { confident_residual: f64::NAN, ..EnsembleSettings::default() };
         assert!(bad_e(nan).contains("adapt.ensemble.confident_residual = NaN"));
         let text = "[ensemble]\nmembers = 3\n[[ensemble.parameter]]\nkeys = [\"hip.colour\"]\nscale = { uniform = [0.5, 1.0] }\n";
