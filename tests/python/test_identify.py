@@ -241,3 +241,39 @@ def test_the_cores_leg_and_target_are_the_independent_models(log):
     angle, rate = identification.hip_target(log)(t)
     want_angle, want_rate = eq5(t)
     assert np.max(np.abs(angle - want_angle)) < 1e-9 and np.max(np.abs(rate - want_rate)) < 1e-7
+
+
+def test_the_cores_fitter_recovers_a_known_parameter():
+    """``_hopper.least_squares``, the core's fitter (the adapting controller's too): a decay
+    a·exp(−b·t) sampled from a = 2.5, b = 1.3 is fitted back from a = 1, b = 0.5."""
+    t = np.linspace(0.0, 2.0, 30)
+
+    def decay(x):
+        return x[0] * np.exp(-x[1] * t) - 2.5 * np.exp(-1.3 * t)
+
+    kw = dict(lower=[0.0, 0.0], upper=[10.0, 10.0], scale=[1.0, 1.0], step_abs=[1e-7, 1e-7], step_rel=[1e-7, 1e-7])
+    sol = hopper._hopper.least_squares(decay, [1.0, 0.5], **kw)
+    assert abs(sol["x"][0] - 2.5) < 1e-8 and abs(sol["x"][1] - 1.3) < 1e-8, sol
+    assert sol["cost"] < 1e-16 and sol["evaluations"] > sol["iterations"] > 0
+    assert np.allclose(sol["residuals"], decay(np.asarray(sol["x"])))
+    # A bound holds: b at most 1.
+    bounded = hopper._hopper.least_squares(decay, [1.0, 0.5], **{**kw, "upper": [10.0, 1.0]})
+    assert bounded["x"][1] == 1.0 and bounded["cost"] > 1e-6
+    with pytest.raises(ValueError, match=r"least_squares\.lower\[1\]"):
+        hopper._hopper.least_squares(decay, [1.0, 0.5], **{**kw, "lower": [0.0, 20.0]})
+    with pytest.raises(TypeError, match="1-D float64 array"):
+        hopper._hopper.least_squares(lambda x: [1.0, 2.0], [1.0, 0.5], **kw)
+    with pytest.raises(ZeroDivisionError):
+        hopper._hopper.least_squares(lambda x: 1 / 0, [1.0, 0.5], **kw)
+
+
+def test_identify_needs_no_scipy(log, tmp_path):
+    """The fit is the core's: identify runs with scipy unimportable."""
+    src = tmp_path / "hip-log.json"
+    synthetic(log, hopper.Robot(), 15.0, 0.01, 0.02, seed=4).save(src)
+    code = ("import sys; sys.modules['scipy'] = None; from hopper.servo import identification, ServoLog; "
+            f"f = identification.identify(ServoLog.load({str(src)!r})); print(f.delay_s)")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert abs(float(proc.stdout) - 0.02) <= 0.002

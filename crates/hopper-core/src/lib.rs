@@ -20,6 +20,7 @@ pub mod error;
 pub mod generalization;
 pub mod hip;
 pub mod learn;
+pub mod least_squares;
 pub mod limits;
 pub mod linear;
 pub mod observe;

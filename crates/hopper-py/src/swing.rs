@@ -1,11 +1,16 @@
 //! Servo identification's model from Python (`hopper.servo.identify`): eq. 5 through a run of
 //! cycles over arrays ([`hopper_core::hip::CycleTarget`]) and the leg swinging in the air about
-//! a held hip ([`hopper_core::swing::SwingingLeg`]), so the fit simulates the core's leg.
+//! a held hip ([`hopper_core::swing::SwingingLeg`]), so the fit simulates the core's leg; and the
+//! core's least-squares fitter ([`hopper_core::least_squares`]), the one the adapting controller
+//! re-fits its model with, so the fit is the core's too.
 
+use nalgebra::DVector;
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use hopper_core::hip::CycleTarget;
+use hopper_core::least_squares::LeastSquares;
 
 use crate::error::Result;
 use crate::robot::Robot;
@@ -99,8 +104,65 @@ impl SwingingLeg {
     }
 }
 
-/// Registers `HipTarget`, `SwingingLeg` and `HIP_RESPONSE_MAX_STAGES`.
+/// Minimises the sum of squares of `fun(x)` (a 1-D float64 array of the same length at every
+/// point) from `x0` within `[lower, upper]` by the core's Levenberg–Marquardt
+/// ([`LeastSquares`]): steps in units of `scale`, forward differences of `max(step_abs,
+/// step_rel·|x|)`, at most `iterations`, stopping once an accepted step lowers the cost by at
+/// most `ftol` of itself or a step is shorter than `xtol` in units of scale. Returns a dict:
+/// `x`, `cost` (sum of squares), `residuals`, `iterations`, `evaluations`. ValueError naming
+/// a bad setting; an exception of `fun` propagates.
+#[pyfunction]
+#[pyo3(signature = (fun, x0, *, lower, upper, scale, step_abs, step_rel, iterations=100, ftol=1e-10, xtol=1e-10))]
+#[allow(clippy::too_many_arguments)]
+fn least_squares<'py>(
+    py: Python<'py>,
+    fun: Bound<'py, PyAny>,
+    x0: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    scale: Vec<f64>,
+    step_abs: Vec<f64>,
+    step_rel: Vec<f64>,
+    iterations: usize,
+    ftol: f64,
+    xtol: f64,
+) -> Result<Bound<'py, PyDict>> {
+    let fitter = LeastSquares {
+        scale,
+        lower,
+        upper,
+        step_abs,
+        step_rel,
+        iterations,
+        converged: 0.0,
+        ftol,
+        xtol,
+        prior: None,
+        restarts: vec![],
+        restart_above: 0.0,
+    };
+    let solution = fitter.minimize(&x0, |x| {
+        let out = fun.call1((x.to_vec().into_pyarray(py),))?;
+        let r: PyReadonlyArray1<'_, f64> = out.extract().map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "least_squares: fun returned {}: expected a 1-D float64 array",
+                out.get_type().name().map_or("?".into(), |n| n.to_string())
+            ))
+        })?;
+        Ok::<_, crate::error::Error>(DVector::from_column_slice(r.as_slice().map_err(PyErr::from)?))
+    })?;
+    let d = PyDict::new(py);
+    d.set_item("x", solution.x)?;
+    d.set_item("cost", solution.cost)?;
+    d.set_item("residuals", solution.residuals.as_slice().to_vec().into_pyarray(py))?;
+    d.set_item("iterations", solution.iterations)?;
+    d.set_item("evaluations", solution.evaluations)?;
+    Ok(d)
+}
+
+/// Registers `HipTarget`, `SwingingLeg`, `least_squares` and `HIP_RESPONSE_MAX_STAGES`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(least_squares, m)?)?;
     m.add_class::<HipTarget>()?;
     m.add_class::<SwingingLeg>()?;
     m.add("HIP_RESPONSE_MAX_STAGES", hopper_core::swing::MAX_STAGES)

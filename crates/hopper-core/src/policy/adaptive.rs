@@ -29,7 +29,7 @@
 
 use std::sync::Arc;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -38,6 +38,7 @@ use serde::{Deserialize, Serialize};
 use crate::distribution::{Parameter, RobotDistribution, Spread};
 use crate::dynamics::DIM;
 use crate::error::{check, CoreError};
+use crate::least_squares::{LeastSquares, Prior};
 use crate::params::RobotParams;
 use crate::sim::{Episode, Robot, SimOptions, Start};
 use crate::terrain::Terrain;
@@ -710,26 +711,6 @@ impl Adaptive {
         Ok(r)
     }
 
-    /// The Jacobian of the residuals at `theta` (residuals `r0` there) by forward differences,
-    /// per typical change of each parameter.
-    fn jacobian(&mut self, theta: &[f64], r0: &DVector<f64>) -> Result<DMatrix<f64>, CoreError> {
-        let params = self.settings.parameters.clone();
-        let mut j = DMatrix::zeros(r0.len(), params.len());
-        for (c, p) in params.iter().enumerate() {
-            let (lo, hi) = p.bounds();
-            // A step of a tenth of a typical change, taken inward at the upper bound.
-            let mut h = 0.1 * p.typical();
-            if theta[c] + h > hi {
-                h = -h;
-            }
-            let mut t = theta.to_vec();
-            t[c] = (theta[c] + h).clamp(lo, hi);
-            let r = self.residuals(&t)?;
-            j.set_column(c, &((r - r0) * (p.typical() / h)));
-        }
-        Ok(j)
-    }
-
     /// The restart points of a fit: the nominal robot `prior`, then each fitted parameter
     /// alone at each offset of `restarts` (in typical changes, kept in its bounds), in order.
     fn restart_points(&self, prior: &DVector<f64>) -> Vec<DVector<f64>> {
@@ -747,73 +728,39 @@ impl Adaptive {
         points
     }
 
-    /// Levenberg–Marquardt on the window from the current estimate (or a restart point);
-    /// records the fit.
+    /// Levenberg–Marquardt on the window from the current estimate (or a restart point), by the
+    /// core's fitter ([`LeastSquares`]); records the fit.
     fn fit(&mut self, cycle: usize) -> Result<(), CoreError> {
         let params = self.settings.parameters.clone();
         let n = params.len();
-        let w2 = self.settings.prior_weight.powi(2);
-        let typical = DVector::from_iterator(n, params.iter().map(|p| p.typical()));
+        let typical: Vec<f64> = params.iter().map(|p| p.typical()).collect();
         let prior = DVector::from_iterator(n, params.iter().map(|p| p.nominal(&self.nominal)));
-        let mut theta = DVector::from_column_slice(&self.estimate);
-        let prior_cost = |t: &DVector<f64>| w2 * (t - &prior).component_div(&typical).norm_squared();
-        let mut r = self.residuals(theta.as_slice())?;
-        let mut cost = r.norm_squared();
-        if cost > self.settings.restart_above * r.len() as f64 {
-            for t in self.restart_points(&prior) {
-                let rt = self.residuals(t.as_slice())?;
-                let ct = rt.norm_squared();
-                if ct + prior_cost(&t) < cost + prior_cost(&theta) {
-                    (theta, r, cost) = (t, rt, ct);
-                }
-            }
-        }
-        let mut lambda = 1e-2;
-        let mut jac = None;
-        for _ in 0..self.settings.iterations {
-            if cost <= CONVERGED * r.len() as f64 {
-                break;
-            }
-            let j = self.jacobian(theta.as_slice(), &r)?;
-            // In units of typical changes: (JᵀJ + w²I + λ·diag) δ = −(Jᵀr + w²(θ − θ0)/s).
-            let dev = (&theta - &prior).component_div(&typical);
-            let mut a = j.transpose() * &j + DMatrix::identity(n, n) * w2;
-            let g = j.transpose() * &r + dev * w2;
-            let diag = a.diagonal();
-            for i in 0..n {
-                a[(i, i)] += lambda * diag[i].max(1e-12);
-            }
-            let step = a.lu().solve(&(-g)).unwrap_or_else(|| DVector::zeros(n));
-            let mut trial = &theta + step.component_mul(&typical);
-            for (i, p) in params.iter().enumerate() {
-                let (lo, hi) = p.bounds();
-                trial[i] = trial[i].clamp(lo, hi);
-            }
-            let rt = self.residuals(trial.as_slice())?;
-            let ct = rt.norm_squared();
-            if ct + prior_cost(&trial) < cost + prior_cost(&theta) {
-                (theta, r, cost) = (trial, rt, ct);
-                lambda = (lambda / 3.0).max(1e-6);
-                jac = None;
-            } else {
-                lambda *= 4.0;
-                jac = Some(j);
-            }
-        }
-        let j = match jac {
-            Some(j) => j,
-            None if cost == 0.0 => DMatrix::zeros(r.len(), n),
-            None => self.jacobian(theta.as_slice(), &r)?,
+        let fitter = LeastSquares {
+            scale: typical.clone(),
+            lower: params.iter().map(|p| p.bounds().0).collect(),
+            upper: params.iter().map(|p| p.bounds().1).collect(),
+            // A step of a tenth of a typical change (taken inward at the upper bound).
+            step_abs: typical.iter().map(|t| 0.1 * t).collect(),
+            step_rel: vec![0.0; n],
+            iterations: self.settings.iterations,
+            converged: CONVERGED * (DIM * self.window.len()) as f64,
+            ftol: 0.0,
+            xtol: 0.0,
+            prior: Some(Prior { weight: self.settings.prior_weight, centre: prior.as_slice().to_vec() }),
+            restarts: self.restart_points(&prior).iter().map(|t| t.as_slice().to_vec()).collect(),
+            restart_above: self.settings.restart_above,
         };
-        let mut sv: Vec<f64> = j.clone().svd(false, false).singular_values.iter().copied().collect();
+        let estimate = self.estimate.clone();
+        let solution = fitter.minimize(&estimate, |theta| self.residuals(theta))?;
+        let mut sv: Vec<f64> = solution.jacobian.clone().svd(false, false).singular_values.iter().copied().collect();
         sv.sort_by(|a, b| b.total_cmp(a));
-        self.estimate = theta.as_slice().to_vec();
+        self.estimate = solution.x;
         self.fits.push(Fit {
             cycle,
             estimate: self.estimate.clone(),
-            cost,
+            cost: solution.cost,
             singular_values: sv,
-            sensitivity: j.column_iter().map(|c| c.norm()).collect(),
+            sensitivity: solution.jacobian.column_iter().map(|c| c.norm()).collect(),
         });
         Ok(())
     }

@@ -5,7 +5,7 @@ checks it names what the module holds). Units: m, s, rad, N; frequencies in Hz."
 from __future__ import annotations
 
 import os
-from typing import Any, ClassVar, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, ClassVar, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -417,6 +417,28 @@ def linear_document(
 
 #: Most RK4 stage points one ``SwingingLeg.response`` may take.
 HIP_RESPONSE_MAX_STAGES: int
+
+def least_squares(
+    fun: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]],
+    x0: Sequence[float],
+    *,
+    lower: Sequence[float],
+    upper: Sequence[float],
+    scale: Sequence[float],
+    step_abs: Sequence[float],
+    step_rel: Sequence[float],
+    iterations: int = 100,
+    ftol: float = 1e-10,
+    xtol: float = 1e-10,
+) -> dict[str, Any]:
+    """The core's least-squares fitter (``hopper_core::least_squares``, the one the adapting
+    controller re-fits its model with): bounded Levenberg–Marquardt on the sum of squares of
+    ``fun(x)`` (a 1-D float64 array, the same length at every point) from ``x0``, steps in units
+    of ``scale``, forward differences of ``max(step_abs, step_rel·|x|)``, at most ``iterations``,
+    stopping once an accepted step lowers the cost by at most ``ftol`` of itself or a step is
+    shorter than ``xtol`` in units of scale. Returns ``x``, ``cost``, ``residuals``,
+    ``iterations``, ``evaluations``. ValueError naming a bad setting; ``fun``'s exceptions
+    propagate."""
 
 class HipTarget:
     """Eq. 5 through a run of motor cycles as a function of time since the first began: held at

@@ -12,8 +12,9 @@ and lengths. θd is eq. 5 as the logged run defined it (:func:`hip_target`), hel
 before the run began, and the leg starts at rest where it was first measured. The pendulum, its
 eq. 5 input and its integration are the core's (``hopper_core::swing``, ``hopper_core::hip``,
 through ``_hopper.SwingingLeg`` and ``_hopper.HipTarget``); :func:`identify` has it integrated for
-trial values of (Kp, Kd, τ) and lets ``scipy.optimize.least_squares`` minimise the error to the
-measured angle.
+trial values of (Kp, Kd, τ) and lets the core's least-squares fitter (``_hopper.least_squares``,
+``hopper_core::least_squares``: the Levenberg–Marquardt the adapting controller re-fits its model
+with) minimise the error to the measured angle.
 """
 
 from __future__ import annotations
@@ -135,10 +136,6 @@ def identify(log: Any, robot: Robot | None = None) -> Fit:
         from . import ServoLog
 
         log = ServoLog.from_dict(log)
-    try:
-        from scipy.optimize import least_squares
-    except ImportError:
-        raise ImportError("identify needs scipy: pip install 'hopper-sim[identify]' (or scipy)") from None
     robot = robot if robot is not None else Robot()
     leg = _hopper.SwingingLeg(robot)
     t, measured = _log_arrays(log)
@@ -167,15 +164,23 @@ def identify(log: Any, robot: Robot | None = None) -> Fit:
     start = min(scan, key=lambda d: rms(residual(kp0, kd0, d)))
     lo = [math.log(KP_RANGE[0]), math.log(KD_RANGE[0]), DELAY_RANGE[0]]
     hi = [math.log(KP_RANGE[1]), math.log(KD_RANGE[1]), DELAY_RANGE[1]]
-    sol = least_squares(
+    # Steps in units of (0.1, 0.1, 2 ms); forward differences of 1e-4, 1e-4, 1e-3 times max(1, |x|).
+    step = [1e-4, 1e-4, 1e-3]
+    sol = _hopper.least_squares(
         lambda x: residual(math.exp(x[0]), math.exp(x[1]), x[2]),
-        x0=np.clip([math.log(kp0), math.log(kd0), start], lo, hi),
-        bounds=(lo, hi),
-        x_scale=[0.1, 0.1, 0.002],
-        diff_step=[1e-4, 1e-4, 1e-3],
+        [float(v) for v in np.clip([math.log(kp0), math.log(kd0), start], lo, hi)],
+        lower=lo,
+        upper=hi,
+        scale=[0.1, 0.1, 0.002],
+        step_abs=step,
+        step_rel=step,
+        iterations=200,
+        ftol=0.0,
+        xtol=1e-10,
     )
-    kp, kd, delay = math.exp(sol.x[0]), math.exp(sol.x[1]), float(sol.x[2])
-    stuck = _at_bounds(sol.x, lo, hi)
+    x = sol["x"]
+    kp, kd, delay = math.exp(x[0]), math.exp(x[1]), float(x[2])
+    stuck = _at_bounds(x, lo, hi)
     if stuck:
         raise ValueError(f"the fit is stuck at its search bounds ({'; '.join(stuck)}): the log does not determine "
                          "the servo (too short, too little motion, or not a leg swinging freely); nothing written")
