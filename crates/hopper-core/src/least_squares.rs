@@ -325,11 +325,15 @@ mod tests {
         let s = settings(2).minimize(&[1.0, 0.5], decay).unwrap();
         assert!((s.x[0] - 2.5).abs() < 1e-9 && (s.x[1] - 1.3).abs() < 1e-9, "{:?}", s);
         assert!(s.cost < 1e-20, "{}", s.cost);
-        // The Jacobian there: ∂r/∂a = exp(−b·t), ∂r/∂b = −a·t·exp(−b·t), per unit of scale.
+        // With data off the model (cost > 0), the Jacobian at the fit: ∂r/∂a = exp(−b·t),
+        // ∂r/∂b = −a·t·exp(−b·t), per unit of scale.
+        let off = |x: &[f64]| decay(x).map(|r| r + DVector::from_fn(20, |i, _| 1e-3 * (0.7 * i as f64).sin()));
+        let s = settings(2).minimize(&[1.0, 0.5], off).unwrap();
+        assert!(s.cost > 1e-9 && (s.x[0] - 2.5).abs() < 0.01, "{s:?}");
         for i in 0..20 {
-            let t = 0.1 * i as f64;
-            assert!((s.jacobian[(i, 0)] - (-1.3 * t).exp()).abs() < 1e-5);
-            assert!((s.jacobian[(i, 1)] + 2.5 * t * (-1.3 * t).exp()).abs() < 1e-5);
+            let (t, a, b) = (0.1 * i as f64, s.x[0], s.x[1]);
+            assert!((s.jacobian[(i, 0)] - (-b * t).exp()).abs() < 1e-5, "{}", s.jacobian);
+            assert!((s.jacobian[(i, 1)] + a * t * (-b * t).exp()).abs() < 1e-5, "{}", s.jacobian);
         }
     }
 
