@@ -50,6 +50,15 @@ benchmark's test set) and only then scored on the benchmark::
         --keep-checkpoints --test-seeds 2000:2099 --out blind-2-validation.json
     python examples/train_sb3.py --blind --score runs/blind-2/at-* --test-seeds 2000:2099
 
+``--hyper KEY=VALUE`` (repeatable) replaces one of ``HYPER``'s numbers for this run: a fresh run
+trains with it, and a resumed one continues with it (a fine-tuning leg at a lower learning rate or
+entropy bonus, say); the saved ``hyper`` and ``--out``'s record what the run used. The key must
+be one of the algorithm's (not ``n_envs``: ``--n-envs``), the value a number of the same kind
+and sign as the default. ::
+
+    python examples/train_sb3.py --resume runs/nominal --timesteps 150000 --save runs/nominal-slow \
+        --hyper learning_rate=1e-4 --hyper ent_coef=0.001 --keep-checkpoints --test-seeds 2000:2099
+
 The end-to-end training is tested at toy size where SB3 is installed
 (tests/python/test_train_sb3.py).
 """
@@ -255,6 +264,32 @@ RESUME_FILES = ("model.zip", "vecnormalize.pkl", "run.json")
 """What ``--save DIR`` writes and ``--resume DIR`` reads."""
 
 
+# The settings that are fractions.
+_AT_MOST_ONE = ("gamma", "gae_lambda", "exploration_fraction", "exploration_final_eps")
+
+
+def hyper_override(algo: str, text: str) -> tuple[str, int | float]:
+    """One ``--hyper KEY=VALUE``: a scalar key of ``HYPER[algo]`` (not ``n_envs``) and a finite
+    value of its default's kind (an int where the default is one) and sign. ValueError naming the
+    key and the value."""
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    scalars = {k: v for k, v in HYPER[algo].items() if k != "n_envs" and isinstance(v, (int, float))}
+    if not sep or key not in scalars:
+        raise ValueError(f"--hyper {text!r}: expected KEY=VALUE with KEY one of {', '.join(sorted(scalars))}")
+    default = scalars[key]
+    try:
+        v: int | float = int(value) if isinstance(default, int) else float(value)
+    except ValueError:
+        kind = "an integer" if isinstance(default, int) else "a number"
+        raise ValueError(f"--hyper {key}={value!r}: expected {kind}, like the default {default!r}") from None
+    if not np.isfinite(v) or v < 0 or (v == 0 and default != 0 and key != "ent_coef"):
+        raise ValueError(f"--hyper {key}={value}: must be finite and {'>= 0' if key == 'ent_coef' else '> 0'}")
+    if key in _AT_MOST_ONE and v > 1:
+        raise ValueError(f"--hyper {key}={value}: must be at most 1")
+    return key, v
+
+
 def read_resume(directory: str, algo: str, ahead: Sequence[float], continuous: bool) -> dict[str, Any]:
     """The ``run.json`` of a ``--save`` directory that this run may continue; ``ResumeError``
     naming the file, and the field where there is one, if a file is missing, damaged, or the run
@@ -302,6 +337,7 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
     check_env(hopper.gym.HopEnv(continuous=continuous, ahead=ahead, terrain=protocol["train_terrains"][0]), warn=True)
     hyper = dict(HYPER[a.algo])
     n_envs = hyper.pop("n_envs")
+    overrides = dict(a.hyper)
     if a.n_envs is not None:
         n_envs = a.n_envs
     start = resumed["timesteps"] if resumed else 0
@@ -331,18 +367,21 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
     cls = PPO if a.algo == "ppo" else DQN
     if resumed:
         path = os.path.join(a.resume, "model.zip")
+        if isinstance(resumed.get("hyper"), dict):
+            hyper = dict(resumed["hyper"])
+        hyper.update(overrides)
         try:
-            model = cls.load(path, env=venv, device="cpu")
+            # SB3 rebuilds its schedules and rollout buffer from these on load.
+            model = cls.load(path, env=venv, device="cpu", custom_objects=overrides)
         except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError) as e:
             raise ResumeError(f"{path}: not a {a.algo.upper()} model of this env ({type(e).__name__}: {e})") from None
         if model.num_timesteps != start:
             raise ResumeError(f"{os.path.join(a.resume, 'run.json')}: timesteps = {start}, but {path} "
                              f"has trained {model.num_timesteps}")
         model.set_random_seed(seed)
-        if isinstance(resumed.get("hyper"), dict):
-            hyper = resumed["hyper"]
         print(f"resumed {a.resume} after {start} leg steps; {a.timesteps} more", flush=True)
     else:
+        hyper.update(overrides)
         model = cls("MlpPolicy", venv, seed=a.seed, verbose=0, **hyper)
     print(f"{a.algo} (seed {a.seed}, {n_envs} envs, {'continuous' if continuous else 'discrete'}): {hyper}", flush=True)
     # What this run continues: the directory as given, its cycles, robot distribution and wall time,
@@ -695,6 +734,8 @@ def main() -> None:
                    help="continue the run saved in DIR (--save's model.zip, vecnormalize.pkl, run.json) for "
                         "--timesteps more leg steps; same --algo, --blind and --continuous as it, other "
                         "--robot-distribution allowed (fine-tuning)")
+    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
+                   help="replace one of HYPER's numbers for this run, fresh or resumed (repeatable)")
     p.add_argument("--robot-distribution", default=None, metavar="DIST.toml",
                    help="domain randomisation: each training episode on a robot drawn from this distribution")
     p.add_argument("--score", nargs="+", metavar="DIR",
@@ -710,6 +751,10 @@ def main() -> None:
     if a.report:
         report(a.report, references(a.benchmark, a.student), a.figure)
         return
+    try:
+        a.hyper = [hyper_override(a.algo, h) for h in a.hyper]
+    except ValueError as e:
+        p.error(str(e))
     if a.continuous and a.algo != "ppo":
         p.error("--continuous: only PPO has a continuous action")
     if a.timesteps < 1 or a.eval_every < 1 or (a.n_envs is not None and a.n_envs < 1):

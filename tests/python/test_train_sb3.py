@@ -124,3 +124,30 @@ def test_kept_checkpoints_score_what_their_points_printed(saved):
         assert (s["terrain_steps"], s["start_steps"]) == (p["terrain_steps"], p["start_steps"])
     sighted = _train(saved, "--score", "a/at-512")
     assert sighted.returncode == 2 and "ahead_m = []" in sighted.stderr
+
+
+def test_a_bad_hyper_override_is_refused_naming_the_key_and_value(tmp_path):
+    for arg, said in (("foo=1", "KEY one of"), ("learning_rate=x", "learning_rate='x': expected a number"),
+                      ("n_steps=2.5", "n_steps='2.5': expected an integer"),
+                      ("gamma=1.5", "gamma=1.5: must be at most 1"),
+                      ("learning_rate=0", "learning_rate=0: must be finite and > 0")):
+        proc = _train(tmp_path, "--hyper", arg, "--timesteps", "512")
+        assert proc.returncode == 2, arg
+        assert said in proc.stderr, (arg, proc.stderr)
+
+
+def test_a_resumed_run_trains_on_with_the_overridden_settings(saved):
+    """``--hyper`` on a resumed run replaces the saved settings in the model it trains (not only in
+    the record): the saved zip holds the new learning rate's schedule and entropy bonus."""
+    from stable_baselines3 import PPO
+
+    proc = _train(saved, "--blind", "--resume", "b", "--timesteps", "512", "--save", "c",
+                  "--hyper", "learning_rate=1e-5", "--hyper", "ent_coef=0")
+    assert proc.returncode == 0, proc.stderr
+    b, c = (json.loads((saved / n / "run.json").read_text()) for n in "bc")
+    assert b["hyper"]["learning_rate"] == 3e-4 and b["hyper"]["ent_coef"] == 0.01
+    assert c["hyper"] == dict(b["hyper"], learning_rate=1e-5, ent_coef=0.0)
+    model = PPO.load(saved / "c" / "model.zip", device="cpu")
+    assert model.ent_coef == 0.0
+    assert model.lr_schedule(1.0) == pytest.approx(1e-5)
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(1e-5)
