@@ -37,7 +37,7 @@ pub struct Args {
     /// Add the adapting controller (--mpc's settings, its model re-fitted to the cycles it
     /// observes, planning over an ensemble of robots until the fit is confident); settings from
     /// adapt.toml (parameters, window, min_cycles, iterations, prior_weight, restarts,
-    /// restart_above, [ensemble]), the defaults without one.
+    /// restart_above, [ensemble], [observation_noise]), the defaults without one.
     #[arg(long, value_name = "adapt.toml", num_args = 0..=1, default_missing_value = "")]
     adapt: Option<String>,
     /// Test terrains: the benchmark's generator seeds A:B, both included.

@@ -62,7 +62,7 @@ pub struct Args {
     /// friction, the hip's gains and delay and a mass scale to the last cycles it observed,
     /// planning over an ensemble of robots until the fit is confident. Settings from
     /// adapt.toml (parameters, window, min_cycles, iterations, prior_weight, restarts,
-    /// restart_above, [ensemble]).
+    /// restart_above, [ensemble], [observation_noise]).
     #[arg(long, value_name = "adapt.toml", num_args = 0..=1, default_missing_value = "", requires = "mpc")]
     adapt: Option<String>,
     /// Foot clearance above the ground at the start apex, m (default 0.03).

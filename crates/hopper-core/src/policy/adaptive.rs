@@ -20,7 +20,14 @@
 //! actions survive one more cycle after it, and the action whose worst member is best is played
 //! (then the sum over members, then their progress). Once the fit is confident (its window holds
 //! `confident_cycles` transitions and its mean squared residual per entry is at most
-//! `confident_residual`) it plans on the fitted model for the rest of the episode.
+//! `confident_residual`) it plans on the fitted model for the rest of the episode, or once the
+//! ensemble has decided `max_cycles` cycles, whatever the criterion says.
+//!
+//! Told its sensor's noise ([`AdaptSettings::observation_noise`]), the controller weighs each
+//! transition's residual by what that noise explains: the noise of the observed start carried
+//! through the cycle and the observed end's own ([`propagated_covariance`]) give the residual's
+//! covariance, the fit is generalised least squares on the whitened residuals, and the fit is
+//! confident once their mean square per entry is at most `confident_noise`.
 //!
 //! Which parameters the cycles inform is what the Jacobian's singular values say: every fit
 //! records them ([`Fit`]), in units of residual per typical change of a parameter
@@ -29,7 +36,7 @@
 
 use std::sync::Arc;
 
-use nalgebra::DVector;
+use nalgebra::{DVector, SMatrix};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -137,6 +144,92 @@ pub const CONVERGED: f64 = 1e-6;
 /// or the cycle), per entry.
 const FAILED_RESIDUAL: f64 = 100.0;
 
+/// The observation noise the controller is told its sensor has (the `[observation_noise]`
+/// table of a `--adapt` file): one standard deviation per kind of quantity, as a variant's
+/// `[noise]` gives it (without its seed: the controller knows the spread, not the draws).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorNoise {
+    /// On the hip's x and y, m.
+    pub position_m: f64,
+    /// On ẋ and ẏ, m/s.
+    pub velocity_mps: f64,
+    /// On θ1 and θ2, rad.
+    pub angle_rad: f64,
+    /// On θ̇1 and θ̇2, rad/s.
+    pub rate_radps: f64,
+}
+
+impl SensorNoise {
+    /// The standard deviation of each entry of the state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`, in
+    /// its unit.
+    pub fn sigma(&self) -> [f64; DIM] {
+        let (p, v, a, r) = (self.position_m, self.velocity_mps, self.angle_rad, self.rate_radps);
+        [p, p, a, a, v, v, r, r]
+    }
+
+    /// Checks the spec; errors name the field (`adapt.observation_noise.angle_rad`).
+    pub fn validate(&self) -> Result<(), CoreError> {
+        for (field, v) in [
+            ("adapt.observation_noise.position_m", self.position_m),
+            ("adapt.observation_noise.velocity_mps", self.velocity_mps),
+            ("adapt.observation_noise.angle_rad", self.angle_rad),
+            ("adapt.observation_noise.rate_radps", self.rate_radps),
+        ] {
+            check(field, v, v.is_finite() && v > 0.0 && v <= 1.0, "must be in (0, 1]")?;
+        }
+        Ok(())
+    }
+}
+
+/// The step of [`propagated_covariance`]'s differences, in standard deviations of the entry
+/// moved: √3, the divided-difference filter's choice for a Gaussian (Nørgaard, Poulsen and
+/// Ravn 2000, "New developments in state estimation for nonlinear systems"), whose fourth moment
+/// it matches.
+pub const SPREAD_STEP: f64 = 1.732_050_807_568_877_2;
+
+/// The covariance of a transition's residual (the re-simulated end minus the observed end), in
+/// the state's units squared, where the observed start and the observed end each carry
+/// independent Gaussian noise of standard deviation `sigma` per entry: the start's noise carried
+/// through the one-cycle map `map` (start state → end state, `None` where the cycle fails) by
+/// the second-order divided-difference filter of Nørgaard, Poulsen and Ravn (their DD2), plus
+/// the end's own `diag(σ²)`. With `h` = [`SPREAD_STEP`] and `f±ⱼ = map(start ± h·σⱼ·eⱼ)`, the
+/// carried part is `Σⱼ (aⱼaⱼᵀ + bⱼbⱼᵀ)`, `aⱼ = (f+ⱼ − f−ⱼ)/(2h)` (the Jacobian's column times
+/// σⱼ: a linear map's `J·diag(σ²)·Jᵀ`, exactly) and `bⱼ = √(h² − 1)/(2h²)·(f+ⱼ + f−ⱼ −
+/// 2·map(start))` (the curvature: exact for a quadratic map, whose variance a linearisation
+/// underestimates). Where one side fails, `aⱼ` is one-sided and `bⱼ` left out; where both do, the
+/// entry's start noise is carried as nothing.
+pub fn propagated_covariance(
+    start: &[f64; DIM],
+    sigma: &[f64; DIM],
+    mut map: impl FnMut(&[f64; DIM]) -> Option<[f64; DIM]>,
+) -> SMatrix<f64, DIM, DIM> {
+    let centre = map(start).map(SMatrix::<f64, DIM, 1>::from);
+    let h = SPREAD_STEP;
+    let curvature = (h * h - 1.0).sqrt() / (2.0 * h * h);
+    let mut cov = SMatrix::<f64, DIM, DIM>::from_diagonal(&sigma.map(|s| s * s).into());
+    for j in 0..DIM {
+        let mut moved = |d: f64| {
+            let mut x = *start;
+            x[j] += d * sigma[j];
+            map(&x).map(SMatrix::<f64, DIM, 1>::from)
+        };
+        let (plus, minus) = (moved(h), moved(-h));
+        let (a, b) = match (plus, minus, centre) {
+            (Some(p), Some(m), Some(c)) => ((p - m) / (2.0 * h), Some((p + m - 2.0 * c) * curvature)),
+            (Some(p), Some(m), None) => ((p - m) / (2.0 * h), None),
+            (Some(p), None, Some(c)) => ((p - c) / h, None),
+            (None, Some(m), Some(c)) => ((c - m) / h, None),
+            _ => continue,
+        };
+        cov += a * a.transpose();
+        if let Some(b) = b {
+            cov += b * b.transpose();
+        }
+    }
+    cov
+}
+
 /// Planning robustly while the fit is young (the `[ensemble]` table of a `--adapt` file; every
 /// key optional).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -155,6 +248,22 @@ pub struct EnsembleSettings {
     /// per entry, RMS). Once confident, the controller plans on the fitted model until the
     /// episode ends.
     pub confident_residual: f64,
+    /// With `observation_noise` told ([`AdaptSettings::observation_noise`]), the criterion in
+    /// place of `confident_residual`: the mean squared residual per entry in units of each
+    /// transition's propagated spread (its χ²/entries, each transition's residual whitened by
+    /// its covariance, [`propagated_covariance`]) at or below which the fit is confident
+    /// (default 2.5: χ² with 8 degrees of freedom, one transition's, is above 20.1 = 8 × 2.51
+    /// with probability 1 %; a window of several transitions has a tighter 99 % point, 1.67
+    /// per entry for four, so the bound also leaves room for the residuals' correlation
+    /// between neighbouring transitions, which share an observation, and for the cycle's
+    /// nonlinearity over the noise's scale).
+    #[serde(skip_serializing_if = "is_default_confident_noise")]
+    pub confident_noise: f64,
+    /// Cycles the ensemble decides at most in an episode: after that many the controller plans
+    /// on the estimate for the rest of it, whatever the criterion says, so an episode's cost is
+    /// bounded (default none: until the fit is confident, as measured in docs/robustness.md).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_cycles: Option<usize>,
     /// Cycles each first action is judged over, its own cycle included (default 0: by the
     /// depth-2 counts alone). On every member the action is played, then that member's own
     /// model-predictive controller (the controller's settings, planning on the member itself,
@@ -182,6 +291,8 @@ impl Default for EnsembleSettings {
             seed: 0,
             confident_cycles: 1,
             confident_residual: 0.1,
+            confident_noise: DEFAULT_CONFIDENT_NOISE,
+            max_cycles: None,
             rollout_cycles: 0,
             parameter: vec![
                 scale(&["mass.mb", "mass.m1", "mass.m2", "mass.i1", "mass.i2"], 0.9, 1.1),
@@ -192,6 +303,15 @@ impl Default for EnsembleSettings {
             ],
         }
     }
+}
+
+/// [`EnsembleSettings::confident_noise`]'s default.
+const DEFAULT_CONFIDENT_NOISE: f64 = 2.5;
+
+/// Whether `v` is [`EnsembleSettings::confident_noise`]'s default (left out of documents, so
+/// those written before it existed keep their bytes).
+fn is_default_confident_noise(v: &f64) -> bool {
+    *v == DEFAULT_CONFIDENT_NOISE
 }
 
 impl EnsembleSettings {
@@ -217,6 +337,17 @@ impl EnsembleSettings {
         }
         let r = self.confident_residual;
         check("adapt.ensemble.confident_residual", r, r.is_finite() && r >= 0.0, "must be finite and ≥ 0")?;
+        let c = self.confident_noise;
+        check("adapt.ensemble.confident_noise", c, c.is_finite() && c > 0.0, "must be finite and > 0")?;
+        if let Some(m) = self.max_cycles {
+            if !(1..=10_000).contains(&m) {
+                return Err(CoreError::invalid(
+                    "adapt.ensemble.max_cycles",
+                    m,
+                    "must be in 1..=10000 cycles (members = 0 turns the ensemble off)",
+                ));
+            }
+        }
         if self.members > 0 {
             RobotDistribution { parameter: self.parameter.clone() }
                 .validate(nominal)
@@ -330,6 +461,14 @@ pub struct AdaptSettings {
     pub restart_above: f64,
     /// Planning robustly while the fit is young ([`EnsembleSettings`]).
     pub ensemble: EnsembleSettings,
+    /// The observation noise the controller is told its sensor has (default none). Told, each
+    /// transition's residual is whitened by its covariance ([`propagated_covariance`] on the
+    /// estimate of the moment it enters the window) in place of the division by
+    /// [`RESIDUAL_SCALE`]: the fit is generalised least squares, its cost a χ², and
+    /// `restart_above`, `prior_weight` and [`CONVERGED`] are in those units; the fit is
+    /// confident by `ensemble.confident_noise`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub observation_noise: Option<Box<SensorNoise>>,
 }
 
 impl Default for AdaptSettings {
@@ -343,6 +482,7 @@ impl Default for AdaptSettings {
             restarts: vec![-2.5, -1.25, 1.25, 2.5],
             restart_above: 1.0,
             ensemble: EnsembleSettings::default(),
+            observation_noise: None,
         }
     }
 }
@@ -376,7 +516,8 @@ impl AdaptSettings {
             check("adapt.restarts", o, o.is_finite() && o.abs() <= 100.0, "offsets must be in [-100, 100]")?;
         }
         let t = self.restart_above;
-        check("adapt.restart_above", t, t.is_finite() && t >= 0.0, "must be finite and ≥ 0")
+        check("adapt.restart_above", t, t.is_finite() && t >= 0.0, "must be finite and ≥ 0")?;
+        self.observation_noise.as_deref().map_or(Ok(()), SensorNoise::validate)
     }
 }
 
@@ -389,6 +530,9 @@ struct Transition {
     before_hz: Option<f64>,
     omega_hz: f64,
     end: [f64; DIM],
+    /// With observation noise told, the inverse of the lower Cholesky factor of its residual's
+    /// covariance ([`propagated_covariance`]): it whitens the residual.
+    whiten: Option<SMatrix<f64, DIM, DIM>>,
 }
 
 /// One fit: what it found and how well the cycles inform it.
@@ -399,7 +543,9 @@ pub struct Fit {
     pub cycle: usize,
     /// The estimate after it, one per fitted parameter, in their units.
     pub estimate: Vec<f64>,
-    /// Sum of squared residuals of its transitions at the estimate (the prior left out).
+    /// Sum of squared residuals of its transitions at the estimate (the prior left out; in
+    /// units of [`RESIDUAL_SCALE`], or with observation noise told of each transition's
+    /// propagated spread, a χ²).
     pub cost: f64,
     /// Singular values of the residuals' Jacobian at the estimate, largest first, per typical
     /// change of a parameter: a value near 0 is a direction the cycles do not inform.
@@ -453,6 +599,8 @@ pub struct Adaptive {
     /// Whether the last cycle's action was the ensemble's, and what its first member predicted.
     by_ensemble: Option<Option<[f64; DIM]>>,
     ensemble_cycles: Vec<usize>,
+    /// The cycles the ensemble decided this episode ([`EnsembleSettings::max_cycles`]).
+    episode_ensemble_cycles: usize,
     ensemble_work: DecisionWork,
 }
 
@@ -498,6 +646,7 @@ impl Adaptive {
             confident: false,
             by_ensemble: None,
             ensemble_cycles: vec![],
+            episode_ensemble_cycles: 0,
             ensemble_work: DecisionWork::default(),
         })
     }
@@ -562,9 +711,14 @@ impl Adaptive {
             self.window.clear();
             (self.last, self.played_hz) = (None, None);
             (self.confident, self.by_ensemble) = (false, None);
+            self.episode_ensemble_cycles = 0;
         }
         if let Some((start, before_hz, omega_hz)) = self.last.take() {
-            self.window.push(Transition { start, before_hz, omega_hz, end: y });
+            let whiten = match self.settings.observation_noise.as_deref().map(SensorNoise::sigma) {
+                Some(sigma) => Some(self.whitening(&start, before_hz, omega_hz, &sigma)?),
+                None => None,
+            };
+            self.window.push(Transition { start, before_hz, omega_hz, end: y, whiten });
             if self.window.len() > self.settings.window {
                 self.window.remove(0);
             }
@@ -577,7 +731,8 @@ impl Adaptive {
             }
         }
         if !self.confident {
-            self.confident = self.is_confident();
+            let capped = self.settings.ensemble.max_cycles.is_some_and(|m| self.episode_ensemble_cycles >= m);
+            self.confident = capped || self.is_confident();
         }
         if let (Some(_), Some(hz)) = (self.by_ensemble.take(), self.played_hz) {
             self.inner.played_elsewhere(hz);
@@ -588,6 +743,7 @@ impl Adaptive {
             let (a, predicted) = self.ensemble_decide(cycle, &y)?;
             self.by_ensemble = Some(predicted);
             self.ensemble_cycles.push(cycle);
+            self.episode_ensemble_cycles += 1;
             self.inner.settings().actions_hz[a]
         };
         // The first cycle starts from the start pose (θ̇1 set by its frequency): it is
@@ -603,14 +759,45 @@ impl Adaptive {
     }
 
     /// Whether the last fit is confident: its window holds at least `confident_cycles`
-    /// transitions and its mean squared residual per entry is at most `confident_residual`.
+    /// transitions and its mean squared residual per entry is at most `confident_residual`
+    /// (with observation noise told, `confident_noise` in units of the propagated spread).
     fn is_confident(&self) -> bool {
         let e = &self.settings.ensemble;
         let n = self.window.len();
+        let bound = match self.settings.observation_noise {
+            Some(_) => e.confident_noise,
+            None => e.confident_residual,
+        };
         match self.fits.last() {
-            Some(f) => n >= e.confident_cycles && f.cost <= e.confident_residual * (DIM * n) as f64,
+            Some(f) => n >= e.confident_cycles && f.cost <= bound * (DIM * n) as f64,
             None => false,
         }
+    }
+
+    /// The whitening of a transition's residual (from the observed `start`, told `before_hz`,
+    /// at `omega_hz`) under noise `sigma` per entry: the inverse of the lower Cholesky factor of
+    /// its [`propagated_covariance`], the one-cycle map that of the current estimate's robot
+    /// (the residual's own map, [`cycle_end`]); the end's noise alone (`diag(1/σ)`) where the
+    /// covariance has no factor.
+    fn whitening(
+        &mut self,
+        start: &[f64; DIM],
+        before_hz: Option<f64>,
+        omega_hz: f64,
+        sigma: &[f64; DIM],
+    ) -> Result<SMatrix<f64, DIM, DIM>, CoreError> {
+        let robot = Robot::new(self.robot_of(&self.estimate))?;
+        let mut work = DecisionWork::default();
+        let terrain = Arc::clone(&self.terrain);
+        let cov =
+            propagated_covariance(start, sigma, |x| cycle_end(&robot, &terrain, x, before_hz, omega_hz, &mut work));
+        self.cycles_simulated += work.cycles_simulated;
+        self.rhs_evals += work.rhs_evals;
+        let identity = SMatrix::<f64, DIM, DIM>::identity();
+        Ok(cov
+            .cholesky()
+            .and_then(|c| c.l().solve_lower_triangular(&identity))
+            .unwrap_or_else(|| SMatrix::from_diagonal(&sigma.map(|s| 1.0 / s).into())))
     }
 
     /// The ensemble's action from the observed state `y` at cycle `cycle` and the state its
@@ -680,34 +867,25 @@ impl Adaptive {
     fn residuals(&mut self, theta: &[f64]) -> Result<DVector<f64>, CoreError> {
         let robot = Robot::new(self.robot_of(theta))?;
         let mut r = DVector::zeros(DIM * self.window.len());
+        let mut work = DecisionWork::default();
         for (k, tr) in self.window.iter().enumerate() {
-            let episode = match tr.before_hz {
-                Some(_) => Episode::resume(&robot, &*self.terrain, tr.start, SimOptions::default()),
-                None => Episode::new(
-                    &robot,
-                    &*self.terrain,
-                    start_of(&robot, &self.terrain, &tr.start),
-                    SimOptions::default(),
-                ),
-            };
-            let end = match episode {
-                Ok(mut ep) => {
-                    let told = tr.before_hz.is_none_or(|hz| ep.set_previous_cycle(hz).is_ok());
-                    let ok = told && ep.advance(tr.omega_hz).is_ok();
-                    let c = ep.counters();
-                    self.cycles_simulated += 1;
-                    self.rhs_evals += c.rhs_evals;
-                    ok.then(|| *ep.state())
+            let end = cycle_end(&robot, &self.terrain, &tr.start, tr.before_hz, tr.omega_hz, &mut work);
+            let whitened = match (&end, &tr.whiten) {
+                (Some(e), Some(w)) => {
+                    Some(w * (SMatrix::<f64, DIM, 1>::from(*e) - SMatrix::<f64, DIM, 1>::from(tr.end)))
                 }
-                Err(_) => None,
+                _ => None,
             };
             for i in 0..DIM {
-                r[k * DIM + i] = match end {
-                    Some(e) => (e[i] - tr.end[i]) / RESIDUAL_SCALE[i],
-                    None => FAILED_RESIDUAL,
+                r[k * DIM + i] = match (end, whitened) {
+                    (Some(_), Some(z)) => z[i],
+                    (Some(e), None) => (e[i] - tr.end[i]) / RESIDUAL_SCALE[i],
+                    (None, _) => FAILED_RESIDUAL,
                 };
             }
         }
+        self.cycles_simulated += work.cycles_simulated;
+        self.rhs_evals += work.rhs_evals;
         Ok(r)
     }
 
@@ -764,6 +942,30 @@ impl Adaptive {
         });
         Ok(())
     }
+}
+
+/// The state after one cycle at `omega_hz` Hz of `robot` over `terrain` from the observed
+/// `start`: resumed there, told the cycle before's `before_hz`, or with `before_hz` `None` from
+/// the start pose read off `start` ([`start_of`]); `None` where it fails. A cycle simulated is
+/// counted in `work`.
+fn cycle_end(
+    robot: &Robot,
+    terrain: &Terrain,
+    start: &[f64; DIM],
+    before_hz: Option<f64>,
+    omega_hz: f64,
+    work: &mut DecisionWork,
+) -> Option<[f64; DIM]> {
+    let episode = match before_hz {
+        Some(_) => Episode::resume(robot, terrain, *start, SimOptions::default()),
+        None => Episode::new(robot, terrain, start_of(robot, terrain, start), SimOptions::default()),
+    };
+    let mut ep = episode.ok()?;
+    let told = before_hz.is_none_or(|hz| ep.set_previous_cycle(hz).is_ok());
+    let ok = told && ep.advance(omega_hz).is_ok();
+    work.cycles_simulated += 1;
+    work.rhs_evals += ep.counters().rhs_evals;
+    ok.then(|| *ep.state())
 }
 
 /// One cycle at `omega_hz` Hz after `e`, its work counted in `work`: the episode after it, or
@@ -872,6 +1074,7 @@ impl Policy for Adaptive {
 mod tests {
     use super::*;
     use crate::params::DEFAULT_PRESET;
+    use crate::policy::Noise;
     use crate::sim::Start;
 
     /// Plays the adapting controller (fitting only `params`) on `plant` for `cycles` cycles.
@@ -1220,9 +1423,214 @@ mod tests {
     }
 
     #[test]
+    fn the_propagated_covariance_is_the_linear_maps_and_the_end_noise() {
+        // A linear map y = A x + b: central differences are exact, so the covariance is
+        // A·diag(σ²)·Aᵀ + diag(σ²) to rounding.
+        let a = SMatrix::<f64, DIM, DIM>::from_fn(|i, j| {
+            ((3 * i + 5 * j) % 7) as f64 - 3.0 + if i == j { 0.5 } else { 0.0 }
+        });
+        let b = SMatrix::<f64, DIM, 1>::from_fn(|i, _| 0.1 * i as f64);
+        let sigma = [0.002, 0.002, 0.0175, 0.0175, 0.02, 0.02, 0.175, 0.175];
+        let start = [0.1, 0.4, -0.2, 0.3, 0.5, -0.1, 2.0, -1.0];
+        let linear = |x: &[f64; DIM]| {
+            let y = a * SMatrix::<f64, DIM, 1>::from(*x) + b;
+            Some(<[f64; DIM]>::from(y))
+        };
+        let s2 = SMatrix::<f64, DIM, DIM>::from_diagonal(&sigma.map(|s| s * s).into());
+        let want = a * s2 * a.transpose() + s2;
+        let got = propagated_covariance(&start, &sigma, linear);
+        assert!((got - want).abs().max() < 1e-12 * want.abs().max(), "{got} against {want}");
+        // The identity map doubles the variance (the start's noise carried, the end's added),
+        // and uncorrelated entries stay uncorrelated.
+        let got = propagated_covariance(&start, &sigma, |x| Some(*x));
+        assert!((got - 2.0 * s2).abs().max() < 1e-15, "{got}");
+        // A quadratic map xᵢ²: exact, Var((xᵢ + nᵢ)²) = 4xᵢ²σᵢ² + 2σᵢ⁴ for a Gaussian nᵢ (a
+        // linearisation would leave out the 2σᵢ⁴), plus σᵢ².
+        let got = propagated_covariance(&start, &sigma, |x| Some(x.map(|v| v * v)));
+        for i in 0..DIM {
+            let want = 4.0 * (start[i] * sigma[i]).powi(2) + 2.0 * sigma[i].powi(4) + sigma[i].powi(2);
+            assert!((got[(i, i)] - want).abs() < 1e-12 * want, "entry {i}: {} against {want}", got[(i, i)]);
+        }
+        // Where the cycle fails above the start in entry 0, its column is one-sided (exact on
+        // the linear map); where it fails on both sides of entry 1, that entry's start noise is
+        // carried as nothing.
+        let got = propagated_covariance(&start, &sigma, |x| {
+            (x[0] <= start[0] && (x[1] - start[1]).abs() < 1e-9).then(|| linear(x).unwrap())
+        });
+        let mut a1 = a;
+        a1.column_mut(1).fill(0.0);
+        let want = a1 * s2 * a1.transpose() + s2;
+        assert!((got - want).abs().max() < 1e-9 * want.abs().max(), "{got} against {want}");
+    }
+
+    #[test]
+    fn the_propagated_covariance_of_a_cycle_is_its_sampled_one() {
+        // The one-cycle map of the nominal robot from the state at cycle 2's start (flat ground,
+        // 2.7 Hz): residuals f(x + n) − (f(x) + n′), n and n′ the default set's noise, sampled.
+        let robot = Robot::new(RobotParams::preset(DEFAULT_PRESET).unwrap()).unwrap();
+        let terrain = Terrain::flat();
+        let mut ep = Episode::new(&robot, &terrain, Start::default(), SimOptions::default()).unwrap();
+        ep.advance(2.7).unwrap();
+        ep.advance(2.7).unwrap();
+        let x = *ep.state();
+        let mut work = DecisionWork::default();
+        let mut map = |s: &[f64; DIM]| cycle_end(&robot, &terrain, s, Some(2.7), 2.7, &mut work);
+        let n = default_noise();
+        let sigma = SensorNoise {
+            position_m: n.position_m,
+            velocity_mps: n.velocity_mps,
+            angle_rad: n.angle_rad,
+            rate_radps: n.rate_radps,
+        }
+        .sigma();
+        let cov = propagated_covariance(&x, &sigma, &mut map);
+        let centre = map(&x).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let normals = sigma.map(|s| Normal::new(0.0, s).unwrap());
+        let samples = 400;
+        let mut sum = [0.0; DIM];
+        let mut chi2 = 0.0;
+        let inv = cov.try_inverse().unwrap();
+        for _ in 0..samples {
+            let mut start = x;
+            for (v, n) in start.iter_mut().zip(&normals) {
+                *v += n.sample(&mut rng);
+            }
+            let end = map(&start).unwrap();
+            let d = SMatrix::<f64, DIM, 1>::from_fn(|i, _| end[i] - (centre[i] + normals[i].sample(&mut rng)));
+            for i in 0..DIM {
+                sum[i] += d[i] * d[i];
+            }
+            chi2 += (d.transpose() * inv * d)[(0, 0)];
+        }
+        // Each entry's sampled variance within a factor of 2.5 of the propagated one (400
+        // samples: a variance's sampling error is about 7 %). Measured on this build: 0.93–1.09
+        // on seven entries, 2.0 on the hip's rate θ̇1, whose end depends on the start's noise
+        // beyond its second order. Leaving out the start's noise or the end's would miss by a
+        // factor of about 10 on the positions and the hip's rate.
+        for i in 0..DIM {
+            let ratio = sum[i] / samples as f64 / cov[(i, i)];
+            assert!(
+                (0.4..2.5).contains(&ratio),
+                "entry {i}: sampled {:.3e}, propagated {:.3e}",
+                sum[i] / samples as f64,
+                cov[(i, i)]
+            );
+        }
+        // The residuals whitened by it: a χ² per entry near 1 (1.28 on this build).
+        let per_entry = chi2 / (samples * DIM) as f64;
+        assert!((0.8..1.6).contains(&per_entry), "χ² per entry {per_entry}");
+    }
+
+    /// The default set's observation noise (2 mm, 2 cm/s, 1°, 10°/s), seed 1.
+    fn default_noise() -> Noise {
+        Noise {
+            position_m: 0.002,
+            velocity_mps: 0.02,
+            angle_rad: 1f64.to_radians(),
+            rate_radps: 10f64.to_radians(),
+            seed: 1,
+        }
+    }
+
+    /// The adapting controller (five actions, depth 1, `adapt` with 3 iterations) after `cycles`
+    /// cycles of the nominal robot on flat ground, observed through `noise`.
+    fn noisy_nominal(noise: Option<Noise>, adapt: AdaptSettings, cycles: usize) -> Adaptive {
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let terrain = Terrain::flat();
+        let hz = vec![1.9, 2.3, 2.7, 3.1, 3.3];
+        let mpc = MpcSettings { actions_hz: hz, depth: 1, expand: 1, noise, ..MpcSettings::default() };
+        let adapt = AdaptSettings { iterations: 3, ..adapt };
+        let mut c = Adaptive::new(mpc, adapt, nominal.clone(), terrain.clone()).unwrap();
+        let robot = Robot::new(nominal).unwrap();
+        let r =
+            super::super::play(&mut c, &robot, &terrain, &Start::default(), &SimOptions::default(), cycles).unwrap();
+        assert_eq!(r.outcome.cycles_completed, cycles, "{:?}", r.outcome);
+        c
+    }
+
+    #[test]
+    fn told_the_sensors_noise_a_noisy_fit_becomes_confident_and_untold_never() {
+        let n = default_noise();
+        let told = SensorNoise {
+            position_m: n.position_m,
+            velocity_mps: n.velocity_mps,
+            angle_rad: n.angle_rad,
+            rate_radps: n.rate_radps,
+        };
+        let cycles = 6;
+        let told = AdaptSettings {
+            observation_noise: Some(Box::new(told)),
+            restart_above: 10.0,
+            ensemble: small_ensemble(),
+            ..AdaptSettings::default()
+        };
+        let c = noisy_nominal(Some(default_noise()), told, cycles);
+        let record = c.record();
+        // Confident within two cycles, by the stated criterion read off the fits: the first fit
+        // whose χ² per entry is at most `confident_noise`.
+        let bound = record.settings.ensemble.confident_noise;
+        let first = record.fits.iter().find(|f| f.cost <= bound * (DIM * f.cycle.min(4)) as f64).map(|f| f.cycle);
+        assert_eq!(record.ensemble_cycles, (0..first.unwrap_or(cycles)).collect::<Vec<_>>(), "{:?}", record.fits);
+        assert!(record.ensemble_cycles.len() <= 2, "{:?}", record.fits);
+        assert_eq!(c.planner().decisions(), (cycles - record.ensemble_cycles.len()) as u64);
+        // On the robot it models, the noise alone explains the whitened residuals: every fit's
+        // χ² per entry within the bound, and the estimate near the nominal robot.
+        for f in &record.fits {
+            let per_entry = f.cost / (DIM * f.cycle.min(4)) as f64;
+            assert!(per_entry < bound, "{:?}", record.fits);
+        }
+        // Untold, the same noisy cycles are never confident: the ensemble decides every cycle.
+        let untold = AdaptSettings { ensemble: small_ensemble(), ..AdaptSettings::default() };
+        let untold = noisy_nominal(Some(default_noise()), untold, cycles);
+        assert_eq!(untold.record().ensemble_cycles, (0..cycles).collect::<Vec<_>>(), "{:?}", untold.record().fits);
+        assert_eq!(untold.planner().decisions(), 0);
+    }
+
+    #[test]
+    fn the_ensembles_cycles_are_capped_exactly() {
+        // Never confident (a residual of 0 under noise), capped at 2: cycles 0 and 1 are the
+        // ensemble's and the planner decides the other four on the estimate.
+        let never = |max_cycles| AdaptSettings {
+            ensemble: EnsembleSettings { confident_residual: 0.0, max_cycles, ..small_ensemble() },
+            ..AdaptSettings::default()
+        };
+        let c = noisy_nominal(Some(default_noise()), never(Some(2)), 6);
+        assert_eq!(c.record().ensemble_cycles, vec![0, 1]);
+        assert_eq!(c.planner().decisions(), 4);
+        let c = noisy_nominal(Some(default_noise()), never(Some(1)), 3);
+        assert_eq!(c.record().ensemble_cycles, vec![0]);
+        assert_eq!(c.planner().decisions(), 2);
+        // A cap above the cycles played changes nothing: every cycle is the ensemble's.
+        let c = noisy_nominal(Some(default_noise()), never(Some(9)), 3);
+        assert_eq!(c.record().ensemble_cycles, vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn the_new_settings_left_at_their_defaults_are_left_out_of_documents() {
+        // So a document written with the defaults has the bytes it had before they existed.
+        let json = serde_json::to_string(&AdaptSettings::default()).unwrap();
+        for key in ["observation_noise", "confident_noise", "max_cycles"] {
+            assert!(!json.contains(key), "{key} in {json}");
+        }
+        let told = crate::error::parse_toml::<AdaptSettings>(
+            "adapt",
+            "[observation_noise]\nposition_m = 0.002\nvelocity_mps = 0.02\nangle_rad = 0.0175\nrate_radps = 0.175\n\
+             [ensemble]\nmax_cycles = 4\nconfident_noise = 2.0\n",
+        )
+        .unwrap();
+        let json = serde_json::to_string(&told).unwrap();
+        for key in ["\"observation_noise\":{\"position_m\":0.002", "\"confident_noise\":2.0", "\"max_cycles\":4"] {
+            assert!(json.contains(key), "{key} not in {json}");
+        }
+        assert_eq!(serde_json::from_str::<AdaptSettings>(&json).unwrap(), told);
+    }
+
+    #[test]
     fn bad_settings_are_named() {
         let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
         let bad_e = |e: EnsembleSettings| e.validate(&nominal).unwrap_err().to_string();
+        let bad = |s: AdaptSettings| s.validate().unwrap_err().to_string();
         assert!(bad_e(EnsembleSettings { members: 65, ..EnsembleSettings::default() })
             .contains("adapt.ensemble.members = 65"));
         assert!(bad_e(EnsembleSettings { confident_cycles: 0, ..EnsembleSettings::default() })
@@ -1231,11 +1639,27 @@ mod tests {
             .contains("adapt.ensemble.rollout_cycles = 51"));
         let nan = EnsembleSettings { confident_residual: f64::NAN, ..EnsembleSettings::default() };
         assert!(bad_e(nan).contains("adapt.ensemble.confident_residual = NaN"));
+        let zero = EnsembleSettings { confident_noise: 0.0, ..EnsembleSettings::default() };
+        assert!(bad_e(zero).contains("adapt.ensemble.confident_noise = 0"));
+        let none = EnsembleSettings { max_cycles: Some(0), ..EnsembleSettings::default() };
+        assert!(bad_e(none).contains("adapt.ensemble.max_cycles = 0"));
+        let told = |angle_rad: f64| SensorNoise { position_m: 0.002, velocity_mps: 0.02, angle_rad, rate_radps: 0.17 };
+        let noisy = |angle_rad| AdaptSettings {
+            observation_noise: Some(Box::new(told(angle_rad))),
+            ..AdaptSettings::default()
+        };
+        assert!(bad(noisy(-0.01)).contains("adapt.observation_noise.angle_rad = -0.01"));
+        assert!(bad(noisy(0.0)).contains("adapt.observation_noise.angle_rad = 0"));
+        assert!(bad(noisy(f64::NAN)).contains("adapt.observation_noise.angle_rad = NaN"));
+        assert!(noisy(0.0175).validate().is_ok());
+        // A variant's `[noise]` has a seed; the controller is told the spread only.
+        let text = "[observation_noise]\nposition_m = 0.002\nvelocity_mps = 0.02\nangle_rad = 0.0175\nrate_radps = 0.175\nseed = 1\n";
+        let e = crate::error::parse_toml::<AdaptSettings>("adapt", text).unwrap_err();
+        assert!(e.to_string().contains("seed"), "{e}");
         let text = "[ensemble]\nmembers = 3\n[[ensemble.parameter]]\nkeys = [\"hip.colour\"]\nscale = { uniform = [0.5, 1.0] }\n";
         let e: AdaptSettings = crate::error::parse_toml("adapt", text).unwrap();
         assert_eq!(e.ensemble.members, 3);
         assert!(bad_e(e.ensemble).contains("hip.colour"));
-        let bad = |s: AdaptSettings| s.validate().unwrap_err().to_string();
         assert!(bad(AdaptSettings { window: 0, ..AdaptSettings::default() }).contains("adapt.window = 0"));
         assert!(bad(AdaptSettings { min_cycles: 9, ..AdaptSettings::default() }).contains("adapt.min_cycles = 9"));
         assert!(bad(AdaptSettings { parameters: vec![], ..AdaptSettings::default() }).contains("adapt.parameters"));
