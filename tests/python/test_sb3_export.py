@@ -1,4 +1,4 @@
-"""SB3 policies exported to ``hopper.mlp/2`` (``hopper.sb3_export``): the committed exported file
+"""SB3 policies exported to ``hopper.mlp/3`` (or the older ``/2``) (``hopper.sb3_export``): the committed exported file
 plays, in the core, exactly the actions SB3 chose on the states it recorded, and replays its
 recorded episodes cycle for cycle; the exporter's float64 forward pass is the core's; its
 normalisation is VecNormalize's. The end-to-end export needs stable-baselines3 (torch), which CI
@@ -27,16 +27,17 @@ def _replay(doc: dict) -> tuple[np.ndarray, np.ndarray]:
     computed at every cycle start and the actions it played."""
     rec = doc["library_actions"]
     seeds = [e["terrain_seed"] for e in rec["episodes"]]
-    p = hopper.benchmark_protocol(train_seeds=(0, max(seeds)), max_cycles=doc["max_steps"])
+    max_cycles = doc.get("max_cycles", doc.get("max_steps"))  # hopper.mlp/3, /2
+    p = hopper.benchmark_protocol(train_seeds=(0, max(seeds)), max_cycles=max_cycles)
     eps = [(p["train_seeds"].index(e["terrain_seed"]), e["y0"], e["xdot0"], 0, 0) for e in rec["episodes"]]
     robot = _hopper.policy_info(json.dumps(doc))["robot"]
     r = _hopper.dagger_rollouts([robot], p["train_terrains"], eps, student=json.dumps(doc["policy"]), expert=False,
-                                max_cycles=doc["max_steps"], ahead_m=list(doc["policy"]["ahead_m"]), jobs=2)
+                                max_cycles=max_cycles, ahead_m=list(doc["policy"]["ahead_m"]), jobs=2)
     return np.asarray(r["observations"]), np.asarray(r["played"])
 
 
 def test_the_sb3_exports_are_committed():
-    assert EXPORTED, "no hopper.mlp/2 file with library_actions in examples/policies"
+    assert EXPORTED, "no hopper.mlp file with library_actions in examples/policies"
 
 
 @pytest.mark.parametrize("path", EXPORTED, ids=[p.name for p in EXPORTED])
