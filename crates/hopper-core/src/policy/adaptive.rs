@@ -1475,14 +1475,7 @@ mod tests {
         let x = *ep.state();
         let mut work = DecisionWork::default();
         let mut map = |s: &[f64; DIM]| cycle_end(&robot, &terrain, s, Some(2.7), 2.7, &mut work);
-        let n = default_noise();
-        let sigma = SensorNoise {
-            position_m: n.position_m,
-            velocity_mps: n.velocity_mps,
-            angle_rad: n.angle_rad,
-            rate_radps: n.rate_radps,
-        }
-        .sigma();
+        let sigma = told_of(&default_noise()).sigma();
         let cov = propagated_covariance(&x, &sigma, &mut map);
         let centre = map(&x).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(7);
@@ -1522,6 +1515,16 @@ mod tests {
         assert!((0.8..1.6).contains(&per_entry), "χ² per entry {per_entry}");
     }
 
+    /// What the controller is told of a variant's observation noise: its sigmas, without the seed.
+    fn told_of(n: &Noise) -> SensorNoise {
+        SensorNoise {
+            position_m: n.position_m,
+            velocity_mps: n.velocity_mps,
+            angle_rad: n.angle_rad,
+            rate_radps: n.rate_radps,
+        }
+    }
+
     /// The default set's observation noise (2 mm, 2 cm/s, 1°, 10°/s), seed 1.
     fn default_noise() -> Noise {
         Noise {
@@ -1551,13 +1554,7 @@ mod tests {
 
     #[test]
     fn told_the_sensors_noise_a_noisy_fit_becomes_confident_and_untold_never() {
-        let n = default_noise();
-        let told = SensorNoise {
-            position_m: n.position_m,
-            velocity_mps: n.velocity_mps,
-            angle_rad: n.angle_rad,
-            rate_radps: n.rate_radps,
-        };
+        let told = told_of(&default_noise());
         let cycles = 6;
         let told = AdaptSettings {
             observation_noise: Some(Box::new(told)),
