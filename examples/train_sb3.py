@@ -266,12 +266,15 @@ RESUME_FILES = ("model.zip", "vecnormalize.pkl", "run.json")
 
 # The settings that are fractions.
 _AT_MOST_ONE = ("gamma", "gae_lambda", "exploration_fraction", "exploration_final_eps")
+# The settings that may be zero (every other one must be positive).
+_MAY_BE_ZERO = ("ent_coef", "learning_starts", "exploration_final_eps")
 
 
 def hyper_override(algo: str, text: str) -> tuple[str, int | float]:
     """One ``--hyper KEY=VALUE``: a scalar key of ``HYPER[algo]`` (not ``n_envs``) and a finite
-    value of its default's kind (an int where the default is one) and sign. ValueError naming the
-    key and the value."""
+    value of its default's kind (an int where the default is one), positive (zero where
+    ``_MAY_BE_ZERO`` allows it; DQN's ``gradient_steps`` may be −1) and at most 1 for a fraction.
+    ValueError naming the key and the value."""
     key, sep, value = text.partition("=")
     key = key.strip()
     scalars = {k: v for k, v in HYPER[algo].items() if k != "n_envs" and isinstance(v, (int, float))}
@@ -283,8 +286,11 @@ def hyper_override(algo: str, text: str) -> tuple[str, int | float]:
     except ValueError:
         kind = "an integer" if isinstance(default, int) else "a number"
         raise ValueError(f"--hyper {key}={value!r}: expected {kind}, like the default {default!r}") from None
-    if not np.isfinite(v) or v < 0 or (v == 0 and default != 0 and key != "ent_coef"):
-        raise ValueError(f"--hyper {key}={value}: must be finite and {'>= 0' if key == 'ent_coef' else '> 0'}")
+    if key == "gradient_steps" and v == -1:
+        return key, v  # SB3's "as many gradient steps as env steps", DQN's default
+    floor = ">= 0" if key in _MAY_BE_ZERO else "> 0"
+    if not np.isfinite(v) or v < 0 or (v == 0 and key not in _MAY_BE_ZERO):
+        raise ValueError(f"--hyper {key}={value}: must be finite and {floor}")
     if key in _AT_MOST_ONE and v > 1:
         raise ValueError(f"--hyper {key}={value}: must be at most 1")
     return key, v

@@ -134,6 +134,12 @@ def test_a_bad_hyper_override_is_refused_naming_the_key_and_value(tmp_path):
         proc = _train(tmp_path, "--hyper", arg, "--timesteps", "512")
         assert proc.returncode == 2, arg
         assert said in proc.stderr, (arg, proc.stderr)
+    # DQN's settings that may be zero, or -1, are told apart from those that may not.
+    for arg, said in (("learning_starts=-1", "learning_starts=-1: must be finite and >= 0"),
+                      ("gradient_steps=-2", "gradient_steps=-2: must be finite and > 0")):
+        proc = _train(tmp_path, "--algo", "dqn", "--hyper", arg, "--timesteps", "512")
+        assert proc.returncode == 2, arg
+        assert said in proc.stderr, (arg, proc.stderr)
 
 
 def test_a_resumed_run_trains_on_with_the_overridden_settings(saved):
