@@ -50,7 +50,7 @@ use crate::params::RobotParams;
 use crate::sim::{Episode, Robot, SimOptions, Start};
 use crate::terrain::Terrain;
 
-use super::{DecisionWork, ModelPredictive, MpcSettings, Policy, View};
+use super::{model_predictive, DecisionWork, ModelPredictive, MpcSettings, Policy, View};
 
 /// A parameter the controller adapts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -164,8 +164,7 @@ impl SensorNoise {
     /// The standard deviation of each entry of the state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`, in
     /// its unit.
     pub fn sigma(&self) -> [f64; DIM] {
-        let (p, v, a, r) = (self.position_m, self.velocity_mps, self.angle_rad, self.rate_radps);
-        [p, p, a, a, v, v, r, r]
+        model_predictive::state_sigma(self.position_m, self.velocity_mps, self.angle_rad, self.rate_radps)
     }
 
     /// Checks the spec; errors name the field (`adapt.observation_noise.angle_rad`).
@@ -1475,7 +1474,7 @@ mod tests {
         let x = *ep.state();
         let mut work = DecisionWork::default();
         let mut map = |s: &[f64; DIM]| cycle_end(&robot, &terrain, s, Some(2.7), 2.7, &mut work);
-        let sigma = told_of(&default_noise()).sigma();
+        let sigma = default_noise().sigma();
         let cov = propagated_covariance(&x, &sigma, &mut map);
         let centre = map(&x).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(7);

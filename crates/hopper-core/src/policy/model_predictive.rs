@@ -94,6 +94,21 @@ pub struct Noise {
     pub seed: u64,
 }
 
+impl Noise {
+    /// The standard deviation of each entry of the state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`, in
+    /// its unit.
+    pub fn sigma(&self) -> [f64; DIM] {
+        state_sigma(self.position_m, self.velocity_mps, self.angle_rad, self.rate_radps)
+    }
+}
+
+/// One standard deviation per state entry `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` from one per kind of
+/// quantity (position m, velocity m/s, angle rad, rate rad/s): the state's layout, kept here once.
+pub(crate) fn state_sigma(position_m: f64, velocity_mps: f64, angle_rad: f64, rate_radps: f64) -> [f64; DIM] {
+    let (p, v, a, r) = (position_m, velocity_mps, angle_rad, rate_radps);
+    [p, p, a, a, v, v, r, r]
+}
+
 impl MpcSettings {
     /// Checks the settings; errors name the field (`mpc.depth`).
     pub fn validate(&self) -> Result<(), CoreError> {
@@ -262,10 +277,8 @@ impl ModelPredictive {
         }
         let noise = match &settings.noise {
             Some(n) => {
-                let normal = |s: f64| Normal::new(0.0, s).expect("a validated, finite sigma");
-                let (p, v, a, r) =
-                    (normal(n.position_m), normal(n.velocity_mps), normal(n.angle_rad), normal(n.rate_radps));
-                Some((ChaCha8Rng::seed_from_u64(n.seed), [p, p, a, a, v, v, r, r]))
+                let normal = n.sigma().map(|s| Normal::new(0.0, s).expect("a validated, finite sigma"));
+                Some((ChaCha8Rng::seed_from_u64(n.seed), normal))
             }
             None => None,
         };
