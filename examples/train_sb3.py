@@ -24,7 +24,8 @@ markdown tables of several such files; ``--figure`` draws their curves. ``--save
 model (``DIR/model.zip``), its ``VecNormalize`` statistics (``DIR/vecnormalize.pkl``) and the
 run's settings (``DIR/run.json``) at every evaluation and at the end, for ``python -m
 hopper.sb3_export DIR/model.zip DIR/vecnormalize.pkl --run DIR/run.json --out policy.json``.
-``--blind`` drops the ``ground_ahead_*`` inputs (training and test); ``--robot-distribution
+``--blind`` drops the ``ground_ahead_*`` inputs (training and test); ``--history K`` adds the
+last K cycles' start states and frequencies (``hopper.gym``'s ``history``); ``--robot-distribution
 DIST.toml`` trains each episode on a robot drawn from it (domain randomisation; the test set
 stays on the nominal robot). Points and checkpoints are taken at rollout boundaries (after the
 update of the rollout before), so a checkpoint is the policy its point scored.
@@ -35,7 +36,11 @@ saved one, the terrain and robot draws and SB3's sampling re-seeded from (``--se
 trained) so the run does not replay its first leg's draws. It must be the same algorithm,
 observation (``--blind`` or not) and action space as the saved run (``--robot-distribution``
 may differ: fine-tuning a nominal policy on randomised robots); a damaged or mismatched
-directory is refused naming the file and field. The new ``run.json`` records the total cycles
+directory is refused naming the file and field. A PPO run saved without history may be resumed
+with ``--history K``: the network's first layers get a zero column for each new input (so it
+plays as before until training moves them), the new entries' ``VecNormalize`` statistics start
+as those of the state entries they repeat (and of the action set's frequencies), and the
+optimiser starts afresh. The new ``run.json`` records the total cycles
 and, under ``resumed_from``, each directory it continued (its cycles, robot distribution and
 wall time). ::
 
@@ -122,14 +127,14 @@ class Evaluator:
     the ground at ``ahead`` (m). Leg steps are the cycles completed without a
     failure; distance is the episode's final ``distance`` (m)."""
 
-    def __init__(self, protocol: dict[str, Any], continuous: bool, ahead: Sequence[float]) -> None:
+    def __init__(self, protocol: dict[str, Any], continuous: bool, ahead: Sequence[float], history: int = 0) -> None:
         self.protocol, self.continuous = protocol, continuous
         start = protocol["start"]
         flat = hopper.Terrain.flat()
         self.episodes = [(t, start["y0"], start["xdot0"]) for t in protocol["test_terrains"]]
         self.episodes += [(flat, y0, x0) for y0, x0 in protocol["starts"]]
         self.n_terrains = len(protocol["test_terrains"])
-        self.stepper = hopper._hopper.Episodes(len(self.episodes), list(ahead), threads=1)
+        self.stepper = hopper._hopper.Episodes(len(self.episodes), list(ahead), threads=1, history=history)
 
     def play(self, act: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Leg steps and distance (m) of every episode under ``act`` (a batch of observations to
@@ -174,21 +179,23 @@ class Evaluator:
 
 
 def make_vec_env(protocol: dict[str, Any], n_envs: int, seed: int, continuous: bool, ahead: Sequence[float],
-                 robot_distribution: str | None) -> Any:
+                 robot_distribution: str | None, history: int = 0) -> Any:
     """``n_envs`` slots of ``HopVectorEnv`` as an SB3 ``VecEnv``: each episode on a training
     terrain drawn by a generator seeded with ``seed``, reset as soon as it ends (SB3's
     convention: ``terminal_observation`` and ``TimeLimit.truncated`` in the info). The
-    observation reads the ground at ``ahead`` (m; empty: blind); with ``robot_distribution`` (a
-    ``hopper.RobotDistribution`` TOML) each episode plays on a robot drawn from it, slot ``i``'s
-    draws seeded by ``seed + i``. A resumed run passes ``stream_seed(seed, cycles)`` so it does
-    not replay the terrains and robots of the run it continues."""
+    observation reads the ground at ``ahead`` (m; empty: blind) and ``history`` past cycles;
+    with ``robot_distribution`` (a ``hopper.RobotDistribution`` TOML) each episode plays on a
+    robot drawn from it, slot ``i``'s draws seeded by ``seed + i``. A resumed run passes
+    ``stream_seed(seed, cycles)`` so it does not replay the terrains and robots of the run it
+    continues."""
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
     class BenchmarkVecEnv(VecEnv):
         def __init__(self) -> None:
             self.vec = hopper.gym.HopVectorEnv(n_envs, threads=1, continuous=continuous, ahead=list(ahead),
                                                y0=protocol["start"]["y0"], xdot0=protocol["start"]["xdot0"],
-                                               max_steps=protocol["max_cycles"], robot_distribution=robot_distribution)
+                                               max_steps=protocol["max_cycles"], robot_distribution=robot_distribution,
+                                               history=history)
             # Seeds each slot's own generator (the robots it draws); terrains come from ``rng``.
             self.vec.reset(seed=seed)
             super().__init__(n_envs, self.vec.single_observation_space, self.vec.single_action_space)
@@ -296,10 +303,12 @@ def hyper_override(algo: str, text: str) -> tuple[str, int | float]:
     return key, v
 
 
-def read_resume(directory: str, algo: str, ahead: Sequence[float], continuous: bool) -> dict[str, Any]:
+def read_resume(directory: str, algo: str, ahead: Sequence[float], continuous: bool, history: int = 0,
+                widen: bool = False) -> dict[str, Any]:
     """The ``run.json`` of a ``--save`` directory that this run may continue; ``ResumeError``
     naming the file, and the field where there is one, if a file is missing, damaged, or the run
-    was trained for another algorithm, observation (look-ahead vs blind) or action space."""
+    was trained for another algorithm, observation (look-ahead vs blind, its history) or action
+    space. With ``widen`` a PPO run without history may be continued with ``history`` > 0."""
     for name in RESUME_FILES:
         path = os.path.join(directory, name)
         if not os.path.isfile(path):
@@ -325,7 +334,50 @@ def read_resume(directory: str, algo: str, ahead: Sequence[float], continuous: b
     if bool(run.get("continuous", False)) != continuous:
         raise ResumeError(f"{path}: continuous = {run.get('continuous', False)}, but this run has "
                          f"continuous = {continuous} (--continuous)")
+    was = run.get("history", 0)
+    if isinstance(was, bool) or not isinstance(was, int) or not 0 <= was <= 8:
+        raise ResumeError(f"{path}: history = {was!r}: expected an int in 0..=8")
+    if was != history and not (widen and was == 0 and algo == "ppo"):
+        how = " (a PPO run without history may gain one)" if widen else ""
+        raise ResumeError(f"{path}: history = {was}: it observed {was} past cycles, this run {history} "
+                         f"(--history){how}")
     return run
+
+
+def widened(old: Any, new: Any, n_old: int) -> dict[str, Any]:
+    """``new``'s policy state dict holding ``old``'s weights: each parameter of the same shape
+    copied, each that reads the observation (its last dimension ``n_old`` there, more here) copied
+    with zero columns for the added inputs, so the network computes what ``old``'s did."""
+    import torch
+
+    mine, theirs = new.policy.state_dict(), old.policy.state_dict()
+    out = {}
+    for key, value in mine.items():
+        was = theirs[key]
+        if was.shape == value.shape:
+            out[key] = was.clone()
+        elif was.dim() == 2 and was.shape[0] == value.shape[0] and was.shape[1] == n_old:
+            pad = torch.zeros(value.shape[0], value.shape[1] - n_old, dtype=was.dtype)
+            out[key] = torch.cat([was, pad], dim=1)
+        else:
+            raise ResumeError(f"{key}: shape {tuple(was.shape)} in the saved model, {tuple(value.shape)} here")
+    return out
+
+
+def widened_normalisation(old: Any, new: Any, n_old: int, history: int) -> None:
+    """``new`` (a fresh ``VecNormalize``) takes ``old``'s statistics; each history entry starts
+    as the state entry it repeats (its seven state entries) or as the action set's frequencies
+    (its ``omega_hz``), with ``old``'s count, so its scale is right from the first step."""
+    hz = np.asarray(hopper.gym.PAPER_ACTIONS_HZ)
+    state = slice(0, 7)
+    mean = [old.obs_rms.mean] + [np.r_[old.obs_rms.mean[state], hz.mean()]] * history
+    var = [old.obs_rms.var] + [np.r_[old.obs_rms.var[state], hz.var()]] * history
+    if len(old.obs_rms.mean) != n_old:
+        raise ValueError(f"obs_rms.mean has {len(old.obs_rms.mean)} entries, the saved run's observation {n_old}")
+    new.obs_rms.mean, new.obs_rms.var = np.concatenate(mean), np.concatenate(var)
+    new.obs_rms.count = old.obs_rms.count
+    new.ret_rms = old.ret_rms
+    new.clip_obs, new.clip_reward, new.epsilon, new.gamma = old.clip_obs, old.clip_reward, old.epsilon, old.gamma
 
 
 def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
@@ -340,7 +392,8 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
     protocol = hopper.benchmark_protocol(train_seeds=a.train_seeds, test_seeds=a.test_seeds)
     continuous = a.continuous
     ahead = observed_ahead(a)
-    check_env(hopper.gym.HopEnv(continuous=continuous, ahead=ahead, terrain=protocol["train_terrains"][0]), warn=True)
+    check_env(hopper.gym.HopEnv(continuous=continuous, ahead=ahead, terrain=protocol["train_terrains"][0],
+                                history=a.history), warn=True)
     hyper = dict(HYPER[a.algo])
     n_envs = hyper.pop("n_envs")
     overrides = dict(a.hyper)
@@ -348,8 +401,19 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
         n_envs = a.n_envs
     start = resumed["timesteps"] if resumed else 0
     seed = stream_seed(a.seed, start)
-    inner = VecMonitor(make_vec_env(protocol, n_envs, seed, continuous, ahead, a.robot_distribution))
-    if resumed:
+    inner = VecMonitor(make_vec_env(protocol, n_envs, seed, continuous, ahead, a.robot_distribution, a.history))
+    widen = bool(resumed) and resumed.get("history", 0) != a.history
+    n_old = 7 + len(ahead) + 8 * (resumed.get("history", 0) if resumed else 0)
+    if widen:
+        path = os.path.join(a.resume, "vecnormalize.pkl")
+        try:
+            with open(path, "rb") as f:
+                old_norm = pickle.load(f)  # noqa: S301 - the user's own training output
+            venv = VecNormalize(inner, gamma=hyper["gamma"])
+            widened_normalisation(old_norm, venv, n_old, a.history)
+        except (pickle.UnpicklingError, EOFError, AttributeError, ValueError, AssertionError) as e:
+            raise ResumeError(f"{path}: not the VecNormalize of the run it names ({type(e).__name__}: {e})") from None
+    elif resumed:
         try:
             venv = VecNormalize.load(os.path.join(a.resume, "vecnormalize.pkl"), inner)
         except (pickle.UnpicklingError, EOFError, AttributeError, ValueError, AssertionError) as e:
@@ -363,7 +427,7 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
         venv.training, venv.norm_obs, venv.norm_reward = True, True, True
     else:
         venv = VecNormalize(inner, gamma=hyper["gamma"])
-    evaluator = Evaluator(protocol, continuous, ahead)
+    evaluator = Evaluator(protocol, continuous, ahead, a.history)
     floor_i = hopper.gym.PAPER_ACTIONS_HZ.index(a.floor_hz)
     floor_action = np.float32(a.floor_hz - 2.5) if continuous else floor_i
     floor = evaluator.score(lambda o: np.full((len(o), 1) if continuous else len(o), floor_action))
@@ -377,15 +441,22 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
             hyper = dict(resumed["hyper"])
         hyper.update(overrides)
         try:
-            # SB3 rebuilds its schedules and rollout buffer from these on load.
-            model = cls.load(path, env=venv, device="cpu", custom_objects=overrides)
+            if widen:
+                old = cls.load(path, device="cpu")
+                model = cls("MlpPolicy", venv, seed=a.seed, verbose=0, device="cpu", **hyper)
+                model.policy.load_state_dict(widened(old, model, n_old))
+                model.num_timesteps = old.num_timesteps
+            else:
+                # SB3 rebuilds its schedules and rollout buffer from these on load.
+                model = cls.load(path, env=venv, device="cpu", custom_objects=overrides)
         except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError) as e:
             raise ResumeError(f"{path}: not a {a.algo.upper()} model of this env ({type(e).__name__}: {e})") from None
         if model.num_timesteps != start:
             raise ResumeError(f"{os.path.join(a.resume, 'run.json')}: timesteps = {start}, but {path} "
                              f"has trained {model.num_timesteps}")
         model.set_random_seed(seed)
-        print(f"resumed {a.resume} after {start} leg steps; {a.timesteps} more", flush=True)
+        print(f"resumed {a.resume} after {start} leg steps; {a.timesteps} more"
+              + (f", its network widened to {a.history} past cycles" if widen else ""), flush=True)
     else:
         hyper.update(overrides)
         model = cls("MlpPolicy", venv, seed=a.seed, verbose=0, **hyper)
@@ -394,7 +465,7 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
     # after what that run itself had continued.
     history = ([*resumed.get("resumed_from", []),
                 {"dir": a.resume, "timesteps": start, "robot_distribution": resumed.get("robot_distribution"),
-                 "wall_s": resumed.get("wall_s")}] if resumed else [])
+                 "history": resumed.get("history", 0), "wall_s": resumed.get("wall_s")}] if resumed else [])
     t0 = time.perf_counter()
     eval_s = 0.0
     points: list[dict[str, Any]] = []
@@ -405,7 +476,8 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
         doc = {"algo": a.algo, "seed": a.seed, "continuous": continuous, "timesteps": start + a.timesteps,
                "resumed_from": history, "n_envs": n_envs, "hyper": hyper, "train_seeds": list(a.train_seeds),
                "test_seeds": list(a.test_seeds),
-               "torch_threads": a.torch_threads, "ahead_m": ahead, "robot_distribution": a.robot_distribution,
+               "torch_threads": a.torch_threads, "ahead_m": ahead, "history": a.history,
+               "robot_distribution": a.robot_distribution,
                "done": done, "wall_s": time.perf_counter() - t0,
                "eval_s": eval_s, "fixed": {"hz": a.floor_hz, **floor}, "curve": points}
         tmp = f"{a.out}.tmp"
@@ -429,7 +501,7 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
             with open(os.path.join(d, "run.tmp.json"), "w") as f:
                 json.dump({"algo": a.algo, "seed": a.seed, "continuous": continuous,
                            "timesteps": int(model.num_timesteps), "resumed_from": history, "n_envs": n_envs,
-                           "hyper": hyper, "train_seeds": list(a.train_seeds), "ahead_m": ahead,
+                           "hyper": hyper, "train_seeds": list(a.train_seeds), "ahead_m": ahead, "history": a.history,
                            "robot_distribution": a.robot_distribution, "wall_s": time.perf_counter() - t0}, f, indent=1)
             os.replace(os.path.join(d, "run.tmp.json"), os.path.join(d, "run.json"))
 
@@ -490,12 +562,12 @@ def score_saved(a: argparse.Namespace) -> None:
     protocol = hopper.benchmark_protocol(train_seeds=a.train_seeds, test_seeds=a.test_seeds)
     rows = []
     for d in a.score:
-        run = read_resume(d, a.algo, observed_ahead(a), a.continuous)
-        env = hopper.gym.HopEnv(continuous=a.continuous, ahead=observed_ahead(a))
+        run = read_resume(d, a.algo, observed_ahead(a), a.continuous, a.history)
+        env = hopper.gym.HopEnv(continuous=a.continuous, ahead=observed_ahead(a), history=a.history)
         model = (PPO if a.algo == "ppo" else DQN).load(os.path.join(d, "model.zip"), device="cpu")
         norm = VecNormalize.load(os.path.join(d, "vecnormalize.pkl"), DummyVecEnv([lambda env=env: env]))
         norm.training = False
-        r = Evaluator(protocol, a.continuous, observed_ahead(a)).score(
+        r = Evaluator(protocol, a.continuous, observed_ahead(a), a.history).score(
             lambda o, m=model, n=norm: m.predict(n.normalize_obs(o), deterministic=True)[0])
         rows.append({"dir": d, "timesteps": run["timesteps"], **r})
         s, p = r["terrains_0_3cm"], r["perturbed_starts"]
@@ -560,7 +632,8 @@ def run_name(run: dict[str, Any]) -> str:
     on where they are not the benchmark's test set."""
     start = run["curve"][0]["timesteps"]
     tail = f", from {start:,}" if start else ""
-    return f"{run['algo'].upper()} {variant(run)} seed {run['seed']}{tail}{scored_on(run)}"
+    past = f" with {run['history']} past cycles" if run.get("history") else ""
+    return f"{run['algo'].upper()} {variant(run)}{past} seed {run['seed']}{tail}{scored_on(run)}"
 
 
 def groups(runs: Sequence[dict[str, Any]]) -> list[list[dict[str, Any]]]:
@@ -736,6 +809,9 @@ def main() -> None:
                    help="with --save: also keep every evaluation's checkpoint in DIR/at-CYCLES/ (to choose one on "
                         "a validation range: --test-seeds other than the benchmark's 1000:1099)")
     p.add_argument("--blind", action="store_true", help="no ground_ahead_* in the observation")
+    p.add_argument("--history", type=int, default=0, metavar="K",
+                   help="the observation also holds the last K cycles' start states and frequencies (0..8; 0); "
+                        "a PPO run saved without history may be resumed with one")
     p.add_argument("--resume", default=None, metavar="DIR",
                    help="continue the run saved in DIR (--save's model.zip, vecnormalize.pkl, run.json) for "
                         "--timesteps more leg steps; same --algo, --blind and --continuous as it, other "
@@ -765,11 +841,14 @@ def main() -> None:
         p.error("--continuous: only PPO has a continuous action")
     if a.timesteps < 1 or a.eval_every < 1 or (a.n_envs is not None and a.n_envs < 1):
         p.error("--timesteps, --eval-every and --n-envs must be >= 1")
+    if not 0 <= a.history <= 8:
+        p.error(f"--history {a.history}: expected 0..8 past cycles")
     try:
         if a.score:
             score_saved(a)
             return
-        resumed = read_resume(a.resume, a.algo, observed_ahead(a), a.continuous) if a.resume else None
+        resumed = (read_resume(a.resume, a.algo, observed_ahead(a), a.continuous, a.history, widen=True)
+                   if a.resume else None)
         train(a, resumed)
     except ResumeError as e:
         p.exit(2, f"{p.prog}: error: {e}\n")

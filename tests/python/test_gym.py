@@ -389,3 +389,44 @@ def test_a_cycle_past_the_episode_budget_is_refused_not_run() -> None:
     env.reset(seed=0)
     with pytest.raises(MemoryError, match=r"1\.00e300 s of simulated time .* above the limit of 100000 s per episode"):
         env.step(0)
+
+
+def test_history_holds_the_last_cycles_starts_and_frequencies_newest_first() -> None:
+    env = hopper.gym.HopEnv(ahead=[0.1], history=2)
+    plain = hopper.gym.HopEnv(ahead=[0.1])
+    obs, _ = env.reset(seed=0)
+    first, _ = plain.reset(seed=0)
+    assert env.observation_space.shape == (8 + 16,)
+    assert env.observation_names[8:16] == [f"past1_{n}" for n in env.observation_names[:7]] + ["past1_omega_hz"]
+    assert env.observation_names[16] == "past2_foot_clearance"
+    assert np.array_equal(obs[:8], first) and not obs[8:].any(), "nothing run yet: zeros"
+    seen = [first]
+    for k, a in enumerate([6, 5, 7]):  # 2.7, 2.5, 2.9 Hz
+        obs, *_ = env.step(a)
+        now, *_ = plain.step(a)
+        assert np.array_equal(obs[:8], now), "the present part is the env's observation without history"
+        assert np.array_equal(obs[8:15], seen[-1][:7]) and obs[15] == hopper.gym.PAPER_ACTIONS_HZ[a]
+        if k == 0:
+            assert not obs[16:].any()
+        else:
+            assert np.array_equal(obs[16:23], seen[-2][:7]) and obs[23] == hopper.gym.PAPER_ACTIONS_HZ[[6, 5, 7][k - 1]]
+        seen.append(now)
+        assert env.observation_space.contains(obs)
+    # A copy replays the episode, its history included; a reset forgets it.
+    import copy
+
+    twin = copy.deepcopy(env)
+    assert np.array_equal(twin.step(6)[0], env.step(6)[0])
+    assert not env.reset(seed=1)[0][8:].any()
+    # The vector env keeps one history a slot, as the single env does.
+    vec = hopper.gym.HopVectorEnv(2, ahead=[0.1], history=2)
+    vobs, _ = vec.reset(seed=0)
+    single = hopper.gym.HopEnv(ahead=[0.1], history=2)
+    sobs, _ = single.reset(seed=0)
+    for a in [6, 5, 7]:
+        vobs, *_ = vec.step(np.array([a, 6]))
+        sobs, *_ = single.step(a)
+        assert np.array_equal(vobs[0], sobs)
+    for bad in (9, -1, 1.5, True):
+        with pytest.raises(ValueError, match=f"history = {bad!r}"):
+            hopper.gym.HopEnv(history=bad)

@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import hopper
 import pytest
 from conftest import run_cli
 
@@ -52,7 +53,7 @@ def test_a_resumed_run_continues_the_saved_one(saved):
     a, b = (json.loads((saved / n / "run.json").read_text()) for n in "ab")
     assert a["timesteps"] == 1024 and a["resumed_from"] == []
     assert b["timesteps"] == 1024 + 512
-    assert b["resumed_from"] == [{"dir": "a", "timesteps": 1024, "robot_distribution": None,
+    assert b["resumed_from"] == [{"dir": "a", "timesteps": 1024, "robot_distribution": None, "history": 0,
                                   "wall_s": a["wall_s"]}]
     ca, cb = (json.loads((saved / f"{n}.json").read_text())["curve"] for n in "ab")
     assert [p["timesteps"] for p in cb] == [1024, 1536]
@@ -157,3 +158,49 @@ def test_a_resumed_run_trains_on_with_the_overridden_settings(saved):
     assert model.ent_coef == 0.0
     assert model.lr_schedule(1.0) == pytest.approx(1e-5)
     assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(1e-5)
+
+
+def test_a_run_resumed_with_history_plays_as_before_and_its_export_plays_in_the_core(saved, hopper_bin):
+    """``--history 1`` on a run saved without one: the new inputs get zero weights and the
+    statistics of what they repeat, so its first point is the saved run's last; it records the
+    history, refuses to be continued without it, and its export plays, in the core, SB3's
+    actions on inputs that hold the cycle before."""
+    import numpy as np
+    from hopper import _hopper
+    from hopper import sb3_export as sx
+    from stable_baselines3 import PPO
+
+    proc = _train(saved, "--blind", "--history", "1", "--resume", "a", "--timesteps", "512", "--save", "h",
+                  "--out", "h.json")
+    assert proc.returncode == 0, proc.stderr
+    assert "its network widened to 1 past cycles" in proc.stdout
+    ca, ch = (json.loads((saved / f"{n}.json").read_text())["curve"] for n in "ah")
+    assert (ch[0]["terrain_steps"], ch[0]["start_steps"]) == (ca[-1]["terrain_steps"], ca[-1]["start_steps"])
+    run = json.loads((saved / "h" / "run.json").read_text())
+    assert run["history"] == 1 and run["resumed_from"][-1]["history"] == 0
+    model = PPO.load(saved / "h" / "model.zip", device="cpu")
+    assert model.observation_space.shape == (15,)
+    assert model.policy.mlp_extractor.policy_net[0].weight[:, 7:].abs().sum() > 0, "training moved the new columns"
+    lost = _train(saved, "--blind", "--resume", "h", "--timesteps", "512")
+    assert lost.returncode == 2 and "h/run.json: history = 1" in lost.stderr, lost.stderr
+
+    out = saved / "h.policy.json"
+    assert sx._main([str(saved / "h" / "model.zip"), str(saved / "h" / "vecnormalize.pkl"), "--run",
+                     str(saved / "h" / "run.json"), "--blind", "--states", "60", "--out", str(out)]) == 0
+    doc = json.loads(out.read_text(encoding="utf-8"))
+    assert doc["policy"]["history_cycles"] == 1 and len(doc["policy"]["input_mean"]) == 15
+    rec = doc["library_actions"]
+    obs = np.asarray(rec["observations"])
+    assert obs.shape[1] == 15 and obs[0, 7:].tolist() == [0.0] * 8 and obs[1, 14] > 0
+    # The core, the student alone from each recorded episode's start, builds the same inputs and
+    # plays SB3's actions.
+    p = hopper.benchmark_protocol(train_seeds=(0, 99), max_cycles=doc["max_cycles"])
+    eps = [(p["train_seeds"].index(e["terrain_seed"]), e["y0"], e["xdot0"], 0, 0) for e in rec["episodes"]]
+    r = _hopper.dagger_rollouts([hopper.Robot()], p["train_terrains"], eps, student=json.dumps(doc["policy"]),
+                                expert=False, max_cycles=doc["max_cycles"], ahead_m=[], jobs=1)
+    assert np.array_equal(np.asarray(r["observations"]), obs)
+    assert np.array_equal(np.asarray(r["played"]), np.asarray(rec["actions"]))
+    sim = run_cli(hopper_bin, "simulate", "--policy", str(out), "--out", "hs.json", cwd=saved)
+    assert sim.returncode == 0, sim.stderr
+    outcome = json.loads((saved / "hs.json").read_text())["outcome"]
+    assert (outcome["distance"], outcome["cycles_completed"]) == (doc["replay"]["distance"], doc["replay"]["cycles"])

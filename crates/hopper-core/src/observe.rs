@@ -16,7 +16,14 @@
 //! Values beyond the bounds (only a run already failing gets there) are clipped to them, so the
 //! vector always lies in its box. Before an episode's first cycle θ̇1 reads 0 (see
 //! [`crate::sim::Episode::state`]).
+//!
+//! A policy may also read its own past ([`History`]): after the vector above, for each of the
+//! last `k` cycles, newest first, the seven state entries observed at that cycle's start and
+//! the frequency it played (`past<j>_<name>`, `past<j>_omega_hz`, Hz in [0, 100]). What a
+//! cycle's outcome says about the robot (a slipping foot, a lagging hip) is there, so a policy
+//! can adapt to a robot it does not see. Cycles not yet run read 0 in every entry.
 
+use std::collections::VecDeque;
 use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
@@ -106,6 +113,87 @@ impl Observation {
     }
 }
 
+/// Entries one past cycle adds: the seven state entries and the frequency played.
+pub const HISTORY_ENTRIES: usize = STATE_NAMES.len() + 1;
+/// Most past cycles a [`History`] holds.
+pub const MAX_HISTORY: usize = 8;
+/// Bounds of a past cycle's frequency, Hz.
+const OMEGA_BOUNDS: (f64, f64) = (0.0, 100.0);
+
+/// The last cycles' observed start states and played frequencies, appended to an
+/// [`Observation`] vector (module doc); empty with `cycles` = 0.
+#[derive(Debug, Clone, PartialEq)]
+pub struct History {
+    cycles: usize,
+    /// Newest first, at most `cycles` rows.
+    rows: VecDeque<[f64; HISTORY_ENTRIES]>,
+}
+
+impl History {
+    /// A history of the last `cycles` cycles (0..=[`MAX_HISTORY`]; 0: none).
+    pub fn new(cycles: usize) -> Result<Self, CoreError> {
+        if cycles > MAX_HISTORY {
+            return Err(CoreError::invalid("history_cycles", cycles, &format!("must be in 0..={MAX_HISTORY}")));
+        }
+        Ok(History { cycles, rows: VecDeque::with_capacity(cycles) })
+    }
+
+    /// Past cycles it reads.
+    pub fn cycles(&self) -> usize {
+        self.cycles
+    }
+
+    /// Entries it appends.
+    pub fn len(&self) -> usize {
+        self.cycles * HISTORY_ENTRIES
+    }
+
+    /// Whether it appends nothing.
+    pub fn is_empty(&self) -> bool {
+        self.cycles == 0
+    }
+
+    /// The entries' names, in order (`past1_foot_clearance`, …, `past1_omega_hz`, `past2_…`).
+    pub fn names(&self) -> Vec<String> {
+        let row = || STATE_NAMES.iter().copied().chain(["omega_hz"]);
+        (1..=self.cycles).flat_map(|j| row().map(move |n| format!("past{j}_{n}"))).collect()
+    }
+
+    /// Lower and upper bounds of every entry, in the entries' units.
+    pub fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let row = STATE_BOUNDS.iter().copied().chain([OMEGA_BOUNDS]);
+        row.cycle().take(self.len()).unzip()
+    }
+
+    /// Forgets every cycle: an episode begins.
+    pub fn clear(&mut self) {
+        self.rows.clear();
+    }
+
+    /// Records a cycle played at `omega_hz` Hz from the start whose [`Observation`] vector is
+    /// `observed` (its first seven entries are kept).
+    pub fn record(&mut self, observed: &[f64], omega_hz: f64) {
+        if self.cycles == 0 {
+            return;
+        }
+        let mut row = [0.0; HISTORY_ENTRIES];
+        row[..STATE_NAMES.len()].copy_from_slice(&observed[..STATE_NAMES.len()]);
+        row[STATE_NAMES.len()] = omega_hz.clamp(OMEGA_BOUNDS.0, OMEGA_BOUNDS.1);
+        if self.rows.len() == self.cycles {
+            self.rows.pop_back();
+        }
+        self.rows.push_front(row);
+    }
+
+    /// Appends its entries to `out`, newest cycle first, zeros for cycles not yet run.
+    pub fn append_to(&self, out: &mut Vec<f64>) {
+        for row in &self.rows {
+            out.extend_from_slice(row);
+        }
+        out.resize(out.len() + (self.cycles - self.rows.len()) * HISTORY_ENTRIES, 0.0);
+    }
+}
+
 /// One observation quantity and the edges a feedback learner cuts it at
 /// ([`crate::learn::feedback::Discretiser`]): values below `edges[0]` fall in cell 0,
 /// values in `[edges[j − 1], edges[j])` in cell `j`, values from the last edge on in the last
@@ -159,6 +247,38 @@ mod tests {
         let (lo, hi) = obs.bounds();
         assert_eq!(v, vec![1.5, 10.0, -10.0, 0.0, 2.0, 500.0, -500.0, -2.0]);
         assert!(v.iter().zip(&lo).zip(&hi).all(|((v, l), h)| l <= v && v <= h));
+    }
+
+    #[test]
+    fn history_keeps_the_newest_cycles_first_and_zeros_before_them() {
+        let mut h = History::new(2).unwrap();
+        let mut out = vec![9.0];
+        h.append_to(&mut out);
+        assert_eq!(out, [vec![9.0], vec![0.0; 16]].concat(), "nothing run yet: zeros");
+        let obs = |v: f64| vec![v; 12];
+        h.record(&obs(1.0), 2.1);
+        h.record(&obs(2.0), 2.3);
+        h.record(&obs(3.0), 150.0);
+        out.clear();
+        h.append_to(&mut out);
+        // Only the two newest remain, the newest first; the ahead entries are not kept, and
+        // the frequency is clipped to its bounds.
+        let row = |v: f64, hz: f64| [vec![v; 7], vec![hz]].concat();
+        assert_eq!(out, [row(3.0, 100.0), row(2.0, 2.3)].concat());
+        assert_eq!(h.names().len(), 16);
+        assert_eq!(
+            (h.names()[0].as_str(), h.names()[7].as_str(), h.names()[15].as_str()),
+            ("past1_foot_clearance", "past1_omega_hz", "past2_omega_hz")
+        );
+        let (lo, hi) = h.bounds();
+        assert_eq!((lo.len(), lo[7], hi[7], lo[8], hi[12]), (16, 0.0, 100.0, -0.5, PI));
+        h.clear();
+        out.clear();
+        h.append_to(&mut out);
+        assert_eq!(out, vec![0.0; 16]);
+        let none = History::new(0).unwrap();
+        assert!(none.is_empty() && none.names().is_empty());
+        assert!(History::new(9).unwrap_err().to_string().contains("history_cycles = 9"));
     }
 
     #[test]

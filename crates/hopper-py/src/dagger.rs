@@ -32,7 +32,8 @@ use crate::robot::{Robot, Terrain};
 /// depend on the thread count.
 ///
 /// Returns a dict of per-cycle arrays, episodes in order: `episode`, `cycle` (int), `states`
-/// (n × 8), `observations` (n × (7 + len(ahead_m))), `labels` (int; empty without `expert`),
+/// (n × 8), `observations` (n × (7 + len(ahead_m)); for a student with `history_cycles`,
+/// playing alone, its whole input), `labels` (int; empty without `expert`),
 /// `played` (int); `score_cycles`, `score_next` (int) and `score_progress_m` (float, m), each
 /// n_labels × actions: how the expert's search ranked every action at each labelled state (the
 /// lookahead cycles its best branch survived, the actions surviving one more cycle after its
@@ -116,7 +117,8 @@ pub fn dagger_rollouts<'py>(
         b.finish();
     }
     let out = out?;
-    let width = 7 + ahead_m.len();
+    // A student that reads its past records its whole input, the others the present observation.
+    let width = out.iter().find_map(|r| r.observations.first()).map_or(7 + ahead_m.len(), Vec::len);
     let actions = student.as_ref().map_or(settings.actions_hz.len(), |s| s.actions_hz.len());
     let (mut score_cycles, mut score_next, mut score_progress) = (vec![], vec![], vec![]);
     let (mut episode, mut cycle, mut states, mut obs, mut labels, mut played) =

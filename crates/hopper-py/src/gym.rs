@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyIndexError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use hopper_core::observe::Observation;
+use hopper_core::observe::{History, Observation};
 use hopper_core::sim::{Episode, SimOptions};
 use hopper_core::Start;
 
@@ -21,6 +21,8 @@ type Slot = Episode<Arc<hopper_core::Robot>, Arc<hopper_core::Terrain>>;
 #[pyclass(module = "hopper._hopper")]
 pub struct Episodes {
     slots: Vec<Option<Slot>>,
+    /// Each slot's cycles since its reset, for an observation that reads them.
+    histories: Vec<History>,
     observation: Observation,
     pool: rayon::ThreadPool,
 }
@@ -42,11 +44,18 @@ struct CycleOut {
     counters: [i64; 4],
 }
 
-fn cycle_out(ep: &Slot, observation: &Observation) -> CycleOut {
+/// The observation of `ep`'s state, then `history`'s entries.
+fn observe(ep: &Slot, observation: &Observation, history: &History) -> Vec<f64> {
+    let mut obs = Vec::with_capacity(observation.len() + history.len());
+    observation.observe(ep.robot(), ep.terrain(), ep.state(), &mut obs);
+    history.append_to(&mut obs);
+    obs
+}
+
+fn cycle_out(ep: &Slot, observation: &Observation, history: &History) -> CycleOut {
     let c = ep.cycles().last().expect("a cycle was run");
     let x_start = ep.cycles().len().checked_sub(2).map_or(0.0, |i| ep.cycles()[i].x_end);
-    let mut obs = Vec::with_capacity(observation.len());
-    observation.observe(ep.robot(), ep.terrain(), ep.state(), &mut obs);
+    let obs = observe(ep, observation, history);
     let k = ep.counters();
     CycleOut {
         obs,
@@ -67,17 +76,25 @@ fn cycle_out(ep: &Slot, observation: &Observation) -> CycleOut {
 
 #[pymethods]
 impl Episodes {
-    /// `num_envs` empty slots observing the ground `ahead` m ahead of the foot, stepped on
-    /// `threads` threads (None: one per core).
+    /// `num_envs` empty slots observing the ground `ahead` m ahead of the foot and the last
+    /// `history` cycles (`hopper_core::observe::History`: 0..=8), stepped on `threads` threads
+    /// (None: one per core).
     #[new]
-    #[pyo3(signature = (num_envs, ahead, threads = None))]
-    fn new(num_envs: usize, ahead: Vec<f64>, threads: Option<usize>) -> Result<Self> {
+    #[pyo3(signature = (num_envs, ahead, threads = None, history = 0))]
+    fn new(num_envs: usize, ahead: Vec<f64>, threads: Option<usize>, history: usize) -> Result<Self> {
         if num_envs == 0 || num_envs > 65_536 {
             return Err(Error::value(format!("num_envs = {num_envs}: must be in 1..=65536")));
         }
         let observation = Observation::new(ahead)?;
+        let history =
+            History::new(history).map_err(|e| Error::value(e.to_string().replace("history_cycles", "history")))?;
         let pool = crate::parallel::thread_pool("threads", threads)?;
-        Ok(Episodes { slots: (0..num_envs).map(|_| None).collect(), observation, pool })
+        Ok(Episodes {
+            slots: (0..num_envs).map(|_| None).collect(),
+            histories: vec![history; num_envs],
+            observation,
+            pool,
+        })
     }
 
     /// Slot `i`'s cycles run so far and its state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` (m, rad,
@@ -89,14 +106,19 @@ impl Episodes {
         Ok((ep.cycles().len(), ep.state().to_vec().into_pyarray(py)))
     }
 
-    /// Names of the observation's entries, in order.
+    /// Names of the observation's entries, in order (the history's last).
     fn observation_names(&self) -> Vec<String> {
-        self.observation.names()
+        let mut names = self.observation.names();
+        names.extend(self.histories[0].names());
+        names
     }
 
     /// Lower and upper bounds of the observation's entries.
     fn observation_bounds<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-        let (lo, hi) = self.observation.bounds();
+        let (mut lo, mut hi) = self.observation.bounds();
+        let (hlo, hhi) = self.histories[0].bounds();
+        lo.extend(hlo);
+        hi.extend(hhi);
         (lo.into_pyarray(py), hi.into_pyarray(py))
     }
 
@@ -119,8 +141,9 @@ impl Episodes {
             let opts = SimOptions { sample_rate_hz: None, record_events: false, ..Default::default() };
             Episode::new(robot, Arc::new(terrain), Start { y0, xdot0 }, opts)
         })?;
-        let mut obs = vec![];
-        self.observation.observe(ep.robot(), ep.terrain(), ep.state(), &mut obs);
+        let history = &mut self.histories[i];
+        history.clear();
+        let obs = observe(&ep, &self.observation, history);
         *slot = Some(ep);
         Ok(obs.into_pyarray(py))
     }
@@ -153,15 +176,22 @@ impl Episodes {
         }
         let observation = &self.observation;
         // Each active slot behind a lock of its own, so the shared map can hand it to a worker.
-        let items: Vec<(usize, Mutex<&mut Slot>)> = (self.slots.iter_mut().enumerate())
+        let items: Vec<(usize, Mutex<(&mut Slot, &mut History)>)> = (self.slots.iter_mut().zip(&mut self.histories))
+            .enumerate()
             .filter(|(i, _)| active[*i])
-            .map(|(i, slot)| (i, Mutex::new(slot.as_mut().expect("checked above"))))
+            .map(|(i, (slot, history))| (i, Mutex::new((slot.as_mut().expect("checked above"), history))))
             .collect();
         // A core error is one slot's result (raised after all have run), not the map's failure.
         let results = crate::parallel::par_map_on(py, &self.pool, &items, |(i, slot), cancelled| {
-            let mut ep = slot.lock().unwrap_or_else(|e| e.into_inner());
+            let mut guard = slot.lock().unwrap_or_else(|e| e.into_inner());
+            let (ep, history) = &mut *guard;
+            if !history.is_empty() {
+                let mut start = Vec::with_capacity(observation.len());
+                observation.observe(ep.robot(), ep.terrain(), ep.state(), &mut start);
+                history.record(&start, omegas[*i]);
+            }
             Ok(match ep.advance_cancellable(omegas[*i], cancelled) {
-                Ok(Some(_)) => Some(Ok(cycle_out(&ep, observation))),
+                Ok(Some(_)) => Some(Ok(cycle_out(ep, observation, history))),
                 Ok(None) => None,
                 Err(e) => Some(Err((*i, e))),
             })
@@ -172,7 +202,7 @@ impl Episodes {
             .map_err(|(i, e)| Error::from(e).within(format_args!("env {i}")))?;
         let d = PyDict::new(py);
         let rows = outs.len();
-        let cols = self.observation.len();
+        let cols = self.observation.len() + self.histories[0].len();
         let flat: Vec<f64> = outs.iter().flat_map(|o| o.obs.iter().copied()).collect();
         let arr = flat.into_pyarray(py).reshape([rows, cols])?;
         d.set_item("obs", arr)?;

@@ -13,7 +13,7 @@
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::mlp::{Mlp, MlpPolicy};
+use super::mlp::{MlpPolicy, MlpStudent};
 use super::model_predictive::ActionScore;
 use super::{play, ModelPredictive, MpcSettings, Policy, View};
 use crate::dynamics::DIM;
@@ -54,7 +54,8 @@ pub struct RolloutSpec<'a> {
 pub struct Rollout {
     /// The state at each cycle's start, `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` (m, rad, m/s, rad/s).
     pub states: Vec<[f64; DIM]>,
-    /// The observation at each cycle's start (the spec's `ahead_m`), one vector per cycle.
+    /// The observation at each cycle's start (the spec's `ahead_m`), one vector per cycle; for a
+    /// student that reads its past, playing alone, its whole input (its own look-ahead and history).
     pub observations: Vec<Vec<f64>>,
     /// The expert's action index at each cycle's start (empty without an expert).
     pub labels: Vec<usize>,
@@ -72,29 +73,29 @@ pub struct Rollout {
 /// The mixing policy of one rollout.
 struct Mixer {
     expert: Option<ModelPredictive>,
-    student: Option<Mlp>,
+    student: Option<MlpStudent>,
     actions_hz: Vec<f64>,
     beta: f64,
     rng: ChaCha8Rng,
     observation: Observation,
-    obs: Vec<f64>,
     out: Rollout,
 }
 
 impl Policy for Mixer {
     fn decide(&mut self, view: &View<'_>) -> Result<f64, CoreError> {
         self.out.states.push(*view.state);
+        let student = self.student.as_mut().map(|s| s.action(view));
+        // A student that reads its past (playing alone) is recorded with its whole input.
         let mut obs = vec![];
-        self.observation.observe(view.robot, view.terrain, view.state, &mut obs);
+        match &self.student {
+            Some(s) if s.reads_history() => obs.extend_from_slice(s.input()),
+            _ => self.observation.observe(view.robot, view.terrain, view.state, &mut obs),
+        }
         self.out.observations.push(obs);
         let label = match &mut self.expert {
             Some(e) => Some(e.decide(view.cycle, view.state)?),
             None => None,
         };
-        let student = self.student.as_ref().map(|net| {
-            net.observation().observe(view.robot, view.terrain, view.state, &mut self.obs);
-            net.action(&self.obs)
-        });
         let u = (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
         let a = match (label, student) {
             (Some(l), Some(s)) => {
@@ -122,10 +123,19 @@ impl Policy for Mixer {
 }
 
 /// Plays one rollout (see the module's doc). Errors name the field: a `beta` outside [0, 1],
-/// neither expert nor student, a student whose `actions_hz` differ from the expert's.
+/// neither expert nor student, a student whose `actions_hz` differ from the expert's, a
+/// student that reads its history mixed with an expert (the datasets hold the present
+/// observation only; alone it plays as [`MlpStudent`] does).
 pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
     check("beta", spec.beta, (0.0..=1.0).contains(&spec.beta), "must be in [0, 1]")?;
-    let student = spec.student.map(MlpPolicy::network).transpose()?;
+    if let Some(s) = spec.student.filter(|s| s.history_cycles > 0 && spec.expert.is_some()) {
+        return Err(CoreError::invalid(
+            "student.history_cycles",
+            s.history_cycles,
+            "DAgger's datasets record the present observation only: a student mixed with the expert reads no history (0)",
+        ));
+    }
+    let student = spec.student.map(|p| MlpStudent::new(p, None)).transpose()?;
     let expert = match &spec.expert {
         Some((model, settings)) => Some(ModelPredictive::new(settings.clone(), model.clone(), spec.terrain.clone())?),
         None => None,
@@ -151,7 +161,6 @@ pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
         beta: spec.beta,
         rng,
         observation: Observation::new(spec.ahead_m.clone())?,
-        obs: vec![],
         out: Rollout {
             states: vec![],
             observations: vec![],
@@ -181,6 +190,7 @@ mod tests {
         let n = actions_hz.len();
         MlpPolicy {
             ahead_m: vec![],
+            history_cycles: 0,
             input_mean: vec![0.0; 7],
             input_scale: vec![1.0; 7],
             input_clip: None,
@@ -236,7 +246,14 @@ mod tests {
         assert!(rollout(&spec(1.5, None)).unwrap_err().to_string().starts_with("beta = 1.5"));
         let mut other = student.clone();
         other.actions_hz[0] = 1.6;
-        let s = RolloutSpec { student: Some(&other), ..spec(0.5, expert) };
+        let s = RolloutSpec { student: Some(&other), ..spec(0.5, expert.clone()) };
         assert!(rollout(&s).unwrap_err().to_string().starts_with("student.actions_hz"));
+        let mut remembers = student.clone();
+        remembers.history_cycles = 1;
+        remembers.input_mean = vec![0.0; 15];
+        remembers.input_scale = vec![1.0; 15];
+        remembers.layers[0].weights = vec![vec![0.0; 15]; 10];
+        let s = RolloutSpec { student: Some(&remembers), ..spec(0.5, expert) };
+        assert!(rollout(&s).unwrap_err().to_string().starts_with("student.history_cycles = 1"));
     }
 }

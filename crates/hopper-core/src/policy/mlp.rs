@@ -4,7 +4,8 @@
 //! (`python -m hopper.sb3_export`). `hopper.mlp/1` files (ReLU, no input clip) are still read.
 //!
 //! The forward pass, per cycle: the observation `o` (its `ahead_m` look-ahead points; none for a
-//! blind student) is standardised, `x_j = (o_j − input_mean_j) / input_scale_j`, and, where the
+//! blind student; then, where `history_cycles` is above 0, that many past cycles' state entries
+//! and frequencies, [`History`]) is standardised, `x_j = (o_j − input_mean_j) / input_scale_j`, and, where the
 //! file gives an `input_clip` `c`, clipped to `[−c, c]` (as SB3's `VecNormalize` does); each
 //! hidden layer computes `h ← f(W h + b)`, `f` the file's `hidden_activation` (`relu` or
 //! `tanh`); the last layer gives one logit per entry of `actions_hz`,
@@ -19,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use super::load::{Loaded, Recorded};
 use super::{Policy, View};
 use crate::error::{check, CoreError};
-use crate::observe::Observation;
+use crate::observe::{History, Observation};
 use crate::params::RobotParams;
 use crate::score::EpisodeScore;
 use crate::sim::Start;
@@ -54,6 +55,9 @@ pub struct MlpLayer {
 pub struct MlpPolicy {
     /// The observation's look-ahead distances, m (see [`Observation::new`]; empty: blind).
     pub ahead_m: Vec<f64>,
+    /// Past cycles the input also reads ([`History`]; 0..=8, 0: none, left out of the file).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub history_cycles: usize,
     /// Mean subtracted from each observation entry, in its unit (m, m/s, rad, rad/s).
     pub input_mean: Vec<f64>,
     /// Scale each centred entry is divided by, in its unit; finite and positive.
@@ -192,7 +196,7 @@ impl MlpDoc {
                     &format!("needs one per observation: {}", rec.observations.len()),
                 ));
             }
-            let n = net.observation.len();
+            let n = net.inputs();
             for (k, (o, &a)) in rec.observations.iter().zip(&rec.actions).enumerate() {
                 if o.len() != n {
                     return Err(CoreError::invalid(
@@ -262,18 +266,29 @@ impl MlpDoc {
     }
 }
 
+/// Whether a count is zero (a default left out of a file).
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
 impl MlpPolicy {
     /// Checks the network's shapes and values and builds it. Errors name the field.
     pub fn network(&self) -> Result<Mlp, CoreError> {
         let observation = Observation::new(self.ahead_m.clone())
             .map_err(|e| CoreError::invalid("policy.ahead_m", format!("{:?}", self.ahead_m), &e.to_string()))?;
-        let n = observation.len();
+        let history = History::new(self.history_cycles)
+            .map_err(|e| CoreError::invalid("policy.history_cycles", self.history_cycles, &e.to_string()))?;
+        let n = observation.len() + history.len();
         for (field, v) in [("policy.input_mean", &self.input_mean), ("policy.input_scale", &self.input_scale)] {
             if v.len() != n {
                 return Err(CoreError::invalid(
                     field,
                     format!("{} entries", v.len()),
-                    &format!("needs one per observation entry: {n} (7 state entries + {} ahead)", self.ahead_m.len()),
+                    &format!(
+                        "needs one per observation entry: {n} (7 state entries + {} ahead + {} of history)",
+                        self.ahead_m.len(),
+                        history.len()
+                    ),
                 ));
             }
         }
@@ -350,6 +365,7 @@ impl MlpPolicy {
         }
         Ok(Mlp {
             observation,
+            history,
             mean: self.input_mean.clone(),
             scale: self.input_scale.clone(),
             clip: self.input_clip,
@@ -388,6 +404,8 @@ impl Dense {
 #[derive(Debug, Clone)]
 pub struct Mlp {
     observation: Observation,
+    /// The past it reads, empty of cycles (each player keeps its own copy).
+    history: History,
     mean: Vec<f64>,
     scale: Vec<f64>,
     clip: Option<f64>,
@@ -399,6 +417,16 @@ impl Mlp {
     /// The observation it reads.
     pub fn observation(&self) -> &Observation {
         &self.observation
+    }
+
+    /// The past it reads after the observation (empty of cycles: a player's copy records them).
+    pub fn history(&self) -> &History {
+        &self.history
+    }
+
+    /// Entries of its input: the observation's and the history's.
+    pub fn inputs(&self) -> usize {
+        self.observation.len() + self.history.len()
     }
 
     /// The logits of observation vector `obs` (as [`Observation::observe`] writes it), one per
@@ -434,13 +462,16 @@ impl Mlp {
     }
 }
 
-/// An MLP policy: each cycle's frequency from the observation at its start.
+/// An MLP policy: each cycle's frequency from the observation at its start (and, for a network
+/// with `history_cycles`, the episode's last cycles, which it records as it plays).
 #[derive(Debug, Clone)]
 pub struct MlpStudent {
     net: Mlp,
     actions_hz: Vec<f64>,
     max_cycles: Option<usize>,
-    /// The observation vector, reused from cycle to cycle.
+    /// The cycles of this episode it has played, for a network that reads them.
+    history: History,
+    /// The input vector, reused from cycle to cycle.
     obs: Vec<f64>,
 }
 
@@ -448,13 +479,32 @@ impl MlpStudent {
     /// Checks `policy` ([`MlpPolicy::network`]); it plays at most `max_cycles` cycles (`None`:
     /// as many as the caller allows).
     pub fn new(policy: &MlpPolicy, max_cycles: Option<usize>) -> Result<Self, CoreError> {
-        Ok(MlpStudent { net: policy.network()?, actions_hz: policy.actions_hz.clone(), max_cycles, obs: vec![] })
+        let net = policy.network()?;
+        let history = net.history.clone();
+        Ok(MlpStudent { net, actions_hz: policy.actions_hz.clone(), max_cycles, history, obs: vec![] })
     }
 
-    /// The index into `actions_hz` it plays from state `y` of `robot` over `terrain`.
+    /// The index into `actions_hz` it plays from state `y` of `robot` over `terrain`; cycle 0
+    /// begins a new episode, and the cycle is recorded as played.
     pub fn action(&mut self, view: &View<'_>) -> usize {
+        if view.cycle == 0 {
+            self.history.clear();
+        }
         self.net.observation.observe(view.robot, view.terrain, view.state, &mut self.obs);
-        self.net.action(&self.obs)
+        self.history.append_to(&mut self.obs);
+        let a = self.net.action(&self.obs);
+        self.history.record(&self.obs, self.actions_hz[a]);
+        a
+    }
+
+    /// Whether its input holds past cycles.
+    pub fn reads_history(&self) -> bool {
+        !self.history.is_empty()
+    }
+
+    /// Its input at the last decision: the observation, then the past cycles it read.
+    pub fn input(&self) -> &[f64] {
+        &self.obs
     }
 }
 
@@ -503,6 +553,7 @@ mod tests {
         hidden[0][1] = 1.0;
         MlpPolicy {
             ahead_m: vec![],
+            history_cycles: 0,
             input_mean: vec![0.0, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
             input_scale: vec![1.0; 7],
             input_clip: None,
@@ -614,6 +665,54 @@ mod tests {
         assert!(e.starts_with("mlp policy: "), "{e}");
         let e = MlpDoc::from_json(&text.replace(MLP_SCHEMA, "hopper.mlp/0")).unwrap_err().to_string();
         assert!(e.starts_with("schema = hopper.mlp/0"), "{e}");
+    }
+
+    /// A network of the last cycle's frequency alone (input 14, `past1_omega_hz`): action 1
+    /// (2.9 Hz) where it was below 2.6 Hz, none run yet included, else action 0 (2.5 Hz).
+    fn remembering() -> MlpPolicy {
+        let mut w = vec![vec![0.0; 15]; 2];
+        w[1][14] = -1.0;
+        MlpPolicy {
+            history_cycles: 1,
+            input_mean: vec![0.0; 15],
+            input_scale: vec![1.0; 15],
+            layers: vec![MlpLayer { weights: w, biases: vec![0.0, 2.6] }],
+            ..policy()
+        }
+    }
+
+    #[test]
+    fn a_network_with_history_reads_its_own_last_cycle_and_forgets_it_between_episodes() {
+        let robot = Robot::new(RobotParams::default()).unwrap();
+        let (terrain, start, opts) = (Terrain::flat(), Start { y0: 0.03, xdot0: 0.1 }, SimOptions::default());
+        let mut student = MlpStudent::new(&remembering(), None).unwrap();
+        for episode in 0..2 {
+            let res = super::super::play(&mut student, &robot, &terrain, &start, &opts, 5).unwrap();
+            let played: Vec<f64> = res.cycles.iter().map(|c| c.omega_hz).collect();
+            assert_eq!(played, [2.9, 2.5, 2.9, 2.5, 2.9], "episode {episode}");
+        }
+        // The input: the observation, then the last cycle's seven state entries and frequency.
+        let mut ep = crate::sim::Episode::new(&robot, &terrain, start, opts).unwrap();
+        let net = remembering().network().unwrap();
+        let mut first = vec![];
+        net.observation().observe(&robot, &terrain, ep.state(), &mut first);
+        ep.advance(2.9).unwrap();
+        let view = View { cycle: 1, state: ep.state(), robot: &robot, terrain: &terrain };
+        let mut s = MlpStudent::new(&remembering(), None).unwrap();
+        s.action(&View { cycle: 0, state: &[0.0, 0.03, 0.0, 2.1, 0.1, 0.0, 0.0, 0.0], ..view });
+        s.history.clear();
+        s.history.record(&first, 2.9);
+        assert_eq!(s.action(&view), 0);
+        assert_eq!((s.obs.len(), &s.obs[7..14], s.obs[14]), (15, &first[..], 2.9));
+        let mut p = remembering();
+        p.history_cycles = 9;
+        let e = MlpDoc::from_json(&to_json(&doc(p))).unwrap_err().to_string();
+        assert!(e.starts_with("policy.history_cycles = 9"), "{e}");
+        let mut p = remembering();
+        p.history_cycles = 2;
+        let e = MlpDoc::from_json(&to_json(&doc(p))).unwrap_err().to_string();
+        assert!(e.starts_with("policy.input_mean = 15 entries") && e.contains("16 of history"), "{e}");
+        assert!(!to_json(&doc(policy())).contains("history_cycles"), "a file without history stays as it was");
     }
 
     /// The committed SB3 exports (the `hopper.mlp/2` or `/3` files of `examples/policies/` that record

@@ -31,7 +31,11 @@ not change the version.
   ±π), θ2 (rad, [0, π]), θ̇1, θ̇2 (rad/s, ±500), then the ground height at each ``ahead``
   distance (m, default 0.1…0.5) in front of the foot minus the foot's height (m, ±2); values
   are clipped to the bounds. ``observation_names`` lists them. At reset θ̇1 reads 0: the first
-  cycle's frequency sets the hip's start rate (MODEL.md §5).
+  cycle's frequency sets the hip's start rate (MODEL.md §5). With ``history=k`` (0–8, default
+  0) the vector goes on with the last ``k`` cycles, newest first: the seven state entries at
+  that cycle's start and the frequency it played (``past1_foot_clearance`` … ``past1_omega_hz``,
+  Hz in [0, 100]), zeros for cycles not yet run: what a policy needs to tell, from its own
+  past, a robot that differs from the one it was trained on.
 - **Reward**: the cycle's forward progress Δx (m), so a return is the distance travelled; the
   failing step gets ``fail_reward`` (−5, eq. 7) instead. ``terminated`` on any failure of
   MODEL.md §4, ``truncated`` after ``max_steps`` cycles (default 50).
@@ -120,6 +124,7 @@ class _Config:
         y0: float,
         xdot0: float,
         robot_distribution: Any = None,
+        history: int = 0,
     ) -> None:
         if not isinstance(continuous, (bool, np.bool_)):
             raise TypeError(f"continuous = {continuous!r}: expected True or False")
@@ -134,6 +139,9 @@ class _Config:
         if not math.isfinite(self.fail_reward):
             raise ValueError(f"fail_reward = {fail_reward}: must be a finite number")
         self.ahead = [float(d) for d in ahead]
+        if isinstance(history, bool) or not isinstance(history, (int, np.integer)) or not 0 <= history <= 8:
+            raise ValueError(f"history = {history!r}: expected an int in 0..=8 (past cycles observed)")
+        self.history = int(history)
         self.terrain_random = dict(terrain_random or {})
         if "seed" in self.terrain_random:
             raise ValueError("terrain_random: 'seed' comes from the env's RNG; give reset(seed=...) instead")
@@ -144,6 +152,10 @@ class _Config:
         self.terrain = self._terrain(terrain, None)
         self.y0 = self._number("y0", y0)
         self.xdot0 = self._number("xdot0", xdot0)
+
+    def episodes(self, n: int, threads: int | None) -> _hopper.Episodes:
+        """``n`` Rust episode slots observing what these settings say."""
+        return _hopper.Episodes(n, self.ahead, threads=threads, history=self.history)
 
     @staticmethod
     def _number(key: str, value: Any) -> float:
@@ -278,6 +290,7 @@ class HopEnv(gymnasium.Env):
         y0: float = 0.03,
         xdot0: float = 0.0,
         robot_distribution: Any = None,
+        history: int = 0,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
@@ -294,8 +307,9 @@ class HopEnv(gymnasium.Env):
             y0,
             xdot0,
             robot_distribution,
+            history,
         )
-        self._episodes = _hopper.Episodes(1, self._cfg.ahead, threads=1)
+        self._episodes = self._cfg.episodes(1, threads=1)
         self.observation_names: list[str] = self._episodes.observation_names()
         self.observation_space = _observation_space(self._episodes)
         self.action_space = self._cfg.action_space()
@@ -357,7 +371,7 @@ class HopEnv(gymnasium.Env):
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self._expert = None
-        self._episodes = _hopper.Episodes(1, self._cfg.ahead, threads=1)
+        self._episodes = self._cfg.episodes(1, threads=1)
         ep = self._episode
         if ep is not None:
             self._episodes.reset(0, ep["robot"], ep["terrain"], ep["y0"], ep["xdot0"])
@@ -402,7 +416,7 @@ class HopVectorEnv(VectorEnv):
             raise ValueError(f"num_envs = {num_envs!r}: expected an int >= 1")
         self.num_envs = int(num_envs)
         self._cfg = _Config(**{**_HOP_DEFAULTS, **kwargs})
-        self._episodes = _hopper.Episodes(self.num_envs, self._cfg.ahead, threads=threads)
+        self._episodes = self._cfg.episodes(self.num_envs, threads=threads)
         self.observation_names: list[str] = self._episodes.observation_names()
         self.single_observation_space = _observation_space(self._episodes)
         self.single_action_space = self._cfg.action_space()
@@ -490,6 +504,7 @@ _HOP_DEFAULTS: dict[str, Any] = {
     "y0": 0.03,
     "xdot0": 0.0,
     "robot_distribution": None,
+    "history": 0,
 }
 
 gymnasium.register(

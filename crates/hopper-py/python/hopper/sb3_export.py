@@ -15,7 +15,8 @@ layers (``Tanh`` or ``ReLU``) and the ``action_net`` its layers (PyTorch's ``Lin
 one row per output unit, as the file does); the deterministic action (the argmax of the
 logits) is what the core plays. The observation is the env's (``hopper_core::observe``): the
 seven state entries then the ground at ``--ahead`` (default the env's 0.1–0.5 m; ``--blind``:
-none), checked against the model's observation space.
+none), then ``--history`` past cycles (eight entries each; the file's ``history_cycles``, which
+the core's player records as it plays), checked against the model's observation space.
 
 The file records, under ``library_actions``, the observations of whole episodes that the SB3
 policy played on the benchmark's training terrains from its start (on the file's robot, at
@@ -55,6 +56,7 @@ ALGORITHMS = ("PPO", "A2C")
 """The SB3 algorithms whose ``MlpPolicy`` (an actor-critic) it exports."""
 
 _STATE_ENTRIES = 7
+_HISTORY_ENTRIES = 8
 
 
 def _activation(module: Any) -> str:
@@ -130,13 +132,13 @@ def forward(policy: dict[str, Any], obs: np.ndarray) -> np.ndarray:
 
 
 def record(predict: Any, robot: Robot, protocol: dict[str, Any], ahead_m: Sequence[float],
-           states: int) -> dict[str, Any]:
+           states: int, history: int = 0) -> dict[str, Any]:
     """Whole episodes of ``predict`` (raw observations to action indices) on the protocol's
     training terrains in seed order from its start, on ``robot``, until at least ``states``
     cycle-start observations are recorded: ``observations``, ``actions`` and ``episodes``
     (``terrain_seed``, ``y0``, ``xdot0``, ``cycles``)."""
     start, terrains = protocol["start"], protocol["train_terrains"]
-    stepper = _hopper.Episodes(1, list(ahead_m), threads=1)
+    stepper = _hopper.Episodes(1, list(ahead_m), threads=1, history=history)
     observations: list[list[float]] = []
     actions: list[int] = []
     episodes: list[dict[str, Any]] = []
@@ -172,12 +174,14 @@ def export(
     train_seeds: tuple[int, int] = (0, 99),
     algorithm: str = "PPO",
     force: bool = False,
+    history: int = 0,
 ) -> dict[str, Any]:
     """Writes the ``hopper.mlp/3`` file of an SB3 model (the module's doc) to ``out``
     (atomically; a file of another kind refused unless ``force``) and returns it as a dict.
     ``actions_hz`` defaults to the env's (the paper's ten frequencies); ``run`` (a
     ``train_sb3.py`` ``run.json``) goes into ``training.settings``; ``algorithm`` is the SB3
-    class that saved the model (``PPO`` or ``A2C``). ValueError for a model the
+    class that saved the model (``PPO`` or ``A2C``); ``history``, the past cycles its observation
+    held (``hopper.gym``'s ``history``, the file's ``history_cycles``). ValueError for a model the
     core cannot play or whose export would play differently."""
     import stable_baselines3
     import torch
@@ -190,11 +194,13 @@ def export(
         raise ValueError(f"algorithm = {algorithm!r}: expected one of {list(ALGORITHMS)}")
     algo_name = algorithm
     model = getattr(stable_baselines3, algo_name).load(os.fspath(model_path), device="cpu")
-    n = _STATE_ENTRIES + len(ahead)
+    if isinstance(history, bool) or not isinstance(history, int) or not 0 <= history <= 8:
+        raise ValueError(f"history = {history!r}: expected an int in 0..=8 (past cycles observed)")
+    n = _STATE_ENTRIES + len(ahead) + _HISTORY_ENTRIES * history
     shape = tuple(model.observation_space.shape or ())
     if shape != (n,):
-        raise ValueError(f"{model_path}: observation shape {shape}; ahead_m = {ahead} reads {n} entries "
-                         "(give the look-ahead it was trained with, or --blind)")
+        raise ValueError(f"{model_path}: observation shape {shape}; ahead_m = {ahead} and history = {history} "
+                         f"read {n} entries (give the look-ahead and history it was trained with, or --blind)")
     if getattr(model.action_space, "n", None) != len(actions_hz):
         raise ValueError(f"{model_path}: action space {model.action_space}; expected Discrete({len(actions_hz)}) "
                          "over actions_hz")
@@ -204,7 +210,8 @@ def export(
             vn = pickle.load(f)  # noqa: S301 - the user's own training output
     layers, activation = network_layers(model)
     mean, scale, clip = normalisation(vn, n)
-    policy: dict[str, Any] = {"ahead_m": ahead, "input_mean": mean, "input_scale": scale}
+    policy: dict[str, Any] = {"ahead_m": ahead, **({"history_cycles": history} if history else {}),
+                              "input_mean": mean, "input_scale": scale}
     if clip is not None:
         policy["input_clip"] = clip
     policy.update({"hidden_activation": activation, "layers": layers, "actions_hz": actions_hz})
@@ -215,7 +222,7 @@ def export(
 
     robot = Robot()
     protocol = dict(benchmark_protocol(train_seeds=train_seeds), actions_hz=actions_hz)
-    rec = record(predict, robot, protocol, ahead, states)
+    rec = record(predict, robot, protocol, ahead, states, history)
     mine = np.argmax(forward(policy, np.asarray(rec["observations"])), axis=1)
     wrong = np.flatnonzero(mine != np.asarray(rec["actions"]))
     if wrong.size:
@@ -255,6 +262,8 @@ def _main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, help="the hopper.mlp/3 file (written atomically)")
     p.add_argument("--ahead", default=None, help="look-ahead points, m, comma-separated (0.1,0.2,0.3,0.4,0.5)")
     p.add_argument("--blind", action="store_true", help="the model saw no ground_ahead_* inputs")
+    p.add_argument("--history", type=_args.int_in("--history", 0, 8), default=None,
+                   help="past cycles the model observed (default: --run's history, else 0)")
     p.add_argument("--states", type=_args.int_in("--states", 1, 5000), default=1000,
                    help="observations recorded with SB3's action (1000)")
     p.add_argument("--run", default=None, metavar="RUN.json", help="train_sb3.py's run.json, kept in training.settings")
@@ -270,8 +279,9 @@ def _main(argv: list[str] | None = None) -> int:
         if a.run is not None:
             with open(a.run, encoding="utf-8") as f:
                 run = json.load(f)
+        history = a.history if a.history is not None else int((run or {}).get("history", 0))
         doc = export(a.model, a.vecnormalize, a.out, ahead_m=ahead, states=a.states, run=run, algorithm=a.algo,
-                     force=a.force)
+                     force=a.force, history=history)
     except (OSError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
