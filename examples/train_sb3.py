@@ -36,11 +36,13 @@ saved one, the terrain and robot draws and SB3's sampling re-seeded from (``--se
 trained) so the run does not replay its first leg's draws. It must be the same algorithm,
 observation (``--blind`` or not) and action space as the saved run (``--robot-distribution``
 may differ: fine-tuning a nominal policy on randomised robots); a damaged or mismatched
-directory is refused naming the file and field. A PPO run saved without history may be resumed
-with ``--history K``: the network's first layers get a zero column for each new input (so it
-plays as before until training moves them), the new entries' ``VecNormalize`` statistics start
-as those of the state entries they repeat (and of the action set's frequencies), and the
-optimiser starts afresh. The new ``run.json`` records the total cycles
+directory is refused naming the file and field. A PPO run may be resumed with an observation
+that adds entries at the end of its own: more past cycles (``--history K``), or more look-ahead
+points beyond its farthest (``--ahead``, where it had some and no history). The network's first
+layers get a zero column for each new input (so it plays as before until training moves them),
+the new entries' ``VecNormalize`` statistics start as those of the entries they repeat (the
+farthest ground point, the state entries, the action set's frequencies), and the optimiser
+starts afresh. The new ``run.json`` records the total cycles
 and, under ``resumed_from``, each directory it continued (its cycles, robot distribution and
 wall time). ::
 
@@ -259,8 +261,29 @@ def stream_seed(seed: int, cycles: int) -> int:
 
 
 def observed_ahead(a: argparse.Namespace) -> list[float]:
-    """Where the observation reads the ground, m: the env's default points, none with ``--blind``."""
-    return [] if a.blind else list(hopper.gym.DEFAULT_AHEAD_M)
+    """Where the observation reads the ground, m: ``--ahead``'s points, else the env's default
+    ones, none with ``--blind``."""
+    if a.blind:
+        return []
+    return list(a.ahead) if a.ahead else list(hopper.gym.DEFAULT_AHEAD_M)
+
+
+def appended(old_ahead: Sequence[float], old_history: int, ahead: Sequence[float], history: int) -> bool:
+    """Whether the observation of (``ahead``, ``history``) is that of (``old_ahead``,
+    ``old_history``) with entries added at its end only: more look-ahead points after the old
+    ones (where the old one had some and no history), more past cycles, or both."""
+    old, new = [float(x) for x in old_ahead], [float(x) for x in ahead]
+    if new[:len(old)] != old or history < old_history:
+        return False
+    return len(new) == len(old) or (bool(old) and old_history == 0)
+
+
+def ahead_points(text: str) -> list[float]:
+    """``--ahead``'s comma-separated distances, m (the env checks their range)."""
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated numbers (m)") from None
 
 
 class ResumeError(ValueError):
@@ -308,7 +331,8 @@ def read_resume(directory: str, algo: str, ahead: Sequence[float], continuous: b
     """The ``run.json`` of a ``--save`` directory that this run may continue; ``ResumeError``
     naming the file, and the field where there is one, if a file is missing, damaged, or the run
     was trained for another algorithm, observation (look-ahead vs blind, its history) or action
-    space. With ``widen`` a PPO run without history may be continued with ``history`` > 0."""
+    space. With ``widen`` a PPO run may be continued with an observation that adds entries at the
+    end of its own (``appended``: look-ahead points beyond its farthest, past cycles)."""
     for name in RESUME_FILES:
         path = os.path.join(directory, name)
         if not os.path.isfile(path):
@@ -327,18 +351,19 @@ def read_resume(directory: str, algo: str, ahead: Sequence[float], continuous: b
         raise ResumeError(f"{path}: timesteps = {run['timesteps']}: expected >= 1 cycles trained")
     if run["algo"] != algo:
         raise ResumeError(f"{path}: algo = {run['algo']!r}, but this run trains {algo!r} (--algo)")
-    if [float(x) for x in run["ahead_m"]] != [float(x) for x in ahead]:
+    was = run.get("history", 0)
+    if isinstance(was, bool) or not isinstance(was, int) or not 0 <= was <= 8:
+        raise ResumeError(f"{path}: history = {was!r}: expected an int in 0..=8")
+    grows = widen and algo == "ppo" and appended(run["ahead_m"], was, ahead, history)
+    if [float(x) for x in run["ahead_m"]] != [float(x) for x in ahead] and not grows:
         was = "blind" if not run["ahead_m"] else f"the ground at {run['ahead_m']} m"
         now = "blind (--blind)" if not ahead else f"the ground at {list(ahead)} m"
         raise ResumeError(f"{path}: ahead_m = {run['ahead_m']}: it observed {was}, this run observes {now}")
     if bool(run.get("continuous", False)) != continuous:
         raise ResumeError(f"{path}: continuous = {run.get('continuous', False)}, but this run has "
                          f"continuous = {continuous} (--continuous)")
-    was = run.get("history", 0)
-    if isinstance(was, bool) or not isinstance(was, int) or not 0 <= was <= 8:
-        raise ResumeError(f"{path}: history = {was!r}: expected an int in 0..=8")
-    if was != history and not (widen and was == 0 and algo == "ppo"):
-        how = " (a PPO run without history may gain one)" if widen else ""
+    if was != history and not grows:
+        how = " (a PPO run may gain past cycles)" if widen else ""
         raise ResumeError(f"{path}: history = {was}: it observed {was} past cycles, this run {history} "
                          f"(--history){how}")
     return run
@@ -364,16 +389,18 @@ def widened(old: Any, new: Any, n_old: int) -> dict[str, Any]:
     return out
 
 
-def widened_normalisation(old: Any, new: Any, n_old: int, history: int) -> None:
-    """``new`` (a fresh ``VecNormalize``) takes ``old``'s statistics; each history entry starts
-    as the state entry it repeats (its seven state entries) or as the action set's frequencies
-    (its ``omega_hz``), with ``old``'s count, so its scale is right from the first step."""
+def widened_normalisation(old: Any, new: Any, n_old: int, added_ahead: int, added_history: int) -> None:
+    """``new`` (a fresh ``VecNormalize``) takes ``old``'s statistics over its ``n_old`` entries;
+    each added look-ahead point starts as the farthest one ``old`` read, each added history
+    entry as the state entry it repeats (its seven state entries) or as the action set's
+    frequencies (its ``omega_hz``), with ``old``'s count, so every scale is right from the first
+    step."""
+    m, v = np.asarray(old.obs_rms.mean), np.asarray(old.obs_rms.var)
+    if len(m) != n_old:
+        raise ValueError(f"obs_rms.mean has {len(m)} entries, the saved run's observation {n_old}")
     hz = np.asarray(hopper.gym.PAPER_ACTIONS_HZ)
-    state = slice(0, 7)
-    mean = [old.obs_rms.mean] + [np.r_[old.obs_rms.mean[state], hz.mean()]] * history
-    var = [old.obs_rms.var] + [np.r_[old.obs_rms.var[state], hz.var()]] * history
-    if len(old.obs_rms.mean) != n_old:
-        raise ValueError(f"obs_rms.mean has {len(old.obs_rms.mean)} entries, the saved run's observation {n_old}")
+    mean = [m, np.full(added_ahead, m[-1])] + [np.r_[m[:7], hz.mean()]] * added_history
+    var = [v, np.full(added_ahead, v[-1])] + [np.r_[v[:7], hz.var()]] * added_history
     new.obs_rms.mean, new.obs_rms.var = np.concatenate(mean), np.concatenate(var)
     new.obs_rms.count = old.obs_rms.count
     new.ret_rms = old.ret_rms
@@ -402,15 +429,16 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
     start = resumed["timesteps"] if resumed else 0
     seed = stream_seed(a.seed, start)
     inner = VecMonitor(make_vec_env(protocol, n_envs, seed, continuous, ahead, a.robot_distribution, a.history))
-    widen = bool(resumed) and resumed.get("history", 0) != a.history
-    n_old = 7 + len(ahead) + 8 * (resumed.get("history", 0) if resumed else 0)
+    old_ahead, old_history = (resumed["ahead_m"], resumed.get("history", 0)) if resumed else (ahead, a.history)
+    widen = bool(resumed) and (len(old_ahead) != len(ahead) or old_history != a.history)
+    n_old = 7 + len(old_ahead) + 8 * old_history
     if widen:
         path = os.path.join(a.resume, "vecnormalize.pkl")
         try:
             with open(path, "rb") as f:
                 old_norm = pickle.load(f)  # noqa: S301 - the user's own training output
             venv = VecNormalize(inner, gamma=hyper["gamma"])
-            widened_normalisation(old_norm, venv, n_old, a.history)
+            widened_normalisation(old_norm, venv, n_old, len(ahead) - len(old_ahead), a.history - old_history)
         except (pickle.UnpicklingError, EOFError, AttributeError, ValueError, AssertionError) as e:
             raise ResumeError(f"{path}: not the VecNormalize of the run it names ({type(e).__name__}: {e})") from None
     elif resumed:
@@ -456,7 +484,8 @@ def train(a: argparse.Namespace, resumed: dict[str, Any] | None) -> None:
                              f"has trained {model.num_timesteps}")
         model.set_random_seed(seed)
         print(f"resumed {a.resume} after {start} leg steps; {a.timesteps} more"
-              + (f", its network widened to {a.history} past cycles" if widen else ""), flush=True)
+              + (f", its network widened to {len(ahead)} look-ahead points and {a.history} past cycles"
+                 if widen else ""), flush=True)
     else:
         hyper.update(overrides)
         model = cls("MlpPolicy", venv, seed=a.seed, verbose=0, **hyper)
@@ -809,6 +838,9 @@ def main() -> None:
                    help="with --save: also keep every evaluation's checkpoint in DIR/at-CYCLES/ (to choose one on "
                         "a validation range: --test-seeds other than the benchmark's 1000:1099)")
     p.add_argument("--blind", action="store_true", help="no ground_ahead_* in the observation")
+    p.add_argument("--ahead", type=ahead_points, default=None, metavar="D,...",
+                   help="the look-ahead points, m, comma-separated (default: the env's 0.1,...,0.5); a PPO run "
+                        "may be resumed with more points beyond its farthest")
     p.add_argument("--history", type=int, default=0, metavar="K",
                    help="the observation also holds the last K cycles' start states and frequencies (0..8; 0); "
                         "a PPO run saved without history may be resumed with one")
@@ -841,6 +873,8 @@ def main() -> None:
         p.error("--continuous: only PPO has a continuous action")
     if a.timesteps < 1 or a.eval_every < 1 or (a.n_envs is not None and a.n_envs < 1):
         p.error("--timesteps, --eval-every and --n-envs must be >= 1")
+    if a.blind and a.ahead:
+        p.error("--blind: no --ahead")
     if not 0 <= a.history <= 8:
         p.error(f"--history {a.history}: expected 0..8 past cycles")
     try:

@@ -173,7 +173,7 @@ def test_a_run_resumed_with_history_plays_as_before_and_its_export_plays_in_the_
     proc = _train(saved, "--blind", "--history", "1", "--resume", "a", "--timesteps", "512", "--save", "h",
                   "--out", "h.json")
     assert proc.returncode == 0, proc.stderr
-    assert "its network widened to 1 past cycles" in proc.stdout
+    assert "its network widened to 0 look-ahead points and 1 past cycles" in proc.stdout
     ca, ch = (json.loads((saved / f"{n}.json").read_text())["curve"] for n in "ah")
     assert (ch[0]["terrain_steps"], ch[0]["start_steps"]) == (ca[-1]["terrain_steps"], ca[-1]["start_steps"])
     run = json.loads((saved / "h" / "run.json").read_text())
@@ -204,3 +204,23 @@ def test_a_run_resumed_with_history_plays_as_before_and_its_export_plays_in_the_
     assert sim.returncode == 0, sim.stderr
     outcome = json.loads((saved / "hs.json").read_text())["outcome"]
     assert (outcome["distance"], outcome["cycles_completed"]) == (doc["replay"]["distance"], doc["replay"]["cycles"])
+
+
+def test_a_run_resumed_with_farther_look_ahead_plays_as_before(saved):
+    """``--ahead`` with points beyond a saved run's farthest: the first point of the continued
+    run is the saved run's last; points that do not extend the saved ones are refused, as is a
+    blind run given a look-ahead."""
+    first = _train(saved, "--ahead", "0.1,0.2", "--timesteps", "512", "--save", "near", "--out", "near.json")
+    assert first.returncode == 0, first.stderr
+    far = _train(saved, "--ahead", "0.1,0.2,0.4", "--resume", "near", "--timesteps", "512", "--out", "far.json")
+    assert far.returncode == 0, far.stderr
+    assert "widened to 3 look-ahead points and 0 past cycles" in far.stdout
+    cn, cf = (json.loads((saved / f"{n}.json").read_text())["curve"] for n in ("near", "far"))
+    assert (cf[0]["terrain_steps"], cf[0]["start_steps"]) == (cn[-1]["terrain_steps"], cn[-1]["start_steps"])
+    assert json.loads((saved / "far.json").read_text())["ahead_m"] == [0.1, 0.2, 0.4]
+    other = _train(saved, "--ahead", "0.1,0.3", "--resume", "near", "--timesteps", "512")
+    assert other.returncode == 2 and "near/run.json: ahead_m = [0.1, 0.2]" in other.stderr, other.stderr
+    sighted = _train(saved, "--ahead", "0.1", "--resume", "a", "--timesteps", "512")
+    assert sighted.returncode == 2 and "a/run.json: ahead_m = []" in sighted.stderr, sighted.stderr
+    both = _train(saved, "--blind", "--ahead", "0.1", "--timesteps", "512")
+    assert both.returncode == 2 and "--blind: no --ahead" in both.stderr
