@@ -419,11 +419,6 @@ impl Mlp {
         &self.observation
     }
 
-    /// The past it reads after the observation (empty of cycles: a player's copy records them).
-    pub fn history(&self) -> &History {
-        &self.history
-    }
-
     /// Entries of its input: the observation's and the history's.
     pub fn inputs(&self) -> usize {
         self.observation.len() + self.history.len()
