@@ -285,3 +285,44 @@ def test_the_committed_students_replay_what_they_record(hopper_bin, tmp_path, na
     sim = json.loads((tmp_path / "s.json").read_text())
     assert (sim["outcome"]["distance"], sim["outcome"]["cycles_completed"]) == (
         doc["replay"]["distance"], doc["replay"].get("cycles", doc["replay"].get("steps")))  # "steps" before /3
+
+
+def test_a_robot_distribution_rolls_out_on_its_robots_and_the_privileged_teacher_plans_on_each(tmp_path):
+    path = Path(__file__).resolve().parents[2] / "examples" / "robots" / "distribution.toml"
+    dist = hopper.RobotDistribution.from_toml(path)
+    nominal = hopper.Robot()
+    kw = dict(TOY, rounds=1, episodes=4)
+    protocol = hopper.benchmark_protocol(train_seeds=kw["train_seeds"], max_cycles=kw["max_cycles"])
+    terrains = [hopper.Terrain.flat(), *protocol["train_terrains"]]
+    labelled = {}
+    for teacher in ("plant", "nominal"):
+        dg.dagger(tmp_path / f"{teacher}.json", data=tmp_path / teacher, robot_distribution=path, teacher=teacher,
+                  **kw)
+        arrays, meta = dg.load_round(tmp_path / teacher / "round-0.npz")
+        assert meta["settings"]["teacher"] == teacher and meta["settings"]["robot_distribution"] is not None
+        plants = [dist.sample(kw["seed"], e) for e in range(kw["episodes"])]
+        assert len({p.to_json() for p in plants}) == kw["episodes"]
+        for e, (plant, model) in enumerate(meta["robots"]):
+            # Rollout e of round 0 plays robot e of the run's seed; the teacher plans on it or on the nominal robot.
+            assert plant == plants[e].to_json()
+            assert model == (plant if teacher == "plant" else nominal.to_json())
+            rows = arrays["episode"] == e
+            t = int(arrays["episode_terrain_seed"][e])
+            want, _ = _hopper.label_states(plants[e] if teacher == "plant" else nominal, terrains,
+                                           [(0 if t < 0 else t + 1, 0, arrays["states"][rows].tolist())],
+                                           settings=meta["settings"]["expert_settings"])
+            assert (want[0] == arrays["labels"][rows]).all(), (teacher, e)
+        labelled[teacher] = arrays
+    # The two teachers' rollouts part: the plant is not the nominal robot.
+    assert labelled["plant"]["states"].shape != labelled["nominal"]["states"].shape or not np.array_equal(
+        labelled["plant"]["states"], labelled["nominal"]["states"])
+    # Resuming with the other teacher, or without the distribution, is refused naming the setting.
+    with pytest.raises(ValueError, match=r"settings.teacher = 'plant', this run asks 'nominal'"):
+        dg.dagger(tmp_path / "x.json", data=tmp_path / "plant", robot_distribution=path, teacher="nominal", **kw)
+    with pytest.raises(ValueError, match=r"settings.robot_distribution = '[0-9a-f]{64}', this run asks None"):
+        dg.dagger(tmp_path / "x.json", data=tmp_path / "plant", **kw)
+    with pytest.raises(ValueError, match="teacher = 'oracle'"):
+        dg.dagger(tmp_path / "x.json", robot_distribution=path, teacher="oracle", **kw)
+    p = subprocess.run([sys.executable, "-m", "hopper.dagger", "--out", "x.json", "--teacher", "nominal"],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert p.returncode == 2 and "--teacher = nominal: needs --robot-distribution" in p.stderr, p.stderr

@@ -215,7 +215,8 @@ impl RobotDistribution {
                 table.insert(k.clone(), toml::Value::Float(v));
             }
         }
-        let variant = Variant { name: "robot distribution".into(), scale, robot, noise: None };
+        let variant =
+            Variant { name: "robot distribution".into(), scale: Some(scale), robot: Some(robot), noise: None };
         variant.robot(nominal)
     }
 }

@@ -55,12 +55,13 @@ pub const DEFAULT_VARIANTS: &str = include_str!("../variants/default.toml");
 pub struct Variant {
     /// Its name, the row label of the study's tables.
     pub name: String,
-    /// Factors on the nominal robot's resolved values, by `section.field` (dimensionless).
-    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
-    pub scale: toml::Table,
-    /// Absolute values, by `section.field`, in robot.toml's units.
-    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
-    pub robot: toml::Table,
+    /// Factors on the nominal robot's resolved values, by `section.field` (dimensionless;
+    /// none: no factors).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<toml::Table>,
+    /// Absolute values, by `section.field`, in robot.toml's units (none: no values set).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<toml::Table>,
     /// Noise on the state the policies that read it observe (default: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<Noise>,
@@ -90,6 +91,16 @@ impl Variants {
             if let Some(n) = &a.noise {
                 check_noise(&a.name, n)?;
             }
+            // An empty table would play the nominal robot under a name that says otherwise.
+            for (field, table) in [("scale", &a.scale), ("robot", &a.robot)] {
+                if table.as_ref().is_some_and(|t| flat_keys(t).is_empty()) {
+                    return Err(CoreError::invalid(
+                        &format!("variant {:?}: {field}", a.name),
+                        "{}",
+                        "names no parameter; leave the table out for the nominal robot",
+                    ));
+                }
+            }
         }
         Ok(v)
     }
@@ -118,6 +129,13 @@ fn check_noise(name: &str, n: &Noise) -> Result<(), CoreError> {
     Ok(())
 }
 
+/// A table's flat `section.field` keys and their values, in order.
+fn flat_keys(table: &toml::Table) -> BTreeMap<String, toml::Value> {
+    let mut out = BTreeMap::new();
+    flatten("", table, &mut out);
+    out
+}
+
 /// A table of `section.field = value` keys (TOML's dotted keys are nested tables) as its
 /// flat keys, in order.
 fn flatten(prefix: &str, table: &toml::Table, out: &mut BTreeMap<String, toml::Value>) {
@@ -140,9 +158,9 @@ impl Variant {
         let named = |e: CoreError| CoreError::parse(&format!("variant {:?}", self.name), e);
         let base = nominal.clone().resolved().map_err(named)?;
         let doc = serde_json::to_value(&base).expect("parameters are plain values");
-        let (mut scales, mut sets) = (BTreeMap::new(), BTreeMap::new());
-        flatten("", &self.scale, &mut scales);
-        flatten("", &self.robot, &mut sets);
+        let none = toml::Table::new();
+        let scales = flat_keys(self.scale.as_ref().unwrap_or(&none));
+        let sets = flat_keys(self.robot.as_ref().unwrap_or(&none));
         let mut overrides: Vec<(String, serde_json::Value)> = vec![];
         for (key, factor) in &scales {
             let bad = |why: &str| named(CoreError::invalid(&format!("scale.{key}"), factor, why));
@@ -688,9 +706,9 @@ mod tests {
         assert_eq!(set.variant.len(), 9);
         for v in &set.variant {
             let after = fields(&v.robot(&nominal).unwrap());
-            let (mut named, mut flat) = (BTreeMap::new(), BTreeMap::new());
-            flatten("", &v.scale, &mut named);
-            flatten("", &v.robot, &mut flat);
+            let none = toml::Table::new();
+            let named = flat_keys(v.scale.as_ref().unwrap_or(&none));
+            let flat = flat_keys(v.robot.as_ref().unwrap_or(&none));
             let changed: Vec<&String> = before.keys().filter(|k| before[*k] != after[*k]).collect();
             let names: Vec<&String> = named.keys().chain(flat.keys()).collect();
             let mut names = names;
@@ -809,6 +827,8 @@ mod tests {
             "[variant.noise]\nposition_m = 2.0\nvelocity_mps = 0.0\nangle_rad = 0.0\nrate_radps = 0.0\nseed = 1\n";
         assert!(one(noise).contains("noise.position_m = 2"));
         assert!(one("colour = 1\n").contains("colour"));
+        assert!(one("[variant.scale]\n").contains("variant \"v\": scale = {}: names no parameter"));
+        assert!(one("[variant.robot.hip]\n").contains("variant \"v\": robot = {}"));
         let twice = "[[variant]]\nname = \"a\"\n[[variant]]\nname = \"a\"\n";
         assert!(Variants::from_toml_str(twice).unwrap_err().to_string().contains("given twice"));
         assert!(Variants::from_toml_str("variant = []\n").unwrap_err().to_string().contains("at least one"));

@@ -4,7 +4,7 @@
 //! At every cycle start the controller keeps the last `window` transitions it observed: the
 //! state at a cycle's start, the frequency it played, the state at the next cycle's start. It
 //! re-fits a few parameters of its model (the ground's friction, the hip servo's gains and
-//! delay, a mass scale; [`AdaptParam`]) by Levenberg–Marquardt least squares: each transition is
+//! delay, a mass scale, and on request the knee spring; [`AdaptParam`]) by Levenberg–Marquardt least squares: each transition is
 //! re-simulated on the candidate model from its observed start with its played frequency
 //! ([`Episode::resume`]; the first cycle from the start pose, [`Episode::new`]), and the
 //! residual is the gap between that end state and the observed one, each entry divided by a
@@ -64,11 +64,24 @@ pub enum AdaptParam {
     HipDelayS,
     /// A factor on every mass and segment inertia (mb, m1, m2, I1, I2; dimensionless).
     MassScale,
+    /// A factor on the knee spring's constant Ksp (dimensionless, 1 nominal). Not fitted by
+    /// default: the default set's knee variant loses steps to the four parameters re-fitted
+    /// to a gap none of them explains (docs/robustness.md).
+    KneeSpringScale,
 }
 
 impl AdaptParam {
-    /// Every parameter, in the order of estimates and singular values.
-    pub const ALL: [AdaptParam; 4] =
+    /// Every parameter.
+    pub const ALL: [AdaptParam; 5] = [
+        AdaptParam::FrictionScale,
+        AdaptParam::HipGainScale,
+        AdaptParam::HipDelayS,
+        AdaptParam::MassScale,
+        AdaptParam::KneeSpringScale,
+    ];
+
+    /// The parameters fitted by default, in the order of estimates and singular values.
+    pub const DEFAULT: [AdaptParam; 4] =
         [AdaptParam::FrictionScale, AdaptParam::HipGainScale, AdaptParam::HipDelayS, AdaptParam::MassScale];
 
     /// Its name in settings and documents.
@@ -78,6 +91,7 @@ impl AdaptParam {
             AdaptParam::HipGainScale => "hip_gain_scale",
             AdaptParam::HipDelayS => "hip_delay_s",
             AdaptParam::MassScale => "mass_scale",
+            AdaptParam::KneeSpringScale => "knee_spring_scale",
         }
     }
 
@@ -97,6 +111,7 @@ impl AdaptParam {
             AdaptParam::HipGainScale => (0.3, 2.0),
             AdaptParam::HipDelayS => (0.0, 0.1),
             AdaptParam::MassScale => (0.6, 1.5),
+            AdaptParam::KneeSpringScale => (0.5, 1.5),
         }
     }
 
@@ -128,6 +143,7 @@ impl AdaptParam {
                 m.i1 = m.i1.map(|i| i * v);
                 m.i2 = m.i2.map(|i| i * v);
             }
+            AdaptParam::KneeSpringScale => p.knee.k *= v,
         }
     }
 }
@@ -434,7 +450,7 @@ pub fn rollout_choice<E>(
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AdaptSettings {
-    /// The parameters it fits (default: all four of [`AdaptParam::ALL`]).
+    /// The parameters it fits (default: the four of [`AdaptParam::DEFAULT`]).
     pub parameters: Vec<AdaptParam>,
     /// Transitions the fit uses: the last `window` cycles (default 4).
     pub window: usize,
@@ -473,7 +489,7 @@ pub struct AdaptSettings {
 impl Default for AdaptSettings {
     fn default() -> Self {
         AdaptSettings {
-            parameters: AdaptParam::ALL.to_vec(),
+            parameters: AdaptParam::DEFAULT.to_vec(),
             window: 4,
             min_cycles: 1,
             iterations: 6,
@@ -1105,10 +1121,41 @@ mod tests {
     }
 
     #[test]
+    fn a_softer_knee_spring_is_found_without_a_prior_and_is_the_least_informed_parameter() {
+        let mut plant = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        plant.knee.k *= 0.8;
+        // All five: the cycles barely see the knee spring, so it stays near the prior's 1.
+        let (r, c) = play(&plant, AdaptParam::ALL.to_vec(), 8);
+        assert_eq!(r.outcome.cycles_completed, 8, "{:?}", r.outcome);
+        let fit = c.record().fits.last().unwrap().clone();
+        let largest = fit.singular_values[0];
+        assert!(fit.sensitivity[4] > 0.0 && fit.sensitivity[4] < 0.01 * largest, "{fit:?}");
+        assert!(fit.estimate[4] < 1.0, "{fit:?}");
+        // The knee alone, with no prior: its gap is still the only one, and the fit finds it.
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let ensemble = EnsembleSettings { members: 0, ..EnsembleSettings::default() };
+        let adapt = AdaptSettings {
+            parameters: vec![AdaptParam::KneeSpringScale],
+            prior_weight: 0.0,
+            iterations: 6,
+            ensemble,
+            ..AdaptSettings::default()
+        };
+        let mpc = MpcSettings { depth: 2, ..MpcSettings::default() };
+        let mut c = Adaptive::new(mpc, adapt, nominal, Terrain::flat()).unwrap();
+        let robot = Robot::new(plant.clone()).unwrap();
+        let (terrain, start, opts) = (Terrain::flat(), Start::default(), SimOptions::default());
+        super::super::play(&mut c, &robot, &terrain, &start, &opts, 8).unwrap();
+        let est = c.estimate()[0];
+        assert!((est - 0.8).abs() < 0.02, "knee spring scale {est}, fits {:?}", c.record().fits);
+        assert!((c.planner().model().params().knee.k / 600.0 - est).abs() < 1e-9);
+    }
+
+    #[test]
     fn it_recovers_a_20_ms_delay_from_its_first_cycles() {
         let mut plant = RobotParams::preset(DEFAULT_PRESET).unwrap();
         plant.hip.delay_s = 0.02;
-        let (r, c) = play(&plant, AdaptParam::ALL.to_vec(), 4);
+        let (r, c) = play(&plant, AdaptParam::DEFAULT.to_vec(), 4);
         assert_eq!(r.outcome.cycles_completed, 4, "{:?}", r.outcome);
         let fits = c.record().fits;
         // The first fit comes before the second cycle, from the first one (the start pose
@@ -1182,7 +1229,7 @@ mod tests {
     #[test]
     fn on_the_robot_it_models_it_is_the_fixed_model_controller() {
         let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
-        let (r, c) = play(&nominal, AdaptParam::ALL.to_vec(), 5);
+        let (r, c) = play(&nominal, AdaptParam::DEFAULT.to_vec(), 5);
         assert_eq!(c.estimate(), &[1.0, 1.0, 0.0, 1.0]);
         // Re-simulated from their observed starts the cycles are the plant's to rounding.
         assert!(c.record().fits.iter().all(|f| f.cost < 1e-9), "{:?}", c.record().fits);

@@ -36,8 +36,12 @@ datasets and the same student, byte for byte.
 
 ``blind=True`` trains a student that sees no ground ahead (``ahead_m = []``). ``robots`` is the
 hook for a robot distribution: a function of ``(round, episode)`` returning ``(plant, model)``,
-the robot simulated and the robot the expert plans on (a privileged teacher may know the plant);
-by default both are ``robot``. Needs scikit-learn (the ``dagger`` extra).
+the robot simulated and the robot the expert plans on; by default both are ``robot``.
+``robot_distribution`` (a :class:`hopper.RobotDistribution` or its TOML file) fills it in:
+rollout ``e`` of round ``r`` plays on robot ``r·100,000 + e`` of ``seed``, drawn around
+``robot``, and the expert plans on that plant (``teacher="plant"``: a privileged teacher, as in
+teacher-student locomotion work) or on ``robot`` (``teacher="nominal"``); the student sees only
+its observation either way. Needs scikit-learn (the ``dagger`` extra).
 """
 
 from __future__ import annotations
@@ -58,7 +62,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import _args, _hopper, benchmark_protocol
-from ._hopper import Robot, Terrain
+from ._hopper import Robot, RobotDistribution, Terrain
 
 MLP_SCHEMA = "hopper.mlp/3"
 """Schema tag of the student files it writes (``hopper_core::policy::mlp``)."""
@@ -108,8 +112,15 @@ _SCHEMA_FIELDS = {DATA_SCHEMA: _FIELDS, DATA_SCHEMA_2: _FIELDS_2, DATA_SCHEMA_1:
 
 RobotsFn = Callable[[int, int], "tuple[Robot, Robot]"]
 
+TEACHERS = ("plant", "nominal")
+"""What the expert plans on under a ``robot_distribution``: the rollout's own robot (a
+privileged teacher) or the nominal one."""
+
+_ROBOTS_PER_ROUND = 100_000
+"""Robot indices a round spans (the most ``episodes`` a round takes)."""
+
 # Settings added after the first datasets were written, and the value those ran with.
-_ADDED_SETTINGS = {"target": "action"}
+_ADDED_SETTINGS = {"target": "action", "robot_distribution": None, "teacher": None}
 
 
 def _sha256(data: bytes) -> str:
@@ -386,6 +397,8 @@ def dagger(
     jobs: int | None = None,
     robot: Robot | None = None,
     robots: RobotsFn | None = None,
+    robot_distribution: RobotDistribution | str | os.PathLike[str] | None = None,
+    teacher: str = "plant",
     progress: bool = True,
 ) -> dict[str, Any]:
     """Trains a student by DAgger (the module's doc) and writes it to ``out`` (``hopper.mlp/3``).
@@ -426,7 +439,16 @@ def dagger(
         ahead = [float(d) for d in (DEFAULT_AHEAD_M if ahead_m is None else ahead_m)]
     if robots is not None and not callable(robots):
         raise TypeError("robots: expected a function of (round, episode) returning (plant, model)")
+    if teacher not in TEACHERS:
+        raise ValueError(f"teacher = {teacher!r}: must be one of {', '.join(TEACHERS)}")
     robot = robot if robot is not None else Robot()
+    dist_digest = None
+    if robot_distribution is not None:
+        if robots is not None:
+            raise ValueError("robot_distribution: give it or robots, not both")
+        dist = _distribution(robot_distribution, robot)
+        dist_digest = _sha256(dist.to_json().encode())
+        robots = _distribution_robots(dist, seed, robot, teacher)
     out = Path(out)
     _check_out(out, force)
     data_dir = Path(data) if data is not None else out.with_name(out.stem + ".dagger")
@@ -453,6 +475,8 @@ def dagger(
         "max_iter": max_iter,
         "target": target,
         "robot": _sha256(robot.to_json().encode()),
+        "robot_distribution": dist_digest,
+        "teacher": teacher if dist_digest is not None else None,
         "robots": "per episode (meta.robots)" if robots is not None else "robot",
         "starts": "y0 ~ U[0.02, 0.05] m, xdot0 ~ U[0, 0.2] m/s, rounded to 0.1 mm and 0.1 mm/s",
     }
@@ -595,6 +619,28 @@ def dagger(
     return {"rounds": report, "labelled_states": int(len(y)), "out": os.fspath(out), "doc": doc, "classifier": clf}
 
 
+def _distribution(d: RobotDistribution | str | os.PathLike[str], robot: Robot) -> RobotDistribution:
+    """``d`` as a distribution around ``robot``: a path is read (OSError naming it), a
+    :class:`RobotDistribution` re-centred on ``robot`` at each draw."""
+    if isinstance(d, RobotDistribution):
+        return d
+    if isinstance(d, (str, os.PathLike)):
+        return RobotDistribution.from_toml(os.fspath(d), robot)
+    raise TypeError(f"robot_distribution: expected a RobotDistribution or a TOML path, got {type(d).__name__}")
+
+
+def _distribution_robots(dist: RobotDistribution, seed: int, robot: Robot, teacher: str) -> RobotsFn:
+    """The ``robots`` hook of a distribution: round ``r``'s rollout ``e`` on robot
+    ``r·100,000 + e`` of ``seed`` (a round has at most 100,000, so no two rollouts share one), the
+    expert planning on it or on ``robot``."""
+
+    def robots(rnd: int, e: int) -> tuple[Robot, Robot]:
+        plant = dist.sample(seed, rnd * _ROBOTS_PER_ROUND + e, robot)
+        return plant, plant if teacher == "plant" else robot
+
+    return robots
+
+
 def _saved_student(data_dir: Path, rnd: int, labelled: int) -> tuple[dict[str, Any], str] | None:
     """Round ``rnd``'s saved student, when the next round's dataset (checked) records that it
     rolled out with exactly that network: a resumed run then need not fit it again."""
@@ -720,6 +766,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="train on the controller's action (a classifier) or its scores of every action (a regressor)")
     p.add_argument("--progress-weight", type=_args.finite("--progress-weight"), default=0.1,
                    help="--target scores: the value lost by 10 cm of progress behind the controller's choice (0.1)")
+    p.add_argument("--robot-distribution", metavar="D.toml", default=None,
+                   help="roll out on robots drawn from this distribution (examples/robots/distribution.toml)")
+    p.add_argument("--teacher", choices=TEACHERS, default=None,
+                   help="with --robot-distribution: the expert plans on each rollout's robot (plant, the default) "
+                        "or on the nominal one")
     p.add_argument("--data", type=str, default=None, help="folder of the rounds' datasets (OUT.dagger)")
     p.add_argument("--force", action="store_true", help="replace files of another kind, recompute rounds already there")
     p.add_argument("--jobs", type=_args.int_in("--jobs", 1, 256), default=None)
@@ -746,6 +797,8 @@ def _main(argv: list[str] | None = None) -> int:
         return 0
     if a.out is None:
         raise ValueError("--out: needs the student's file (or --evaluate FILE)")
+    if a.teacher is not None and a.robot_distribution is None:
+        raise ValueError(f"--teacher = {a.teacher}: needs --robot-distribution")
     hidden = [int(v) for v in _floats("--hidden", a.hidden)]
     mpc = Path(a.mpc).read_text(encoding="utf-8") if a.mpc else None
     res = dagger(
@@ -755,6 +808,7 @@ def _main(argv: list[str] | None = None) -> int:
         train_seeds=(a.train_seeds[0], a.train_seeds[-1]), max_height_m=a.max_height, max_cycles=a.max_cycles,
         flat_share=a.flat_share, hidden=hidden, max_iter=a.max_iter, target=a.target,
         progress_weight=a.progress_weight, data=a.data, force=a.force, jobs=a.jobs,
+        robot_distribution=a.robot_distribution, teacher=a.teacher or "plant",
     )
     print(json.dumps({"out": res["out"], "labelled_states": res["labelled_states"],
                       "rounds": [{k: v for k, v in r.items() if k != "work"} for r in res["rounds"]]}))
