@@ -326,3 +326,34 @@ def test_a_robot_distribution_rolls_out_on_its_robots_and_the_privileged_teacher
     p = subprocess.run([sys.executable, "-m", "hopper.dagger", "--out", "x.json", "--teacher", "nominal"],
                        capture_output=True, text=True, cwd=tmp_path)
     assert p.returncode == 2 and "--teacher = nominal: needs --robot-distribution" in p.stderr, p.stderr
+
+
+def test_a_history_student_trains_on_what_was_played_and_the_core_plays_its_classifier(hopper_bin, tmp_path):
+    res = dg.dagger(tmp_path / "h.json", data=tmp_path / "h", history=1, **TOY)
+    doc = json.loads((tmp_path / "h.json").read_text())
+    assert doc["policy"]["history_cycles"] == 1 and doc["training"]["settings"]["history_cycles"] == 1
+    width = 7 + len(doc["policy"]["ahead_m"])
+    for r in range(2):
+        arrays, meta = dg.load_round(tmp_path / "h" / f"round-{r}.npz")
+        obs, played, ep, cyc = arrays["observations"], arrays["played"], arrays["episode"], arrays["cycle"]
+        assert obs.shape[1] == width + 8
+        hz = np.array(res["doc"]["policy"]["actions_hz"])
+        for i in range(len(obs)):
+            # The past cycle's entries: its start state and the frequency played, whoever chose it.
+            want = np.zeros(8) if cyc[i] == 0 else np.r_[obs[i - 1, :7], hz[played[i - 1]]]
+            assert cyc[i] == 0 or ep[i - 1] == ep[i]
+            assert np.array_equal(obs[i, width:], want), (r, i)
+        if r == 1:
+            assert not (played == arrays["labels"]).all(), "round 1 must mix in the student"
+    # The core playing the file alone feeds the classifier the inputs it was trained on.
+    clf = res["classifier"]
+    obs, played = _rust_play(doc["policy"], starts=60)
+    assert obs.shape[1] == width + 8 and len(played) >= 300
+    assert (clf.predict((obs - clf.input_mean) / clf.input_scale) == played).all()
+    proc = run_cli(hopper_bin, "simulate", "--policy", str(tmp_path / "h.json"), "--out", "s.json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    sim = json.loads((tmp_path / "s.json").read_text())
+    assert (sim["outcome"]["distance"], sim["outcome"]["cycles_completed"]) == (
+        doc["replay"]["distance"], doc["replay"]["cycles"])
+    with pytest.raises(ValueError, match="history = 9"):
+        dg.dagger(tmp_path / "x.json", history=9, **TOY)

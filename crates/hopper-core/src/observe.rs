@@ -185,6 +185,14 @@ impl History {
         self.rows.push_front(row);
     }
 
+    /// Sets the frequency of the newest cycle recorded to `omega_hz` Hz: what the cycle played
+    /// where another policy overrode the one that recorded it (DAgger's mixed rollouts).
+    pub fn set_last_omega(&mut self, omega_hz: f64) {
+        if let Some(row) = self.rows.front_mut() {
+            row[STATE_NAMES.len()] = omega_hz.clamp(OMEGA_BOUNDS.0, OMEGA_BOUNDS.1);
+        }
+    }
+
     /// Appends its entries to `out`, newest cycle first, zeros for cycles not yet run.
     pub fn append_to(&self, out: &mut Vec<f64>) {
         for row in &self.rows {

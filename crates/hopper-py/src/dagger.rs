@@ -27,13 +27,14 @@ use crate::robot::{Robot, Terrain};
 /// planning on `robots[expert_index]`, labels every cycle-start state; `student` (the JSON
 /// text of a `hopper.mlp/3` file's `policy`, None: the expert plays) plays each cycle unless
 /// the cycle's draw (stream = the episode's index of seed `seed`) is below `beta`. The
-/// observations recorded read the ground `ahead_m` m ahead. Episodes run on `jobs` threads
+/// observations recorded read the ground `ahead_m` m ahead, then the last `history_cycles`
+/// cycles' start states and frequencies played (0..=8). Episodes run on `jobs` threads
 /// (None: one per core); `progress` (a label) shows a bar on stderr. The result does not
 /// depend on the thread count.
 ///
 /// Returns a dict of per-cycle arrays, episodes in order: `episode`, `cycle` (int), `states`
-/// (n × 8), `observations` (n × (7 + len(ahead_m)); for a student with `history_cycles`,
-/// playing alone, its whole input), `labels` (int; empty without `expert`),
+/// (n × 8), `observations` (n × (7 + len(ahead_m) + 8 · history_cycles); for a student
+/// with `history_cycles`, playing alone, its whole input), `labels` (int; empty without `expert`),
 /// `played` (int); `score_cycles`, `score_next` (int) and `score_progress_m` (float, m), each
 /// n_labels × actions: how the expert's search ranked every action at each labelled state (the
 /// lookahead cycles its best branch survived, the actions surviving one more cycle after its
@@ -42,7 +43,7 @@ use crate::robot::{Robot, Terrain};
 /// label); per-episode arrays `cycles` (leg cycles completed), `distance` (m) and the list `outcome` (`completed` or the failure); and `work`, a dict
 /// of the expert's `decisions`, `cycles_simulated`, `rhs_evals`.
 #[pyfunction]
-#[pyo3(signature = (robots, terrains, episodes, student = None, beta = 1.0, expert = true, settings = None, seed = 0, max_cycles = 50, ahead_m = vec![], jobs = None, progress = None))]
+#[pyo3(signature = (robots, terrains, episodes, student = None, beta = 1.0, expert = true, settings = None, seed = 0, max_cycles = 50, ahead_m = vec![], history_cycles = 0, jobs = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn dagger_rollouts<'py>(
     py: Python<'py>,
@@ -56,6 +57,7 @@ pub fn dagger_rollouts<'py>(
     seed: u64,
     max_cycles: usize,
     ahead_m: Vec<f64>,
+    history_cycles: usize,
     jobs: Option<i64>,
     progress: Option<&str>,
 ) -> Result<Bound<'py, PyDict>> {
@@ -106,6 +108,7 @@ pub fn dagger_rollouts<'py>(
             seed,
             stream: e as u64,
             ahead_m: ahead_m.clone(),
+            history_cycles,
         };
         let r = rollout(&spec)?;
         if let Some(b) = &bar {
@@ -118,7 +121,8 @@ pub fn dagger_rollouts<'py>(
     }
     let out = out?;
     // A student that reads its past records its whole input, the others the present observation.
-    let width = out.iter().find_map(|r| r.observations.first()).map_or(7 + ahead_m.len(), Vec::len);
+    let width =
+        out.iter().find_map(|r| r.observations.first()).map_or(7 + ahead_m.len() + 8 * history_cycles, Vec::len);
     let actions = student.as_ref().map_or(settings.actions_hz.len(), |s| s.actions_hz.len());
     let (mut score_cycles, mut score_next, mut score_progress) = (vec![], vec![], vec![]);
     let (mut episode, mut cycle, mut states, mut obs, mut labels, mut played) =

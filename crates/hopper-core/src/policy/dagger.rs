@@ -9,6 +9,10 @@
 //! cloning) the expert plays every cycle; with no expert the student plays alone and nothing is
 //! labelled (an evaluation). The draw is made every cycle whatever `β`, so the stream's
 //! position is the cycle's index.
+//!
+//! The observation recorded may carry the last cycles ([`History`]): their start states and the
+//! frequencies played, whoever chose them. A student that reads its past is told the expert's
+//! action where that was played, so its input is the recorded one.
 
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -18,7 +22,7 @@ use super::model_predictive::ActionScore;
 use super::{play, ModelPredictive, MpcSettings, Policy, View};
 use crate::dynamics::DIM;
 use crate::error::{check, CoreError};
-use crate::observe::Observation;
+use crate::observe::{History, Observation};
 use crate::params::RobotParams;
 use crate::score::EpisodeScore;
 use crate::sim::{Robot, SimOptions, Start};
@@ -47,6 +51,9 @@ pub struct RolloutSpec<'a> {
     pub stream: u64,
     /// Look-ahead distances of the observations recorded (m; empty: the state entries alone).
     pub ahead_m: Vec<f64>,
+    /// Past cycles the observations recorded carry after the look-ahead (0..=8; a student that
+    /// reads its past and is mixed with the expert must read the same, and the same ahead).
+    pub history_cycles: usize,
 }
 
 /// What a rollout visited and did.
@@ -78,20 +85,27 @@ struct Mixer {
     beta: f64,
     rng: ChaCha8Rng,
     observation: Observation,
+    /// The cycles played, for the observations recorded.
+    history: History,
     out: Rollout,
 }
 
 impl Policy for Mixer {
     fn decide(&mut self, view: &View<'_>) -> Result<f64, CoreError> {
         self.out.states.push(*view.state);
+        if view.cycle == 0 {
+            self.history.clear();
+        }
         let student = self.student.as_mut().map(|s| s.action(view));
-        // A student that reads its past (playing alone) is recorded with its whole input.
+        // A student that reads its past, playing alone, is recorded with its whole input.
         let mut obs = vec![];
         match &self.student {
-            Some(s) if s.reads_history() => obs.extend_from_slice(s.input()),
-            _ => self.observation.observe(view.robot, view.terrain, view.state, &mut obs),
+            Some(s) if s.reads_history() && self.expert.is_none() => obs.extend_from_slice(s.input()),
+            _ => {
+                self.observation.observe(view.robot, view.terrain, view.state, &mut obs);
+                self.history.append_to(&mut obs);
+            }
         }
-        self.out.observations.push(obs);
         let label = match &mut self.expert {
             Some(e) => Some(e.decide(view.cycle, view.state)?),
             None => None,
@@ -114,7 +128,13 @@ impl Policy for Mixer {
             self.out.scores.push(e.scores().to_vec());
         }
         self.out.played.push(a);
-        Ok(self.actions_hz[a])
+        let hz = self.actions_hz[a];
+        self.history.record(&obs, hz);
+        self.out.observations.push(obs);
+        if let Some(s) = &mut self.student {
+            s.played(hz);
+        }
+        Ok(hz)
     }
 
     fn max_cycles(&self) -> Option<usize> {
@@ -124,16 +144,25 @@ impl Policy for Mixer {
 
 /// Plays one rollout (see the module's doc). Errors name the field: a `beta` outside [0, 1],
 /// neither expert nor student, a student whose `actions_hz` differ from the expert's, a
-/// student that reads its history mixed with an expert (the datasets hold the present
-/// observation only; alone it plays as [`MlpStudent`] does).
+/// student that reads its history mixed with an expert whose recorded observation is not its
+/// input (another `history_cycles` or `ahead_m`; alone it plays as [`MlpStudent`] does).
 pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
     check("beta", spec.beta, (0.0..=1.0).contains(&spec.beta), "must be in [0, 1]")?;
     if let Some(s) = spec.student.filter(|s| s.history_cycles > 0 && spec.expert.is_some()) {
-        return Err(CoreError::invalid(
-            "student.history_cycles",
-            s.history_cycles,
-            "DAgger's datasets record the present observation only: a student mixed with the expert reads no history (0)",
-        ));
+        if s.history_cycles != spec.history_cycles {
+            return Err(CoreError::invalid(
+                "student.history_cycles",
+                s.history_cycles,
+                &format!("a student mixed with the expert reads the recorded history: {}", spec.history_cycles),
+            ));
+        }
+        if s.ahead_m != spec.ahead_m {
+            return Err(CoreError::invalid(
+                "student.ahead_m",
+                format!("{:?}", s.ahead_m),
+                &format!("a student with history mixed with the expert reads the recorded ahead_m: {:?}", spec.ahead_m),
+            ));
+        }
     }
     let student = spec.student.map(|p| MlpStudent::new(p, None)).transpose()?;
     let expert = match &spec.expert {
@@ -161,6 +190,7 @@ pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
         beta: spec.beta,
         rng,
         observation: Observation::new(spec.ahead_m.clone())?,
+        history: History::new(spec.history_cycles)?,
         out: Rollout {
             states: vec![],
             observations: vec![],
@@ -220,6 +250,7 @@ mod tests {
             seed: 3,
             stream: 1,
             ahead_m: vec![0.3],
+            history_cycles: 0,
         };
         let alone = rollout(&spec(0.0, None)).unwrap();
         assert!(alone.labels.is_empty() && alone.played.iter().all(|&a| a == 6));
@@ -253,7 +284,65 @@ mod tests {
         remembers.input_mean = vec![0.0; 15];
         remembers.input_scale = vec![1.0; 15];
         remembers.layers[0].weights = vec![vec![0.0; 15]; 10];
-        let s = RolloutSpec { student: Some(&remembers), ..spec(0.5, expert) };
+        let s = RolloutSpec { student: Some(&remembers), ..spec(0.5, expert.clone()) };
         assert!(rollout(&s).unwrap_err().to_string().starts_with("student.history_cycles = 1"));
+        let s = RolloutSpec { student: Some(&remembers), history_cycles: 1, ..spec(0.5, expert) };
+        assert!(rollout(&s).unwrap_err().to_string().starts_with("student.ahead_m = []"));
     }
+
+    #[test]
+    fn a_student_with_history_mixed_with_the_expert_reads_what_was_played() {
+        // Logit a = a·p − 0.2·a², p the last cycle's frequency: it plays round(p / 0.4), so its
+        // choice follows whichever frequency was played last.
+        let n = crate::learn::PAPER_ACTIONS_HZ.len();
+        let mut student = constant(0);
+        student.history_cycles = 1;
+        student.input_mean = vec![0.0; 15];
+        student.input_scale = vec![1.0; 15];
+        student.layers[0].weights =
+            (0..n).map(|a| (0..15).map(|j| if j == 14 { a as f64 } else { 0.0 }).collect()).collect();
+        student.layers[0].biases = (0..n).map(|a| -0.2 * (a * a) as f64).collect();
+        let net = student.network().unwrap();
+        let plant = Robot::new(RobotParams::default()).unwrap();
+        let spec = RolloutSpec {
+            plant: &plant,
+            terrain: &Terrain::flat(),
+            start: Start::default(),
+            max_cycles: 12,
+            expert: Some((RobotParams::default(), MpcSettings { depth: 2, ..MpcSettings::default() })),
+            student: Some(&student),
+            beta: 0.5,
+            seed: 5,
+            stream: 2,
+            ahead_m: vec![],
+            history_cycles: 1,
+        };
+        let r = rollout(&spec).unwrap();
+        assert!(r.played.len() >= 6, "{:?}", r.score);
+        // The mixing draws, as the rollout makes them: the expert's action where u < β.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        rng.set_stream(2);
+        let (mut overridden, mut own) = (0, 0);
+        for (k, obs) in r.observations.iter().enumerate() {
+            assert_eq!(obs.len(), 15);
+            // The history part is the last cycle's state entries and the frequency played.
+            let want: Vec<f64> = match k {
+                0 => vec![0.0; 8],
+                _ => r.observations[k - 1][..7].iter().copied().chain([PAPER_HZ[r.played[k - 1]]]).collect(),
+            };
+            assert_eq!(obs[7..], want[..], "cycle {k}");
+            let u = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+            if u < 0.5 {
+                assert_eq!(r.played[k], r.labels[k]);
+                overridden += usize::from(net.action(obs) != r.labels[k]);
+            } else {
+                // Where the student played, it played its network on the recorded input.
+                assert_eq!(r.played[k], net.action(obs), "cycle {k}");
+                own += 1;
+            }
+        }
+        assert!(overridden > 0 && own > 0, "the test must see both: {overridden} overrides, {own} own");
+    }
+
+    const PAPER_HZ: [f64; 10] = crate::learn::PAPER_ACTIONS_HZ;
 }

@@ -492,6 +492,12 @@ impl MlpStudent {
         a
     }
 
+    /// The cycle it last decided was played at `omega_hz` Hz (another policy's choice): its
+    /// history records that frequency in place of its own.
+    pub fn played(&mut self, omega_hz: f64) {
+        self.history.set_last_omega(omega_hz);
+    }
+
     /// Whether its input holds past cycles.
     pub fn reads_history(&self) -> bool {
         !self.history.is_empty()

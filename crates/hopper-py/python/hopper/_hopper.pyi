@@ -181,13 +181,15 @@ def dagger_rollouts(
     seed: int = 0,
     max_cycles: int = 50,
     ahead_m: Sequence[float] = (),
+    history_cycles: int = 0,
     jobs: Optional[int] = None,
     progress: Optional[str] = None,
 ) -> dict[str, Any]:
     """DAgger's rollouts (:mod:`hopper.dagger`): each ``(terrain_index, y0, xdot0, plant_index,
     expert_index)`` episode played by the ``student`` network (a ``hopper.mlp/3`` ``policy`` as
     JSON) mixed with the controller (the expert's action where the cycle's draw is below
-    ``beta``), every cycle-start state labelled with the expert's action; per-cycle arrays
+    ``beta``), every cycle-start state labelled with the expert's action, its observation
+    reading ``ahead_m`` and the last ``history_cycles`` cycles as played; per-cycle arrays
     ``episode``, ``cycle``, ``states``, ``observations``, ``labels``, ``played``, the expert's
     score of every action at each labelled state (``score_cycles``, ``score_next``,
     ``score_progress_m``, n_labels × actions), per-episode ``cycles``, ``distance``, ``outcome``,

@@ -34,7 +34,9 @@ damaged file is refused naming the field) and its settings (another run's folder
 naming the setting); ``force`` recomputes them. The same seed gives the same
 datasets and the same student, byte for byte.
 
-``blind=True`` trains a student that sees no ground ahead (``ahead_m = []``). ``robots`` is the
+``blind=True`` trains a student that sees no ground ahead (``ahead_m = []``); ``history=k`` one
+whose input goes on with the last k cycles' start states and the frequencies played, whoever
+played them (``hopper_core::observe::History``; the file's ``history_cycles``). ``robots`` is the
 hook for a robot distribution: a function of ``(round, episode)`` returning ``(plant, model)``,
 the robot simulated and the robot the expert plans on; by default both are ``robot``.
 ``robot_distribution`` (a :class:`hopper.RobotDistribution` or its TOML file) fills it in:
@@ -120,7 +122,7 @@ _ROBOTS_PER_ROUND = 100_000
 """Robot indices a round spans (the most ``episodes`` a round takes)."""
 
 # Settings added after the first datasets were written, and the value those ran with.
-_ADDED_SETTINGS = {"target": "action", "robot_distribution": None, "teacher": None}
+_ADDED_SETTINGS = {"target": "action", "robot_distribution": None, "teacher": None, "history_cycles": 0}
 
 
 def _sha256(data: bytes) -> str:
@@ -209,8 +211,9 @@ def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
 
 
 def export(clf: Any, mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[float],
-           actions_hz: Sequence[float]) -> dict[str, Any]:
-    """The ``policy`` of a ``hopper.mlp/3`` file from a fitted ``MLPClassifier`` whose classes
+           actions_hz: Sequence[float], history_cycles: int = 0) -> dict[str, Any]:
+    """The ``policy`` of a ``hopper.mlp/3`` file (its input: the observation at ``ahead_m``, then
+    ``history_cycles`` past cycles) from a fitted ``MLPClassifier`` whose classes
     are action indices, or an ``MLPRegressor`` with one output per action: each ``coefs_``
     matrix transposed (the file is one row per output unit). For a classifier, an action it
     never saw gets zero weights and the bias :data:`NEVER`; with two classes (scikit-learn's
@@ -228,7 +231,7 @@ def export(clf: Any, mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[floa
         if w.shape[1] != len(actions_hz):
             raise ValueError(f"export: the regressor has {w.shape[1]} outputs, needs one per action: {len(actions_hz)}")
         layers.append({"weights": w.T.tolist(), "biases": b.tolist()})
-        return _policy(layers, mean, scale, ahead_m, actions_hz)
+        return _policy(layers, mean, scale, ahead_m, actions_hz, history_cycles)
     classes = [int(c) for c in clf.classes_]
     if any(not 0 <= c < len(actions_hz) for c in classes):
         raise ValueError(f"classes_ = {classes}: must be action indices below {len(actions_hz)}")
@@ -243,13 +246,15 @@ def export(clf: Any, mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[floa
         for j, c in enumerate(classes):
             rows[c], biases[c] = w[:, j].tolist(), float(b[j])
     layers.append({"weights": rows, "biases": biases})
-    return _policy(layers, mean, scale, ahead_m, actions_hz)
+    return _policy(layers, mean, scale, ahead_m, actions_hz, history_cycles)
 
 
 def _policy(layers: list[dict[str, Any]], mean: np.ndarray, scale: np.ndarray, ahead_m: Sequence[float],
-            actions_hz: Sequence[float]) -> dict[str, Any]:
+            actions_hz: Sequence[float], history_cycles: int) -> dict[str, Any]:
+    # history_cycles is left out where 0, as the core writes it, so older students keep their bytes.
     return {
         "ahead_m": [float(d) for d in ahead_m],
+        **({"history_cycles": history_cycles} if history_cycles else {}),
         "input_mean": [float(v) for v in mean],
         "input_scale": [float(v) for v in scale],
         "hidden_activation": "relu",
@@ -399,6 +404,7 @@ def dagger(
     robots: RobotsFn | None = None,
     robot_distribution: RobotDistribution | str | os.PathLike[str] | None = None,
     teacher: str = "plant",
+    history: int = 0,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Trains a student by DAgger (the module's doc) and writes it to ``out`` (``hopper.mlp/3``).
@@ -417,6 +423,7 @@ def dagger(
     ValueError naming the argument for a bad one; OSError for a file it may not replace.
     """
     rounds = _check_int("rounds", rounds, 1, 10)
+    history = _check_int("history", history, 0, 8)
     episodes = _check_int("episodes", episodes, 1, 100_000)
     seed = _check_int("seed", seed, 0, 2**32 - 1)
     max_cycles = _check_int("max_cycles", max_cycles, 1, 100_000)
@@ -471,6 +478,7 @@ def dagger(
         "max_cycles": max_cycles,
         "flat_share": flat_share,
         "ahead_m": ahead,
+        "history_cycles": history,
         "hidden_layer_sizes": hidden,
         "max_iter": max_iter,
         "target": target,
@@ -546,6 +554,7 @@ def dagger(
                 seed=seed + 1_000_003 * rnd,
                 max_cycles=max_cycles,
                 ahead_m=ahead,
+                history_cycles=history,
                 jobs=jobs,
                 progress=f"dagger round {rnd}" if progress else None,
             )
@@ -581,7 +590,7 @@ def dagger(
             doc, student_text = saved
         else:
             clf, mean, scale = fit(x, y, hidden, seed, max_iter)
-            student = export(clf, mean, scale, ahead, actions_hz)
+            student = export(clf, mean, scale, ahead, actions_hz, history)
             replay = _replay(student, robot, protocol)
             fitted = dict(settings, round_digests=list(digests), iterations=int(clf.n_iter_))
             if target == "action":
@@ -746,6 +755,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=_args.int_in("--episodes", 1, 100_000), default=100,
                    help="rollouts per round (100)")
     p.add_argument("--blind", action="store_true", help="no ground_ahead_* inputs")
+    p.add_argument("--history", type=_args.int_in("--history", 0, 8), default=0,
+                   help="past cycles in the student's input: their start states and the frequencies played (0)")
     p.add_argument("--ahead", type=str, default=None,
                    help="look-ahead points, m, comma-separated (0.1,0.2,0.3,0.4,0.5)")
     p.add_argument("--seed", type=_args.int_in("--seed", 0, 2**32 - 1), default=0)
@@ -808,7 +819,7 @@ def _main(argv: list[str] | None = None) -> int:
         train_seeds=(a.train_seeds[0], a.train_seeds[-1]), max_height_m=a.max_height, max_cycles=a.max_cycles,
         flat_share=a.flat_share, hidden=hidden, max_iter=a.max_iter, target=a.target,
         progress_weight=a.progress_weight, data=a.data, force=a.force, jobs=a.jobs,
-        robot_distribution=a.robot_distribution, teacher=a.teacher or "plant",
+        robot_distribution=a.robot_distribution, teacher=a.teacher or "plant", history=a.history,
     )
     print(json.dumps({"out": res["out"], "labelled_states": res["labelled_states"],
                       "rounds": [{k: v for k, v in r.items() if k != "work"} for r in res["rounds"]]}))
