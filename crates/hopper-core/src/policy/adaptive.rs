@@ -4,9 +4,10 @@
 //! At every cycle start the controller keeps the last `window` transitions it observed: the
 //! state at a cycle's start, the frequency it played, the state at the next cycle's start. It
 //! re-fits a few parameters of its model (the ground's friction, the hip servo's gains and
-//! delay, a mass scale, and on request the knee spring; [`AdaptParam`]) by Levenberg–Marquardt least squares: each transition is
-//! re-simulated on the candidate model from its observed start with its played frequency
-//! ([`Episode::resume`]; the first cycle from the start pose, [`Episode::new`]), and the
+//! delay, a mass scale, and on request the knee spring; [`AdaptParam`]) by Levenberg–Marquardt
+//! least squares: each transition is re-simulated on the candidate model from its observed
+//! start with its played frequency ([`Episode::resume`]; the first cycle from the start pose,
+//! [`Episode::new`]), and the
 //! residual is the gap between that end state and the observed one, each entry divided by a
 //! typical scale ([`RESIDUAL_SCALE`]). The Jacobian is by forward differences; a weak prior
 //! pulls every parameter toward the nominal robot, so a parameter the cycles do not inform stays
@@ -65,8 +66,8 @@ pub enum AdaptParam {
     /// A factor on every mass and segment inertia (mb, m1, m2, I1, I2; dimensionless).
     MassScale,
     /// A factor on the knee spring's constant Ksp (dimensionless, 1 nominal). Not fitted by
-    /// default: the default set's knee variant loses steps to the four parameters re-fitted
-    /// to a gap none of them explains (docs/robustness.md).
+    /// default: the cycles inform it two orders of magnitude less than the other four
+    /// (docs/robustness.md).
     KneeSpringScale,
 }
 
