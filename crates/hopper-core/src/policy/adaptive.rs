@@ -1093,13 +1093,22 @@ mod tests {
     use crate::policy::Noise;
     use crate::sim::Start;
 
+    /// Without the ensemble: these tests are of the fit (the ensemble's own tests are below).
+    fn no_ensemble() -> EnsembleSettings {
+        EnsembleSettings { members: 0, ..EnsembleSettings::default() }
+    }
+
     /// Plays the adapting controller (fitting only `params`) on `plant` for `cycles` cycles.
     fn play(plant: &RobotParams, params: Vec<AdaptParam>, cycles: usize) -> (crate::SimResult, Adaptive) {
+        let adapt =
+            AdaptSettings { parameters: params, iterations: 3, ensemble: no_ensemble(), ..AdaptSettings::default() };
+        play_with(plant, adapt, cycles)
+    }
+
+    /// Plays the adapting controller of settings `adapt` on `plant` for `cycles` cycles.
+    fn play_with(plant: &RobotParams, adapt: AdaptSettings, cycles: usize) -> (crate::SimResult, Adaptive) {
         let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
         let terrain = Terrain::flat();
-        // Without the ensemble: these tests are of the fit (the ensemble's own tests are below).
-        let ensemble = EnsembleSettings { members: 0, ..EnsembleSettings::default() };
-        let adapt = AdaptSettings { parameters: params, iterations: 3, ensemble, ..AdaptSettings::default() };
         let mpc = MpcSettings { depth: 2, ..MpcSettings::default() };
         let mut c = Adaptive::new(mpc, adapt, nominal, terrain.clone()).unwrap();
         let robot = Robot::new(plant.clone()).unwrap();
@@ -1133,20 +1142,14 @@ mod tests {
         assert!(fit.sensitivity[4] > 0.0 && fit.sensitivity[4] < 0.01 * largest, "{fit:?}");
         assert!(fit.estimate[4] < 1.0, "{fit:?}");
         // The knee alone, with no prior: its gap is still the only one, and the fit finds it.
-        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
-        let ensemble = EnsembleSettings { members: 0, ..EnsembleSettings::default() };
         let adapt = AdaptSettings {
             parameters: vec![AdaptParam::KneeSpringScale],
             prior_weight: 0.0,
             iterations: 6,
-            ensemble,
+            ensemble: no_ensemble(),
             ..AdaptSettings::default()
         };
-        let mpc = MpcSettings { depth: 2, ..MpcSettings::default() };
-        let mut c = Adaptive::new(mpc, adapt, nominal, Terrain::flat()).unwrap();
-        let robot = Robot::new(plant.clone()).unwrap();
-        let (terrain, start, opts) = (Terrain::flat(), Start::default(), SimOptions::default());
-        super::super::play(&mut c, &robot, &terrain, &start, &opts, 8).unwrap();
+        let (_, c) = play_with(&plant, adapt, 8);
         let est = c.estimate()[0];
         assert!((est - 0.8).abs() < 0.02, "knee spring scale {est}, fits {:?}", c.record().fits);
         assert!((c.planner().model().params().knee.k / 600.0 - est).abs() < 1e-9);
@@ -1171,8 +1174,7 @@ mod tests {
     fn observed(plant: &RobotParams, adapt: AdaptSettings, cycles: usize) -> Adaptive {
         let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
         let mpc = MpcSettings { depth: 1, ..MpcSettings::default() };
-        let ensemble = EnsembleSettings { members: 0, ..EnsembleSettings::default() };
-        let fixed = AdaptSettings { min_cycles: adapt.window, ensemble, ..adapt };
+        let fixed = AdaptSettings { min_cycles: adapt.window, ensemble: no_ensemble(), ..adapt };
         let mut c = Adaptive::new(mpc, fixed, nominal, Terrain::flat()).unwrap();
         let robot = Robot::new(plant.clone()).unwrap();
         let flat = Terrain::flat();
