@@ -59,3 +59,37 @@ def test_bad_label_requests_are_refused_by_field():
     env.reset(seed=0)
     with pytest.raises(TypeError, match="discrete"):
         env.expert_action()
+
+
+def test_a_filtered_controller_plans_from_nearer_the_truth_than_it_observes():
+    """Noise drawn here, the sensor's spread told in ``[filter.sensor]``: the state each decision
+    plans from (`planned_from`) is nearer the simulated truth than the noisy observation, while
+    without a filter it is the observation itself."""
+    import numpy as np
+
+    env = gym.HopEnv(max_steps=14, terrain=hopper.Terrain.flat(), y0=0.03, xdot0=0.1)
+    env.reset(seed=0)
+    robot, terrain = env._episode["robot"], env._episode["terrain"]
+    sigma = np.array([0.002, 0.002, 0.0175, 0.0175, 0.02, 0.02, 0.175, 0.175])
+    told = "[filter.sensor]\nposition_m = 0.002\nvelocity_mps = 0.02\nangle_rad = 0.0175\nrate_radps = 0.175\n"
+    plain, filtered = _hopper.ModelPredictive(robot, terrain), _hopper.ModelPredictive(robot, terrain, told)
+    assert filtered.planned_from is None
+    rng = np.random.default_rng(3)
+    observed_err, filtered_err = [], []
+    for k in range(14):
+        cycle, truth = env._episodes.state(0)
+        assert cycle == k
+        observed = truth + rng.normal(0.0, sigma)
+        a = filtered.decide(k, observed.tolist())
+        plain.decide(k, observed.tolist())
+        assert plain.planned_from == observed.tolist()
+        if k >= 4:
+            observed_err.append(np.sqrt(np.mean(((observed - truth) / sigma) ** 2)))
+            filtered_err.append(np.sqrt(np.mean(((np.array(filtered.planned_from) - truth) / sigma) ** 2)))
+        _, _, terminated, truncated, _ = env.step(a)
+        assert not terminated, f"fell at cycle {k}"
+    assert np.mean(filtered_err) < 0.7 * np.mean(observed_err), (filtered_err, observed_err)
+    with pytest.raises(ValueError, match=r"mpc.filter.gate = -1"):
+        _hopper.ModelPredictive(robot, terrain, "[filter]\ngate = -1.0\n")
+    with pytest.raises(ValueError, match="omega_hz"):
+        filtered.played_elsewhere(float("nan"))

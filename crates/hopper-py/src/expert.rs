@@ -59,6 +59,24 @@ impl ModelPredictive {
         self.inner.settings().depth
     }
 
+    /// The state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` its last decision planned from: with a
+    /// `[filter]` in its settings the filter's estimate, else the state observed (None before
+    /// its first decision).
+    #[getter]
+    fn planned_from(&self) -> Option<[f64; DIM]> {
+        self.inner.planned_from().copied()
+    }
+
+    /// The last cycle was played at `omega_hz` Hz, not at its choice: the next decision (and
+    /// its filter's prediction) starts from that frequency.
+    fn played_elsewhere(&mut self, omega_hz: f64) -> Result<()> {
+        if !(omega_hz.is_finite() && omega_hz > 0.0) {
+            return Err(Error::value(format!("omega_hz = {omega_hz}: must be finite and > 0 Hz")));
+        }
+        self.inner.played_elsewhere(omega_hz);
+        Ok(())
+    }
+
     /// Forgets the kept tree (a new episode begins).
     fn reset(&mut self) {
         self.inner.reset();

@@ -51,6 +51,7 @@ use crate::params::RobotParams;
 use crate::sim::{Episode, Robot, SimOptions, Start};
 use crate::terrain::Terrain;
 
+use super::state_filter::carried_covariance;
 use super::{model_predictive, DecisionWork, ModelPredictive, MpcSettings, Policy, View};
 
 /// A parameter the controller adapts.
@@ -186,64 +187,36 @@ impl SensorNoise {
 
     /// Checks the spec; errors name the field (`adapt.observation_noise.angle_rad`).
     pub fn validate(&self) -> Result<(), CoreError> {
+        self.validate_as("adapt.observation_noise")
+    }
+
+    /// Checks the spec as the table `table`; errors name the field (`TABLE.angle_rad`).
+    pub fn validate_as(&self, table: &str) -> Result<(), CoreError> {
         for (field, v) in [
-            ("adapt.observation_noise.position_m", self.position_m),
-            ("adapt.observation_noise.velocity_mps", self.velocity_mps),
-            ("adapt.observation_noise.angle_rad", self.angle_rad),
-            ("adapt.observation_noise.rate_radps", self.rate_radps),
+            ("position_m", self.position_m),
+            ("velocity_mps", self.velocity_mps),
+            ("angle_rad", self.angle_rad),
+            ("rate_radps", self.rate_radps),
         ] {
-            check(field, v, v.is_finite() && v > 0.0 && v <= 1.0, "must be in (0, 1]")?;
+            check(&format!("{table}.{field}"), v, v.is_finite() && v > 0.0 && v <= 1.0, "must be in (0, 1]")?;
         }
         Ok(())
     }
 }
 
-/// The step of [`propagated_covariance`]'s differences, in standard deviations of the entry
-/// moved: √3, the divided-difference filter's choice for a Gaussian (Nørgaard, Poulsen and
-/// Ravn 2000, "New developments in state estimation for nonlinear systems"), whose fourth moment
-/// it matches.
-pub const SPREAD_STEP: f64 = 1.732_050_807_568_877_2;
-
 /// The covariance of a transition's residual (the re-simulated end minus the observed end), in
 /// the state's units squared, where the observed start and the observed end each carry
-/// independent Gaussian noise of standard deviation `sigma` per entry: the start's noise carried
-/// through the one-cycle map `map` (start state → end state, `None` where the cycle fails) by
-/// the second-order divided-difference filter of Nørgaard, Poulsen and Ravn (their DD2), plus
-/// the end's own `diag(σ²)`. With `h` = [`SPREAD_STEP`] and `f±ⱼ = map(start ± h·σⱼ·eⱼ)`, the
-/// carried part is `Σⱼ (aⱼaⱼᵀ + bⱼbⱼᵀ)`, `aⱼ = (f+ⱼ − f−ⱼ)/(2h)` (the Jacobian's column times
-/// σⱼ: a linear map's `J·diag(σ²)·Jᵀ`, exactly) and `bⱼ = √(h² − 1)/(2h²)·(f+ⱼ + f−ⱼ −
-/// 2·map(start))` (the curvature: exact for a quadratic map, whose variance a linearisation
-/// underestimates). Where one side fails, `aⱼ` is one-sided and `bⱼ` left out; where both do, the
-/// entry's start noise is carried as nothing.
+/// independent Gaussian noise of standard deviation `sigma` per entry: the end's own `diag(σ²)`
+/// plus the start's noise carried through the one-cycle map `map` (start state → end state,
+/// `None` where the cycle fails) by the second-order divided-difference filter
+/// ([`carried_covariance`], its square root `diag(σ)`).
 pub fn propagated_covariance(
     start: &[f64; DIM],
     sigma: &[f64; DIM],
-    mut map: impl FnMut(&[f64; DIM]) -> Option<[f64; DIM]>,
+    map: impl FnMut(&[f64; DIM]) -> Option<[f64; DIM]>,
 ) -> SMatrix<f64, DIM, DIM> {
-    let centre = map(start).map(SMatrix::<f64, DIM, 1>::from);
-    let h = SPREAD_STEP;
-    let curvature = (h * h - 1.0).sqrt() / (2.0 * h * h);
-    let mut cov = SMatrix::<f64, DIM, DIM>::from_diagonal(&sigma.map(|s| s * s).into());
-    for j in 0..DIM {
-        let mut moved = |d: f64| {
-            let mut x = *start;
-            x[j] += d * sigma[j];
-            map(&x).map(SMatrix::<f64, DIM, 1>::from)
-        };
-        let (plus, minus) = (moved(h), moved(-h));
-        let (a, b) = match (plus, minus, centre) {
-            (Some(p), Some(m), Some(c)) => ((p - m) / (2.0 * h), Some((p + m - 2.0 * c) * curvature)),
-            (Some(p), Some(m), None) => ((p - m) / (2.0 * h), None),
-            (Some(p), None, Some(c)) => ((p - c) / h, None),
-            (None, Some(m), Some(c)) => ((c - m) / h, None),
-            _ => continue,
-        };
-        cov += a * a.transpose();
-        if let Some(b) = b {
-            cov += b * b.transpose();
-        }
-    }
-    cov
+    let diag = |v: [f64; DIM]| SMatrix::<f64, DIM, DIM>::from_diagonal(&v.into());
+    carried_covariance(start, &diag(*sigma), diag(sigma.map(|s| s * s)), map)
 }
 
 /// Planning robustly while the fit is young (the `[ensemble]` table of a `--adapt` file; every
@@ -643,7 +616,18 @@ impl Adaptive {
                 (normal(n.position_m), normal(n.velocity_mps), normal(n.angle_rad), normal(n.rate_radps));
             (ChaCha8Rng::seed_from_u64(n.seed), [p, p, a, a, v, v, r, r])
         });
-        let inner = ModelPredictive::new(MpcSettings { noise: None, ..settings }, nominal.clone(), terrain.clone())?;
+        // The planner sees the noisy state this controller draws: its filter is told the spread.
+        let told = settings.noise.as_ref().map(|n| SensorNoise {
+            position_m: n.position_m,
+            velocity_mps: n.velocity_mps,
+            angle_rad: n.angle_rad,
+            rate_radps: n.rate_radps,
+        });
+        let mut planner = MpcSettings { noise: None, ..settings };
+        if let Some(f) = &mut planner.filter {
+            f.sensor = f.sensor.take().or(told);
+        }
+        let inner = ModelPredictive::new(planner, nominal.clone(), terrain.clone())?;
         let estimate = adapt.parameters.iter().map(|p| p.nominal(&nominal)).collect();
         Ok(Adaptive {
             inner,
@@ -964,7 +948,7 @@ impl Adaptive {
 /// `start`: resumed there, told the cycle before's `before_hz`, or with `before_hz` `None` from
 /// the start pose read off `start` ([`start_of`]); `None` where it fails. A cycle simulated is
 /// counted in `work`.
-fn cycle_end(
+pub(super) fn cycle_end(
     robot: &Robot,
     terrain: &Terrain,
     start: &[f64; DIM],

@@ -19,6 +19,7 @@ mod load;
 pub mod mlp;
 pub mod model_predictive;
 mod open_loop;
+pub mod state_filter;
 
 pub use adaptive::{AdaptParam, AdaptRecord, AdaptSettings, Adaptive};
 pub use feedback::Greedy;
@@ -27,6 +28,7 @@ pub use load::{load, Loaded, Recorded};
 pub use mlp::{MlpDoc, MlpStudent, MLP_SCHEMA, MLP_SCHEMA_V1, MLP_SCHEMA_V2};
 pub use model_predictive::{ControllerRecord, Lookahead, LookaheadMap, ModelPredictive, MpcSettings, Noise};
 pub use open_loop::OpenLoop;
+pub use state_filter::FilterSettings;
 
 use crate::dynamics::DIM;
 use crate::error::CoreError;

@@ -12,7 +12,8 @@
 //!
 //! What it knows is a choice, not the plant: the robot it plans with ([`ModelPredictive::new`]),
 //! how far ahead it sees the ground (`preview_m`, flat beyond), and the noise on the state it
-//! observes ([`Noise`]). Its search tree is kept from one decision to the next: when the state
+//! observes ([`Noise`]), which a Kalman filter over the cycle map may clean before it plans
+//! ([`FilterSettings`]). Its search tree is kept from one decision to the next: when the state
 //! observed is the one its model predicted for the action it played, the branches it already
 //! simulated under that action are reused, so a decision costs only the cycles it had not
 //! simulated yet. With the model equal to the plant and the lookahead at the plant's tolerance,
@@ -38,6 +39,7 @@ use crate::params::RobotParams;
 use crate::sim::{Episode, Robot, SimOptions, Start};
 use crate::terrain::{Edge, Terrain};
 
+use super::state_filter::{FilterSettings, StateFilter};
 use super::{DecisionWork, Policy, View};
 
 /// The controller's settings (a `--mpc` TOML file; every key optional).
@@ -58,6 +60,10 @@ pub struct MpcSettings {
     pub preview_m: Option<f64>,
     /// Noise on the state it observes (default: none).
     pub noise: Option<Noise>,
+    /// Filters the observed state before planning from it ([`FilterSettings`]; default: plans
+    /// from the observation as it is).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub filter: Option<FilterSettings>,
     /// Keeps the search tree from one decision to the next where the model predicted the state
     /// observed (default true); false searches every decision afresh: the same choices, at more
     /// cost.
@@ -73,6 +79,7 @@ impl Default for MpcSettings {
             rtol: None,
             preview_m: None,
             noise: None,
+            filter: None,
             reuse: true,
         }
     }
@@ -139,7 +146,7 @@ impl MpcSettings {
                 check(field, v, v.is_finite() && (0.0..=1.0).contains(&v), "must be in [0, 1]")?;
             }
         }
-        Ok(())
+        self.filter.as_ref().map_or(Ok(()), FilterSettings::validate)
     }
 
     /// The most cycles one decision may simulate: `n` first actions, then `expand · n` per
@@ -195,6 +202,10 @@ pub struct ModelPredictive {
     /// The root of the tree kept from the last decision and the action played from it.
     kept: Option<(Node, usize)>,
     noise: Option<(ChaCha8Rng, [Normal<f64>; DIM])>,
+    /// The filter of the observed state (`None`: planned from as observed).
+    filter: Option<StateFilter>,
+    /// The state the last decision planned from (the filter's estimate, or the observation).
+    planned_from: Option<[f64; DIM]>,
     /// The shell's map over a batch of lookahead cycles (`None`: one after the other).
     map: Option<Arc<dyn LookaheadMap>>,
     /// The frequency played before a new model was set ([`ModelPredictive::set_model`]), Hz:
@@ -282,7 +293,11 @@ impl ModelPredictive {
             }
             None => None,
         };
+        let filter =
+            settings.filter.as_ref().and_then(|f| StateFilter::new(f, settings.noise.as_ref().map(Noise::sigma)));
         Ok(ModelPredictive {
+            filter,
+            planned_from: None,
             settings,
             model: Arc::new(Robot::new(model)?),
             terrain: Arc::new(terrain),
@@ -333,6 +348,9 @@ impl ModelPredictive {
     pub fn played_elsewhere(&mut self, omega_hz: f64) {
         self.kept = None;
         self.resumed_after = Some(omega_hz);
+        if let Some(f) = &mut self.filter {
+            f.played(omega_hz);
+        }
     }
 
     /// Decisions taken so far.
@@ -369,6 +387,16 @@ impl ModelPredictive {
     pub fn reset(&mut self) {
         self.kept = None;
         self.resumed_after = None;
+        self.planned_from = None;
+        if let Some(f) = &mut self.filter {
+            f.reset();
+        }
+    }
+
+    /// The state `[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]` the last decision planned from: with a
+    /// [`FilterSettings`] filter its estimate, else the state observed (`None` before the first).
+    pub fn planned_from(&self) -> Option<&[f64; DIM]> {
+        self.planned_from.as_ref()
     }
 
     /// The index into `actions_hz` of cycle `cycle`'s action, from the observed state `y`
@@ -380,10 +408,22 @@ impl ModelPredictive {
                 *v += n.sample(rng);
             }
         }
-        let view = self.view(y[0])?;
-        let mut root = self.root(cycle, &y, view)?;
         let before = self.work;
+        let mut view = self.view(y[0])?;
+        if let Some(f) = &mut self.filter {
+            let mut work = DecisionWork::default();
+            y = f.estimate(&self.model, &view, cycle, &y, &mut work);
+            self.work.cycles_simulated += work.cycles_simulated;
+            self.work.rhs_evals += work.rhs_evals;
+            // The ground as seen from the estimated hip.
+            view = self.view(y[0])?;
+        }
+        self.planned_from = Some(y);
+        let mut root = self.root(cycle, &y, view)?;
         let a = self.search(&mut root)?;
+        if let Some(f) = &mut self.filter {
+            f.played(self.settings.actions_hz[a]);
+        }
         self.per_decision.push(DecisionWork {
             cycles_simulated: self.work.cycles_simulated - before.cycles_simulated,
             rhs_evals: self.work.rhs_evals - before.rhs_evals,

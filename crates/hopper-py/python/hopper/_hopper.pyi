@@ -146,6 +146,12 @@ class ModelPredictive:
     @property
     def depth(self) -> int:
         """Its lookahead levels: motor cycles simulated ahead of each decision."""
+    @property
+    def planned_from(self) -> Optional[list[float]]:
+        """The state its last decision planned from: with a ``[filter]`` in its settings the
+        filter's estimate, else the state observed (None before its first decision)."""
+    def played_elsewhere(self, omega_hz: float) -> None:
+        """The last cycle was played at ``omega_hz`` Hz, not at its choice."""
     def reset(self) -> None:
         """Forgets the kept tree (a new episode begins)."""
     def work(self) -> dict[str, int]:
