@@ -740,7 +740,9 @@ impl Adaptive {
         let omega_hz = if self.confident || self.members.is_empty() {
             self.inner.decide_hz(cycle, &y)?
         } else {
-            let (a, predicted) = self.ensemble_decide(cycle, &y)?;
+            // The ensemble plans from the planner's filtered state, and the filter sees the cycle.
+            let planned = self.inner.estimate(cycle, &y)?;
+            let (a, predicted) = self.ensemble_decide(cycle, &planned)?;
             self.by_ensemble = Some(predicted);
             self.ensemble_cycles.push(cycle);
             self.episode_ensemble_cycles += 1;
@@ -1074,7 +1076,7 @@ impl Policy for Adaptive {
 mod tests {
     use super::*;
     use crate::params::DEFAULT_PRESET;
-    use crate::policy::Noise;
+    use crate::policy::{FilterSettings, Noise};
     use crate::sim::Start;
 
     /// Without the ensemble: these tests are of the fit (the ensemble's own tests are below).
@@ -1099,6 +1101,45 @@ mod tests {
         let r =
             super::super::play(&mut c, &robot, &terrain, &Start::default(), &SimOptions::default(), cycles).unwrap();
         (r, c)
+    }
+
+    #[test]
+    fn the_ensembles_cycles_reach_the_planners_filter() {
+        // Noise drawn here, its spread told to the planner's filter; the ensemble decides the
+        // first three cycles. The next three, the planner's first included, plan from a fused
+        // estimate (not the observation, which a restart would give) near the truth (not a
+        // stale cycle's).
+        let nominal = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        let terrain = Terrain::flat();
+        let sensor = SensorNoise { position_m: 0.002, velocity_mps: 0.02, angle_rad: 0.0175, rate_radps: 0.175 };
+        let filter = FilterSettings { sensor: Some(sensor.clone()), ..FilterSettings::default() };
+        let mpc = MpcSettings { depth: 2, filter: Some(filter), ..MpcSettings::default() };
+        let ensemble = EnsembleSettings { members: 2, max_cycles: Some(3), ..EnsembleSettings::default() };
+        let adapt = AdaptSettings { iterations: 2, ensemble, ..AdaptSettings::default() };
+        let mut c = Adaptive::new(mpc, adapt, nominal.clone(), terrain.clone()).unwrap();
+        let robot = Robot::new(nominal).unwrap();
+        let mut ep = Episode::new(&robot, &terrain, Start::default(), SimOptions::default()).unwrap();
+        let sigma = sensor.sigma();
+        let normals = sigma.map(|s| Normal::new(0.0, s).unwrap());
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for k in 0..4 {
+            let truth = *ep.state();
+            let mut y = truth;
+            for (v, n) in y.iter_mut().zip(&normals) {
+                *v += n.sample(&mut rng);
+            }
+            let w = c.decide_hz(k, &y).unwrap();
+            let planned = *c.planner().planned_from().unwrap();
+            if k == 0 {
+                assert_eq!(planned, y, "the first cycle starts from the observation");
+            } else {
+                assert_ne!(planned, y, "cycle {k}: planned from the observation (the filter restarted)");
+                let off = (0..DIM).map(|i| ((planned[i] - truth[i]) / sigma[i]).powi(2)).sum::<f64>() / DIM as f64;
+                assert!(off.sqrt() < 3.0, "cycle {k}: {:.1} σ from the truth", off.sqrt());
+            }
+            ep.advance(w).unwrap();
+        }
+        assert_eq!(c.record().ensemble_cycles, vec![0, 1, 2]);
     }
 
     #[test]

@@ -409,16 +409,8 @@ impl ModelPredictive {
             }
         }
         let before = self.work;
-        let mut view = self.view(y[0])?;
-        if let Some(f) = &mut self.filter {
-            let mut work = DecisionWork::default();
-            y = f.estimate(&self.model, &view, cycle, &y, &mut work);
-            self.work.cycles_simulated += work.cycles_simulated;
-            self.work.rhs_evals += work.rhs_evals;
-            // The ground as seen from the estimated hip.
-            view = self.view(y[0])?;
-        }
-        self.planned_from = Some(y);
+        let y = self.estimate(cycle, &y)?;
+        let view = self.view(y[0])?;
         let mut root = self.root(cycle, &y, view)?;
         let a = self.search(&mut root)?;
         if let Some(f) = &mut self.filter {
@@ -430,6 +422,27 @@ impl ModelPredictive {
         });
         self.kept = Some((root, a));
         Ok(a)
+    }
+
+    /// The state a decision at cycle `cycle` plans from, given the observed `y` (noise already
+    /// drawn): with a filter ([`FilterSettings`]) its estimate, the filter advanced by this
+    /// cycle, else `y` itself. [`ModelPredictive::decide`] calls it; a caller that decides a
+    /// cycle another way (the adapting controller's ensemble) calls it instead, then tells the
+    /// frequency played ([`ModelPredictive::played_elsewhere`]), so the filter sees every cycle.
+    /// The filter's cycles count in the controller's work.
+    pub fn estimate(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<[f64; DIM], CoreError> {
+        let mut y = *y;
+        if self.filter.is_some() {
+            let view = self.view(y[0])?;
+            let mut work = DecisionWork::default();
+            if let Some(f) = &mut self.filter {
+                y = f.estimate(&self.model, &view, cycle, &y, &mut work);
+            }
+            self.work.cycles_simulated += work.cycles_simulated;
+            self.work.rhs_evals += work.rhs_evals;
+        }
+        self.planned_from = Some(y);
+        Ok(y)
     }
 
     /// The frequency of [`ModelPredictive::decide`]'s action, Hz.
