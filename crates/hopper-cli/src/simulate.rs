@@ -41,7 +41,7 @@ pub struct Args {
     policy: Option<String>,
     /// Play the model-predictive controller (docs/generalization.md): each cycle it simulates
     /// its own model a few cycles ahead from the state it observes. Settings from MPC.toml
-    /// (actions_hz, depth, expand, rtol, preview_m, reuse, [noise]); the defaults without one.
+    /// (actions_hz, depth, expand, rtol, preview_m, reuse, [noise], [filter]); the defaults without one.
     #[arg(
         long,
         value_name = "MPC.toml",
