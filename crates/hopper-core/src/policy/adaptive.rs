@@ -192,15 +192,20 @@ impl SensorNoise {
 
     /// Checks the spec as the table `table`; errors name the field (`TABLE.angle_rad`).
     pub fn validate_as(&self, table: &str) -> Result<(), CoreError> {
-        for (field, v) in [
+        for (field, v) in self.by_field() {
+            check(&format!("{table}.{field}"), v, v.is_finite() && v > 0.0 && v <= 1.0, "must be in (0, 1]")?;
+        }
+        Ok(())
+    }
+
+    /// Each kind's standard deviation under its field's name.
+    pub(crate) fn by_field(&self) -> [(&'static str, f64); 4] {
+        [
             ("position_m", self.position_m),
             ("velocity_mps", self.velocity_mps),
             ("angle_rad", self.angle_rad),
             ("rate_radps", self.rate_radps),
-        ] {
-            check(&format!("{table}.{field}"), v, v.is_finite() && v > 0.0 && v <= 1.0, "must be in (0, 1]")?;
-        }
-        Ok(())
+        ]
     }
 }
 

@@ -117,7 +117,7 @@ impl FilterSettings {
             s.validate_as("mpc.filter.sensor")?;
         }
         if let Some(m) = &self.model {
-            for (field, v) in kinds(m) {
+            for (field, v) in m.by_field() {
                 let field = format!("mpc.filter.model.{field}");
                 check(&field, v, v.is_finite() && (0.0..=1.0).contains(&v), "must be in [0, 1]")?;
             }
@@ -125,16 +125,6 @@ impl FilterSettings {
         let g = self.gate;
         check("mpc.filter.gate", g, g.is_finite() && g > 0.0, "must be finite and > 0")
     }
-}
-
-/// The four kinds of quantity of a spread, by field name.
-fn kinds(s: &SensorNoise) -> [(&'static str, f64); 4] {
-    [
-        ("position_m", s.position_m),
-        ("velocity_mps", s.velocity_mps),
-        ("angle_rad", s.angle_rad),
-        ("rate_radps", s.rate_radps),
-    ]
 }
 
 /// The filter's estimate at the last decision and what was played from it.
