@@ -52,7 +52,7 @@ use crate::sim::{Episode, Robot, SimOptions, Start};
 use crate::terrain::Terrain;
 
 use super::state_filter::carried_covariance;
-use super::{model_predictive, DecisionWork, ModelPredictive, MpcSettings, Policy, View};
+use super::{model_predictive, DecisionWork, ModelPredictive, MpcSettings, Noise, Policy, View};
 
 /// A parameter the controller adapts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -622,12 +622,7 @@ impl Adaptive {
             (ChaCha8Rng::seed_from_u64(n.seed), [p, p, a, a, v, v, r, r])
         });
         // The planner sees the noisy state this controller draws: its filter is told the spread.
-        let told = settings.noise.as_ref().map(|n| SensorNoise {
-            position_m: n.position_m,
-            velocity_mps: n.velocity_mps,
-            angle_rad: n.angle_rad,
-            rate_radps: n.rate_radps,
-        });
+        let told = settings.noise.as_ref().map(Noise::spread);
         let mut planner = MpcSettings { noise: None, ..settings };
         if let Some(f) = &mut planner.filter {
             f.sensor = f.sensor.take().or(told);
@@ -1594,16 +1589,6 @@ mod tests {
         assert!((0.8..1.6).contains(&per_entry), "χ² per entry {per_entry}");
     }
 
-    /// What the controller is told of a variant's observation noise: its sigmas, without the seed.
-    fn told_of(n: &Noise) -> SensorNoise {
-        SensorNoise {
-            position_m: n.position_m,
-            velocity_mps: n.velocity_mps,
-            angle_rad: n.angle_rad,
-            rate_radps: n.rate_radps,
-        }
-    }
-
     /// The default set's observation noise (2 mm, 2 cm/s, 1°, 10°/s), seed 1.
     fn default_noise() -> Noise {
         Noise {
@@ -1633,7 +1618,7 @@ mod tests {
 
     #[test]
     fn told_the_sensors_noise_a_noisy_fit_becomes_confident_and_untold_never() {
-        let told = told_of(&default_noise());
+        let told = default_noise().spread();
         let cycles = 6;
         let told = AdaptSettings {
             observation_noise: Some(Box::new(told)),

@@ -39,6 +39,7 @@ use crate::params::RobotParams;
 use crate::sim::{Episode, Robot, SimOptions, Start};
 use crate::terrain::{Edge, Terrain};
 
+use super::adaptive::SensorNoise;
 use super::state_filter::{FilterSettings, StateFilter};
 use super::{DecisionWork, Policy, View};
 
@@ -106,6 +107,16 @@ impl Noise {
     /// its unit.
     pub fn sigma(&self) -> [f64; DIM] {
         state_sigma(self.position_m, self.velocity_mps, self.angle_rad, self.rate_radps)
+    }
+
+    /// The spread without the draws: what a controller told of this noise knows of it.
+    pub fn spread(&self) -> SensorNoise {
+        SensorNoise {
+            position_m: self.position_m,
+            velocity_mps: self.velocity_mps,
+            angle_rad: self.angle_rad,
+            rate_radps: self.rate_radps,
+        }
     }
 }
 
