@@ -2,7 +2,7 @@
 //! (docs/robustness.md). The plan, the episodes and the document are
 //! `hopper_core::robustness`'s; this maps the episodes over the pool.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use hopper_core::generalization::Protocol;
@@ -111,13 +111,7 @@ fn contenders(a: &Args) -> CliResult<Vec<Contender>> {
     }
     contenders.push(Contender::Fixed(FLOOR_HZ));
     let settings = match &a.mpc {
-        Some(path) => {
-            let text = io::read_text("--mpc", path)?;
-            let s: MpcSettings = hopper_core::error::parse_toml("mpc", &text)
-                .map_err(|e| CliError::input(format!("--mpc {}: {e}", path.display())))?;
-            s.validate().map_err(|e| CliError::input(format!("--mpc {}: {e}", path.display())))?;
-            s
-        }
+        Some(path) => mpc_settings(path)?,
         None => MpcSettings::default(),
     };
     if !a.no_mpc {
@@ -127,6 +121,14 @@ fn contenders(a: &Args) -> CliResult<Vec<Contender>> {
         contenders.push(Contender::Adaptive(settings, io::adapt_settings(file)?));
     }
     Ok(contenders)
+}
+
+/// The controller's settings of `--mpc FILE`, checked; errors name the file and the field.
+fn mpc_settings(path: &Path) -> CliResult<MpcSettings> {
+    let bad = |e: hopper_core::CoreError| CliError::input(format!("--mpc {}: {e}", path.display()));
+    let s: MpcSettings = hopper_core::error::parse_toml("mpc", &io::read_text("--mpc", path)?).map_err(bad)?;
+    s.validate().map_err(bad)?;
+    Ok(s)
 }
 
 /// One line per variant, then one per policy on it: steps and distance (median / mean / min),
@@ -155,6 +157,57 @@ fn print_rows(doc: &RobustnessDoc) {
                 s.mean_distance_m,
                 s.min_distance_m
             );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The files docs/robustness.md's commands name, as the study reads them: a `[[variant]]`
+    /// file through `--variants` (every variant applied to the default robot), an `adapt*.toml`
+    /// through `--adapt`, a plant of `plant-model/` through `--robot`, the rest through `--mpc`.
+    /// A key renamed in the core without its example breaks here, not in a user's hands.
+    #[test]
+    fn every_example_file_of_the_robustness_study_is_read_as_its_flag_reads_it() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+        let nominal = hopper_core::params::RobotParams::preset(hopper_core::params::DEFAULT_PRESET).unwrap();
+        let mut read = vec![];
+        for dir in ["robustness", "benchmark/plant-model"] {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            files.sort();
+            for path in files {
+                let text = std::fs::read_to_string(&path).unwrap();
+                let name = path.file_name().unwrap().to_string_lossy().into_owned();
+                let kind = if text.contains("[[variant]]") {
+                    let v = Variants::from_toml_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+                    v.robots(&nominal).unwrap_or_else(|e| panic!("{name}: {e}"));
+                    "variants"
+                } else if name.starts_with("adapt") {
+                    io::adapt_settings(path.to_str().unwrap()).unwrap_or_else(|e| panic!("{name}: {}", e.message));
+                    "adapt"
+                } else if dir.ends_with("plant-model") {
+                    let plant = hopper_core::params::RobotParams::from_toml_over(None, &text)
+                        .unwrap_or_else(|e| panic!("{name}: {e}"));
+                    assert_ne!(plant, nominal, "{name} changes nothing");
+                    "robot"
+                } else {
+                    mpc_settings(&path).unwrap_or_else(|e| panic!("{name}: {}", e.message));
+                    "mpc"
+                };
+                read.push((name, kind));
+            }
+        }
+        // The deeper search the docs measure is what its file asks for.
+        let deep = mpc_settings(&root.join("robustness/depth4.toml")).unwrap();
+        assert_eq!((deep.depth, deep.expand), (4, MpcSettings::default().expand));
+        for kind in ["variants", "adapt", "robot", "mpc"] {
+            assert!(read.iter().any(|(_, k)| *k == kind), "no {kind} file among {read:?}");
         }
     }
 }
