@@ -66,7 +66,7 @@ impl RobotFlags {
 }
 
 /// The robot of `--robot FILE` over `--preset NAME`, or the preset alone, or the default preset.
-fn load_robot(file: Option<&Path>, preset: Option<&str>) -> CliResult<RobotParams> {
+pub(crate) fn load_robot(file: Option<&Path>, preset: Option<&str>) -> CliResult<RobotParams> {
     match (file, preset) {
         (Some(path), _) => RobotParams::from_toml_over(preset, &read_text("--robot", path)?)
             .map_err(|e| CliError::input(format!("--robot {}: {e}", path.display()))),

@@ -192,8 +192,7 @@ mod tests {
                     io::adapt_settings(path.to_str().unwrap()).unwrap_or_else(|e| panic!("{name}: {}", e.message));
                     "adapt"
                 } else if dir.ends_with("plant-model") {
-                    let plant = hopper_core::params::RobotParams::from_toml_over(None, &text)
-                        .unwrap_or_else(|e| panic!("{name}: {e}"));
+                    let plant = io::load_robot(Some(&path), None).unwrap_or_else(|e| panic!("{name}: {}", e.message));
                     assert_ne!(plant, nominal, "{name} changes nothing");
                     "robot"
                 } else {
