@@ -468,8 +468,7 @@ struct Noisy {
 
 impl Noisy {
     fn new(inner: Box<dyn Policy>, n: &Noise) -> Self {
-        let (p, v, a, r) = (n.position_m, n.velocity_mps, n.angle_rad, n.rate_radps);
-        Noisy { inner, rng: ChaCha8Rng::seed_from_u64(n.seed), sigma: [p, p, a, a, v, v, r, r] }
+        Noisy { inner, rng: ChaCha8Rng::seed_from_u64(n.seed), sigma: n.sigma() }
     }
 }
 

@@ -616,10 +616,8 @@ impl Adaptive {
             .map(|i| Robot::new(with_tolerance(dist.sample(&nominal, adapt.ensemble.seed, i)?, settings.rtol)))
             .collect::<Result<Vec<_>, _>>()?;
         let noise = settings.noise.as_ref().map(|n| {
-            let normal = |s: f64| Normal::new(0.0, s).expect("a validated, finite sigma");
-            let (p, v, a, r) =
-                (normal(n.position_m), normal(n.velocity_mps), normal(n.angle_rad), normal(n.rate_radps));
-            (ChaCha8Rng::seed_from_u64(n.seed), [p, p, a, a, v, v, r, r])
+            let normal = n.sigma().map(|s| Normal::new(0.0, s).expect("a validated, finite sigma"));
+            (ChaCha8Rng::seed_from_u64(n.seed), normal)
         });
         // The planner sees the noisy state this controller draws: its filter is told the spread.
         let told = settings.noise.as_ref().map(Noise::spread);
