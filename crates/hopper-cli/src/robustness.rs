@@ -202,9 +202,11 @@ mod tests {
                 read.push((name, kind));
             }
         }
-        // The deeper search the docs measure is what its file asks for.
-        let deep = mpc_settings(&root.join("robustness/depth4.toml")).unwrap();
-        assert_eq!((deep.depth, deep.expand), (4, MpcSettings::default().expand));
+        // The deeper searches the docs measure are what their files ask for.
+        for depth in [4, 5] {
+            let deep = mpc_settings(&root.join(format!("robustness/depth{depth}.toml"))).unwrap();
+            assert_eq!((deep.depth, deep.expand), (depth, MpcSettings::default().expand));
+        }
         for kind in ["variants", "adapt", "robot", "mpc"] {
             assert!(read.iter().any(|(_, k)| *k == kind), "no {kind} file among {read:?}");
         }
