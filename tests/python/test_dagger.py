@@ -14,7 +14,7 @@ from pathlib import Path
 import hopper
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import ROOT, run_cli
 from hopper import _hopper
 
 pytest.importorskip("sklearn")
@@ -357,3 +357,81 @@ def test_a_history_student_trains_on_what_was_played_and_the_core_plays_its_clas
         doc["replay"]["distance"], doc["replay"]["cycles"])
     with pytest.raises(ValueError, match="history = 9"):
         dg.dagger(tmp_path / "x.json", history=9, **TOY)
+
+
+SHIELDED = dict(TOY, max_iter=5, target="shielded")
+
+
+@pytest.fixture(scope="module")
+def toy_shielded(tmp_path_factory):
+    """A toy shielded run fine-tuning the committed look-ahead student, and its folder."""
+    d = tmp_path_factory.mktemp("shielded")
+    init = ROOT / "examples" / "policies" / "student.json"
+    res = dg.dagger(d / "student.json", data=d / "data", init=init, **SHIELDED)
+    return d, res, init
+
+
+def test_a_shielded_student_starts_from_its_file_and_learns_what_its_rollouts_played(toy_shielded):
+    d, res, init = toy_shielded
+    start = json.loads(init.read_text())["policy"]
+    for r in range(2):
+        arrays, meta = dg.load_round(d / "data" / f"round-{r}.npz")
+        played, sh = arrays["played"], arrays["shielded"]
+        assert meta["beta"] == 0.0 and "shielded" in meta["digests"] and sh.shape == played.shape
+        assert res["rounds"][r]["shielded"] == int(sh.sum())
+        if r == 0:
+            # Round 0 rolled out the file itself: its own action wherever the shield let it be.
+            as_file, _ = dg.fine_tune(start, arrays["observations"], played, 0, 0, 1e-4)
+            own = dg.student_actions(as_file, arrays["observations"])
+            assert sh.any(), "the toy must need the shield"
+            assert (played[~sh] == own[~sh]).all() and (played[sh] != own[sh]).all()
+    doc = json.loads((d / "student.json").read_text())
+    tuned = doc["policy"]
+    for key in ("ahead_m", "input_mean", "input_scale", "input_clip", "hidden_activation", "actions_hz"):
+        assert tuned[key] == start[key], key
+    assert tuned["layers"] != start["layers"], "fine-tuning moved the weights"
+    settings = doc["training"]["settings"]
+    assert settings["init"] == dg._sha256(json.dumps(start, separators=(",", ":")).encode())
+    assert doc["training"]["labelled_states"] == sum(r["labels"] for r in res["rounds"])
+    # Weights: all ones is no weighting, and a weight on the shielded states changes the fit.
+    arrays, _ = dg.load_round(d / "data" / "round-0.npz")
+    x, y, sh = arrays["observations"], arrays["played"], arrays["shielded"]
+    plain = dg.fine_tune(start, x, y, 0, 20, 1e-3)[1]
+    assert dg.fine_tune(start, x, y, 0, 20, 1e-3, np.ones(len(y)))[1] == plain
+    assert dg.fine_tune(start, x, y, 0, 20, 1e-3, np.where(sh, 50.0, 1.0))[1] != plain
+    # The core plays the fine-tuned classifier, clipped inputs and tanh units included.
+    obs, played = _rust_play(tuned)
+    assert len(played) >= 1000
+    got = dg.student_actions(res["classifier"], obs)
+    assert (got == played).all(), f"{(got != played).sum()} of {len(played)} differ"
+
+
+def test_a_shielded_run_gives_the_same_bytes_twice_and_refuses_what_it_cannot_start_from(toy_shielded, tmp_path):
+    d, _, init = toy_shielded
+    dg.dagger(tmp_path / "student.json", data=tmp_path / "data", init=init, **SHIELDED)
+    assert (tmp_path / "student.json").read_bytes() == (d / "student.json").read_bytes()
+    for r in range(2):
+        assert (tmp_path / "data" / f"round-{r}.npz").read_bytes() == (d / "data" / f"round-{r}.npz").read_bytes()
+    # A changed shield record is refused naming the array.
+    src = tmp_path / "data" / "round-1.npz"
+    with np.load(src) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["shielded"] = ~arrays["shielded"]
+    with zipfile.ZipFile(src, "w") as zf:
+        for k, a in arrays.items():
+            with zf.open(f"{k}.npy", "w") as f:
+                np.lib.format.write_array(f, a)
+    with pytest.raises(ValueError, match=r"round-1.npz: shielded: does not match its digest"):
+        dg.load_round(src)
+    with pytest.raises(ValueError, match="init = None"):
+        dg.dagger(tmp_path / "x.json", **SHIELDED)
+    with pytest.raises(ValueError, match="only target = 'shielded'"):
+        dg.dagger(tmp_path / "x.json", init=init, **TOY)
+    with pytest.raises(ValueError, match=r"ahead_m = \[\]: the init file reads"):
+        dg.dagger(tmp_path / "x.json", init=init, blind=True, **SHIELDED)
+    with pytest.raises(ValueError, match="learning_rate = 0.0"):
+        dg.dagger(tmp_path / "x.json", init=init, learning_rate=0.0, **SHIELDED)
+    sim = tmp_path / "sim.json"
+    sim.write_text('{"schema": "hopper.sim/2"}\n')
+    with pytest.raises(ValueError):
+        dg.dagger(tmp_path / "x.json", init=sim, **SHIELDED)

@@ -28,7 +28,9 @@ use crate::robot::{Robot, Terrain};
 /// text of a `hopper.mlp/3` file's `policy`, None: the expert plays) plays each cycle unless
 /// the cycle's draw (stream = the episode's index of seed `seed`) is below `beta`. The
 /// observations recorded read the ground `ahead_m` m ahead, then the last `history_cycles`
-/// cycles' start states and frequencies played (0..=8). Episodes run on `jobs` threads
+/// cycles' start states and frequencies played (0..=8). With `shield` (needs the expert and a
+/// student) the expert plays its own action wherever the student's would not survive its whole
+/// lookahead (`hopper_core::policy::dagger::RolloutSpec::shield`). Episodes run on `jobs` threads
 /// (None: one per core); `progress` (a label) shows a bar on stderr. The result does not
 /// depend on the thread count.
 ///
@@ -40,10 +42,10 @@ use crate::robot::{Robot, Terrain};
 /// lookahead cycles its best branch survived, the actions surviving one more cycle after its
 /// best scored branch, that branch's progress from the state, −inf where the first cycle
 /// failed; `hopper_core::policy::model_predictive::ActionScore`, whose rule over them gives the
-/// label); per-episode arrays `cycles` (leg cycles completed), `distance` (m) and the list `outcome` (`completed` or the failure); and `work`, a dict
+/// label); with `shield`, `shielded` (bool, per cycle: the expert overrode the student there); per-episode arrays `cycles` (leg cycles completed), `distance` (m) and the list `outcome` (`completed` or the failure); and `work`, a dict
 /// of the expert's `decisions`, `cycles_simulated`, `rhs_evals`.
 #[pyfunction]
-#[pyo3(signature = (robots, terrains, episodes, student = None, beta = 1.0, expert = true, settings = None, seed = 0, max_cycles = 50, ahead_m = vec![], history_cycles = 0, jobs = None, progress = None))]
+#[pyo3(signature = (robots, terrains, episodes, student = None, beta = 1.0, expert = true, settings = None, seed = 0, max_cycles = 50, ahead_m = vec![], history_cycles = 0, shield = false, jobs = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn dagger_rollouts<'py>(
     py: Python<'py>,
@@ -58,6 +60,7 @@ pub fn dagger_rollouts<'py>(
     max_cycles: usize,
     ahead_m: Vec<f64>,
     history_cycles: usize,
+    shield: bool,
     jobs: Option<i64>,
     progress: Option<&str>,
 ) -> Result<Bound<'py, PyDict>> {
@@ -109,6 +112,7 @@ pub fn dagger_rollouts<'py>(
             stream: e as u64,
             ahead_m: ahead_m.clone(),
             history_cycles,
+            shield,
         };
         let r = rollout(&spec)?;
         if let Some(b) = &bar {
@@ -127,6 +131,7 @@ pub fn dagger_rollouts<'py>(
     let (mut score_cycles, mut score_next, mut score_progress) = (vec![], vec![], vec![]);
     let (mut episode, mut cycle, mut states, mut obs, mut labels, mut played) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let mut shielded: Vec<bool> = vec![];
     let (mut decisions, mut cycles_simulated, mut rhs_evals) = (0u64, 0u64, 0u64);
     for (e, r) in out.iter().enumerate() {
         for k in 0..r.states.len() {
@@ -142,6 +147,7 @@ pub fn dagger_rollouts<'py>(
             score_progress.push(s.progress_m);
         }
         played.extend(r.played.iter().map(|&a| a as i64));
+        shielded.extend_from_slice(&r.shielded);
         decisions += r.labels.len() as u64;
         cycles_simulated += r.work.cycles_simulated;
         rhs_evals += r.work.rhs_evals;
@@ -155,6 +161,9 @@ pub fn dagger_rollouts<'py>(
     d.set_item("observations", obs.into_pyarray(py).reshape([n, width])?)?;
     d.set_item("labels", labels.into_pyarray(py))?;
     d.set_item("played", played.into_pyarray(py))?;
+    if shield {
+        d.set_item("shielded", shielded.into_pyarray(py))?;
+    }
     d.set_item("score_cycles", score_cycles.into_pyarray(py).reshape([labelled, actions])?)?;
     d.set_item("score_next", score_next.into_pyarray(py).reshape([labelled, actions])?)?;
     d.set_item("score_progress_m", score_progress.into_pyarray(py).reshape([labelled, actions])?)?;

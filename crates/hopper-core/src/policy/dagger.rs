@@ -54,6 +54,12 @@ pub struct RolloutSpec<'a> {
     /// Past cycles the observations recorded carry after the look-ahead (0..=8; a student that
     /// reads its past and is mixed with the expert must read the same, and the same ahead).
     pub history_cycles: usize,
+    /// The expert shields the student (SafeDAgger-like; needs both): where the student's action
+    /// differs from the expert's and no branch under it survives the expert's whole lookahead
+    /// ([`ModelPredictive::survives`]), the least change that has one is played instead: of the
+    /// actions that do, the one nearest the student's in the order of `actions_hz` (the lower
+    /// of two as near), or the expert's own where none does. `Rollout::shielded` records where.
+    pub shield: bool,
 }
 
 /// What a rollout visited and did.
@@ -71,6 +77,9 @@ pub struct Rollout {
     pub scores: Vec<Vec<ActionScore>>,
     /// The action index played at each cycle.
     pub played: Vec<usize>,
+    /// With the shield, whether it played the expert's action over the student's at each cycle
+    /// (empty without it).
+    pub shielded: Vec<bool>,
     /// How far it got and how it ended.
     pub score: EpisodeScore,
     /// The expert's work.
@@ -83,6 +92,7 @@ struct Mixer {
     student: Option<MlpStudent>,
     actions_hz: Vec<f64>,
     beta: f64,
+    shield: bool,
     rng: ChaCha8Rng,
     observation: Observation,
     /// The cycles played, for the observations recorded.
@@ -111,10 +121,14 @@ impl Policy for Mixer {
             None => None,
         };
         let u = (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+        let mut shielded = false;
         let a = match (label, student) {
             (Some(l), Some(s)) => {
                 if u < self.beta {
                     l
+                } else if self.shield && s != l && self.survives(s)? < self.expert_depth() {
+                    shielded = true;
+                    self.nearest_way_on(s)?.unwrap_or(l)
                 } else {
                     s
                 }
@@ -128,6 +142,9 @@ impl Policy for Mixer {
             self.out.scores.push(e.scores().to_vec());
         }
         self.out.played.push(a);
+        if self.shield {
+            self.out.shielded.push(shielded);
+        }
         let hz = self.actions_hz[a];
         self.history.record(&obs, hz);
         self.out.observations.push(obs);
@@ -142,12 +159,42 @@ impl Policy for Mixer {
     }
 }
 
+impl Mixer {
+    /// The expert's lookahead levels.
+    fn expert_depth(&self) -> usize {
+        self.expert.as_ref().map_or(0, |e| e.settings().depth)
+    }
+
+    /// How many lookahead cycles the student's action `a` survives, by the expert's search.
+    fn survives(&mut self, a: usize) -> Result<usize, CoreError> {
+        self.expert.as_mut().map_or(Ok(0), |e| e.survives(a))
+    }
+
+    /// The action nearest `a` (by index, the lower first) whose branches survive the expert's
+    /// whole lookahead, if any.
+    fn nearest_way_on(&mut self, a: usize) -> Result<Option<usize>, CoreError> {
+        let (n, depth) = (self.actions_hz.len(), self.expert_depth());
+        for d in 1..n {
+            for b in [a.checked_sub(d), Some(a + d).filter(|&b| b < n)].into_iter().flatten() {
+                if self.survives(b)? == depth {
+                    return Ok(Some(b));
+                }
+            }
+        }
+        Ok(None)
+    }
+}
+
 /// Plays one rollout (see the module's doc). Errors name the field: a `beta` outside [0, 1],
 /// neither expert nor student, a student whose `actions_hz` differ from the expert's, a
 /// student that reads its history mixed with an expert whose recorded observation is not its
-/// input (another `history_cycles` or `ahead_m`; alone it plays as [`MlpStudent`] does).
+/// input (another `history_cycles` or `ahead_m`; alone it plays as [`MlpStudent`] does), a
+/// shield without both an expert and a student.
 pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
     check("beta", spec.beta, (0.0..=1.0).contains(&spec.beta), "must be in [0, 1]")?;
+    if spec.shield && (spec.expert.is_none() || spec.student.is_none()) {
+        return Err(CoreError::invalid("shield", true, "needs an expert and a student"));
+    }
     if let Some(s) = spec.student.filter(|s| s.history_cycles > 0 && spec.expert.is_some()) {
         if s.history_cycles != spec.history_cycles {
             return Err(CoreError::invalid(
@@ -188,6 +235,7 @@ pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
         student,
         actions_hz,
         beta: spec.beta,
+        shield: spec.shield,
         rng,
         observation: Observation::new(spec.ahead_m.clone())?,
         history: History::new(spec.history_cycles)?,
@@ -197,6 +245,7 @@ pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
             labels: vec![],
             scores: vec![],
             played: vec![],
+            shielded: vec![],
             score: EpisodeScore { distance: 0.0, cycles: 0, outcome: None },
             work: Default::default(),
         },
@@ -251,6 +300,7 @@ mod tests {
             stream: 1,
             ahead_m: vec![0.3],
             history_cycles: 0,
+            shield: false,
         };
         let alone = rollout(&spec(0.0, None)).unwrap();
         assert!(alone.labels.is_empty() && alone.played.iter().all(|&a| a == 6));
@@ -316,6 +366,7 @@ mod tests {
             stream: 2,
             ahead_m: vec![],
             history_cycles: 1,
+            shield: false,
         };
         let r = rollout(&spec).unwrap();
         assert!(r.played.len() >= 6, "{:?}", r.score);
@@ -342,6 +393,75 @@ mod tests {
             }
         }
         assert!(overridden > 0 && own > 0, "the test must see both: {overridden} overrides, {own} own");
+    }
+
+    #[test]
+    fn the_shield_plays_the_expert_only_where_the_students_action_has_no_way_on() {
+        let plant = Robot::new(RobotParams::default()).unwrap();
+        let terrain = Terrain::three_steps(0.02).unwrap();
+        let settings = MpcSettings { depth: 2, ..MpcSettings::default() };
+        let mut not_the_experts = 0;
+        for a in [0, 9] {
+            let student = constant(a);
+            let spec = |shield: bool, expert: Option<(RobotParams, MpcSettings)>| RolloutSpec {
+                plant: &plant,
+                terrain: &terrain,
+                start: Start::default(),
+                max_cycles: 20,
+                expert,
+                student: Some(&student),
+                beta: 0.0,
+                seed: 1,
+                stream: 0,
+                ahead_m: vec![],
+                history_cycles: 0,
+                shield,
+            };
+            let alone = rollout(&spec(false, None)).unwrap();
+            let r = rollout(&spec(true, Some((RobotParams::default(), settings.clone())))).unwrap();
+            assert_eq!(r.shielded.len(), r.played.len());
+            // At each state a fresh controller of the same settings says whether the student's
+            // action survives both lookahead cycles; the shield overrides exactly where it does
+            // not, with the nearest action that does.
+            for (k, state) in r.states.iter().enumerate() {
+                let mut judge =
+                    ModelPredictive::new(settings.clone(), RobotParams::default(), terrain.clone()).unwrap();
+                let mut ep =
+                    crate::sim::Episode::new(&plant, &terrain, Start::default(), SimOptions::default()).unwrap();
+                for &b in &r.played[..k] {
+                    ep.advance(PAPER_HZ[b]).unwrap();
+                }
+                assert_eq!(ep.state(), state, "cycle {k}: the recorded state is the replayed one");
+                let label = judge.decide(k, state).unwrap();
+                assert_eq!(label, r.labels[k], "cycle {k}");
+                let way_on = label == a || judge.survives(a).unwrap() == 2;
+                assert_eq!(r.shielded[k], !way_on, "action {a}, cycle {k}");
+                let mut safe: Vec<usize> = (0..10).filter(|&b| judge.survives(b).unwrap() == 2).collect();
+                safe.sort_by_key(|&b| (b.abs_diff(a), b));
+                let want = if way_on { a } else { safe.first().copied().unwrap_or(label) };
+                assert_eq!(r.played[k], want, "action {a}, cycle {k}");
+                not_the_experts += usize::from(r.shielded[k] && want != label);
+            }
+            assert!(r.shielded.iter().any(|&s| s), "action {a}: the case must need the shield");
+            assert!(r.score.cycles > alone.score.cycles, "action {a}: {:?} against {:?}", r.score, alone.score);
+        }
+        assert!(not_the_experts > 0, "the case must see a least change that is not the expert's choice");
+        let student = constant(0);
+        let bad = RolloutSpec {
+            plant: &plant,
+            terrain: &terrain,
+            start: Start::default(),
+            max_cycles: 5,
+            expert: None,
+            student: Some(&student),
+            beta: 0.0,
+            seed: 1,
+            stream: 0,
+            ahead_m: vec![],
+            history_cycles: 0,
+            shield: true,
+        };
+        assert!(rollout(&bad).unwrap_err().to_string().starts_with("shield = true"));
     }
 
     const PAPER_HZ: [f64; 10] = crate::learn::PAPER_ACTIONS_HZ;

@@ -394,6 +394,56 @@ impl ModelPredictive {
         &self.scores
     }
 
+    /// The most lookahead cycles, 0..=`depth`, that some branch starting with first action
+    /// `action` survives from the last decision's state: what the whole tree under it says,
+    /// searching the branches the decision did not (their cycles count in its work and in the
+    /// last decision's). The shield of a DAgger rollout asks it of the student's action
+    /// ([`super::dagger::RolloutSpec::shield`]). Errors name the field: an `action` out of range,
+    /// or no decision yet.
+    pub fn survives(&mut self, action: usize) -> Result<usize, CoreError> {
+        let n = self.settings.actions_hz.len();
+        if action >= n {
+            return Err(CoreError::invalid("action", action, &format!("must be below the {n} actions")));
+        }
+        let Some((mut root, played)) = self.kept.take() else {
+            return Err(CoreError::invalid("survives", "before a decision", "needs a decision to judge from"));
+        };
+        let before = self.work;
+        let deepest = self.deepest(&mut root, &mut vec![action]);
+        self.kept = Some((root, played));
+        if let Some(last) = self.per_decision.last_mut() {
+            last.cycles_simulated += self.work.cycles_simulated - before.cycles_simulated;
+            last.rhs_evals += self.work.rhs_evals - before.rhs_evals;
+        }
+        deepest
+    }
+
+    /// The most cycles some branch extending `path` survives, up to `depth`, depth first; the
+    /// branches already simulated come first, and it stops at the first that lasts `depth`.
+    fn deepest(&mut self, root: &mut Node, path: &mut Vec<usize>) -> Result<usize, CoreError> {
+        let (n, depth, len) = (self.settings.actions_hz.len(), self.settings.depth, path.len());
+        self.expand(root, &[(&path[..len - 1], path[len - 1])])?;
+        let node = node_at(root, path);
+        if node.after.is_none() {
+            return Ok(len - 1);
+        }
+        if len == depth {
+            return Ok(depth);
+        }
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by_key(|&b| node.kids[b].as_ref().map_or(2, |k| usize::from(k.after.is_none())));
+        let mut best = len;
+        for b in order {
+            path.push(b);
+            best = best.max(self.deepest(root, path)?);
+            path.pop();
+            if best == depth {
+                break;
+            }
+        }
+        Ok(best)
+    }
+
     /// Forgets the kept tree (a new episode begins).
     pub fn reset(&mut self) {
         self.kept = None;
@@ -836,6 +886,42 @@ mod tests {
         assert!(chosen.len() == 8 && chosen.iter().any(|&a| a != chosen[0]), "{chosen:?}");
         // Its search stopped early: fewer cycles than the whole tree (4 + 8 + 32 a decision).
         assert!(mpc.work().cycles_simulated < 8 * 44, "{:?}", mpc.work());
+    }
+
+    #[test]
+    fn survives_is_what_the_whole_tree_says_and_changes_no_choice() {
+        let robot = robot();
+        let terrain = Terrain::three_steps(0.02).unwrap();
+        let hz = vec![1.7, 2.3, 2.7, 3.1];
+        let s = MpcSettings { actions_hz: hz.clone(), expand: 2, ..MpcSettings::default() };
+        let new = || ModelPredictive::new(s.clone(), robot.params().clone(), terrain.clone()).unwrap();
+        let (mut judged, mut plain) = (new(), new());
+        assert!(judged.survives(0).unwrap_err().to_string().starts_with("survives = before a decision"));
+        let mut ep = Episode::new(&robot, &terrain, Start { y0: 0.045, xdot0: 0.15 }, SimOptions::default()).unwrap();
+        let mut seen = [false; 4];
+        for k in 0..8 {
+            let a = judged.decide(k, ep.state()).unwrap();
+            assert_eq!(a, plain.decide(k, ep.state()).unwrap(), "cycle {k}: judging changed a choice");
+            let truth = whole_tree_scores(&ep, &hz);
+            let before = judged.work().cycles_simulated;
+            for (b, t) in truth.iter().enumerate() {
+                let got = judged.survives(b).unwrap();
+                assert_eq!(got, t.cycles, "cycle {k}, action {b}");
+                seen[got] = true;
+            }
+            let last = judged.record().per_decision.last().copied().unwrap();
+            let extra = judged.work().cycles_simulated - before;
+            assert!(extra <= 4 * 4 * 4, "cycle {k}: {extra} cycles for four judgements");
+            assert!(last.cycles_simulated >= extra, "the last decision carries the judging's cycles");
+            ep.advance(hz[a]).unwrap();
+            if ep.is_over() {
+                break;
+            }
+        }
+        // The case shows a failing first cycle or a short branch as well as whole survivors.
+        assert!(seen[3] && (seen[0] || seen[1] || seen[2]), "{seen:?}");
+        assert!(judged.work().cycles_simulated > plain.work().cycles_simulated);
+        assert!(judged.survives(4).unwrap_err().to_string().starts_with("action = 4"));
     }
 
     /// Runs each batch backwards and keeps the batch sizes: a shell's map in another order.

@@ -188,6 +188,7 @@ def dagger_rollouts(
     max_cycles: int = 50,
     ahead_m: Sequence[float] = (),
     history_cycles: int = 0,
+    shield: bool = False,
     jobs: Optional[int] = None,
     progress: Optional[str] = None,
 ) -> dict[str, Any]:
@@ -199,7 +200,8 @@ def dagger_rollouts(
     ``episode``, ``cycle``, ``states``, ``observations``, ``labels``, ``played``, the expert's
     score of every action at each labelled state (``score_cycles``, ``score_next``,
     ``score_progress_m``, n_labels × actions), per-episode ``cycles``, ``distance``, ``outcome``,
-    and the expert's ``work``."""
+    and the expert's ``work``. With ``shield`` the expert also plays its own action wherever the
+    student's would not survive its whole lookahead, and ``shielded`` (bool, per cycle) says where."""
 
 def write_output(path: _Path, contents: bytes, schemas: Sequence[str] = (), force: bool = False) -> None:
     """Writes ``contents`` to ``path`` as hopper writes outputs: locked, refusing a file that is

@@ -43,7 +43,16 @@ the robot simulated and the robot the expert plans on; by default both are ``rob
 rollout ``e`` of round ``r`` plays on robot ``r·100,000 + e`` of ``seed``, drawn around
 ``robot``, and the expert plans on that plant (``teacher="plant"``: a privileged teacher, as in
 teacher-student locomotion work) or on ``robot`` (``teacher="nominal"``); the student sees only
-its observation either way. Needs scikit-learn (the ``dagger`` extra).
+its observation either way.
+
+``target="shielded"`` fine-tunes a student file (``init``, e.g. a PPO export) instead of training
+from scratch: every round rolls out the current student with the controller as its shield
+(β = 0): at each cycle the controller judges the student's action by its whole lookahead
+(``ModelPredictive::survives``), and where no branch under it survives, it plays the least change
+that has one (the nearest frequency that does; its own choice where none does). The states are
+labelled with what was played (``played``; ``shielded`` says where the shield acted), and the
+file's network, inputs and standardisation kept, is trained further on all rounds' states
+(:func:`fine_tune`). Needs scikit-learn (the ``dagger`` extra).
 """
 
 from __future__ import annotations
@@ -89,9 +98,11 @@ read, the array returned under its current name."""
 DATA_SCHEMA_1 = "hopper.dagger-data/1"
 """The first dataset schema, without the controller's scores: still read (``target="action"``)."""
 
-TARGETS = ("action", "scores")
-"""What a student is trained on: the controller's action (a classifier) or its scores of every
-action (a regressor, :func:`score_values`)."""
+TARGETS = ("action", "scores", "shielded")
+"""What a student is trained on: the controller's action (a classifier), its scores of every
+action (a regressor, :func:`score_values`), or, for a student fine-tuned from a file (``init``),
+what its shielded rollouts played: its own action where the controller's whole lookahead
+finds a way on after it, else the controller's (a classifier started from the file's weights)."""
 
 DEFAULT_AHEAD_M = (0.1, 0.2, 0.3, 0.4, 0.5)
 """The look-ahead points of the env's default observation, m."""
@@ -105,6 +116,9 @@ _EPISODE_FIELDS = ("episode_terrain_seed", "episode_y0", "episode_xdot0", "episo
 # Per labelled state and action (schema 2 on).
 _SCORE_FIELDS = ("score_cycles", "score_next", "score_progress_m")
 _FIELDS = _CYCLE_FIELDS + _EPISODE_FIELDS + _SCORE_FIELDS
+# Arrays a dataset holds only where its rounds had them (listed in its meta's digests, then
+# checked as the others): per cycle, whether the shield played the controller's action.
+_OPTIONAL_FIELDS = ("shielded",)
 # The arrays renamed in schema 3, by their current name: their name in the older schemas.
 _OLD_NAMES = {"episode_cycles": "episode_steps"}
 _FIELDS_2 = tuple(_OLD_NAMES.get(f, f) for f in _FIELDS)
@@ -122,7 +136,8 @@ _ROBOTS_PER_ROUND = 100_000
 """Robot indices a round spans (the most ``episodes`` a round takes)."""
 
 # Settings added after the first datasets were written, and the value those ran with.
-_ADDED_SETTINGS = {"target": "action", "robot_distribution": None, "teacher": None, "history_cycles": 0}
+_ADDED_SETTINGS = {"target": "action", "robot_distribution": None, "teacher": None, "history_cycles": 0,
+                   "init": None}
 
 
 def _sha256(data: bytes) -> str:
@@ -161,7 +176,8 @@ def save_round(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], meta
     missing = [f for f in _FIELDS if f not in arrays]
     if missing:
         raise ValueError(f"dataset: missing arrays {missing}")
-    meta = dict(meta, schema=DATA_SCHEMA, digests={f: _array_digest(arrays[f]) for f in _FIELDS})
+    fields = _FIELDS + tuple(f for f in _OPTIONAL_FIELDS if f in arrays)
+    meta = dict(meta, schema=DATA_SCHEMA, digests={f: _array_digest(arrays[f]) for f in fields})
     text = _canonical(meta)
     p = Path(path)
     if not force and p.exists() and p.stat().st_size > 0:
@@ -170,7 +186,7 @@ def save_round(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], meta
         except ValueError as e:
             if "schema" in str(e) or "not a" in str(e):
                 raise OSError(f"{p}: {e}; give another folder, or --force to replace it") from None
-    out = {f: arrays[f] for f in _FIELDS}
+    out = {f: arrays[f] for f in fields}
     out["meta"] = np.array(text)
     out["meta_digest"] = np.array(_sha256(text.encode()))
     _hopper.write_output(os.fspath(p), _npz_bytes(out))
@@ -200,7 +216,8 @@ def load_round(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dic
                              f"(or {DATA_SCHEMA_2}, {DATA_SCHEMA_1})")
         current = {old: new for new, old in _OLD_NAMES.items()} if meta["schema"] != DATA_SCHEMA else {}
         arrays = {}
-        for f in _SCHEMA_FIELDS[meta["schema"]]:
+        optional = [f for f in _OPTIONAL_FIELDS if f in meta.get("digests", {})]
+        for f in (*_SCHEMA_FIELDS[meta["schema"]], *optional):
             if f not in names:
                 raise ValueError(f"{p}: {f}: missing")
             a = z[f]
@@ -292,6 +309,9 @@ def student_actions(model: Any, x: np.ndarray) -> np.ndarray:
     ``input_scale``) plays at raw observations ``x``: the classifier's ``predict``, or the
     argmax of the regressor's outputs (ties to the lower index, as the core plays it)."""
     z = (np.asarray(x) - model.input_mean) / model.input_scale
+    clip = getattr(model, "input_clip", None)
+    if clip is not None:
+        z = np.clip(z, -clip, clip)
     if getattr(model, "out_activation_", None) == "identity":
         return np.argmax(model.predict(z), axis=1)
     return np.asarray(model.predict(z))
@@ -323,6 +343,62 @@ def fit(
         clf.fit((x - mean) / scale, y)
     clf.input_mean, clf.input_scale = mean, scale
     return clf, mean, scale
+
+
+def fine_tune(policy: dict[str, Any], x: np.ndarray, y: np.ndarray, seed: int, epochs: int,
+              learning_rate: float, weight: np.ndarray | None = None) -> tuple[Any, dict[str, Any]]:
+    """Student ``policy`` (a ``hopper.mlp`` file's ``policy``) trained further on the action
+    indices ``y`` at raw observations ``x``: a scikit-learn ``MLPClassifier`` with one class per
+    action, started from the file's weights (its logits are the file's last layer), its inputs
+    standardised (and clipped) as the file does, ``epochs`` passes of Adam at ``learning_rate`` in
+    batches of 200, ``random_state`` = ``seed``, one BLAS thread, each state's loss weighted by
+    ``weight`` (None: all 1). Returns the classifier (with
+    ``input_mean``, ``input_scale`` and ``input_clip`` set, for :func:`student_actions`) and the
+    new ``policy``: the file's with its layers replaced. ValueError for a file it cannot start
+    from."""
+    try:
+        from sklearn.neural_network import MLPClassifier
+        from threadpoolctl import threadpool_limits
+    except ImportError as e:
+        raise ImportError(f"hopper.dagger needs scikit-learn: pip install \"hopper-sim[dagger]\" ({e})") from None
+    layers, n = policy["layers"], len(policy["actions_hz"])
+    if n < 3 or len(layers[-1]["biases"]) != n:
+        raise ValueError(f"init: layers[-1] has {len(layers[-1]['biases'])} outputs for {n} actions: "
+                         "needs one logit per action, at least 3")
+    mean, scale = np.asarray(policy["input_mean"], float), np.asarray(policy["input_scale"], float)
+    clip = policy.get("input_clip")
+    z = (np.asarray(x, float) - mean) / scale
+    if clip is not None:
+        z = np.clip(z, -clip, clip)
+    clf = MLPClassifier(hidden_layer_sizes=tuple(len(layer["biases"]) for layer in layers[:-1]),
+                        activation=policy["hidden_activation"], learning_rate_init=learning_rate,
+                        batch_size=min(200, len(z)), random_state=seed)
+    with threadpool_limits(1):
+        # One step builds the layers; the file's weights then replace them, with a fresh Adam.
+        clf.set_params(batch_size=1)
+        clf.partial_fit(z[:1], y[:1], classes=np.arange(n))
+        clf.set_params(batch_size=min(200, len(z)))
+        clf.coefs_ = [np.array(layer["weights"], float).T.copy() for layer in layers]
+        clf.intercepts_ = [np.array(layer["biases"], float) for layer in layers]
+        del clf._optimizer
+        for _ in range(epochs):
+            clf.partial_fit(z, y, sample_weight=weight)
+    clf.input_mean, clf.input_scale, clf.input_clip = mean, scale, clip
+    tuned = dict(policy, layers=[{"weights": w.T.tolist(), "biases": b.tolist()}
+                                 for w, b in zip(clf.coefs_, clf.intercepts_)])
+    return clf, tuned
+
+
+def _init_policy(init: str | os.PathLike[str], actions_hz: Sequence[float]) -> dict[str, Any]:
+    """The ``policy`` of network file ``init``, checked by the core; ValueError naming what is wrong."""
+    text = Path(init).read_text(encoding="utf-8")
+    _hopper.policy_info(text)  # the core's checks, naming the field
+    policy = json.loads(text).get("policy")
+    if not isinstance(policy, dict) or "layers" not in policy:
+        raise ValueError(f"init = {os.fspath(init)!r}: not a network file (hopper.mlp)")
+    if [float(a) for a in policy["actions_hz"]] != [float(a) for a in actions_hz]:
+        raise ValueError(f"init: policy.actions_hz = {policy['actions_hz']}: must be the expert's {list(actions_hz)}")
+    return policy
 
 
 def _check_int(name: str, v: Any, lo: int, hi: int) -> int:
@@ -405,6 +481,8 @@ def dagger(
     robot_distribution: RobotDistribution | str | os.PathLike[str] | None = None,
     teacher: str = "plant",
     history: int = 0,
+    init: str | os.PathLike[str] | None = None,
+    learning_rate: float = 1e-4,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Trains a student by DAgger (the module's doc) and writes it to ``out`` (``hopper.mlp/3``).
@@ -413,7 +491,13 @@ def dagger(
     ``max_cycles`` cycles; ``ahead_m`` the look-ahead points (default 0.1–0.5 m; ``blind``: none);
     ``expert_rtol`` the controller's lookahead tolerance (None: the robot's own) and
     ``mpc_settings`` more of its TOML settings (``depth = 2``); ``target`` what the student
-    learns (:data:`TARGETS`; ``progress_weight`` is :func:`score_values`'s); ``data`` the folder of the
+    learns (:data:`TARGETS`; ``progress_weight`` is :func:`score_values`'s); ``target="shielded"``
+    needs ``init``, the student file to start from (its inputs, ``ahead_m`` and ``history``, and
+    its network's shape are kept): every round rolls out the current student (round 0: ``init``)
+    with the controller as its shield (β = 0; the controller plays only where the student's
+    action has no way on through its whole lookahead), labels each state with the action played,
+    and fine-tunes ``init`` on all rounds' states (:func:`fine_tune`, ``max_iter`` passes at
+    ``learning_rate``); ``data`` the folder of the
     rounds' datasets (default: ``out`` without ``.json``, plus ``.dagger``). Returns a dict of
     ``rounds`` (per round: ``round``, ``beta``, ``episodes``, ``labels``, ``mean_steps``,
     ``mean_distance`` of the rollouts, ``labels_per_s`` (None when reused), ``student``: its
@@ -438,6 +522,12 @@ def dagger(
     progress_weight = _check_float("progress_weight", progress_weight, lambda v: 0 <= v <= 0.25, "must be in [0, 0.25]")
     if not hidden:
         raise ValueError("hidden = []: needs at least one hidden layer")
+    shielded = target == "shielded"
+    if shielded and init is None:
+        raise ValueError("init = None: target = 'shielded' needs a student file to start from")
+    if init is not None and not shielded:
+        raise ValueError(f"init = {os.fspath(init)!r}: only target = 'shielded' starts from a file")
+    learning_rate = _check_float("learning_rate", learning_rate, lambda v: 0 < v <= 1, "must be in (0, 1]")
     if blind:
         if ahead_m:
             raise ValueError(f"ahead_m = {list(ahead_m)}: a blind student sees no ground ahead")
@@ -464,6 +554,17 @@ def dagger(
     settings_toml += mpc_settings or ""
     expert = _hopper.ModelPredictive(robot, Terrain.flat(), settings_toml or None)
     actions_hz, depth = expert.actions_hz, expert.depth
+    init_policy = None
+    if init is not None:
+        init_policy = _init_policy(init, actions_hz)
+        file_ahead = [float(d) for d in init_policy["ahead_m"]]
+        file_history = int(init_policy.get("history_cycles", 0))
+        if (blind or ahead_m is not None) and ahead != file_ahead:
+            raise ValueError(f"ahead_m = {ahead}: the init file reads {file_ahead}")
+        if history not in (0, file_history):
+            raise ValueError(f"history = {history}: the init file reads {file_history} past cycles")
+        ahead, history = file_ahead, file_history
+        hidden = [len(layer["biases"]) for layer in init_policy["layers"][:-1]]
     terrains = [Terrain.flat(), *protocol["train_terrains"]]
     index_of = {s: i + 1 for i, s in enumerate(protocol["train_seeds"])}
     settings = {
@@ -490,6 +591,10 @@ def dagger(
     }
     if target == "scores":
         settings["progress_weight"] = progress_weight
+    if init_policy is not None:
+        settings["init"] = _sha256(json.dumps(init_policy, separators=(",", ":")).encode())
+        settings["learning_rate"] = learning_rate
+        settings["hidden_activation"] = init_policy["hidden_activation"]
     data_dir.mkdir(parents=True, exist_ok=True)
     xs: list[np.ndarray] = []
     ys: list[np.ndarray] = []
@@ -498,8 +603,10 @@ def dagger(
     report: list[dict[str, Any]] = []
     digests: list[str] = []
     clf = mean = scale = None
+    if init_policy is not None:
+        student_text = json.dumps(init_policy, separators=(",", ":"))
     for rnd in range(rounds):
-        beta = 1.0 if rnd == 0 else beta_decay**rnd
+        beta = 0.0 if shielded else 1.0 if rnd == 0 else beta_decay**rnd
         plan = _plan(rnd, episodes, seed, protocol["train_seeds"], flat_share)
         if robots is None:
             pool, pairs = [robot], [(0, 0)] * episodes
@@ -555,6 +662,7 @@ def dagger(
                 max_cycles=max_cycles,
                 ahead_m=ahead,
                 history_cycles=history,
+                shield=shielded,
                 jobs=jobs,
                 progress=f"dagger round {rnd}" if progress else None,
             )
@@ -572,6 +680,7 @@ def dagger(
                 "episode_cycles": r["cycles"],
                 "episode_distance": r["distance"],
                 **{f: r[f] for f in _SCORE_FIELDS},
+                **({"shielded": r["shielded"]} if shielded else {}),
             }
             work = dict(r["work"])
             digest = save_round(path, arrays, dict(meta_want, work=work), force=force)
@@ -581,6 +690,8 @@ def dagger(
         if target == "scores":
             ys.append(score_values(arrays["score_cycles"], arrays["score_next"], arrays["score_progress_m"],
                                    arrays["labels"], depth, progress_weight))
+        elif shielded:
+            ys.append(arrays["played"])
         else:
             ys.append(arrays["labels"])
         x, y = np.concatenate(xs), np.concatenate(ys)
@@ -589,11 +700,15 @@ def dagger(
         if saved is not None:
             doc, student_text = saved
         else:
-            clf, mean, scale = fit(x, y, hidden, seed, max_iter)
-            student = export(clf, mean, scale, ahead, actions_hz, history)
+            if init_policy is not None:
+                clf, student = fine_tune(init_policy, x, y, seed, max_iter, learning_rate)
+            else:
+                clf, mean, scale = fit(x, y, hidden, seed, max_iter)
+                student = export(clf, mean, scale, ahead, actions_hz, history)
             replay = _replay(student, robot, protocol)
-            fitted = dict(settings, round_digests=list(digests), iterations=int(clf.n_iter_))
-            if target == "action":
+            iterations = int(clf.n_iter_) if init_policy is None else max_iter
+            fitted = dict(settings, round_digests=list(digests), iterations=iterations)
+            if target != "scores":
                 fitted["classes"] = [int(c) for c in clf.classes_]
             training = {
                 "library": f"scikit-learn {_sklearn_version()} {type(clf).__name__}",
@@ -612,12 +727,15 @@ def dagger(
             "mean_steps": float(np.mean(arrays["episode_cycles"])),
             "mean_distance": float(np.mean(arrays["episode_distance"])),
             "labels_per_s": rate,
+            **({"shielded": int(np.sum(arrays["shielded"]))} if shielded else {}),
             "work": work,
             "student": os.fspath(student_path),
         }
         report.append(row)
         if progress:
             speed = "reused" if rate is None else f"{rate:.1f} labels/s"
+            if shielded:
+                speed += f", {row['shielded']} shielded"
             print(
                 f"dagger round {rnd}: beta {beta:.3g}, {row['labels']} labels ({speed}), rollouts "
                 f"{row['mean_steps']:.1f} steps / {row['mean_distance']:.2f} m mean; {len(y)} states in all",
@@ -774,9 +892,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-iter", type=_args.int_in("--max-iter", 1, 100_000), default=200,
                    help="the network's max_iter (200)")
     p.add_argument("--target", choices=TARGETS, default="action",
-                   help="train on the controller's action (a classifier) or its scores of every action (a regressor)")
+                   help="train on the controller's action (a classifier), its scores of every action (a "
+                        "regressor), or, with --init, what the student played under the controller's shield")
     p.add_argument("--progress-weight", type=_args.finite("--progress-weight"), default=0.1,
                    help="--target scores: the value lost by 10 cm of progress behind the controller's choice (0.1)")
+    p.add_argument("--init", metavar="FILE", default=None,
+                   help="--target shielded: the student file (hopper.mlp) to start from and fine-tune")
+    p.add_argument("--learning-rate", type=_args.finite("--learning-rate", positive=True), default=1e-4,
+                   help="--target shielded: Adam's learning rate (1e-4)")
     p.add_argument("--robot-distribution", metavar="D.toml", default=None,
                    help="roll out on robots drawn from this distribution (examples/robots/distribution.toml)")
     p.add_argument("--teacher", choices=TEACHERS, default=None,
@@ -820,6 +943,7 @@ def _main(argv: list[str] | None = None) -> int:
         flat_share=a.flat_share, hidden=hidden, max_iter=a.max_iter, target=a.target,
         progress_weight=a.progress_weight, data=a.data, force=a.force, jobs=a.jobs,
         robot_distribution=a.robot_distribution, teacher=a.teacher or "plant", history=a.history,
+        init=a.init, learning_rate=a.learning_rate,
     )
     print(json.dumps({"out": res["out"], "labelled_states": res["labelled_states"],
                       "rounds": [{k: v for k, v in r.items() if k != "work"} for r in res["rounds"]]}))
