@@ -435,3 +435,17 @@ def test_a_shielded_run_gives_the_same_bytes_twice_and_refuses_what_it_cannot_st
     sim.write_text('{"schema": "hopper.sim/2"}\n')
     with pytest.raises(ValueError):
         dg.dagger(tmp_path / "x.json", init=sim, **SHIELDED)
+
+
+def test_evaluate_with_the_shield_counts_where_the_controller_acted():
+    f = ROOT / "examples" / "policies" / "student-blind.json"
+    kw = dict(test_seeds=(1000, 1002), max_cycles=6, jobs=2)
+    alone, shielded = dg.evaluate(f, **kw), dg.evaluate(f, shield=True, **kw)
+    assert "shielded" not in alone
+    played = sum(shielded["terrains"]["steps"]) + sum(shielded["starts"]["steps"])
+    # One decision a cycle begun: the completed ones, and the failing one where an episode failed.
+    assert played <= shielded["cycles"] <= played + len(shielded["terrains"]["steps"]) + len(shielded["starts"]["steps"])
+    assert 0 <= shielded["shielded"] <= shielded["cycles"]
+    # Where the shield never acted, the student played alone.
+    if shielded["shielded"] == 0:
+        assert shielded["terrains"] == alone["terrains"] and shielded["starts"] == alone["starts"]

@@ -818,12 +818,16 @@ def evaluate(
     max_height_m: float = 0.05,
     max_cycles: int = 50,
     jobs: int | None = None,
+    shield: bool = False,
 ) -> dict[str, Any]:
     """A ``hopper.mlp/3`` (or older) file played on the benchmark's test terrains (from its start) and
     perturbed starts (flat ground), on its own robot: per episode ``steps`` and ``distance``
     (m), and statistics (``median_steps``, ``mean_steps``, ``mean_distance``, ``n``) for the
     terrains up to 3 cm (``terrains_0_3cm``), per height bin of the benchmark (``bins``) and
-    for the starts (``perturbed_starts``)."""
+    for the starts (``perturbed_starts``). With ``shield`` the controller (its defaults, rtol
+    10⁻⁴, the whole terrain in view) shields it as in ``target="shielded"``'s rollouts, and
+    ``shielded`` counts the cycles where it acted and ``cycles`` all of them: what the student
+    would make if a few corrections were all it lacked (no student: it simulates)."""
     text = Path(policy).read_text(encoding="utf-8")
     robot = _hopper.policy_info(text)["robot"]  # the core's checks, naming the field
     doc = json.loads(text)
@@ -832,8 +836,11 @@ def evaluate(
     start = protocol["start"]
     eps = [(i, start["y0"], start["xdot0"], 0, 0) for i in range(len(tests))]
     eps += [(len(tests), y0, x0, 0, 0) for y0, x0 in protocol["starts"]]
-    r = _hopper.dagger_rollouts([robot], [*tests, Terrain.flat()], eps, student=json.dumps(doc["policy"]),
-                                expert=False, max_cycles=max_cycles, jobs=jobs)
+    net = doc["policy"]
+    shielding = dict(expert=True, beta=0.0, shield=True, settings="rtol = 0.0001\n", ahead_m=net["ahead_m"],
+                     history_cycles=net.get("history_cycles", 0)) if shield else dict(expert=False)
+    r = _hopper.dagger_rollouts([robot], [*tests, Terrain.flat()], eps, student=json.dumps(net),
+                                max_cycles=max_cycles, jobs=jobs, **shielding)
     steps, dist = r["cycles"], r["distance"]
     n = len(tests)
 
@@ -852,6 +859,7 @@ def evaluate(
         "terrains_0_3cm": bins["0–3"],
         "bins": bins,
         "perturbed_starts": stats(range(n, len(eps))),
+        **({"shielded": int(r["shielded"].sum()), "cycles": len(r["shielded"])} if shield else {}),
     }
 
 
@@ -910,6 +918,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_args.int_in("--jobs", 1, 256), default=None)
     p.add_argument("--evaluate", metavar="FILE", nargs="+",
                    help="instead: play these student files on the benchmark's test set")
+    p.add_argument("--shield", action="store_true",
+                   help="with --evaluate: the controller shields the student (it simulates; a diagnostic)")
     p.add_argument("--test-seeds", type=_args.seed_range("--test-seeds", 10_000), default=range(1000, 1100))
     return p
 
@@ -926,8 +936,9 @@ def _main(argv: list[str] | None = None) -> int:
     if a.evaluate:
         for f in a.evaluate:
             res = evaluate(f, test_seeds=(a.test_seeds[0], a.test_seeds[-1]), max_height_m=a.max_height,
-                           max_cycles=a.max_cycles, jobs=a.jobs)
-            print(json.dumps({k: res[k] for k in ("policy", "terrains_0_3cm", "bins", "perturbed_starts")}))
+                           max_cycles=a.max_cycles, jobs=a.jobs, shield=a.shield)
+            keys = ("policy", "terrains_0_3cm", "bins", "perturbed_starts", "shielded", "cycles")
+            print(json.dumps({k: res[k] for k in keys if k in res}))
         return 0
     if a.out is None:
         raise ValueError("--out: needs the student's file (or --evaluate FILE)")
