@@ -395,30 +395,41 @@ mod tests {
         assert!(overridden > 0 && own > 0, "the test must see both: {overridden} overrides, {own} own");
     }
 
+    /// A 20-cycle rollout of `student` from the default start, β = 0, blind.
+    fn shielded_spec<'a>(
+        plant: &'a Robot,
+        terrain: &'a Terrain,
+        student: &'a MlpPolicy,
+        shield: bool,
+        expert: Option<(RobotParams, MpcSettings)>,
+    ) -> RolloutSpec<'a> {
+        RolloutSpec {
+            plant,
+            terrain,
+            start: Start::default(),
+            max_cycles: 20,
+            expert,
+            student: Some(student),
+            beta: 0.0,
+            seed: 1,
+            stream: 0,
+            ahead_m: vec![],
+            history_cycles: 0,
+            shield,
+        }
+    }
+
     #[test]
-    fn the_shield_plays_the_expert_only_where_the_students_action_has_no_way_on() {
+    fn the_shield_plays_the_least_change_only_where_the_students_action_has_no_way_on() {
         let plant = Robot::new(RobotParams::default()).unwrap();
         let terrain = Terrain::three_steps(0.02).unwrap();
         let settings = MpcSettings { depth: 2, ..MpcSettings::default() };
         let mut not_the_experts = 0;
         for a in [0, 9] {
             let student = constant(a);
-            let spec = |shield: bool, expert: Option<(RobotParams, MpcSettings)>| RolloutSpec {
-                plant: &plant,
-                terrain: &terrain,
-                start: Start::default(),
-                max_cycles: 20,
-                expert,
-                student: Some(&student),
-                beta: 0.0,
-                seed: 1,
-                stream: 0,
-                ahead_m: vec![],
-                history_cycles: 0,
-                shield,
-            };
-            let alone = rollout(&spec(false, None)).unwrap();
-            let r = rollout(&spec(true, Some((RobotParams::default(), settings.clone())))).unwrap();
+            let expert = Some((RobotParams::default(), settings.clone()));
+            let alone = rollout(&shielded_spec(&plant, &terrain, &student, false, None)).unwrap();
+            let r = rollout(&shielded_spec(&plant, &terrain, &student, true, expert)).unwrap();
             assert_eq!(r.shielded.len(), r.played.len());
             // At each state a fresh controller of the same settings says whether the student's
             // action survives both lookahead cycles; the shield overrides exactly where it does
@@ -447,21 +458,8 @@ mod tests {
         }
         assert!(not_the_experts > 0, "the case must see a least change that is not the expert's choice");
         let student = constant(0);
-        let bad = RolloutSpec {
-            plant: &plant,
-            terrain: &terrain,
-            start: Start::default(),
-            max_cycles: 5,
-            expert: None,
-            student: Some(&student),
-            beta: 0.0,
-            seed: 1,
-            stream: 0,
-            ahead_m: vec![],
-            history_cycles: 0,
-            shield: true,
-        };
-        assert!(rollout(&bad).unwrap_err().to_string().starts_with("shield = true"));
+        let bad = rollout(&shielded_spec(&plant, &terrain, &student, true, None)).unwrap_err();
+        assert!(bad.to_string().starts_with("shield = true"), "{bad}");
     }
 
     const PAPER_HZ: [f64; 10] = crate::learn::PAPER_ACTIONS_HZ;

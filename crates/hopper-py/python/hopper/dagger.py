@@ -102,7 +102,8 @@ TARGETS = ("action", "scores", "shielded")
 """What a student is trained on: the controller's action (a classifier), its scores of every
 action (a regressor, :func:`score_values`), or, for a student fine-tuned from a file (``init``),
 what its shielded rollouts played: its own action where the controller's whole lookahead
-finds a way on after it, else the controller's (a classifier started from the file's weights)."""
+finds a way on after it, else the nearest that has one (a classifier started from the file's
+weights)."""
 
 DEFAULT_AHEAD_M = (0.1, 0.2, 0.3, 0.4, 0.5)
 """The look-ahead points of the env's default observation, m."""
@@ -117,7 +118,7 @@ _EPISODE_FIELDS = ("episode_terrain_seed", "episode_y0", "episode_xdot0", "episo
 _SCORE_FIELDS = ("score_cycles", "score_next", "score_progress_m")
 _FIELDS = _CYCLE_FIELDS + _EPISODE_FIELDS + _SCORE_FIELDS
 # Arrays a dataset holds only where its rounds had them (listed in its meta's digests, then
-# checked as the others): per cycle, whether the shield played the controller's action.
+# checked as the others): per cycle, whether the shield played another action than the student's.
 _OPTIONAL_FIELDS = ("shielded",)
 # The arrays renamed in schema 3, by their current name: their name in the older schemas.
 _OLD_NAMES = {"episode_cycles": "episode_steps"}
