@@ -442,9 +442,9 @@ def test_evaluate_with_the_shield_counts_where_the_controller_acted():
     kw = dict(test_seeds=(1000, 1002), max_cycles=6, jobs=2)
     alone, shielded = dg.evaluate(f, **kw), dg.evaluate(f, shield=True, **kw)
     assert "shielded" not in alone
-    played = sum(shielded["terrains"]["steps"]) + sum(shielded["starts"]["steps"])
+    steps = shielded["terrains"]["steps"] + shielded["starts"]["steps"]
     # One decision a cycle begun: the completed ones, and the failing one where an episode failed.
-    assert played <= shielded["cycles"] <= played + len(shielded["terrains"]["steps"]) + len(shielded["starts"]["steps"])
+    assert sum(steps) <= shielded["cycles"] <= sum(steps) + len(steps)
     assert 0 <= shielded["shielded"] <= shielded["cycles"]
     # Where the shield never acted, the student played alone.
     if shielded["shielded"] == 0:
