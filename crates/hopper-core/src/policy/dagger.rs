@@ -77,8 +77,8 @@ pub struct Rollout {
     pub scores: Vec<Vec<ActionScore>>,
     /// The action index played at each cycle.
     pub played: Vec<usize>,
-    /// With the shield, whether it played the expert's action over the student's at each cycle
-    /// (empty without it).
+    /// With the shield, whether it played another action than the student's at each cycle (the
+    /// least change, or the expert's own; empty without it).
     pub shielded: Vec<bool>,
     /// How far it got and how it ended.
     pub score: EpisodeScore,
