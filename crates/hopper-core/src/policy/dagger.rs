@@ -170,18 +170,10 @@ impl Mixer {
         self.expert.as_mut().map_or(Ok(0), |e| e.survives(a))
     }
 
-    /// The action nearest `a` (by index, the lower first) whose branches survive the expert's
-    /// whole lookahead, if any.
+    /// The action nearest `a` whose branches survive the expert's whole lookahead, if any
+    /// ([`ModelPredictive::least_change`]).
     fn nearest_way_on(&mut self, a: usize) -> Result<Option<usize>, CoreError> {
-        let (n, depth) = (self.actions_hz.len(), self.expert_depth());
-        for d in 1..n {
-            for b in [a.checked_sub(d), Some(a + d).filter(|&b| b < n)].into_iter().flatten() {
-                if self.survives(b)? == depth {
-                    return Ok(Some(b));
-                }
-            }
-        }
-        Ok(None)
+        self.expert.as_mut().map_or(Ok(None), |e| e.least_change(a))
     }
 }
 
@@ -262,6 +254,7 @@ pub fn rollout(spec: &RolloutSpec<'_>) -> Result<Rollout, CoreError> {
 mod tests {
     use super::*;
     use crate::policy::mlp::MlpLayer;
+    use crate::policy::Shielded;
 
     /// A one-layer network that always plays action `a` of the paper's ten.
     fn constant(a: usize) -> MlpPolicy {
@@ -340,10 +333,10 @@ mod tests {
         assert!(rollout(&s).unwrap_err().to_string().starts_with("student.ahead_m = []"));
     }
 
-    #[test]
-    fn a_student_with_history_mixed_with_the_expert_reads_what_was_played() {
-        // Logit a = a·p − 0.2·a², p the last cycle's frequency: it plays round(p / 0.4), so its
-        // choice follows whichever frequency was played last.
+    /// A student of one cycle's memory: logit a = a·p − 0.2·a², p the last cycle's frequency,
+    /// so it plays round(p / 0.4) (action 0 at the first cycle) and its choice follows whichever
+    /// frequency was played last.
+    fn follows_the_last() -> MlpPolicy {
         let n = crate::learn::PAPER_ACTIONS_HZ.len();
         let mut student = constant(0);
         student.history_cycles = 1;
@@ -352,6 +345,12 @@ mod tests {
         student.layers[0].weights =
             (0..n).map(|a| (0..15).map(|j| if j == 14 { a as f64 } else { 0.0 }).collect()).collect();
         student.layers[0].biases = (0..n).map(|a| -0.2 * (a * a) as f64).collect();
+        student
+    }
+
+    #[test]
+    fn a_student_with_history_mixed_with_the_expert_reads_what_was_played() {
+        let student = follows_the_last();
         let net = student.network().unwrap();
         let plant = Robot::new(RobotParams::default()).unwrap();
         let spec = RolloutSpec {
@@ -460,6 +459,45 @@ mod tests {
         let student = constant(0);
         let bad = rollout(&shielded_spec(&plant, &terrain, &student, true, None)).unwrap_err();
         assert!(bad.to_string().starts_with("shield = true"), "{bad}");
+    }
+
+    #[test]
+    fn a_shielded_policy_plays_what_the_rollouts_shield_plays_for_fewer_lookahead_cycles() {
+        let plant = Robot::new(RobotParams::default()).unwrap();
+        let terrain = Terrain::three_steps(0.02).unwrap();
+        let cases = [(constant(0), 2), (constant(9), 2), (constant(0), 3), (constant(9), 3), (follows_the_last(), 3)];
+        for (i, (student, depth)) in cases.iter().enumerate() {
+            let settings = MpcSettings { depth: *depth, ..MpcSettings::default() };
+            let expert = Some((RobotParams::default(), settings.clone()));
+            let spec = RolloutSpec {
+                history_cycles: student.history_cycles,
+                ..shielded_spec(&plant, &terrain, student, true, expert)
+            };
+            let r = rollout(&spec).unwrap();
+            let mpc = ModelPredictive::new(settings, RobotParams::default(), terrain.clone()).unwrap();
+            let mut shielded = Shielded::new(Box::new(MlpStudent::new(student, None).unwrap()), mpc);
+            let res = play(&mut shielded, &plant, &terrain, &Start::default(), &SimOptions::default(), 20).unwrap();
+            let played: Vec<usize> =
+                res.cycles.iter().map(|c| PAPER_HZ.iter().position(|&h| h == c.omega_hz).unwrap()).collect();
+            assert_eq!(played, r.played, "case {i}");
+            let over: Vec<usize> = (0..r.shielded.len()).filter(|&k| r.shielded[k]).collect();
+            assert!(!over.is_empty(), "case {i}: the case must need the shield");
+            assert_eq!(shielded.overridden(), over, "case {i}");
+            // Judging the student's action is cheaper than the expert's decision it replaces.
+            let record = shielded.record();
+            assert_eq!(record.controller.decisions, played.len() as u64, "case {i}");
+            let sum: u64 = record.controller.per_decision.iter().map(|w| w.cycles_simulated).sum();
+            assert_eq!(sum, shielded.work().cycles_simulated, "case {i}");
+            assert!(sum < r.work.cycles_simulated, "case {i}: {sum} against {}", r.work.cycles_simulated);
+            // A second episode starts afresh and plays the same.
+            let again = play(&mut shielded, &plant, &terrain, &Start::default(), &SimOptions::default(), 20).unwrap();
+            assert_eq!(again, res, "case {i}");
+        }
+        // A frequency the controller cannot play is refused naming the shield.
+        let mpc = ModelPredictive::new(MpcSettings::default(), RobotParams::default(), terrain.clone()).unwrap();
+        let mut odd = Shielded::new(Box::new(crate::policy::OpenLoop::new(vec![2.65; 5]).unwrap()), mpc);
+        let e = play(&mut odd, &plant, &terrain, &Start::default(), &SimOptions::default(), 5).unwrap_err();
+        assert!(e.to_string().starts_with("shield = 2.65 Hz"), "{e}");
     }
 
     const PAPER_HZ: [f64; 10] = crate::learn::PAPER_ACTIONS_HZ;

@@ -518,6 +518,10 @@ impl Policy for MlpStudent {
     fn max_cycles(&self) -> Option<usize> {
         self.max_cycles
     }
+
+    fn played(&mut self, omega_hz: f64) {
+        MlpStudent::played(self, omega_hz);
+    }
 }
 
 /// A `hopper.mlp/3` (or `/2`, `/1`) file: its network, for its `max_cycles` cycles. It holds one policy, so a run

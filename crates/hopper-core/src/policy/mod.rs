@@ -8,7 +8,7 @@
 //!
 //! One file per kind: [`OpenLoop`] (a frequency list, the paper's policy), [`Greedy`] (a
 //! feedback learner's table played greedily), [`Linear`] (a linear policy of the
-//! observation), [`MlpStudent`] (a small neural network of the observation) and [`ModelPredictive`] (a search of its own model, the benchmark's bound); [`dagger`] plays a student mixed with that expert, recording its labels. [`load`] reads any policy file by its schema tag; adding a kind is its file
+//! observation), [`MlpStudent`] (a small neural network of the observation) [`ModelPredictive`] (a search of its own model, the benchmark's bound) and [`Shielded`] (another policy with that controller as its shield); [`dagger`] plays a student mixed with that expert, recording its labels. [`load`] reads any policy file by its schema tag; adding a kind is its file
 //! plus one line in that loader's table (docs/crates.md).
 
 pub mod adaptive;
@@ -19,6 +19,7 @@ mod load;
 pub mod mlp;
 pub mod model_predictive;
 mod open_loop;
+mod shielded;
 pub mod state_filter;
 
 pub use adaptive::{AdaptParam, AdaptRecord, AdaptSettings, Adaptive};
@@ -28,6 +29,7 @@ pub use load::{load, Loaded, Recorded};
 pub use mlp::{MlpDoc, MlpStudent, MLP_SCHEMA, MLP_SCHEMA_V1, MLP_SCHEMA_V2};
 pub use model_predictive::{ControllerRecord, Lookahead, LookaheadMap, ModelPredictive, MpcSettings, Noise};
 pub use open_loop::OpenLoop;
+pub use shielded::{ShieldRecord, Shielded};
 pub use state_filter::FilterSettings;
 
 use crate::dynamics::DIM;
@@ -82,6 +84,11 @@ pub trait Policy {
     fn work(&self) -> DecisionWork {
         DecisionWork::default()
     }
+
+    /// The cycle it last decided was played at `omega_hz` Hz instead (another policy overrode
+    /// it, e.g. a [`Shielded`] policy's shield): a policy that remembers what it played records
+    /// that frequency. The default forgets nothing because it remembers nothing.
+    fn played(&mut self, _omega_hz: f64) {}
 }
 
 /// Plays `policy` on `robot` over `terrain` from `start`: each cycle's frequency decided from

@@ -389,7 +389,8 @@ impl ModelPredictive {
     }
 
     /// How the last decision's search ranked each first action, in the order of `actions_hz`
-    /// (empty before the first decision); [`ActionScore::best`] of them is the action it chose.
+    /// (empty before the first decision, and after a [`ModelPredictive::shield`] decision that
+    /// did not search); [`ActionScore::best`] of them is the action it chose.
     pub fn scores(&self) -> &[ActionScore] {
         &self.scores
     }
@@ -442,6 +443,77 @@ impl ModelPredictive {
             }
         }
         Ok(best)
+    }
+
+    /// The action nearest `action` in the order of `actions_hz` (the lower of two as near) some
+    /// branch of which survives the whole lookahead from the last decision's state
+    /// ([`ModelPredictive::survives`]), if any: the least change of a shield. Errors as
+    /// `survives`'s.
+    pub fn least_change(&mut self, action: usize) -> Result<Option<usize>, CoreError> {
+        let (n, depth) = (self.settings.actions_hz.len(), self.settings.depth);
+        for d in 1..n {
+            for b in [action.checked_sub(d), Some(action + d).filter(|&b| b < n)].into_iter().flatten() {
+                if self.survives(b)? == depth {
+                    return Ok(Some(b));
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// The controller as a shield of another policy's `proposed` action (an index into
+    /// `actions_hz`) at cycle `cycle`, from the observed state `y` (as [`ModelPredictive::decide`]
+    /// takes them): `proposed` where some branch under it survives the whole lookahead, else the
+    /// controller's own choice where that is `proposed`, else the least change that has a way on
+    /// ([`ModelPredictive::least_change`]), else the controller's choice. Only the judging is
+    /// simulated where `proposed` has a way on, the search and the least change only where it has
+    /// none, so a shield decision costs a few cycles where the student is right. Returns the
+    /// action played and whether it overrode `proposed`; the action counts as decided (the next
+    /// decision reuses the tree under it), and its work is this decision's. It plays what a DAgger
+    /// rollout's shield plays ([`super::dagger::RolloutSpec::shield`]), whose expert decides first.
+    pub fn shield(&mut self, cycle: usize, y: &[f64; DIM], proposed: usize) -> Result<(usize, bool), CoreError> {
+        let n = self.settings.actions_hz.len();
+        if proposed >= n {
+            return Err(CoreError::invalid("proposed", proposed, &format!("must be below the {n} actions")));
+        }
+        let mut y = *y;
+        if let Some((rng, normals)) = &mut self.noise {
+            for (v, n) in y.iter_mut().zip(normals.iter()) {
+                *v += n.sample(rng);
+            }
+        }
+        let before = self.work;
+        let y = self.estimate(cycle, &y)?;
+        let view = self.view(y[0])?;
+        let root = self.root(cycle, &y, view)?;
+        self.kept = Some((root, proposed));
+        self.per_decision.push(DecisionWork::default());
+        self.scores.clear();
+        let depth = self.settings.depth;
+        let (played, overridden) = if self.survives(proposed)? == depth {
+            (proposed, false)
+        } else {
+            let (mut root, _) = self.kept.take().expect("kept above");
+            let chosen = self.search(&mut root);
+            self.kept = Some((root, proposed));
+            let chosen = chosen?;
+            if chosen == proposed {
+                (proposed, false)
+            } else {
+                (self.least_change(proposed)?.unwrap_or(chosen), true)
+            }
+        };
+        if let Some((_, a)) = &mut self.kept {
+            *a = played;
+        }
+        if let Some(f) = &mut self.filter {
+            f.played(self.settings.actions_hz[played]);
+        }
+        *self.per_decision.last_mut().expect("pushed above") = DecisionWork {
+            cycles_simulated: self.work.cycles_simulated - before.cycles_simulated,
+            rhs_evals: self.work.rhs_evals - before.rhs_evals,
+        };
+        Ok((played, overridden))
     }
 
     /// Forgets the kept tree (a new episode begins).
