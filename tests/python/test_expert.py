@@ -1,8 +1,11 @@
 """The model-predictive controller as an expert: `HopEnv.expert_action` and the batch labeller
 `_hopper.label_states` give the controller's choices, whichever way and thread count it runs."""
 
+import json
+
 import hopper
 import pytest
+from conftest import run_cli
 from hopper import _hopper
 
 gym = pytest.importorskip("hopper.gym")
@@ -93,3 +96,39 @@ def test_a_filtered_controller_plans_from_nearer_the_truth_than_it_observes():
         _hopper.ModelPredictive(robot, terrain, "[filter]\ngate = -1.0\n")
     with pytest.raises(ValueError, match="omega_hz"):
         filtered.played_elsewhere(float("nan"))
+
+
+def test_the_shield_plays_in_python_what_hopper_simulate_shield_played(hopper_bin, tmp_path):
+    """``hopper simulate --omega 3.3 --shield`` over the 2 cm course, and the same proposals
+    shielded by hand through ``ModelPredictive.shield`` in the env: the same frequencies, the
+    same overrides (the fastest action alone trips at the first step) and the same work."""
+    run = [("terrain", "random", "--kind", "paper-steps", "--height", "0.02", "--out", "t.toml"),
+           ("simulate", "--omega", "3.3", "--cycles", "12", "--shield", "--terrain", "t.toml", "--y0", "0.035",
+            "--xdot", "0.1", "--out", "s.json")]
+    for args in run:
+        proc = run_cli(hopper_bin, *args, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+    doc = json.loads((tmp_path / "s.json").read_text())
+    terrain = hopper.Terrain.from_toml(tmp_path / "t.toml")
+    env = gym.HopEnv(max_steps=12, terrain=terrain, y0=0.035, xdot0=0.1)
+    env.reset(seed=0)
+    mpc = _hopper.ModelPredictive(env._episode["robot"], terrain)
+    fastest = mpc.actions_hz.index(3.3)
+    overridden = []
+    for k in range(12):
+        cycle, state = env._episodes.state(0)
+        assert cycle == k
+        a, over = mpc.shield(k, state.tolist(), fastest)
+        assert over == (a != fastest)
+        if over:
+            overridden.append(k)
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            break
+    assert env.frequencies == [c["omega_hz"] for c in doc["cycles"]]
+    assert overridden and overridden == doc["shield"]["overridden"]
+    work = doc["shield"]["controller"]["work"]
+    assert mpc.work()["cycles_simulated"] == work["cycles_simulated"]
+    assert mpc.work()["decisions"] == doc["shield"]["controller"]["decisions"] == 12
+    with pytest.raises(ValueError, match="proposed = 10"):
+        mpc.shield(12, state.tolist(), 10)

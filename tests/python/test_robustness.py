@@ -7,7 +7,7 @@ from pathlib import Path
 
 import hopper
 import pytest
-from conftest import run_cli
+from conftest import ROOT, run_cli
 
 VARIANTS = """[[variant]]
 name = "nominal"
@@ -33,6 +33,23 @@ def test_the_python_study_is_the_cli_document(tmp_path: Path, hopper_bin: Path) 
     assert py["schema"] == hopper._hopper.ROBUSTNESS_SCHEMA
     weak = py["variants"][1]["rows"][1]["prediction_error_m"]
     assert weak["median_m"] > 0.0 and py["variants"][0]["rows"][1]["prediction_error_m"]["max_m"] == 0.0
+
+
+def test_a_shielded_file_is_the_same_row_from_python_and_the_cli(tmp_path: Path, hopper_bin: Path) -> None:
+    (tmp_path / "v.toml").write_text(VARIANTS)
+    student = ROOT / "examples" / "policies" / "student.json"
+    p = run_cli(hopper_bin, "study", "robustness", "--variants", "v.toml", "--no-mpc", "--policy", str(student),
+                "--shielded", str(student), "--test-seeds", "1000:1000", "--max-cycles", "3", "--out", "r.json",
+                cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    cli = json.loads((tmp_path / "r.json").read_text())
+    py = hopper.study_robustness(variants=tmp_path / "v.toml", mpc=False, policies=[student], shielded=[student],
+                                 test_seeds=(1000, 1000), max_cycles=3, jobs=1)
+    assert py == cli
+    names = [r["policy"] for r in py["variants"][0]["rows"]]
+    assert names == ["student.json", "student.json, shielded (depth 3, on the nominal robot)", "fixed 2.7 Hz"]
+    with pytest.raises(TypeError, match="shielded"):
+        hopper.study_robustness(shielded="student.json", mpc=False)
 
 
 def test_bad_arguments_are_named() -> None:

@@ -53,6 +53,12 @@ pub struct Args {
     /// `--linear` is the same flag.
     #[arg(long, alias = "linear", value_name = "[NAME=]FILE")]
     policy: Vec<String>,
+    /// A policy file to add as a row played under the controller's shield, [NAME=]FILE (as
+    /// --policy): it plays the file's frequency unless the controller's lookahead finds no way
+    /// on after it, then the nearest that has one; the row reports the controller's work.
+    /// Repeatable; not with --no-mpc.
+    #[arg(long, value_name = "[NAME=]FILE")]
+    shielded: Vec<String>,
     /// The model-predictive controller's settings (TOML, as MpcSettings; default: depth 3, expand 4).
     #[arg(long, value_name = "mpc.toml")]
     mpc: Option<PathBuf>,
@@ -136,7 +142,9 @@ fn study(a: &Args) -> CliResult<Study> {
             Some(settings)
         }
     };
-    for flag in &a.policy {
+    let files =
+        a.policy.iter().map(|f| ("--policy", f, false)).chain(a.shielded.iter().map(|f| ("--shielded", f, true)));
+    for (option, flag, shielded) in files {
         let (name, path) = match flag.split_once('=') {
             Some((name, path)) => (name.to_string(), PathBuf::from(path)),
             None => {
@@ -144,7 +152,10 @@ fn study(a: &Args) -> CliResult<Study> {
                 (path.file_stem().map_or_else(|| flag.clone(), |s| s.to_string_lossy().into_owned()), path)
             }
         };
-        s.policies.push(PolicyFile { name, text: io::read_text("--policy", &path)? });
+        if shielded && a.no_mpc {
+            return Err(CliError::input(format!("--shielded {flag}: needs the controller; drop --no-mpc")));
+        }
+        s.policies.push(PolicyFile { shielded, ..PolicyFile::new(name, io::read_text(option, &path)?) });
     }
     if let Some(path) = &a.reuse {
         let text = io::read_text("--reuse", path)?;

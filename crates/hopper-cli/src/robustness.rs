@@ -28,6 +28,11 @@ pub struct Args {
     /// A policy file to judge (any kind `hopper simulate --policy` reads); repeatable.
     #[arg(long, value_name = "FILE")]
     policy: Vec<PathBuf>,
+    /// A policy file to judge under the shield of the controller (--mpc's settings, planning on
+    /// the nominal robot): its frequency unless the controller's lookahead finds no way on after
+    /// it; repeatable, after the --policy rows.
+    #[arg(long, value_name = "FILE")]
+    shielded: Vec<PathBuf>,
     /// The model-predictive controller's settings (TOML, as MpcSettings; default: depth 3, expand 4).
     #[arg(long, value_name = "mpc.toml")]
     mpc: Option<PathBuf>,
@@ -109,11 +114,16 @@ fn contenders(a: &Args) -> CliResult<Vec<Contender>> {
         let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
         contenders.push(Contender::File { name, text: io::read_text("--policy", path)? });
     }
-    contenders.push(Contender::Fixed(FLOOR_HZ));
     let settings = match &a.mpc {
         Some(path) => mpc_settings(path)?,
         None => MpcSettings::default(),
     };
+    for path in &a.shielded {
+        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let text = io::read_text("--shielded", path)?;
+        contenders.push(Contender::Shielded { name, text, settings: settings.clone() });
+    }
+    contenders.push(Contender::Fixed(FLOOR_HZ));
     if !a.no_mpc {
         contenders.push(Contender::ModelPredictive(settings.clone()));
     }

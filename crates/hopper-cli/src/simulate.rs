@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use hopper_core::campaign::PolicySpec;
 use hopper_core::error::parse_toml;
-use hopper_core::policy::{self, Adaptive, ModelPredictive, MpcSettings, OpenLoop, Policy, Recorded};
+use hopper_core::policy::{self, Adaptive, ModelPredictive, MpcSettings, OpenLoop, Policy, Recorded, Shielded};
 use hopper_core::report::{self, sim_document};
 use hopper_core::sim::{check_policy, Until};
 use hopper_core::{CoreError, Robot, RobotParams, SimOptions, SimResult, Terrain};
@@ -50,13 +50,20 @@ pub struct Args {
         conflicts_with_all = ["omega", "omegas", "policy"]
     )]
     mpc: Option<String>,
-    /// The robot the controller plans with (robot TOML over the default preset, or its own
-    /// `preset`); default: the simulated robot.
-    #[arg(long, value_name = "R.toml", requires = "mpc")]
+    /// Play --policy (or --omega, --omegas) under the model-predictive controller's shield
+    /// (docs/generalization.md): its frequency unless the controller's lookahead finds no way on
+    /// after it, then the nearest of the controller's actions that has one. Settings from
+    /// MPC.toml as for --mpc; the document's `shield` says where it overrode the policy and what
+    /// judging cost.
+    #[arg(long, value_name = "MPC.toml", num_args = 0..=1, default_missing_value = "")]
+    shield: Option<String>,
+    /// The robot the controller of --mpc or --shield plans with (robot TOML over the default
+    /// preset, or its own `preset`); default: the simulated robot.
+    #[arg(long, value_name = "R.toml")]
     mpc_robot: Option<PathBuf>,
-    /// Threads that simulate each decision's independent lookahead branches of --mpc (default:
-    /// one per core); the choices, work counts and output do not depend on it.
-    #[arg(long, value_name = "N", requires = "mpc")]
+    /// Threads that simulate each decision's independent lookahead branches of --mpc or
+    /// --shield (default: one per core); the choices, work counts and output do not depend on it.
+    #[arg(long, value_name = "N")]
     jobs: Option<usize>,
     /// The controller's model adapts (docs/robustness.md): before each cycle it re-fits
     /// friction, the hip's gains and delay and a mass scale to the last cycles it observed,
@@ -102,20 +109,39 @@ fn frequencies(a: &Args) -> CliResult<Vec<f64>> {
     }
 }
 
-/// The controller of `--mpc [MPC.toml]` planning with `--mpc-robot` (else `plant`) over
-/// `terrain`, adapting with `--adapt`, and its cycle count (`--cycles`, default 50).
-fn controller(a: &Args, plant: &RobotParams, terrain: &Terrain) -> CliResult<(Controller, usize)> {
-    let file = a.mpc.as_deref().filter(|f| !f.is_empty());
-    let settings = match file {
-        Some(f) => parse_toml::<MpcSettings>("mpc", &io::read_text("--mpc", Path::new(f))?)
-            .map_err(|e| CliError::input(format!("--mpc {f}: {e}")))?,
-        None => MpcSettings::default(),
+/// The settings of `flag` (`--mpc` or `--shield`) from `value` (an MPC.toml, or empty for the
+/// defaults), and the robot it plans with: `--mpc-robot`, else `plant`.
+fn planner(a: &Args, flag: &str, value: &str, plant: &RobotParams) -> CliResult<(MpcSettings, RobotParams)> {
+    let settings = match value {
+        "" => MpcSettings::default(),
+        f => parse_toml::<MpcSettings>("mpc", &io::read_text(flag, Path::new(f))?)
+            .map_err(|e| CliError::input(format!("{flag} {f}: {e}")))?,
     };
     let model = match &a.mpc_robot {
         Some(p) => RobotParams::from_toml_over(None, &io::read_text("--mpc-robot", p)?)
             .map_err(|e| CliError::input(format!("--mpc-robot {}: {e}", p.display())))?,
         None => plant.clone(),
     };
+    Ok((settings, model))
+}
+
+/// The shield of `--shield [MPC.toml]` over `terrain`, planning with `--mpc-robot` (else
+/// `plant`), its branches on `--jobs` threads; `None` without the flag.
+fn shield(a: &Args, plant: &RobotParams, terrain: &Terrain) -> CliResult<Option<ModelPredictive>> {
+    let Some(value) = a.shield.as_deref() else { return Ok(None) };
+    let (settings, model) = planner(a, "--shield", value, plant)?;
+    let name = if value.is_empty() { "(defaults)" } else { value };
+    let mut mpc = ModelPredictive::new(settings, model, terrain.clone())
+        .map_err(|e| CliError::input(format!("--shield {name}: {e}")))?;
+    mpc.set_lookahead_map(Some(std::sync::Arc::new(hopper_host::PoolLookahead(io::thread_pool(a.jobs)?))));
+    Ok(Some(mpc))
+}
+
+/// The controller of `--mpc [MPC.toml]` planning with `--mpc-robot` (else `plant`) over
+/// `terrain`, adapting with `--adapt`, and its cycle count (`--cycles`, default 50).
+fn controller(a: &Args, plant: &RobotParams, terrain: &Terrain) -> CliResult<(Controller, usize)> {
+    let file = a.mpc.as_deref().filter(|f| !f.is_empty());
+    let (settings, model) = planner(a, "--mpc", file.unwrap_or(""), plant)?;
     let bad = |e: CoreError| CliError::input(format!("--mpc {}: {e}", file.unwrap_or("(defaults)")));
     let mpc = match &a.adapt {
         Some(f) => Controller::Adaptive(Box::new(
@@ -174,10 +200,20 @@ pub fn run(a: Args) -> CliResult<()> {
     if a.cycles.is_some() && a.omega.is_none() && a.mpc.is_none() {
         return Err(CliError::input("--cycles: counts the cycles of --omega or --mpc; give one of them"));
     }
+    if a.mpc.is_none() && a.shield.is_none() {
+        for (flag, given) in [("--mpc-robot", a.mpc_robot.is_some()), ("--jobs", a.jobs.is_some())] {
+            if given {
+                return Err(CliError::input(format!("{flag}: sets the controller of --mpc or --shield; give one")));
+            }
+        }
+    }
+    if let Some(n) = a.jobs {
+        io::check_jobs(n)?;
+    }
     if a.mpc.is_some() {
         return run_controller(a);
     }
-    let (mut policy, recorded) = match &a.policy {
+    let (policy, recorded) = match &a.policy {
         Some(spec) => {
             let (policy, recorded) = file_policy(spec)?;
             (policy, Some(recorded))
@@ -196,6 +232,15 @@ pub fn run(a: Args) -> CliResult<()> {
     let base = recorded.as_ref().map(|c| c.start).unwrap_or_default();
     let start = io::start(a.y0.unwrap_or(base.y0), a.xdot.unwrap_or(base.xdot0))?;
     let (format, _lock) = out_format(&a)?;
+    let (mut alone, mut shielded) = match shield(&a, &params, &terrain)? {
+        Some(mpc) => (None, Some(Shielded::new(policy, mpc))),
+        None => (Some(policy), None),
+    };
+    let policy: &mut dyn Policy = match (&mut alone, &mut shielded) {
+        (Some(p), _) => p.as_mut(),
+        (None, Some(s)) => s,
+        (None, None) => unreachable!("the policy is played alone or shielded"),
+    };
     let robot = Robot::new(params)?;
     let opts = SimOptions { sample_rate_hz: Some(a.sample_rate), record_events: true, until: Until::AllCycles };
     // An open-loop policy's records are sized up front; one that reads the state plays as
@@ -205,14 +250,31 @@ pub fn run(a: Args) -> CliResult<()> {
         CoreError::TooLarge { .. } => CliError::input(e),
         e => CliError::input(format!("--sample-rate: {e}")),
     })?;
-    let result = policy::play(policy.as_mut(), &robot, &terrain, &start, &opts, usize::MAX)?;
+    let result = policy::play(policy, &robot, &terrain, &start, &opts, usize::MAX)?;
     let omegas = match policy.frequencies() {
         Some(omegas) => omegas.to_vec(),
         None => result.cycles.iter().map(|c| c.omega_hz).collect(),
     };
     // The cycles the policy allowed: its frequencies, or the most a file's policy plays.
     let allowed = policy.frequencies().map(<[f64]>::len).or(policy.max_cycles()).unwrap_or(omegas.len());
-    let doc = || sim_document(robot.params(), &terrain, &start, &omegas, &result);
+    let record = shielded.as_ref().map(Shielded::record);
+    if let Some(r) = &record {
+        let c = &r.controller;
+        println!(
+            "shield: overrode {} of {} cycles; {:.1} cycles and {:.0} RHS evaluations of lookahead a decision",
+            r.overridden.len(),
+            c.decisions,
+            c.work.cycles_simulated as f64 / c.decisions.max(1) as f64,
+            c.work.rhs_evals as f64 / c.decisions.max(1) as f64
+        );
+    }
+    let doc = || {
+        let mut doc = sim_document(robot.params(), &terrain, &start, &omegas, &result);
+        if let Some(r) = &record {
+            doc["shield"] = serde_json::to_value(r).expect("a shield record is plain data");
+        }
+        doc
+    };
     write_and_report(&a, format, doc, &result, allowed)
 }
 
@@ -222,9 +284,6 @@ fn run_controller(a: Args) -> CliResult<()> {
     let terrain = io::load_terrain(a.terrain.as_deref())?;
     let start = io::start(a.y0.unwrap_or(0.03), a.xdot.unwrap_or(0.0))?;
     let (format, _lock) = out_format(&a)?;
-    if let Some(n) = a.jobs {
-        io::check_jobs(n)?;
-    }
     let (mut mpc, cycles) = controller(&a, robot.params(), &terrain)?;
     mpc.planner_mut()
         .set_lookahead_map(Some(std::sync::Arc::new(hopper_host::PoolLookahead(io::thread_pool(a.jobs)?))));

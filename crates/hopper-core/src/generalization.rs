@@ -362,9 +362,14 @@ pub struct Method {
     pub start_stats: Option<Stats>,
     /// Share of the model-predictive controller (absent for the controller and without it).
     pub share_of_controller: Option<ControllerShare>,
-    /// What its decisions cost, for a policy that simulates to decide (the controller).
+    /// What its decisions cost, for a policy that simulates to decide (the controller, and a
+    /// shielded policy file's row).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub decision_work: Option<MethodWork>,
+    /// The controller's settings where a policy file's row played under its shield
+    /// ([`crate::policy::Shielded`]; absent: the file alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield: Option<crate::policy::MpcSettings>,
 }
 
 /// The work a method spent deciding over all its episodes, in work units (they do not depend
@@ -433,6 +438,7 @@ impl Method {
             start_stats,
             share_of_controller: None,
             decision_work: None,
+            shield: None,
         }
     }
 

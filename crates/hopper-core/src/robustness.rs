@@ -38,7 +38,8 @@ use crate::error::{check, parse_toml, CoreError};
 use crate::generalization::{Protocol, TestTerrain};
 use crate::params::RobotParams;
 use crate::policy::{
-    self, load, AdaptRecord, AdaptSettings, Adaptive, ModelPredictive, MpcSettings, Noise, OpenLoop, Policy, View,
+    self, load, AdaptRecord, AdaptSettings, Adaptive, ModelPredictive, MpcSettings, Noise, OpenLoop, Policy, Shielded,
+    View,
 };
 use crate::score::EpisodeScore;
 use crate::sim::{Episode, Robot, SimOptions, SimResult, Start};
@@ -201,6 +202,17 @@ pub enum Contender {
         /// The file's text.
         text: String,
     },
+    /// A policy file under the shield of the controller of these settings planning on the
+    /// nominal robot ([`crate::policy::Shielded`]); with the variant's noise both read the same
+    /// noisy state.
+    Shielded {
+        /// The file's label in the tables (the file's name).
+        name: String,
+        /// The file's text.
+        text: String,
+        /// The shield's settings (their own noise is not used: the variant's is).
+        settings: MpcSettings,
+    },
     /// One frequency every cycle, Hz.
     Fixed(f64),
     /// The model-predictive controller planning on the nominal robot (its noise is the
@@ -221,6 +233,9 @@ impl Contender {
     pub fn name(&self) -> String {
         match self {
             Contender::File { name, .. } => name.clone(),
+            Contender::Shielded { name, settings, .. } => {
+                format!("{name}, shielded (depth {}, on the nominal robot)", settings.depth)
+            }
             Contender::Fixed(hz) => format!("fixed {hz} Hz"),
             Contender::ModelPredictive(s) => format!("model-predictive (depth {}, on the nominal robot)", s.depth),
             Contender::Adaptive(s, _) => {
@@ -291,6 +306,10 @@ impl Plan {
                 Contender::File { name, text } => {
                     load(text, None).map_err(|e| CoreError::parse(&format!("policy {name}"), e))?;
                 }
+                Contender::Shielded { name, text, settings } => {
+                    load(text, None).map_err(|e| CoreError::parse(&format!("policy {name}"), e))?;
+                    settings.validate()?;
+                }
                 Contender::Fixed(hz) => crate::sim::check_policy(&[*hz])?,
                 Contender::ModelPredictive(s) => s.validate()?,
                 Contender::Adaptive(s, a) => {
@@ -352,6 +371,16 @@ impl Plan {
                 let mut policy: Box<dyn Policy> = match noise {
                     Some(n) if !policy.is_open_loop() => Box::new(Noisy::new(policy, &n)),
                     _ => policy,
+                };
+                Ok(played(policy::play(policy.as_mut(), robot, &terrain, &start, &opts, max_cycles)?))
+            }
+            Contender::Shielded { text, settings, .. } => {
+                let settings = MpcSettings { noise: None, ..settings.clone() };
+                let shield = ModelPredictive::new(settings, self.study.nominal.clone(), terrain.clone())?;
+                let shielded = Box::new(Shielded::new(load(text, None)?.policy, shield));
+                let mut policy: Box<dyn Policy> = match noise {
+                    Some(n) => Box::new(Noisy::new(shielded, &n)),
+                    None => shielded,
                 };
                 Ok(played(policy::play(policy.as_mut(), robot, &terrain, &start, &opts, max_cycles)?))
             }

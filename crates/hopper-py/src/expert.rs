@@ -47,6 +47,15 @@ impl ModelPredictive {
         py.detach(|| guarded(|| inner.decide(cycle, &state)))
     }
 
+    /// The controller as the shield of another policy's action `proposed` (an index into
+    /// `actions_hz`) at cycle `cycle` from the observed `state`: `(action, overridden)`, the
+    /// action to play (`proposed` unless its lookahead finds no way on after it, then the
+    /// nearest that has one) and whether it is not `proposed`; it counts as this cycle's decision.
+    fn shield(&mut self, py: Python<'_>, cycle: usize, state: [f64; DIM], proposed: usize) -> Result<(usize, bool)> {
+        let inner = &mut self.inner;
+        py.detach(|| guarded(|| inner.shield(cycle, &state, proposed)))
+    }
+
     /// The frequencies it chooses among, Hz.
     #[getter]
     fn actions_hz(&self) -> Vec<f64> {

@@ -17,11 +17,12 @@ use crate::robot::{robot_params, Robot};
 /// The `hopper.generalization/5` document, as JSON (the bytes of the CLI's `--out` file), of
 /// the benchmark on `robot` (default: the default preset) with the protocol's fields as
 /// arguments, the feedback learner of `learner_toml` (TOML; `None`: the defaults), the policy
-/// files `policies` (row name, text), the controller of `mpc_toml` (TOML; `None`: the
+/// files `policies` (row name, text), then `shielded` (the same, each played under the
+/// controller's shield), the controller of `mpc_toml` (TOML; `None`: the
 /// defaults) unless `mpc` is false, and the rows of the document `reuse` (JSON text) copied
 /// where it claims the same study.
 #[pyfunction]
-#[pyo3(signature = (robot = None, train_seeds = (0, 99), test_seeds = (1000, 1099), max_height = 0.05, max_cycles = 50, runs = 10, episodes = 100, feedback_episodes = 2000, retrain_terrains = 100, seed = 0, learner_toml = None, policies = vec![], mpc = true, mpc_toml = None, reuse = None, jobs = None))]
+#[pyo3(signature = (robot = None, train_seeds = (0, 99), test_seeds = (1000, 1099), max_height = 0.05, max_cycles = 50, runs = 10, episodes = 100, feedback_episodes = 2000, retrain_terrains = 100, seed = 0, learner_toml = None, policies = vec![], mpc = true, mpc_toml = None, reuse = None, jobs = None, shielded = vec![]))]
 #[allow(clippy::too_many_arguments)]
 pub fn study_generalization(
     py: Python<'_>,
@@ -41,6 +42,7 @@ pub fn study_generalization(
     mpc_toml: Option<String>,
     reuse: Option<String>,
     jobs: Option<i64>,
+    shielded: Vec<(String, String)>,
 ) -> Result<String> {
     let jobs = jobs_arg(jobs)?;
     let protocol = Protocol {
@@ -65,7 +67,10 @@ pub fn study_generalization(
         (None, true) => Some(MpcSettings::default()),
         (Some(text), true) => Some(hopper_core::error::parse_toml("mpc", text)?),
     };
-    study.policies = policies.into_iter().map(|(name, text)| PolicyFile { name, text }).collect();
+    study.policies = policies.into_iter().map(|(name, text)| PolicyFile::new(name, text)).collect();
+    study
+        .policies
+        .extend(shielded.into_iter().map(|(name, text)| PolicyFile { shielded: true, ..PolicyFile::new(name, text) }));
     study.reuse = reuse.map(|text| GeneralizationDoc::read(&text)).transpose()?;
     let plan = guarded(|| Plan::new(study))?;
     let training = plan.training()?;

@@ -20,7 +20,7 @@ use crate::robot::{robot_params, Robot};
 /// over `robot` (default: the default preset), on test terrains `test_seeds` and the
 /// benchmark's perturbed starts, `max_cycles` cycles each.
 #[pyfunction]
-#[pyo3(signature = (robot = None, variants_toml = None, policies = vec![], mpc = true, mpc_toml = None, adapt = false, adapt_toml = None, test_seeds = (1000, 1099), max_height = 0.05, max_cycles = 50, jobs = None))]
+#[pyo3(signature = (robot = None, variants_toml = None, policies = vec![], mpc = true, mpc_toml = None, adapt = false, adapt_toml = None, test_seeds = (1000, 1099), max_height = 0.05, max_cycles = 50, jobs = None, shielded = vec![]))]
 #[allow(clippy::too_many_arguments)]
 pub fn study_robustness(
     py: Python<'_>,
@@ -35,6 +35,7 @@ pub fn study_robustness(
     max_height: f64,
     max_cycles: usize,
     jobs: Option<i64>,
+    shielded: Vec<(String, String)>,
 ) -> Result<String> {
     let jobs = jobs_arg(jobs)?;
     let nominal = robot_params(robot)?;
@@ -44,11 +45,16 @@ pub fn study_robustness(
     };
     let mut contenders: Vec<Contender> =
         policies.into_iter().map(|(name, text)| Contender::File { name, text }).collect();
-    contenders.push(Contender::Fixed(FLOOR_HZ));
     let settings: MpcSettings = match &mpc_toml {
         Some(text) => hopper_core::error::parse_toml("mpc", text)?,
         None => MpcSettings::default(),
     };
+    contenders.extend(shielded.into_iter().map(|(name, text)| Contender::Shielded {
+        name,
+        text,
+        settings: settings.clone(),
+    }));
+    contenders.push(Contender::Fixed(FLOOR_HZ));
     if mpc {
         contenders.push(Contender::ModelPredictive(settings.clone()));
     }

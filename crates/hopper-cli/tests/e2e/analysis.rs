@@ -376,3 +376,60 @@ fn generalization_documents_of_revision_4_are_reused() {
         assert!(stderr(&o).contains("the reused document is of another study"), "{f}: {}", stderr(&o));
     }
 }
+
+/// A `--shielded` row is the file played as `hopper simulate --policy FILE --shield` plays it,
+/// under the study's controller, and is not taken for the file played alone.
+#[test]
+fn a_shielded_row_is_the_file_replayed_under_the_shield() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("learn.toml"), "max_steps = 3\n").unwrap();
+    let optimize = ["optimize", "--policy", "feedback", "--config", "learn.toml", "--runs", "1", "--episodes", "3"];
+    let o = hopper(dir.path(), &[&optimize[..], &["--out", "campaign.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let study = [&GEN_SMALL[..], &["--policy", "alone=campaign.json", "--shielded", "sh=campaign.json"]].concat();
+    let o = hopper(dir.path(), &[&study[..], &["--out", "g.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc = read_json(&dir.path().join("g.json"));
+    let m = |k: &str| doc["methods"].as_array().unwrap().iter().find(|m| m["key"] == k).unwrap().clone();
+    let (alone, sh, mpc) = (m("alone"), m("sh"), m("model_predictive"));
+    assert_eq!(sh["shield"], doc["controller"]);
+    assert!(alone.get("shield").is_none() && alone.get("decision_work").is_none());
+    // Judging the file's actions costs fewer lookahead cycles a decision than deciding.
+    let per = |r: &serde_json::Value| r["decision_work"]["cycles_per_decision"].as_f64().unwrap();
+    assert!(per(&sh) > 0.0 && per(&sh) < per(&mpc), "{} against {}", per(&sh), per(&mpc));
+    let o = hopper(
+        dir.path(),
+        &["terrain", "random", "--seed", "1002", "--kind", "mixed", "--max-height", "0.03", "--out", "t.toml"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (flags, score) in
+        [(&["--terrain", "t.toml"][..], &sh["test"][2]), (&["--y0", "0.05", "--xdot", "0.2"][..], &sh["starts"][11])]
+    {
+        let replay = [&["simulate", "--policy", "campaign.json", "--shield"][..], flags, &["--out", "s.json"]].concat();
+        let o = hopper(dir.path(), &replay);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let s = read_json(&dir.path().join("s.json"));
+        assert_eq!(score["distance"], s["outcome"]["distance"], "{flags:?}");
+        assert_eq!(score["cycles"], s["outcome"]["cycles_completed"], "{flags:?}");
+        assert_eq!(s["shield"]["controller"]["settings"], doc["controller"], "{flags:?}");
+    }
+    // Reused, the shielded row is copied only for a shielded file: the same bytes again.
+    let o = hopper(dir.path(), &[&study[..], &["--reuse", "g.json", "--out", "r.json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("evaluation 0 episodes"), "{:?}", o.stdout);
+    let bytes = |f: &str| std::fs::read(dir.path().join(f)).unwrap();
+    assert!(bytes("r.json") == bytes("g.json"), "a reused study differs from the computed one");
+    let swapped = [&GEN_SMALL[..], &["--policy", "sh=campaign.json", "--reuse", "g.json", "--out", "w.json"]].concat();
+    let o = hopper(dir.path(), &swapped);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let w = read_json(&dir.path().join("w.json"));
+    let row = w["methods"].as_array().unwrap().iter().find(|m| m["key"] == "sh").unwrap().clone();
+    assert!(row.get("shield").is_none());
+    assert_eq!(row["test"], alone["test"]);
+    // Without the controller there is no shield.
+    let o =
+        hopper(dir.path(), &[&GEN_SMALL[..], &["--no-mpc", "--shielded", "campaign.json", "--out", "x.json"]].concat());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--shielded campaign.json: needs the controller"), "{}", stderr(&o));
+    assert!(!dir.path().join("x.json").exists());
+}

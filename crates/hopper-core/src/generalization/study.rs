@@ -9,7 +9,7 @@ use crate::error::CoreError;
 use crate::learn::feedback::FeedbackLearner;
 use crate::learn::LearnerConfig;
 use crate::params::RobotParams;
-use crate::policy::{self, DecisionWork, Greedy, ModelPredictive, MpcSettings, OpenLoop, Policy};
+use crate::policy::{self, DecisionWork, Greedy, ModelPredictive, MpcSettings, OpenLoop, Policy, Shielded};
 use crate::sim::{simulate, Robot, SimOptions, SimResult, Start};
 use crate::terrain::Terrain;
 
@@ -27,6 +27,16 @@ pub struct PolicyFile {
     pub name: String,
     /// The file's text.
     pub text: String,
+    /// Whether it plays under the study's controller's shield ([`crate::policy::Shielded`]: the
+    /// controller overrides it only where its lookahead finds no way on); needs the controller.
+    pub shielded: bool,
+}
+
+impl PolicyFile {
+    /// The row `name` of a file of text `text`, played alone.
+    pub fn new(name: impl Into<String>, text: impl Into<String>) -> Self {
+        PolicyFile { name: name.into(), text: text.into(), shielded: false }
+    }
 }
 
 /// What the benchmark runs.
@@ -171,6 +181,9 @@ impl Plan {
             {
                 return Err(CoreError::invalid(&field, format!("{:?}", f.name), "the row's name is taken or empty"));
             }
+            if f.shielded && study.controller.is_none() {
+                return Err(CoreError::invalid(&field, "shielded", "needs the controller, which the study leaves out"));
+            }
             let loaded = policy::load(&f.text, None).map_err(|e| CoreError::parse(&field, e))?;
             if loaded.recorded.robot != study.robot {
                 return Err(CoreError::invalid(&field, "robot", "differs from the study's robot"));
@@ -310,10 +323,16 @@ impl Plan {
         };
         for f in &self.study.policies {
             let digest = crate::report::sha256_hex(f.text.as_bytes());
-            match reused(&f.name, &|m| m.policy_digest.as_deref() == Some(digest.as_str())) {
+            let shield = self.study.controller.as_ref().filter(|_| f.shielded);
+            let same = |m: &Method| m.policy_digest.as_deref() == Some(digest.as_str()) && m.shield.as_ref() == shield;
+            match reused(&f.name, &same) {
                 Some(m) => rows.push((f.name.clone(), Source::Ready(Box::new(m)))),
                 None => {
-                    players.push((f.name.clone(), Player::File(f.text.clone())));
+                    let player = match shield {
+                        Some(s) => Player::ShieldedFile(f.text.clone(), s.clone()),
+                        None => Player::File(f.text.clone()),
+                    };
+                    players.push((f.name.clone(), player));
                     rows.push((f.name.clone(), Source::Played));
                 }
             }
@@ -422,6 +441,9 @@ enum Player {
     Feedback(Box<FeedbackLearner>),
     /// A policy file's text (each episode plays a fresh load of it).
     File(String),
+    /// A policy file's text under the shield of the controller of these settings, planning on
+    /// the study's robot with the whole terrain in view.
+    ShieldedFile(String, MpcSettings),
     /// The model-predictive controller planning on the study's robot with the whole terrain in view.
     Controller(MpcSettings),
 }
@@ -463,7 +485,7 @@ impl Evaluation<'_> {
 
     /// Decisions of the model-predictive controller among the tasks, at most (a size to warn of).
     pub fn controller_cycles(&self) -> usize {
-        let n = self.players.iter().filter(|p| matches!(p.1, Player::Controller(_))).count();
+        let n = self.players.iter().filter(|p| matches!(p.1, Player::Controller(_) | Player::ShieldedFile(..))).count();
         n * self.plan.study.protocol.max_cycles * (self.tasks.len() / self.players.len().max(1))
     }
 
@@ -491,6 +513,10 @@ impl Evaluation<'_> {
             Player::OpenLoop(omegas) => play(&mut OpenLoop::new(omegas.clone())?),
             Player::Feedback(learner) => play(&mut Greedy::new(learner.as_ref())),
             Player::File(text) => play(policy::load(text, None)?.policy.as_mut()),
+            Player::ShieldedFile(text, settings) => {
+                let shield = ModelPredictive::new(settings.clone(), plan.study.robot.clone(), terrain.clone())?;
+                play(&mut Shielded::new(policy::load(text, None)?.policy, shield))
+            }
             Player::Controller(settings) => {
                 play(&mut ModelPredictive::new(settings.clone(), plan.study.robot.clone(), terrain.clone())?)
             }
@@ -527,7 +553,11 @@ impl Evaluation<'_> {
                 );
                 m.course = plan.course_scores(&scores[n_test + n_starts..]);
                 m.policy_digest = digest;
-                if key == "model_predictive" {
+                let shielded = matches!(self.player(key), Some(Player::ShieldedFile(..)));
+                if shielded {
+                    m.shield = plan.study.controller.clone();
+                }
+                if key == "model_predictive" || shielded {
                     let (mut decisions, mut work) = (0, DecisionWork::default());
                     for r in mine {
                         decisions += r.decisions;
@@ -548,6 +578,11 @@ impl Evaluation<'_> {
             plan.records.clone(),
             methods,
         )
+    }
+
+    /// The player of row `key`, if it is played.
+    fn player(&self, key: &str) -> Option<&Player> {
+        self.players.iter().find(|(k, _)| k == key).map(|(_, p)| p)
     }
 
     /// A played row's name, training cost and policy file digest.

@@ -213,6 +213,7 @@ def study_robustness(
     adapt: bool | str | os.PathLike[str] = False,
     *,
     max_steps: int | None = None,
+    shielded: Sequence[str | os.PathLike[str]] = (),
 ) -> dict[str, Any]:
     """``hopper study robustness`` (docs/robustness.md): the ``hopper.robustness/2`` document as a dict.
 
@@ -223,15 +224,19 @@ def study_robustness(
     terrains of seeds ``test_seeds`` (both included) and the benchmark's perturbed starts,
     ``max_cycles`` cycles each (``max_steps``, its old name, still works). ``adapt`` adds the
     adapting controller (``--adapt``): ``True`` with the default adaptation settings, a path
-    for an adapt.toml (``--adapt FILE``). The same inputs give the CLI's ``--out`` file.
+    for an adapt.toml (``--adapt FILE``). ``shielded`` are policy files played under the
+    controller's shield (``--shielded``, the controller's settings, after the ``policies``
+    rows). The same inputs give the CLI's ``--out`` file.
     """
     max_cycles = _old_name("max_cycles", max_cycles, 50, "max_steps", max_steps)
     def text(p: str | os.PathLike[str]) -> str:
         return Path(p).read_text(encoding="utf-8")
 
-    if isinstance(policies, (str, os.PathLike)):
-        raise TypeError("policies: expected a sequence of paths, got one path")
+    for arg, paths in (("policies", policies), ("shielded", shielded)):
+        if isinstance(paths, (str, os.PathLike)):
+            raise TypeError(f"{arg}: expected a sequence of paths, got one path")
     files = [(Path(p).name, text(p)) for p in policies]
+    shielded_files = [(Path(p).name, text(p)) for p in shielded]
     if not isinstance(adapt, (bool, str, os.PathLike)):
         raise TypeError(f"adapt: expected a bool or a path, got {type(adapt).__name__}")
     adapt_toml = None if isinstance(adapt, bool) else text(adapt)
@@ -253,6 +258,7 @@ def study_robustness(
         float(max_height),
         int(max_cycles),
         jobs,
+        shielded_files,
     )
     d: dict[str, Any] = json.loads(raw)
     return d
@@ -326,12 +332,15 @@ def study_generalization(
     reuse: str | os.PathLike[str] | None = None,
     jobs: int | None = None,
     max_steps: int | None = None,
+    shielded: Sequence[str | os.PathLike[str]] = (),
 ) -> dict[str, Any]:
     """``hopper study generalization`` (docs/generalization.md): the ``hopper.generalization/5``
     document as a dict, the same as the CLI's ``--out`` file for the same arguments.
 
     ``policies`` are policy files (any kind ``hopper simulate --policy`` reads), each a row
-    named by its stem or given as ``"NAME=PATH"``; ``config`` the feedback learner's TOML file,
+    named by its stem or given as ``"NAME=PATH"``; ``shielded`` the same, each played under the
+    controller's shield (``--shielded``: the controller overrides the file only where its
+    lookahead finds no way on; the row reports its work); ``config`` the feedback learner's TOML file,
     ``mpc_settings`` the controller's (``mpc=False`` leaves it out), and ``reuse`` a previous
     document of the same study whose rows are copied instead of recomputed. The other
     arguments are the protocol's, with the CLI flags' defaults (``max_steps`` is the old name
@@ -341,12 +350,18 @@ def study_generalization(
     def text(p: str | os.PathLike[str]) -> str:
         return Path(p).read_text(encoding="utf-8")
 
-    if isinstance(policies, (str, os.PathLike)):
-        raise TypeError("policies: expected a sequence of paths, got one path")
-    files = []
-    for p in policies:
-        name, sep, path = str(p).partition("=")
-        files.append((name, text(path)) if sep else (Path(p).stem, text(p)))
+    def rows(arg: str, paths: Sequence[str | os.PathLike[str]]) -> list[tuple[str, str]]:
+        if isinstance(paths, (str, os.PathLike)):
+            raise TypeError(f"{arg}: expected a sequence of paths, got one path")
+        out = []
+        for p in paths:
+            name, sep, path = str(p).partition("=")
+            out.append((name, text(path)) if sep else (Path(p).stem, text(p)))
+        return out
+
+    files, shielded_files = rows("policies", policies), rows("shielded", shielded)
+    if shielded_files and not mpc:
+        raise ValueError("shielded: needs the controller; mpc = False leaves it out")
     ints = {"train_seeds": train_seeds, "test_seeds": test_seeds}
     for name, pair in ints.items():
         if len(pair) != 2:
@@ -376,6 +391,7 @@ def study_generalization(
         None if mpc_settings is None else text(mpc_settings),
         None if reuse is None else text(reuse),
         jobs,
+        shielded_files,
     )
     d: dict[str, Any] = json.loads(raw)
     return d

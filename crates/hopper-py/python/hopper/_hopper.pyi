@@ -141,6 +141,10 @@ class ModelPredictive:
     def __init__(self, robot: Robot, terrain: Terrain, settings: Optional[str] = None) -> None: ...
     def decide(self, cycle: int, state: Sequence[float]) -> int:
         """The index into ``actions_hz`` of cycle ``cycle``'s action from the observed state."""
+    def shield(self, cycle: int, state: Sequence[float], proposed: int) -> tuple[int, bool]:
+        """As the shield of another policy's action ``proposed`` (an index into ``actions_hz``):
+        the action to play (``proposed`` unless the lookahead finds no way on after it, then the
+        nearest that has one) and whether it overrode ``proposed``; it counts as the decision."""
     @property
     def actions_hz(self) -> list[float]: ...
     @property
@@ -264,6 +268,7 @@ def study_robustness(
     max_height: float = 0.05,
     max_cycles: int = 50,
     jobs: Optional[int] = None,
+    shielded: Sequence[tuple[str, str]] = ...,
 ) -> str:
     """The ``hopper.robustness/2`` document as JSON (GIL released)."""
 
@@ -284,6 +289,7 @@ def study_generalization(
     mpc_toml: Optional[str] = None,
     reuse: Optional[str] = None,
     jobs: Optional[int] = None,
+    shielded: Sequence[tuple[str, str]] = ...,
 ) -> str:
     """The ``hopper.generalization/5`` document as JSON, the CLI's bytes (GIL released)."""
 
