@@ -38,16 +38,21 @@ def test_the_python_study_is_the_cli_document(tmp_path: Path, hopper_bin: Path) 
 def test_a_shielded_file_is_the_same_row_from_python_and_the_cli(tmp_path: Path, hopper_bin: Path) -> None:
     (tmp_path / "v.toml").write_text(VARIANTS)
     student = ROOT / "examples" / "policies" / "student.json"
+    # Without the ensemble (whose first cycles are the costly part), for the adapting shield and row.
+    no_ensemble = ROOT / "examples" / "robustness" / "adapt-no-ensemble.toml"
     p = run_cli(hopper_bin, "study", "robustness", "--variants", "v.toml", "--no-mpc", "--policy", str(student),
-                "--shielded", str(student), "--test-seeds", "1000:1000", "--max-cycles", "3", "--out", "r.json",
-                cwd=tmp_path)
+                "--shielded", str(student), "--adapt-shielded", str(student), "--adapt", str(no_ensemble),
+                "--test-seeds", "1000:1000", "--max-cycles", "2", "--out", "r.json", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     cli = json.loads((tmp_path / "r.json").read_text())
     py = hopper.study_robustness(variants=tmp_path / "v.toml", mpc=False, policies=[student], shielded=[student],
-                                 test_seeds=(1000, 1000), max_cycles=3, jobs=1)
+                                 adapt_shielded=[student], adapt=no_ensemble, test_seeds=(1000, 1000), max_cycles=2,
+                                 jobs=1)
     assert py == cli
     names = [r["policy"] for r in py["variants"][0]["rows"]]
-    assert names == ["student.json", "student.json, shielded (depth 3, on the nominal robot)", "fixed 2.7 Hz"]
+    assert names == ["student.json", "student.json, shielded (depth 3, on the nominal robot)",
+                     "student.json, shielded by the adapting controller (depth 3, from the nominal robot)",
+                     "fixed 2.7 Hz", "adapting model-predictive (depth 3, from the nominal robot)"]
     with pytest.raises(TypeError, match="shielded"):
         hopper.study_robustness(shielded="student.json", mpc=False)
 

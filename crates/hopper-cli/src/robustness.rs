@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use hopper_core::generalization::Protocol;
-use hopper_core::policy::MpcSettings;
+use hopper_core::policy::{AdaptSettings, MpcSettings};
 use hopper_core::robustness::{Contender, Plan, RobustnessDoc, Study, Variants, FLOOR_HZ, ROBUSTNESS_SCHEMA};
 use hopper_core::Start;
 use hopper_host::Progress;
@@ -33,6 +33,11 @@ pub struct Args {
     /// it; repeatable, after the --policy rows.
     #[arg(long, value_name = "FILE")]
     shielded: Vec<PathBuf>,
+    /// A policy file to judge under the shield of the adapting controller (--mpc's settings,
+    /// --adapt's adaptation settings or the defaults): it judges on the model it fits to the
+    /// cycles it observes, starting from the nominal robot; repeatable, after the --shielded rows.
+    #[arg(long, value_name = "FILE")]
+    adapt_shielded: Vec<PathBuf>,
     /// The model-predictive controller's settings (TOML, as MpcSettings; default: depth 3, expand 4).
     #[arg(long, value_name = "mpc.toml")]
     mpc: Option<PathBuf>,
@@ -118,10 +123,16 @@ fn contenders(a: &Args) -> CliResult<Vec<Contender>> {
         Some(path) => mpc_settings(path)?,
         None => MpcSettings::default(),
     };
-    for path in &a.shielded {
+    let shielded = a.shielded.iter().map(|p| ("--shielded", p, false));
+    for (flag, path, adapting) in shielded.chain(a.adapt_shielded.iter().map(|p| ("--adapt-shielded", p, true))) {
         let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-        let text = io::read_text("--shielded", path)?;
-        contenders.push(Contender::Shielded { name, text, settings: settings.clone() });
+        let text = io::read_text(flag, path)?;
+        let adapt = match (adapting, &a.adapt) {
+            (false, _) => None,
+            (true, Some(file)) => Some(io::adapt_settings(file)?),
+            (true, None) => Some(AdaptSettings::default()),
+        };
+        contenders.push(Contender::Shielded { name, text, settings: settings.clone(), adapt });
     }
     contenders.push(Contender::Fixed(FLOOR_HZ));
     if !a.no_mpc {

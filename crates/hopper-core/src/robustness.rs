@@ -212,6 +212,9 @@ pub enum Contender {
         text: String,
         /// The shield's settings (their own noise is not used: the variant's is).
         settings: MpcSettings,
+        /// The adaptation of an adapting shield ([`Adaptive::shield`]: it judges on the model it
+        /// fits, starting from the nominal robot); `None`: the fixed-model controller.
+        adapt: Option<AdaptSettings>,
     },
     /// One frequency every cycle, Hz.
     Fixed(f64),
@@ -233,8 +236,14 @@ impl Contender {
     pub fn name(&self) -> String {
         match self {
             Contender::File { name, .. } => name.clone(),
-            Contender::Shielded { name, settings, .. } => {
+            Contender::Shielded { name, settings, adapt: None, .. } => {
                 format!("{name}, shielded (depth {}, on the nominal robot)", settings.depth)
+            }
+            Contender::Shielded { name, settings, adapt: Some(_), .. } => {
+                format!(
+                    "{name}, shielded by the adapting controller (depth {}, from the nominal robot)",
+                    settings.depth
+                )
             }
             Contender::Fixed(hz) => format!("fixed {hz} Hz"),
             Contender::ModelPredictive(s) => format!("model-predictive (depth {}, on the nominal robot)", s.depth),
@@ -306,9 +315,12 @@ impl Plan {
                 Contender::File { name, text } => {
                     load(text, None).map_err(|e| CoreError::parse(&format!("policy {name}"), e))?;
                 }
-                Contender::Shielded { name, text, settings } => {
+                Contender::Shielded { name, text, settings, adapt } => {
                     load(text, None).map_err(|e| CoreError::parse(&format!("policy {name}"), e))?;
                     settings.validate()?;
+                    if let Some(a) = adapt {
+                        a.validate()?;
+                    }
                 }
                 Contender::Fixed(hz) => crate::sim::check_policy(&[*hz])?,
                 Contender::ModelPredictive(s) => s.validate()?,
@@ -374,10 +386,16 @@ impl Plan {
                 };
                 Ok(played(policy::play(policy.as_mut(), robot, &terrain, &start, &opts, max_cycles)?))
             }
-            Contender::Shielded { text, settings, .. } => {
-                let settings = MpcSettings { noise: None, ..settings.clone() };
-                let shield = ModelPredictive::new(settings, self.study.nominal.clone(), terrain.clone())?;
-                let shielded = Box::new(Shielded::new(load(text, None)?.policy, shield));
+            Contender::Shielded { text, settings, adapt, .. } => {
+                let (settings, nominal) = (MpcSettings { noise: None, ..settings.clone() }, self.study.nominal.clone());
+                let file = load(text, None)?.policy;
+                let shielded: Box<dyn Policy> = match adapt {
+                    Some(a) => {
+                        let shield = Adaptive::new(settings, a.clone(), nominal, terrain.clone())?;
+                        Box::new(Shielded::new(file, shield))
+                    }
+                    None => Box::new(Shielded::new(file, ModelPredictive::new(settings, nominal, terrain.clone())?)),
+                };
                 let mut policy: Box<dyn Policy> = match noise {
                     Some(n) => Box::new(Noisy::new(shielded, &n)),
                     None => shielded,

@@ -699,6 +699,25 @@ impl Adaptive {
     /// The frequency of cycle `cycle`, Hz, from the observed state `y`: the window takes the
     /// cycle just ended, the model is re-fitted, and the planner decides on it.
     pub fn decide_hz(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<f64, CoreError> {
+        Ok(self.step(cycle, y, None)?.0)
+    }
+
+    /// The adapting controller as the shield of another policy's `proposed` action (an index
+    /// into `actions_hz`): the window and the fit advance as in [`Adaptive::decide_hz`]; while
+    /// the ensemble would decide, it keeps `proposed` where the action's worst member does as
+    /// well by the ensemble's first rule as the best action's (it survives its cycle and as many
+    /// next actions), else plays the ensemble's choice; once the fit is confident the planner
+    /// judges `proposed` on the fitted model ([`ModelPredictive::shield`]). Returns the action
+    /// played and whether it overrode `proposed`.
+    pub fn shield(&mut self, cycle: usize, y: &[f64; DIM], proposed: usize) -> Result<(usize, bool), CoreError> {
+        let (omega_hz, overridden) = self.step(cycle, y, Some(proposed))?;
+        let a = self.inner.settings().actions_hz.iter().position(|&h| h == omega_hz);
+        Ok((a.expect("the planner plays one of its actions"), overridden))
+    }
+
+    /// One cycle's frequency, Hz, from the observed `y`: the controller's, or with `proposed`
+    /// the shield's of that action; and whether the shield overrode it.
+    fn step(&mut self, cycle: usize, y: &[f64; DIM], proposed: Option<usize>) -> Result<(f64, bool), CoreError> {
         let mut y = *y;
         if let Some((rng, normals)) = &mut self.noise {
             for (v, n) in y.iter_mut().zip(normals.iter()) {
@@ -735,12 +754,21 @@ impl Adaptive {
         if let (Some(_), Some(hz)) = (self.by_ensemble.take(), self.played_hz) {
             self.inner.played_elsewhere(hz);
         }
+        let mut overridden = false;
         let omega_hz = if self.confident || self.members.is_empty() {
-            self.inner.decide_hz(cycle, &y)?
+            match proposed {
+                Some(p) => {
+                    let (a, over) = self.inner.shield(cycle, &y, p)?;
+                    overridden = over;
+                    self.inner.settings().actions_hz[a]
+                }
+                None => self.inner.decide_hz(cycle, &y)?,
+            }
         } else {
             // The ensemble plans from the planner's filtered state, and the filter sees the cycle.
             let planned = self.inner.estimate(cycle, &y)?;
-            let (a, predicted) = self.ensemble_decide(cycle, &planned)?;
+            let (a, predicted) = self.ensemble_decide(cycle, &planned, proposed)?;
+            overridden = proposed.is_some_and(|p| p != a);
             self.by_ensemble = Some(predicted);
             self.ensemble_cycles.push(cycle);
             self.episode_ensemble_cycles += 1;
@@ -755,7 +783,7 @@ impl Adaptive {
             (_, None) => None,
         };
         self.played_hz = Some(omega_hz);
-        Ok(omega_hz)
+        Ok((omega_hz, overridden))
     }
 
     /// Whether the last fit is confident: its window holds at least `confident_cycles`
@@ -807,7 +835,12 @@ impl Adaptive {
     /// planner's view of the ground and scores every first action by its depth-2 counts
     /// ([`ensemble_order`]); with `rollout_cycles` > 0 the actions are then judged by the
     /// members' rollouts ([`rollout_choice`]).
-    fn ensemble_decide(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<(usize, Option<[f64; DIM]>), CoreError> {
+    fn ensemble_decide(
+        &mut self,
+        cycle: usize,
+        y: &[f64; DIM],
+        proposed: Option<usize>,
+    ) -> Result<(usize, Option<[f64; DIM]>), CoreError> {
         let view = self.inner.view(y[0])?;
         let settings = self.inner.settings().clone();
         let hz = settings.actions_hz.clone();
@@ -849,7 +882,11 @@ impl Adaptive {
         }
         let order = ensemble_order(&scores);
         let horizon = self.settings.ensemble.rollout_cycles;
-        let a = if horizon == 0 {
+        let worst = |a: usize| scores.iter().map(|r| r[a].value()).min().unwrap_or(0);
+        let a = if let Some(p) = proposed.filter(|&p| p < hz.len() && worst(p) >= worst(order[0])) {
+            // A shield keeps an action whose worst member does as well as the best's.
+            p
+        } else if horizon == 0 {
             order[0]
         } else {
             rollout_choice(&order, robots.len(), horizon, |m, a| {
@@ -1150,6 +1187,46 @@ mod tests {
         let est = c.estimate()[0];
         assert!((est - 0.7).abs() < 0.05, "hip gain scale {est}, fits {:?}", c.record().fits);
         // Its planner now plans on the fitted robot.
+        assert!((c.planner().model().params().hip.kp / 15.0 - est).abs() < 1e-9);
+    }
+
+    #[test]
+    fn as_a_shield_it_keeps_what_the_ensemble_or_the_fit_finds_safe_and_fits_the_robot() {
+        let mut plant = RobotParams::preset(DEFAULT_PRESET).unwrap();
+        plant.hip.kp *= 0.7;
+        plant.hip.kd *= 0.7;
+        let adapt = AdaptSettings { parameters: vec![AdaptParam::HipGainScale], iterations: 3, ..Default::default() };
+        let (terrain, depth) = (Terrain::three_steps(0.02).unwrap(), 2);
+        let mpc = MpcSettings { depth, ..MpcSettings::default() };
+        let mut c = Adaptive::new(mpc, adapt, RobotParams::preset(DEFAULT_PRESET).unwrap(), terrain.clone()).unwrap();
+        let robot = Robot::new(plant).unwrap();
+        let mut ep = Episode::new(&robot, &terrain, Start::default(), SimOptions::default()).unwrap();
+        let (proposed, mut by_fit) = (0, 0);
+        let mut overridden = vec![];
+        for k in 0..12 {
+            let (a, over) = c.shield(k, ep.state(), proposed).unwrap();
+            assert_eq!(over, a != proposed, "cycle {k}");
+            if over {
+                overridden.push(k);
+            }
+            if !c.record().ensemble_cycles.contains(&k) {
+                // Judged on the model fitted so far: kept where it has a way on, else the least
+                // change that has one.
+                by_fit += 1;
+                let way_on = c.planner_mut().survives(proposed).unwrap() == depth;
+                assert!(!(way_on && over), "cycle {k}: overrode an action with a way on");
+                if over {
+                    assert_eq!(c.planner_mut().survives(a).unwrap(), depth, "cycle {k}");
+                }
+            }
+            ep.advance(c.planner().settings().actions_hz[a]).unwrap();
+            assert!(!ep.is_over(), "cycle {k}");
+        }
+        let ensemble = c.record().ensemble_cycles;
+        assert!(ensemble.first() == Some(&0) && by_fit > 0, "ensemble {ensemble:?}, {by_fit} judged on the fit");
+        assert!(!overridden.is_empty(), "the case must need the shield");
+        let est = c.estimate()[0];
+        assert!((est - 0.7).abs() < 0.05, "hip gain scale {est}");
         assert!((c.planner().model().params().hip.kp / 15.0 - est).abs() < 1e-9);
     }
 

@@ -29,7 +29,7 @@ pub use load::{load, Loaded, Recorded};
 pub use mlp::{MlpDoc, MlpStudent, MLP_SCHEMA, MLP_SCHEMA_V1, MLP_SCHEMA_V2};
 pub use model_predictive::{ControllerRecord, Lookahead, LookaheadMap, ModelPredictive, MpcSettings, Noise};
 pub use open_loop::OpenLoop;
-pub use shielded::{ShieldRecord, Shielded};
+pub use shielded::{Shield, ShieldRecord, Shielded};
 pub use state_filter::FilterSettings;
 
 use crate::dynamics::DIM;

@@ -5,8 +5,53 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{ControllerRecord, DecisionWork, ModelPredictive, Policy, View};
+use super::{Adaptive, ControllerRecord, DecisionWork, ModelPredictive, Policy, View};
+use crate::dynamics::DIM;
 use crate::error::CoreError;
+
+/// A controller that can shield another policy's action: the fixed-model controller, or the
+/// adapting one judging on its fitted model.
+pub trait Shield {
+    /// The action to play at cycle `cycle` from the observed state `y` in place of `proposed`
+    /// (indices into the planner's `actions_hz`), and whether it is not `proposed`
+    /// ([`ModelPredictive::shield`]).
+    fn shield(&mut self, cycle: usize, y: &[f64; DIM], proposed: usize) -> Result<(usize, bool), CoreError>;
+
+    /// The planner that judges: its settings, model and work.
+    fn planner(&self) -> &ModelPredictive;
+
+    /// Forgets the episode (cycle 0 begins a new one).
+    fn reset(&mut self);
+}
+
+impl Shield for ModelPredictive {
+    fn shield(&mut self, cycle: usize, y: &[f64; DIM], proposed: usize) -> Result<(usize, bool), CoreError> {
+        ModelPredictive::shield(self, cycle, y, proposed)
+    }
+
+    fn planner(&self) -> &ModelPredictive {
+        self
+    }
+
+    fn reset(&mut self) {
+        ModelPredictive::reset(self);
+    }
+}
+
+impl Shield for Adaptive {
+    fn shield(&mut self, cycle: usize, y: &[f64; DIM], proposed: usize) -> Result<(usize, bool), CoreError> {
+        Adaptive::shield(self, cycle, y, proposed)
+    }
+
+    fn planner(&self) -> &ModelPredictive {
+        Adaptive::planner(self)
+    }
+
+    /// Its window and fit restart at cycle 0 by themselves; the planner's tree is forgotten.
+    fn reset(&mut self) {
+        self.planner_mut().reset();
+    }
+}
 
 /// What a shield did over an episode: the `shield` of a simulation document.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -18,22 +63,22 @@ pub struct ShieldRecord {
     pub overridden: Vec<usize>,
 }
 
-/// `policy` played under `controller`'s shield.
-pub struct Shielded {
+/// `policy` played under a controller's shield ([`Shield`]: by default the fixed-model one).
+pub struct Shielded<S: Shield = ModelPredictive> {
     policy: Box<dyn Policy>,
-    controller: ModelPredictive,
+    controller: S,
     overridden: Vec<usize>,
 }
 
-impl Shielded {
+impl<S: Shield> Shielded<S> {
     /// `policy` shielded by `controller`; every frequency `policy` plays must be one of the
     /// controller's `actions_hz` (checked as it plays).
-    pub fn new(policy: Box<dyn Policy>, controller: ModelPredictive) -> Self {
+    pub fn new(policy: Box<dyn Policy>, controller: S) -> Self {
         Shielded { policy, controller, overridden: vec![] }
     }
 
     /// The controller.
-    pub fn controller(&self) -> &ModelPredictive {
+    pub fn controller(&self) -> &S {
         &self.controller
     }
 
@@ -44,11 +89,11 @@ impl Shielded {
 
     /// The controller's settings, model and work, and where it overrode the policy.
     pub fn record(&self) -> ShieldRecord {
-        ShieldRecord { controller: self.controller.record(), overridden: self.overridden.clone() }
+        ShieldRecord { controller: self.controller.planner().record(), overridden: self.overridden.clone() }
     }
 }
 
-impl Policy for Shielded {
+impl<S: Shield> Policy for Shielded<S> {
     /// The policy's frequency, or the shield's where it has no way on. Cycle 0 begins a new
     /// episode: the controller's tree and the overrides are forgotten. Errors name the field: a
     /// frequency of the policy's that is not one of the controller's actions.
@@ -58,7 +103,7 @@ impl Policy for Shielded {
             self.overridden.clear();
         }
         let hz = self.policy.decide(view)?;
-        let actions = &self.controller.settings().actions_hz;
+        let actions = &self.controller.planner().settings().actions_hz;
         let Some(proposed) = actions.iter().position(|&a| a == hz) else {
             let list: Vec<String> = actions.iter().map(|a| a.to_string()).collect();
             return Err(CoreError::invalid(
@@ -68,7 +113,7 @@ impl Policy for Shielded {
             ));
         };
         let (a, overridden) = self.controller.shield(view.cycle, view.state, proposed)?;
-        let played = self.controller.settings().actions_hz[a];
+        let played = self.controller.planner().settings().actions_hz[a];
         if overridden {
             self.overridden.push(view.cycle);
             self.policy.played(played);
@@ -82,6 +127,6 @@ impl Policy for Shielded {
 
     /// The controller's work (the policy's own, if any, is not counted).
     fn work(&self) -> DecisionWork {
-        Policy::work(&self.controller)
+        Policy::work(self.controller.planner())
     }
 }

@@ -214,6 +214,7 @@ def study_robustness(
     *,
     max_steps: int | None = None,
     shielded: Sequence[str | os.PathLike[str]] = (),
+    adapt_shielded: Sequence[str | os.PathLike[str]] = (),
 ) -> dict[str, Any]:
     """``hopper study robustness`` (docs/robustness.md): the ``hopper.robustness/2`` document as a dict.
 
@@ -226,17 +227,20 @@ def study_robustness(
     adapting controller (``--adapt``): ``True`` with the default adaptation settings, a path
     for an adapt.toml (``--adapt FILE``). ``shielded`` are policy files played under the
     controller's shield (``--shielded``, the controller's settings, after the ``policies``
-    rows). The same inputs give the CLI's ``--out`` file.
+    rows), ``adapt_shielded`` under the adapting controller's (``--adapt-shielded``, the
+    adaptation settings of ``adapt`` where it is a path). The same inputs give the CLI's
+    ``--out`` file.
     """
     max_cycles = _old_name("max_cycles", max_cycles, 50, "max_steps", max_steps)
     def text(p: str | os.PathLike[str]) -> str:
         return Path(p).read_text(encoding="utf-8")
 
-    for arg, paths in (("policies", policies), ("shielded", shielded)):
+    for arg, paths in (("policies", policies), ("shielded", shielded), ("adapt_shielded", adapt_shielded)):
         if isinstance(paths, (str, os.PathLike)):
             raise TypeError(f"{arg}: expected a sequence of paths, got one path")
     files = [(Path(p).name, text(p)) for p in policies]
     shielded_files = [(Path(p).name, text(p)) for p in shielded]
+    adapt_shielded_files = [(Path(p).name, text(p)) for p in adapt_shielded]
     if not isinstance(adapt, (bool, str, os.PathLike)):
         raise TypeError(f"adapt: expected a bool or a path, got {type(adapt).__name__}")
     adapt_toml = None if isinstance(adapt, bool) else text(adapt)
@@ -259,6 +263,7 @@ def study_robustness(
         int(max_cycles),
         jobs,
         shielded_files,
+        adapt_shielded_files,
     )
     d: dict[str, Any] = json.loads(raw)
     return d
@@ -392,6 +397,7 @@ def study_generalization(
         None if reuse is None else text(reuse),
         jobs,
         shielded_files,
+        adapt_shielded_files,
     )
     d: dict[str, Any] = json.loads(raw)
     return d

@@ -269,6 +269,7 @@ def study_robustness(
     max_cycles: int = 50,
     jobs: Optional[int] = None,
     shielded: Sequence[tuple[str, str]] = ...,
+    adapt_shielded: Sequence[tuple[str, str]] = ...,
 ) -> str:
     """The ``hopper.robustness/2`` document as JSON (GIL released)."""
 
