@@ -397,7 +397,6 @@ def study_generalization(
         None if reuse is None else text(reuse),
         jobs,
         shielded_files,
-        adapt_shielded_files,
     )
     d: dict[str, Any] = json.loads(raw)
     return d
