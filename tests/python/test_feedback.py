@@ -11,7 +11,7 @@ from pathlib import Path
 
 import hopper
 import pytest
-from conftest import run_cli
+from conftest import ROOT, run_cli
 from hopper import servo
 
 
@@ -149,6 +149,19 @@ def test_the_generalization_study_document_tabulates_and_draws(tmp_path: Path, h
     assert py == out.read_text(encoding="utf-8")
     assert hopper.study_generalization(train_seeds=(0, 1), test_seeds=(1000, 1004), max_steps=4, runs=1, episodes=2,
                                        feedback_episodes=2, retrain_terrains=2, reuse=out) == doc
+    # A shielded row, added by either shell over the reused rows, is the same row.
+    student = f"sh={ROOT / 'examples' / 'policies' / 'student.json'}"
+    p = run_cli(hopper_bin, "study", "generalization", "--train-seeds", "0:1", "--test-seeds", "1000:1004",
+                "--max-steps", "4", "--runs", "1", "--episodes", "2", "--fb-episodes", "2",
+                "--retrain-terrains", "2", "--reuse", "gen.json", "--shielded", student, "--out", "sh.json",
+                cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    sh = hopper.study_generalization(train_seeds=(0, 1), test_seeds=(1000, 1004), max_steps=4, runs=1, episodes=2,
+                                     feedback_episodes=2, retrain_terrains=2, reuse=out, shielded=[student])
+    assert sh == json.loads((tmp_path / "sh.json").read_text())
+    assert sh["methods"][-2]["key"] == "sh" and sh["methods"][-2]["shield"] == doc["controller"]
+    with pytest.raises(ValueError, match="shielded: needs the controller"):
+        hopper.study_generalization(mpc=False, shielded=[student])
     assert len(doc["methods"]) == 5
     # The floor is the action-set frequency with the most steps on the training terrains (the
     # first of equals), and its test scores are plain replays.
