@@ -476,12 +476,7 @@ impl ModelPredictive {
         if proposed >= n {
             return Err(CoreError::invalid("proposed", proposed, &format!("must be below the {n} actions")));
         }
-        let mut y = *y;
-        if let Some((rng, normals)) = &mut self.noise {
-            for (v, n) in y.iter_mut().zip(normals.iter()) {
-                *v += n.sample(rng);
-            }
-        }
+        let y = self.observe(y);
         let before = self.work;
         let y = self.estimate(cycle, &y)?;
         let view = self.view(y[0])?;
@@ -516,6 +511,17 @@ impl ModelPredictive {
         Ok((played, overridden))
     }
 
+    /// The state `y` as its view of the state reads it: with its settings' noise drawn.
+    fn observe(&mut self, y: &[f64; DIM]) -> [f64; DIM] {
+        let mut y = *y;
+        if let Some((rng, normals)) = &mut self.noise {
+            for (v, n) in y.iter_mut().zip(normals.iter()) {
+                *v += n.sample(rng);
+            }
+        }
+        y
+    }
+
     /// Forgets the kept tree (a new episode begins).
     pub fn reset(&mut self) {
         self.kept = None;
@@ -535,12 +541,7 @@ impl ModelPredictive {
     /// The index into `actions_hz` of cycle `cycle`'s action, from the observed state `y`
     /// (`[x, y, θ1, θ2, ẋ, ẏ, θ̇1, θ̇2]`; before the first cycle, the start state with θ̇1 = 0).
     pub fn decide(&mut self, cycle: usize, y: &[f64; DIM]) -> Result<usize, CoreError> {
-        let mut y = *y;
-        if let Some((rng, normals)) = &mut self.noise {
-            for (v, n) in y.iter_mut().zip(normals.iter()) {
-                *v += n.sample(rng);
-            }
-        }
+        let y = self.observe(y);
         let before = self.work;
         let y = self.estimate(cycle, &y)?;
         let view = self.view(y[0])?;
