@@ -55,7 +55,7 @@ pub struct Args {
     /// after it, then the nearest of the controller's actions that has one. Settings from
     /// MPC.toml as for --mpc; the document's `shield` says where it overrode the policy and what
     /// judging cost.
-    #[arg(long, value_name = "MPC.toml", num_args = 0..=1, default_missing_value = "")]
+    #[arg(long, value_name = "MPC.toml", num_args = 0..=1, default_missing_value = "", conflicts_with = "mpc")]
     shield: Option<String>,
     /// The robot the controller of --mpc or --shield plans with (robot TOML over the default
     /// preset, or its own `preset`); default: the simulated robot.

@@ -107,6 +107,9 @@ fn bad_input_exits_2_with_one_line_and_writes_nothing() {
         (&["simulate", "--omega", "2.7", "--cycles", "3", "--out", "nodir/o.json"], "does not exist"),
         (&["simulate", "--omega", "2.7", "--out", "o.json"], "--cycles"),
         (&["simulate", "--omega", "2.7", "--cycles", "3", "--preset", "nope", "--out", "o.json"], "nope"),
+        (&["simulate", "--omega", "2.7", "--cycles", "3", "--jobs", "2", "--out", "o.json"], "--mpc or --shield"),
+        (&["simulate", "--mpc", "--shield", "--out", "o.json"], "--shield"),
+        (&["simulate", "--omega", "2.65", "--cycles", "3", "--shield", "--out", "o.json"], "shield = 2.65 Hz"),
     ];
     for (args, needle) in cases {
         let o = hopper(dir.path(), args);
