@@ -17,8 +17,11 @@ pub trait Shield {
     /// ([`ModelPredictive::shield`]).
     fn shield(&mut self, cycle: usize, y: &[f64; DIM], proposed: usize) -> Result<(usize, bool), CoreError>;
 
-    /// The planner that judges: its settings, model and work.
+    /// The planner that judges: its settings, model and lookahead work.
     fn planner(&self) -> &ModelPredictive;
+
+    /// All the work spent deciding so far (an adapting shield's fits and ensemble included).
+    fn work(&self) -> DecisionWork;
 
     /// Forgets the episode (cycle 0 begins a new one).
     fn reset(&mut self);
@@ -33,6 +36,10 @@ impl Shield for ModelPredictive {
         self
     }
 
+    fn work(&self) -> DecisionWork {
+        Policy::work(self)
+    }
+
     fn reset(&mut self) {
         ModelPredictive::reset(self);
     }
@@ -45,6 +52,10 @@ impl Shield for Adaptive {
 
     fn planner(&self) -> &ModelPredictive {
         Adaptive::planner(self)
+    }
+
+    fn work(&self) -> DecisionWork {
+        Policy::work(self)
     }
 
     /// Its window and fit restart at cycle 0 by themselves; the planner's tree is forgotten.
@@ -125,8 +136,8 @@ impl<S: Shield> Policy for Shielded<S> {
         self.policy.max_cycles()
     }
 
-    /// The controller's work (the policy's own, if any, is not counted).
+    /// The controller's work ([`Shield::work`]; the policy's own, if any, is not counted).
     fn work(&self) -> DecisionWork {
-        Policy::work(self.controller.planner())
+        Shield::work(&self.controller)
     }
 }
