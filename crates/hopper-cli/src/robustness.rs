@@ -115,31 +115,32 @@ pub fn run(a: Args) -> CliResult<()> {
 /// controller unless `--no-mpc`, the adapting controller with `--adapt`.
 fn contenders(a: &Args) -> CliResult<Vec<Contender>> {
     let mut contenders = vec![];
+    let label =
+        |path: &Path| path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
     for path in &a.policy {
-        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-        contenders.push(Contender::File { name, text: io::read_text("--policy", path)? });
+        contenders.push(Contender::File { name: label(path), text: io::read_text("--policy", path)? });
     }
     let settings = match &a.mpc {
         Some(path) => mpc_settings(path)?,
         None => MpcSettings::default(),
     };
-    let shielded = a.shielded.iter().map(|p| ("--shielded", p, false));
-    for (flag, path, adapting) in shielded.chain(a.adapt_shielded.iter().map(|p| ("--adapt-shielded", p, true))) {
-        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+    // One reading of --adapt's settings serves the adapting shields and the adapting row.
+    let adaptation = match &a.adapt {
+        Some(file) => io::adapt_settings(file)?,
+        None => AdaptSettings::default(),
+    };
+    let shielded = a.shielded.iter().map(|p| ("--shielded", p, None));
+    let adapting = a.adapt_shielded.iter().map(|p| ("--adapt-shielded", p, Some(adaptation.clone())));
+    for (flag, path, adapt) in shielded.chain(adapting) {
         let text = io::read_text(flag, path)?;
-        let adapt = match (adapting, &a.adapt) {
-            (false, _) => None,
-            (true, Some(file)) => Some(io::adapt_settings(file)?),
-            (true, None) => Some(AdaptSettings::default()),
-        };
-        contenders.push(Contender::Shielded { name, text, settings: settings.clone(), adapt });
+        contenders.push(Contender::Shielded { name: label(path), text, settings: settings.clone(), adapt });
     }
     contenders.push(Contender::Fixed(FLOOR_HZ));
     if !a.no_mpc {
         contenders.push(Contender::ModelPredictive(settings.clone()));
     }
-    if let Some(file) = &a.adapt {
-        contenders.push(Contender::Adaptive(settings, io::adapt_settings(file)?));
+    if a.adapt.is_some() {
+        contenders.push(Contender::Adaptive(settings, adaptation));
     }
     Ok(contenders)
 }
